@@ -1,0 +1,83 @@
+# The pipeline: ingest -> windows -> evaluate -> report. Every stage lists exactly the params keys and
+# code it reads, so a change reruns only what it affects. params.yaml is composed from conf/.
+stages:
+  ingest:
+    foreach: [eth_ucy, sdd_trajnet, sdd_raw]
+    do:
+      desc: raw files -> validated Parquet trajectories and split definitions
+      cmd: python -m pipeline.ingest --dataset ${item}
+      deps:
+        - data/raw
+        - pipeline/ingest.py
+        - src/potential_field/config.py
+        - src/potential_field/errors.py
+        - src/potential_field/data
+      params:
+        - data.${item}
+      outs:
+        - data/trajectories/${item}.parquet
+        - data/trajectories/${item}_splits.json
+  windows:
+    foreach: [eth_ucy, sdd_trajnet]
+    do:
+      desc: trajectories -> benchmark windows (targets and their neighbours), once per source file
+      cmd: python -m pipeline.windows --dataset ${item}
+      deps:
+        - data/trajectories/${item}.parquet
+        - pipeline/windows.py
+        - src/potential_field/config.py
+        - src/potential_field/windows
+        - src/potential_field/data/atomic.py
+      params:
+        - windows.${item}
+        - data.${item}.frames_per_step
+        - data.${item}.root
+      outs:
+        - data/windows/${item}.parquet
+  evaluate:
+    foreach: ${evaluations}
+    do:
+      desc: baselines (and later the model) on the fold's test targets -> metrics
+      cmd: python -m pipeline.evaluate --benchmark ${item.benchmark} --fold ${key} --dataset ${item.dataset}
+      deps:
+        - data/windows/${item.dataset}.parquet
+        - data/trajectories/${item.dataset}_splits.json
+        - pipeline/evaluate.py
+        - src/potential_field/config.py
+        - src/potential_field/tracking.py
+        - src/potential_field/evaluation/evaluate.py
+        - src/potential_field/evaluation/metrics.py
+        - src/potential_field/prediction
+      params:
+        - eval.methods
+        - eval.k_samples
+        - eval.cvm_s
+        - eval.seed
+        - eval.benchmarks.${item.benchmark}
+        - windows.${item.dataset}.obs_len
+        - windows.${item.dataset}.pred_len
+      metrics:
+        - metrics/${item.benchmark}/${key}.json:
+            cache: false
+  report:
+    desc: per-fold metrics -> paper-style tables (reports/eth_ucy.md, reports/sdd.md) and their JSON
+    cmd: python -m pipeline.report
+    deps:
+      - metrics/eth_ucy
+      - metrics/sdd
+      - pipeline/report.py
+      - src/potential_field/evaluation/report.py
+      - src/potential_field/evaluation/paper_results.py
+    params:
+      - eval.k_samples
+      - evaluations
+    outs:
+      - reports/eth_ucy.md:
+          cache: false
+      - reports/sdd.md:
+          cache: false
+    metrics:
+      - reports/eth_ucy.json:
+          cache: false
+      - reports/sdd.json:
+          cache: false

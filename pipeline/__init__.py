@@ -1,0 +1,1 @@
+"""Thin DVC stage entry points: parse the stage selectors, read params.yaml, call the library."""

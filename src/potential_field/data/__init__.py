@@ -1,0 +1,1 @@
+"""Raw datasets -> canonical Parquet trajectories (the ``ingest`` stage)."""

@@ -1,0 +1,69 @@
+"""Validation shared by every dataset reader: sampling grid, duplicates, order, images, homographies."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from potential_field.data.text_table import TextTable
+from potential_field.errors import InputError
+
+
+def check_tracks(table: TextTable, frame: np.ndarray, agent_id: np.ndarray, frames_per_step: int) -> None:
+    """Every frame on the file's sampling grid, no duplicate (frame, agent), each track in frame order."""
+    off_grid = (frame - frame.min()) % frames_per_step != 0
+    if off_grid.any():
+        bad = int(np.flatnonzero(off_grid)[0])
+        raise InputError(
+            table.path,
+            f"frame {frame[bad]} breaks the file's sampling of every {frames_per_step} frames",
+            int(table.line[bad]),
+        )
+    by_key = np.lexsort((frame, agent_id))
+    repeated = (np.diff(agent_id[by_key]) == 0) & (np.diff(frame[by_key]) == 0)
+    if repeated.any():
+        bad = int(by_key[1:][np.flatnonzero(repeated)].min())  # the later row of the first duplicate in file order
+        raise InputError(table.path, f"duplicate row for frame {frame[bad]}, agent {agent_id[bad]}", int(table.line[bad]))
+    # A stable sort by agent keeps file order within each agent, so a step back shows between neighbours.
+    by_agent = np.argsort(agent_id, kind="stable")
+    backwards = (np.diff(agent_id[by_agent]) == 0) & (np.diff(frame[by_agent]) < 0)
+    if backwards.any():
+        bad = int(by_agent[1:][np.flatnonzero(backwards)].min())
+        raise InputError(
+            table.path, f"frames out of order for agent {agent_id[bad]} (frame {frame[bad]})", int(table.line[bad])
+        )
+
+
+def load_homography(path: Path) -> np.ndarray:
+    """Load an invertible 3x3 image->world homography (``#`` comment lines allowed)."""
+    if not path.is_file():
+        raise InputError(path, "homography file is missing")
+    try:
+        matrix = np.loadtxt(path, comments="#", ndmin=2)
+    except ValueError as exc:
+        raise InputError(path, f"homography is not numeric ({exc})") from None
+    if matrix.shape != (3, 3):
+        raise InputError(path, f"homography must be 3x3, found shape {matrix.shape[0]}x{matrix.shape[1]}")
+    if not np.isfinite(matrix).all():
+        raise InputError(path, "homography contains NaN/inf")
+    if np.linalg.cond(matrix) > 1e12:
+        raise InputError(path, "homography is singular (not invertible)")
+    return matrix
+
+
+def check_image(path: Path) -> tuple[int, int]:
+    """Check that a scene image exists and decodes; return its (height, width) in pixels."""
+    if not path.is_file():
+        raise InputError(path, "scene image is missing")
+    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if image is None or image.size == 0:
+        raise InputError(path, "scene image cannot be decoded")
+    return int(image.shape[0]), int(image.shape[1])
+
+
+def apply_homography(matrix: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Map (R, 2) points through a 3x3 homography (with the perspective divide)."""
+    mapped = cv2.perspectiveTransform(points.reshape(-1, 1, 2).astype(np.float64), matrix)
+    return mapped.reshape(-1, 2)

@@ -1,0 +1,39 @@
+"""Stage ``ingest``: one dataset's raw files -> ``<out>/<dataset>.parquet`` (+ ``_splits.json``)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import pyarrow.compute as pc
+
+from potential_field.data.atomic import write_json, write_parquet
+from potential_field.data.eth_ucy import ingest_eth_ucy
+from potential_field.data.sdd import ingest_sdd_raw, ingest_sdd_trajnet, split_by_video
+from potential_field.errors import InputError
+
+DATASETS = ("eth_ucy", "sdd_trajnet", "sdd_raw")
+
+
+def trajnet_splits(source_files: list[str], splits: list[str]) -> dict[str, dict[str, list[str]]]:
+    """TrajNet has one 'fold', ``trajnet``: its splits are the files under ``<split>/``."""
+    return {"trajnet": {split: sorted(f for f in source_files if f.startswith(f"{split}/")) for split in splits}}
+
+
+def ingest(dataset: str, cfg: Mapping[str, Any], out_dir: Path) -> dict[str, int]:
+    """Read, validate and write one dataset; nothing is written unless every file is valid."""
+    if dataset == "eth_ucy":
+        table, splits = ingest_eth_ucy(cfg)
+    elif dataset == "sdd_trajnet":
+        table = ingest_sdd_trajnet(cfg)
+        splits = trajnet_splits(pc.unique(table["source_file"]).to_pylist(), list(cfg["splits"]))
+    elif dataset == "sdd_raw":
+        table = ingest_sdd_raw(cfg)
+        files = sorted(pc.unique(table["source_file"]).to_pylist())
+        splits = {"paper": split_by_video(files, float(cfg["split"]["test_fraction"]), int(cfg["split"]["seed"]))}
+    else:
+        raise InputError("--dataset", f"unknown dataset {dataset!r} (known: {', '.join(DATASETS)})")
+    write_parquet(table, out_dir / f"{dataset}.parquet")
+    write_json(splits, out_dir / f"{dataset}_splits.json")
+    return {"rows": table.num_rows, "files": len(pc.unique(table["source_file"]))}

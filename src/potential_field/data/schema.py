@@ -1,0 +1,64 @@
+"""The one trajectory schema every dataset is ingested into (columns aligned with trajdata's)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pyarrow as pa
+
+TRAJECTORY_SCHEMA = pa.schema(
+    [
+        pa.field("dataset", pa.string(), nullable=False),  # eth_ucy | sdd_trajnet | sdd_raw
+        pa.field("scene", pa.string(), nullable=False),  # benchmark scene (eth, zara1, gates_2, ...)
+        pa.field("source_file", pa.string(), nullable=False),  # path relative to data/raw/<dataset root>
+        pa.field("frame", pa.int64(), nullable=False),  # frame id as in the source file
+        pa.field("t", pa.float64(), nullable=False),  # seconds, frame / frames_per_step * seconds_per_step
+        pa.field("agent_id", pa.int64(), nullable=False),  # unique within source_file
+        pa.field("x", pa.float64(), nullable=False),  # meters, the benchmark's world frame
+        pa.field("y", pa.float64(), nullable=False),
+        pa.field("u", pa.float64(), nullable=False),  # pixels of the scene's reference image (column)
+        pa.field("v", pa.float64(), nullable=False),  # pixels (row), origin top-left
+        pa.field("agent_type", pa.string(), nullable=False),  # Pedestrian, Biker, ...
+    ]
+)
+
+SORT_KEYS = [("source_file", "ascending"), ("frame", "ascending"), ("agent_id", "ascending")]
+
+
+def trajectory_table(
+    *,
+    dataset: str,
+    scene: str,
+    source_file: str,
+    frame: np.ndarray,
+    t: np.ndarray,
+    agent_id: np.ndarray,
+    xy: np.ndarray,
+    uv: np.ndarray,
+    agent_type: np.ndarray | str,
+) -> pa.Table:
+    """Build a schema-conforming table for one source file; arrays are (R,) and (R, 2)."""
+    n = len(frame)
+    types = np.full(n, agent_type, dtype=object) if isinstance(agent_type, str) else agent_type
+    return pa.table(
+        {
+            "dataset": pa.array([dataset] * n, pa.string()),
+            "scene": pa.array([scene] * n, pa.string()),
+            "source_file": pa.array([source_file] * n, pa.string()),
+            "frame": pa.array(frame, pa.int64()),
+            "t": pa.array(t, pa.float64()),
+            "agent_id": pa.array(agent_id, pa.int64()),
+            "x": pa.array(xy[:, 0], pa.float64()),
+            "y": pa.array(xy[:, 1], pa.float64()),
+            "u": pa.array(uv[:, 0], pa.float64()),
+            "v": pa.array(uv[:, 1], pa.float64()),
+            "agent_type": pa.array(types, pa.string()),
+        },
+        schema=TRAJECTORY_SCHEMA,
+    )
+
+
+def concat_sorted(tables: list[pa.Table]) -> pa.Table:
+    """Concatenate per-file tables and sort rows deterministically."""
+    if not tables:
+        return TRAJECTORY_SCHEMA.empty_table()
+    return pa.concat_tables(tables).sort_by(SORT_KEYS)

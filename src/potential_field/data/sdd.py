@@ -1,0 +1,205 @@
+"""Stanford Drone Dataset: the TrajNet split (meters = pixels x Ratio) and the raw box annotations."""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import yaml
+
+from potential_field.data.checks import check_image, check_tracks
+from potential_field.data.schema import concat_sorted, trajectory_table
+from potential_field.data.text_table import TextTable, read_text_table
+from potential_field.errors import InputError
+
+RAW_COLUMNS = ("track_id", "xmin", "ymin", "xmax", "ymax", "frame", "lost", "occluded", "generated", "label")
+_VIDEO_NAME = re.compile(r"^(?P<scene>[A-Za-z]+)_(?P<video>\d+)$")
+
+
+def read_ratios(path: Path, version: str) -> dict[str, float]:
+    """Meters per pixel of each video (``gates_2`` -> Ratio) from TrajNet's ``H_SDD.txt`` table."""
+    table = read_text_table_with_header(path)
+    ratios: dict[str, float] = {}
+    for line, tokens in table:
+        if tokens[3] != version:
+            continue
+        name = tokens[0].removesuffix(".jpg")
+        try:
+            ratio = float(tokens[-1])
+        except ValueError:
+            raise InputError(path, f"Ratio {tokens[-1]!r} is not a number", line) from None
+        if not np.isfinite(ratio) or ratio <= 0:
+            raise InputError(path, f"Ratio {tokens[-1]} must be a positive number", line)
+        ratios[name] = ratio
+    if not ratios:
+        raise InputError(path, f"no rows of version {version!r}")
+    return ratios
+
+
+def read_estimated_scales(path: Path) -> dict[str, float]:
+    """Meters per pixel of every video (``hyang_13`` -> scale) from OpenTraj's ``estimated_scales.yaml``.
+
+    It agrees with TrajNet's Ratio where both exist and also covers hyang 13/14, which H_SDD.txt lacks
+    (their scale is marked uncertain there).
+    """
+    try:
+        tree = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        raise InputError(path, f"cannot read scales ({exc})") from None
+    if not isinstance(tree, dict):
+        raise InputError(path, "scales file must map scene -> video -> {scale: ...}")
+    scales: dict[str, float] = {}
+    for scene, videos in tree.items():
+        for video, entry in (videos or {}).items():
+            scale = entry.get("scale") if isinstance(entry, dict) else None
+            if not isinstance(scale, (int, float)) or not np.isfinite(scale) or scale <= 0:
+                raise InputError(path, f"{scene}/{video}: scale must be a positive number, found {scale!r}")
+            scales[f"{scene}_{str(video).removeprefix('video')}"] = float(scale)
+    return scales
+
+
+def read_text_table_with_header(path: Path) -> list[tuple[int, list[str]]]:
+    """Rows of a tab-separated table with a header line, as (line number, tokens)."""
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(path, f"cannot read as UTF-8 text ({exc})") from None
+    if not lines:
+        raise InputError(path, "file is empty")
+    width = len(lines[0].split("\t"))
+    rows = []
+    for number, content in enumerate(lines[1:], start=2):
+        if not content.strip():
+            continue
+        tokens = content.split("\t")
+        if len(tokens) != width:
+            raise InputError(path, f"expected {width} tab-separated columns, found {len(tokens)}", number)
+        rows.append((number, tokens))
+    return rows
+
+
+def video_image(root: Path, cfg: Mapping[str, Any], video_name: str, path: Path) -> Path:
+    """Reference image of a video named ``<scene>_<N>``; checked to exist and decode."""
+    match = _VIDEO_NAME.match(video_name)
+    if match is None:
+        raise InputError(path, f"file name {video_name!r} is not <scene>_<video number>")
+    image = root / cfg["image"].format(scene=match["scene"], video=match["video"])
+    check_image(image)
+    return image
+
+
+def ingest_sdd_trajnet(cfg: Mapping[str, Any]) -> pa.Table:
+    """TrajNet files (``frame id x y``, meters = px * Ratio) -> table with u, v = x, y / Ratio."""
+    root = Path(cfg["root"])
+    ratios = read_ratios(root / cfg["ratio_file"], cfg["ratio_version"])
+    tables = []
+    for split in cfg["splits"]:
+        files = sorted((root / cfg["split_dir"] / split).glob("*.txt"))
+        if not files:
+            raise InputError(root / cfg["split_dir"] / split, "no split files (*.txt) found")
+        for path in files:
+            video = path.stem
+            video_image(root, cfg, video, path)
+            if video not in ratios:
+                raise InputError(path, f"video {video!r} has no Ratio in {cfg['ratio_file']}")
+            table = read_text_table(path, ncols=4)
+            frame = table.integer(0, "frame")
+            agent_id = table.integer(1, "agent id")
+            xy = np.stack([table.numeric(2, "x"), table.numeric(3, "y")], axis=1)
+            check_tracks(table, frame, agent_id, int(cfg["frames_per_step"]))
+            check_segments(table, frame, agent_id, int(cfg["frames_per_step"]), int(cfg["segment_steps"]))
+            tables.append(
+                trajectory_table(
+                    dataset="sdd_trajnet",
+                    scene=video,
+                    source_file=f"{split}/{path.name}",
+                    frame=frame,
+                    t=frame / int(cfg["frames_per_step"]) * float(cfg["seconds_per_step"]),
+                    agent_id=agent_id,
+                    xy=xy,
+                    uv=xy / ratios[video],
+                    agent_type=str(cfg["agent_type"]),
+                )
+            )
+    return concat_sorted(tables)
+
+
+def check_segments(table: TextTable, frame: np.ndarray, agent_id: np.ndarray, frames_per_step: int, steps: int) -> None:
+    """TrajNet ids are single segments: ``steps`` rows on consecutive frames (checked after check_tracks)."""
+    agents, first_row, counts = np.unique(agent_id, return_index=True, return_counts=True)
+    span = np.zeros(len(agents), dtype=np.int64)
+    np.maximum.at(span, np.searchsorted(agents, agent_id), frame)
+    span -= frame[first_row]
+    bad = (counts != steps) | (span != (steps - 1) * frames_per_step)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise InputError(
+            table.path,
+            f"agent {agents[i]} has {counts[i]} rows over {span[i] // frames_per_step + 1} steps; "
+            f"a TrajNet segment is {steps} consecutive steps",
+            int(table.line[first_row[i]]),
+        )
+
+
+def split_by_video(videos: list[str], test_fraction: float, seed: int) -> dict[str, list[str]]:
+    """Seeded random train/test split of whole videos (the paper's 4:1 SDD protocol)."""
+    order = np.random.default_rng(seed).permutation(len(videos))
+    n_test = int(round(test_fraction * len(videos)))
+    test = {videos[i] for i in order[:n_test]}
+    return {"train": sorted(v for v in videos if v not in test), "test": sorted(test)}
+
+
+def read_raw_annotations(path: Path, frames_per_step: int) -> dict[str, np.ndarray]:
+    """Box annotations at 30 fps -> box centres (px) of visible rows on every ``frames_per_step``-th frame."""
+    table = read_text_table(path, ncols=len(RAW_COLUMNS))
+    track = table.integer(0, "track_id")
+    box = np.stack([table.numeric(i, RAW_COLUMNS[i]) for i in range(1, 5)], axis=1)
+    frame = table.integer(5, "frame")
+    lost = table.integer(6, "lost")
+    label = np.char.strip(table.columns[9], '"')
+    inverted = (box[:, 2] < box[:, 0]) | (box[:, 3] < box[:, 1])
+    if inverted.any():
+        bad = int(np.flatnonzero(inverted)[0])
+        raise InputError(path, "box has xmax < xmin or ymax < ymin", int(table.line[bad]))
+    if not np.isin(lost, (0, 1)).all():
+        bad = int(np.flatnonzero(~np.isin(lost, (0, 1)))[0])
+        raise InputError(path, f"lost flag must be 0 or 1, found {lost[bad]}", int(table.line[bad]))
+    check_tracks(table, frame, track, 1)
+    keep = (lost == 0) & (frame % frames_per_step == 0)
+    centre = np.stack([(box[:, 0] + box[:, 2]) / 2, (box[:, 1] + box[:, 3]) / 2], axis=1)
+    return {"frame": frame[keep], "agent_id": track[keep], "uv": centre[keep], "agent_type": label[keep]}
+
+
+def ingest_sdd_raw(cfg: Mapping[str, Any]) -> pa.Table:
+    """The raw annotation files present (``raw/<scene>/video<N>/annotations.txt``), meters = px * scale."""
+    root = Path(cfg["root"])
+    ratios = read_estimated_scales(root / cfg["scales_file"])
+    files = sorted(root.glob(cfg["annotations_glob"]))
+    if not files:
+        raise InputError(root, f"no annotation files match {cfg['annotations_glob']!r}")
+    stride = int(cfg["frames_per_step"])
+    tables = []
+    for path in files:
+        video = f"{path.parent.parent.name}_{path.parent.name.removeprefix('video')}"
+        video_image(root, cfg, video, path)
+        if video not in ratios:
+            raise InputError(path, f"video {video!r} has no scale in {cfg['scales_file']}")
+        rows = read_raw_annotations(path, stride)
+        tables.append(
+            trajectory_table(
+                dataset="sdd_raw",
+                scene=video,
+                source_file=str(path.relative_to(root)),
+                frame=rows["frame"],
+                t=rows["frame"] / stride * float(cfg["seconds_per_step"]),
+                agent_id=rows["agent_id"],
+                xy=rows["uv"] * ratios[video],
+                uv=rows["uv"],
+                agent_type=rows["agent_type"].astype(object),
+            )
+        )
+    return concat_sorted(tables)

@@ -1,0 +1,1 @@
+"""Metrics, leave-one-out evaluation and paper-style reports."""

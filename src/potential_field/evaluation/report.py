@@ -1,0 +1,154 @@
+"""Per-fold metrics -> paper-style tables (stage ``report``)."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+from potential_field.data.atomic import write_json, write_text
+from potential_field.evaluation import paper_results
+
+Scores = dict[str, dict[str, dict[str, float]]]  # method -> scene -> metric -> value
+
+
+def collect(metric_files: Mapping[str, Path]) -> Scores:
+    """Fold name -> metrics file (method -> metric) into method -> fold -> metric."""
+    scores: Scores = {}
+    for fold, path in metric_files.items():
+        for method, values in json.loads(Path(path).read_text()).items():
+            scores.setdefault(method, {})[fold] = values
+    return scores
+
+
+def add_mean(scores: Scores, scenes: Sequence[str]) -> Scores:
+    """Add a ``mean`` entry: each metric averaged over the scenes (target counts summed).
+
+    A metric enters the mean only when every scene has it, so the mean is always over all scenes.
+    """
+    result: Scores = {}
+    for method, per_scene in scores.items():
+        present = [per_scene[s] for s in scenes if s in per_scene]
+        mean: dict[str, float] = {}
+        if len(present) == len(scenes):
+            for key in present[0]:
+                if all(key in entry for entry in present):
+                    values = [entry[key] for entry in present]
+                    mean[key] = sum(values) if key == "targets" else round(sum(values) / len(values), 6)
+        result[method] = {**{s: per_scene[s] for s in scenes if s in per_scene}, **({"mean": mean} if mean else {})}
+    return result
+
+
+def _cell(values: Mapping[str, float], first: str, second: str, best: Mapping[str, float]) -> str:
+    if first not in values or second not in values:
+        return "–"
+    parts = []
+    for key in (first, second):
+        text = f"{values[key]:.2f}"
+        parts.append(f"**{text}**" if key in best and round(values[key], 2) == round(best[key], 2) else text)
+    return "/".join(parts)
+
+
+def markdown_table(
+    ours: Scores, reference: Scores, columns: Sequence[str], first: str, second: str, unit: str
+) -> list[str]:
+    """One row per method, one column per scene: ``first/second`` (e.g. ADE/FDE), best per column bold."""
+    rows = {**{name: reference[name] for name in reference}, **ours}
+    best: dict[str, dict[str, float]] = {}
+    for column in columns:
+        for key in (first, second):
+            values = [r[column][key] for r in rows.values() if column in r and key in r[column]]
+            if values:
+                best.setdefault(column, {})[key] = min(values)
+    lines = [
+        f"| method ({first}/{second}, {unit}) | " + " | ".join(columns) + " |",
+        "|---|" + "---|" * len(columns),
+    ]
+    for name, per_column in rows.items():
+        cells = [_cell(per_column.get(c, {}), first, second, best.get(c, {})) for c in columns]
+        if all(cell == "–" for cell in cells):
+            continue
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def eth_ucy_markdown(scores: Scores, k: int) -> str:
+    """The ETH/UCY leave-one-out report: single prediction and best-of-K tables, paper rows beside ours."""
+    columns = [*paper_results.ETH_UCY_SCENES, "mean"]
+    first_method = scores[next(iter(scores))]
+    counts = ", ".join(f"{s} {first_method[s]['targets']}" for s in paper_results.ETH_UCY_SCENES if s in first_method)
+    return "\n".join(
+        [
+            "# ETH/UCY leave-one-out (Social-GAN splits, 8 observed + 12 predicted steps at 0.4 s)",
+            "",
+            "Errors in meters on each held-out scene's test files, averaged over target agents;",
+            "`mean` is the average of the five scenes. Paper rows are the published numbers (Su et al.,",
+            "ECCV 2020); the other rows come from `dvc repro` of this repository. Best per column in bold.",
+            "",
+            "## Single prediction",
+            "",
+            *markdown_table(scores, paper_results.ETH_UCY, columns, "ADE", "FDE", "m"),
+            "",
+            f"## Best of K = {k}",
+            "",
+            *markdown_table(scores, paper_results.ETH_UCY, columns, f"minADE_{k}", f"minFDE_{k}", "m"),
+            "",
+            f"Target agents (the same for every method): {counts}.",
+            "",
+        ]
+    )
+
+
+def sdd_markdown(scores: Scores, k: int) -> str:
+    """The SDD report (TrajNet protocol), with the paper's numbers under its own protocol for reference."""
+    lines = [
+        "# Stanford Drone Dataset",
+        "",
+        "## TrajNet split (8 observed + 12 predicted steps at 0.4 s, pixels at full resolution)",
+        "",
+        "Test split of TrajNet SDD (pedestrians, 17 videos); errors in pixels of the full-resolution",
+        "reference image (meters / Ratio). The paper does not report this protocol.",
+        "",
+        f"| method | ADE | FDE | minADE_{k} | minFDE_{k} | targets |",
+        "|---|---|---|---|---|---|",
+    ]
+    best = {}
+    for key in ("ADE", "FDE", f"minADE_{k}", f"minFDE_{k}"):
+        values = [m["trajnet"][key] for m in scores.values() if key in m.get("trajnet", {})]
+        if values:
+            best[key] = min(values)
+    for method, per_fold in scores.items():
+        entry = per_fold.get("trajnet", {})
+        cells = []
+        for key in ("ADE", "FDE", f"minADE_{k}", f"minFDE_{k}"):
+            if key not in entry:
+                cells.append("–")
+            else:
+                text = f"{entry[key]:.2f}"
+                cells.append(f"**{text}**" if round(entry[key], 2) == round(best[key], 2) else text)
+        lines.append(f"| {method} | " + " | ".join(cells) + f" | {entry.get('targets', '–')} |")
+    lines += [
+        "",
+        "## Paper protocol (3.2 s observed / 4 s predicted, pixels at 1/5 resolution), published numbers",
+        "",
+        "| method | metric | 1 s | 2 s | 3 s | 4 s |",
+        "|---|---|---|---|---|---|",
+    ]
+    for method, per_metric in paper_results.SDD_PAPER_PROTOCOL.items():
+        for metric, values in per_metric.items():
+            lines.append(f"| {method} | {metric} | " + " | ".join(f"{v:.2f}" for v in values) + " |")
+    lines += ["", "Our numbers under the paper's SDD protocol are not computed yet.", ""]
+    return "\n".join(lines)
+
+
+def report_stage(metrics_dir: Path, reports_dir: Path, folds: Mapping[str, Sequence[str]], k: int) -> None:
+    """Write ``reports/<benchmark>.{json,md}`` from ``metrics/<benchmark>/<fold>.json``."""
+    for benchmark, benchmark_folds in folds.items():
+        scores = collect({fold: metrics_dir / benchmark / f"{fold}.json" for fold in benchmark_folds})
+        if benchmark == "eth_ucy":
+            scores = add_mean(scores, paper_results.ETH_UCY_SCENES)
+            markdown = eth_ucy_markdown(scores, k)
+        else:
+            markdown = sdd_markdown(scores, k)
+        write_json(scores, reports_dir / f"{benchmark}.json", sort_keys=False)  # scenes in table order
+        write_text(markdown, reports_dir / f"{benchmark}.md")

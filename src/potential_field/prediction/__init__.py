@@ -1,0 +1,1 @@
+"""Predictors: the baselines now, the potential-field rollout later."""

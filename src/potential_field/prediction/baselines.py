@@ -1,0 +1,43 @@
+"""Kinematic baselines that every evaluation runs beside the model, on the same targets.
+
+Input: observed positions ``(N, T_obs, 2)`` at a fixed time step. Output: ``(N, T_pred, 2)`` for a
+single prediction or ``(N, K, T_pred, 2)`` for K samples, in the same units as the input.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def linear(observed: np.ndarray, pred_len: int) -> np.ndarray:
+    """Least-squares straight line through all observed positions (position linear in time), extrapolated."""
+    obs_len = observed.shape[1]
+    time = np.arange(obs_len, dtype=np.float64)
+    design = np.stack([np.ones_like(time), time], axis=1)  # (T_obs, 2)
+    # One least-squares solve for every agent and both coordinates at once.
+    coeffs, *_ = np.linalg.lstsq(design, observed.transpose(1, 0, 2).reshape(obs_len, -1), rcond=None)
+    future_time = np.arange(obs_len, obs_len + pred_len, dtype=np.float64)
+    future_design = np.stack([np.ones_like(future_time), future_time], axis=1)
+    return (future_design @ coeffs).reshape(pred_len, -1, 2).transpose(1, 0, 2)
+
+
+def cvm(observed: np.ndarray, pred_len: int) -> np.ndarray:
+    """Constant velocity: the last observed displacement repeated ``pred_len`` times."""
+    velocity = observed[:, -1] - observed[:, -2]  # (N, 2)
+    steps = np.arange(1, pred_len + 1, dtype=np.float64)
+    return observed[:, -1, None] + steps[None, :, None] * velocity[:, None]
+
+
+def cvm_s(
+    observed: np.ndarray, pred_len: int, k_samples: int, heading_sigma_deg: float, rng: np.random.Generator
+) -> np.ndarray:
+    """CVM-S (Schoeller et al., 2020): per sample, the last velocity rotated by one angle ~ N(0, sigma)."""
+    velocity = observed[:, -1] - observed[:, -2]  # (N, 2)
+    angle = np.deg2rad(heading_sigma_deg) * rng.standard_normal((observed.shape[0], k_samples))  # (N, K)
+    cos, sin = np.cos(angle), np.sin(angle)
+    rotated = np.stack(
+        [cos * velocity[:, None, 0] - sin * velocity[:, None, 1], sin * velocity[:, None, 0] + cos * velocity[:, None, 1]],
+        axis=-1,
+    )  # (N, K, 2)
+    steps = np.arange(1, pred_len + 1, dtype=np.float64)
+    return observed[:, None, -1, None] + steps[None, None, :, None] * rotated[:, :, None]

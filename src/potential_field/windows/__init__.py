@@ -1,0 +1,1 @@
+"""Benchmark samples: observed + future windows with their targets and neighbours (stage ``windows``)."""

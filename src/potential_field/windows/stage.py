@@ -1,0 +1,25 @@
+"""Stage ``windows``: ``<dataset>.parquet`` trajectories -> ``<dataset>.parquet`` windows."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
+
+from potential_field.data.atomic import write_parquet
+from potential_field.windows.build import build_windows
+
+
+def make_windows(
+    trajectories_path: Path, windows_cfg: Mapping[str, Any], data_cfg: Mapping[str, Any], out_path: Path
+) -> dict[str, int]:
+    """Build and write the windows of one dataset; returns row, window and target counts."""
+    raw_dir = Path(data_cfg["root"]) / data_cfg.get("split_dir", "")  # prefix of source files in errors
+    table = build_windows(pq.read_table(trajectories_path), windows_cfg, int(data_cfg["frames_per_step"]), str(raw_dir))
+    write_parquet(table, out_path)
+    targets = table.filter(table["is_target"])
+    windows = len(pc.unique(pc.binary_join_element_wise(targets["source_file"], pc.cast(targets["window_id"], "string"), ":")))
+    return {"rows": table.num_rows, "windows": windows, "targets": targets.num_rows}

@@ -1,0 +1,49 @@
+"""Shared fixtures: a tiny project (synthetic data/raw + params.yaml composed from conf/)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+
+import synthetic
+
+REPO = Path(__file__).resolve().parents[1]
+
+# The tiny config: the synthetic data has two ETH/UCY folds and one SDD TrajNet split.
+TINY_OVERRIDES = [
+    "data.eth_ucy.folds=[eth,hotel]",
+    "~evaluations.univ",
+    "~evaluations.zara1",
+    "~evaluations.zara2",
+]
+
+
+def compose_params(overrides: list[str] | None = None) -> dict:
+    """conf/ composed with Hydra's compose API, as DVC does for `dvc exp run -S ...`."""
+    with initialize_config_dir(config_dir=str(REPO / "conf"), version_base=None):
+        config = compose(config_name="config", overrides=overrides or [])
+    return OmegaConf.to_container(config, resolve=True)
+
+
+@pytest.fixture(scope="session")
+def tiny_params() -> dict:
+    return compose_params(TINY_OVERRIDES)
+
+
+@pytest.fixture
+def tiny_project(tmp_path: Path, tiny_params: dict, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """A temporary working directory with synthetic ``data/raw`` and the tiny ``params.yaml``; cwd is set."""
+    synthetic.write_raw_tree(tmp_path / "data" / "raw")
+    OmegaConf.save(OmegaConf.create(tiny_params), tmp_path / "params.yaml")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{tmp_path / 'mlflow.db'}")
+    return tmp_path
+
+
+@pytest.fixture(autouse=True)
+def _no_repo_mlflow(monkeypatch: pytest.MonkeyPatch, tmp_path_factory: pytest.TempPathFactory) -> None:
+    """Tests never write to the repository's (or the caller's) MLflow database."""
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{tmp_path_factory.getbasetemp() / 'mlflow.db'}")

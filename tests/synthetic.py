@@ -1,0 +1,120 @@
+"""Tiny synthetic datasets written by the tests: the real layouts of data/raw, a few agents each."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+# 0.1 m per pixel, image centre (32, 32) at the world origin: [x, y, 1] ~ H [u, v, 1].
+H_IMG2WORLD = np.array([[0.1, 0.0, -3.2], [0.0, 0.1, -3.2], [0.0, 0.0, 1.0]])
+
+
+def write_image(path: Path, size: int = 64) -> None:
+    """A small textured image (PNG or JPEG by suffix)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(0)
+    cv2.imwrite(str(path), rng.integers(0, 255, (size, size, 3), dtype=np.uint8))
+
+
+def write_homography(path: Path, matrix: np.ndarray = H_IMG2WORLD) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savetxt(path, matrix, header="image [u, v, 1] -> world [x, y, 1]")
+
+
+def walkers(n_agents: int, n_steps: int, first_frame: int, frames_per_step: int, seed: int) -> list[tuple]:
+    """Rows ``(frame, agent, x, y)``: agents walking straight at ~1.2 m/s, entering one after another."""
+    rng = np.random.default_rng(seed)
+    rows = []
+    for agent in range(1, n_agents + 1):
+        start = rng.uniform(-2.0, 2.0, 2)
+        velocity = rng.normal(0.0, 1.0, 2)
+        velocity *= 0.48 / np.linalg.norm(velocity)  # meters per 0.4 s step
+        offset = (agent - 1) * 2
+        for step in range(n_steps):
+            xy = start + velocity * step + rng.normal(0, 0.01, 2)
+            rows.append((first_frame + (offset + step) * frames_per_step, agent, xy[0], xy[1]))
+    return sorted(rows)
+
+
+def write_eth_file(path: Path, rows: list[tuple]) -> None:
+    """SGAN split-file format: ``frame<TAB>agent<TAB>x<TAB>y`` with floats."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("".join(f"{f:.1f}\t{a:.1f}\t{x:.4f}\t{y:.4f}\n" for f, a, x, y in rows))
+
+
+ETH_UCY_SCENES = {"biwi_eth": "eth", "biwi_hotel": "hotel"}
+
+
+def write_eth_ucy(root: Path) -> None:
+    """Two folds (eth, hotel), each testing on the other scene's full file, as in the SGAN release."""
+    files = {
+        "biwi_eth": walkers(6, 24, 780, 10, seed=1),
+        "biwi_hotel": walkers(5, 22, 0, 10, seed=2),
+    }
+    for prefix, scene in ETH_UCY_SCENES.items():
+        write_image(root / scene / "reference.png")
+        write_homography(root / scene / "H_img2world_uv.txt")
+    for fold, other in (("eth", "biwi_hotel"), ("hotel", "biwi_eth")):
+        test = "biwi_eth" if fold == "eth" else "biwi_hotel"
+        split = root / "sgan_splits" / fold
+        write_eth_file(split / "test" / f"{test}.txt", files[test])
+        rows = files[other]
+        cut = rows[int(len(rows) * 0.7)][0]
+        write_eth_file(split / "train" / f"{other}_train.txt", [r for r in rows if r[0] < cut])
+        write_eth_file(split / "val" / f"{other}_val.txt", [r for r in rows if r[0] >= cut])
+
+
+def write_trajnet_file(path: Path, n_segments: int, seed: int, ratio: float) -> None:
+    """TrajNet format: each id one 20-step segment at 12 frames per step, meters = px * Ratio."""
+    rows = []
+    for segment, (frame, agent, x, y) in enumerate(walkers(n_segments, 20, 0, 12, seed)):
+        rows.append((frame, agent + 100, x + 20.0, y + 20.0))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("".join(f"{f} {a:.1f} {x:.6f} {y:.6f}\n" for f, a, x, y in sorted(rows)))
+
+
+SDD_VIDEOS = ("gates_2", "gates_4", "quad_0")
+RATIOS = {"gates_2": 0.037272793, "gates_4": 0.04412268, "quad_0": 0.0430147}
+
+
+def write_sdd(root: Path) -> None:
+    """TrajNet train/test files, the Ratio table, estimated scales, and raw box annotations."""
+    header = "File\tDataset\tNr\tVersion\tFeet\tInch\tMeters\tPixel X\tPixel Y\tPixel Dist\tAverage\tDiff\tRatio\n"
+    lines = [header]
+    for video, ratio in RATIOS.items():
+        scene, number = video.split("_")
+        for version in "AB":
+            lines.append(f"{video}.jpg\t{scene}\t{number}\t{version}\t28\t1\t8.5\t1\t2\t3\t4\t5\t{ratio}\n")
+        write_image(root / "raw" / scene / f"video{number}" / "reference.jpg")
+    (root / "H_SDD.txt").write_text("".join(lines))
+    scales = {}
+    for video, ratio in RATIOS.items():
+        scene, number = video.split("_")
+        scales.setdefault(scene, []).append(f"   video{number}:\n      scale: {ratio}\n      certainty: 1.0\n")
+    (root / "estimated_scales.yaml").write_text("".join(f"{s}:\n" + "".join(v) for s, v in scales.items()))
+    write_trajnet_file(root / "trajnet_split" / "train" / "gates_2.txt", 5, 3, RATIOS["gates_2"])
+    write_trajnet_file(root / "trajnet_split" / "train" / "gates_4.txt", 4, 4, RATIOS["gates_4"])
+    write_trajnet_file(root / "trajnet_split" / "test" / "quad_0.txt", 6, 5, RATIOS["quad_0"])
+    for video in SDD_VIDEOS:
+        scene, number = video.split("_")
+        write_sdd_annotations(root / "raw" / scene / f"video{number}" / "annotations.txt")
+
+
+def write_sdd_annotations(path: Path) -> None:
+    """Three tracks of boxes at 30 fps (frames 0..47), one lost stretch, three labels."""
+    rows = []
+    for track, label in enumerate(("Pedestrian", "Biker", "Car")):
+        for frame in range(48):
+            lost = int(track == 0 and 24 <= frame < 36)
+            x0, y0 = 100 + 10 * track + frame, 200 + 2 * frame
+            rows.append(f'{track} {x0} {y0} {x0 + 20} {y0 + 40} {frame} {lost} 0 0 "{label}"\n')
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("".join(rows))
+
+
+def write_raw_tree(data_raw: Path) -> None:
+    """The whole tiny ``data/raw`` tree."""
+    write_eth_ucy(data_raw / "eth_ucy")
+    write_sdd(data_raw / "sdd")

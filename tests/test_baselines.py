@@ -1,0 +1,38 @@
+"""Baselines: linear least squares, constant velocity, CVM-S."""
+
+import numpy as np
+import pytest
+
+from potential_field.prediction import baselines
+
+
+def test_linear_recovers_an_exact_line_and_fits_noise_in_least_squares() -> None:
+    t = np.arange(8.0)
+    observed = np.stack([2.0 + 0.5 * t, -1.0 + 0.25 * t], axis=-1)[None]
+    future = baselines.linear(observed, 3)
+    t_future = np.arange(8.0, 11.0)
+    np.testing.assert_allclose(future[0], np.stack([2.0 + 0.5 * t_future, -1.0 + 0.25 * t_future], -1))
+    # Zig-zag y = 0,1,0,1,... over t = 0..7: slope = sum((t-3.5)(y-0.5)) / sum((t-3.5)^2) = 2/42 = 1/21,
+    # intercept = 0.5 - 3.5/21 = 1/3, so at t = 8: 1/3 + 8/21 = 5/7 (not the last-step value 0 or 1).
+    zigzag = np.stack([t, t % 2], axis=-1)[None]
+    assert baselines.linear(zigzag, 1)[0, 0, 1] == pytest.approx(5 / 7)
+
+
+def test_cvm_repeats_last_displacement() -> None:
+    observed = np.array([[[0.0, 0.0], [5.0, 5.0], [1.0, 1.0], [2.0, 3.0]]])
+    np.testing.assert_allclose(baselines.cvm(observed, 3)[0], [[3.0, 5.0], [4.0, 7.0], [5.0, 9.0]])
+
+
+def test_cvm_s_is_seeded_rotation_of_cvm() -> None:
+    observed = np.array([[[0.0, 0.0], [1.0, 0.0]], [[0.0, 0.0], [0.0, 2.0]]])
+    samples = baselines.cvm_s(observed, 4, 20, 25.0, np.random.default_rng(0))
+    assert samples.shape == (2, 20, 4, 2)
+    again = baselines.cvm_s(observed, 4, 20, 25.0, np.random.default_rng(0))
+    np.testing.assert_array_equal(samples, again)
+    steps = np.linalg.norm(np.diff(samples, axis=2), axis=-1)
+    np.testing.assert_allclose(steps[0], 1.0)  # speed kept, heading changed
+    np.testing.assert_allclose(steps[1], 2.0)
+    angles = np.degrees(np.arctan2(samples[0, :, 0, 1], samples[0, :, 0, 0] - 1.0))
+    assert 5 < angles.std() < 60 and np.ptp(angles) > 10
+    zero_noise = baselines.cvm_s(observed, 4, 3, 0.0, np.random.default_rng(1))
+    np.testing.assert_allclose(zero_noise, np.repeat(baselines.cvm(observed, 4)[:, None], 3, axis=1))

@@ -1,0 +1,57 @@
+"""conf/ is the single source: params.yaml must equal its composition, and dvc.yaml's params keys exist."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import yaml
+from omegaconf import OmegaConf
+
+from conftest import REPO, compose_params
+from potential_field.config import load_params, section
+from potential_field.errors import InputError
+
+
+def test_params_yaml_matches_conf() -> None:
+    committed = OmegaConf.to_container(OmegaConf.load(REPO / "params.yaml"))
+    assert committed == compose_params(), "params.yaml drifted from conf/: run `make params` (or `dvc exp run`)"
+
+
+def _declared_params(stage: dict, item: object, key: str | None) -> list[str]:
+    names = []
+    for entry in stage.get("params", []):
+        text = str(entry)
+        if isinstance(item, dict):
+            for field, value in item.items():
+                text = text.replace(f"${{item.{field}}}", str(value))
+        text = text.replace("${item}", str(item)).replace("${key}", str(key))
+        names.append(text)
+    return names
+
+
+def test_every_declared_param_key_exists() -> None:
+    params = compose_params()
+    pipeline = yaml.safe_load((REPO / "dvc.yaml").read_text())
+    checked = 0
+    for name, stage in pipeline["stages"].items():
+        if "foreach" in stage:
+            items = stage["foreach"]
+            if isinstance(items, str):  # ${evaluations}
+                items = section(params, items.strip("${}"))
+            pairs = items.items() if isinstance(items, dict) else [(None, i) for i in items]
+            for key, item in pairs:
+                for dotted in _declared_params(stage["do"], item, key):
+                    section(params, dotted)
+                    checked += 1
+        else:
+            for dotted in _declared_params(stage, None, None):
+                section(params, dotted)
+                checked += 1
+    assert checked > 20
+
+
+def test_missing_key_is_named(tmp_path: Path) -> None:
+    (tmp_path / "params.yaml").write_text("eval: {}\n")
+    with pytest.raises(InputError, match="missing key 'eval.k_samples'"):
+        section(load_params(tmp_path / "params.yaml"), "eval.k_samples", tmp_path / "params.yaml")

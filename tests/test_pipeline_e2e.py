@@ -1,0 +1,54 @@
+"""The DAG end to end with DVC on the tiny config in a temporary copy: repro, no-op repro, and a
+change to an evaluation-only param reruns only evaluate and report."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import yaml
+
+from conftest import REPO
+
+
+def dvc(project: Path, *args: str) -> str:
+    bin_dir = str(Path(sys.executable).parent)  # stage commands call `python`: this environment's
+    env = {**os.environ, "DVC_NO_ANALYTICS": "1", "PATH": f"{bin_dir}{os.pathsep}{os.environ['PATH']}"}
+    done = subprocess.run(
+        [str(Path(sys.executable).with_name("dvc")), *args],
+        cwd=project, env=env, capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stdout + done.stderr
+    return done.stdout + done.stderr
+
+
+def ran_stages(output: str) -> set[str]:
+    return {line.split("'")[1] for line in output.splitlines() if line.startswith("Running stage '")}
+
+
+def test_dvc_repro_on_tiny_config(tiny_project: Path) -> None:
+    for name in ("dvc.yaml", "pipeline", "src"):
+        source = REPO / name
+        (shutil.copytree if source.is_dir() else shutil.copy)(source, tiny_project / name)
+    dvc(tiny_project, "init", "--no-scm", "-q")
+    first = dvc(tiny_project, "repro")
+    assert ran_stages(first) == {
+        "ingest@eth_ucy", "ingest@sdd_trajnet", "ingest@sdd_raw", "windows@eth_ucy", "windows@sdd_trajnet",
+        "evaluate@eth", "evaluate@hotel", "evaluate@trajnet", "report",
+    }  # fmt: skip
+    report = json.loads((tiny_project / "reports/eth_ucy.json").read_text())
+    assert set(report) == {"linear", "cvm", "cvm_s"}
+    assert set(report["cvm"]) == {"eth", "hotel"}  # two folds in the tiny config: no five-scene mean
+    assert report["cvm"]["eth"]["targets"] > 0 and report["cvm"]["eth"]["ADE"] > 0
+    assert "minADE_20" in report["cvm_s"]["hotel"] and "ADE" not in report["cvm_s"]["hotel"]
+    assert json.loads((tiny_project / "metrics/sdd/trajnet.json").read_text())["linear"]["targets"] == 6
+    assert "Data and pipelines are up to date" in dvc(tiny_project, "repro")
+
+    params = yaml.safe_load((tiny_project / "params.yaml").read_text())
+    params["eval"]["cvm_s"]["heading_sigma_deg"] = 10.0
+    (tiny_project / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
+    assert ran_stages(dvc(tiny_project, "repro")) == {"evaluate@eth", "evaluate@hotel", "evaluate@trajnet", "report"}

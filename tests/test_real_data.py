@@ -1,0 +1,71 @@
+"""The bundled data through ingest and windows: counts match data/raw/README.md and the SGAN loader."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
+import pytest
+
+from conftest import REPO, compose_params
+from potential_field.data.ingest import ingest
+from potential_field.windows.stage import make_windows
+
+# data/raw/README.md, "Row counts per fold (train / val / test)".
+FOLD_ROWS = {
+    "eth": (56842, 12094, 5492),
+    "hotel": (55562, 12323, 6543),
+    "univ": (26514, 8148, 39766),
+    "zara1": (56201, 13074, 5153),
+    "zara2": (52887, 11819, 9722),
+}
+
+
+def sgan_target_count(path: Path, seq_len: int = 20) -> int:
+    """The Social-GAN loader's count (windows over consecutive frames, >= 2 agents present throughout)."""
+    data = np.loadtxt(path)
+    frames = np.unique(data[:, 0])
+    total = 0
+    for start in range(len(frames) - seq_len + 1):
+        window = data[np.isin(data[:, 0], frames[start : start + seq_len])]
+        _, counts = np.unique(window[:, 1], return_counts=True)
+        full = int((counts == seq_len).sum())
+        total += full if full >= 2 else 0
+    return total
+
+
+@pytest.fixture(scope="module")
+def real(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    params = compose_params()
+    out = tmp_path_factory.mktemp("real")
+    for name in ("eth_ucy", "sdd_trajnet"):
+        params["data"][name]["root"] = str(REPO / params["data"][name]["root"])
+        ingest(name, params["data"][name], out)
+        make_windows(out / f"{name}.parquet", params["windows"][name], params["data"][name], out / f"windows_{name}.parquet")
+    return {"params": params, "out": out}
+
+
+def test_fold_row_counts_match_the_data_readme(real: dict) -> None:
+    table = pq.read_table(real["out"] / "eth_ucy.parquet", columns=["source_file"])
+    rows_per_file = dict(zip(*np.unique(table["source_file"].to_numpy(zero_copy_only=False), return_counts=True)))
+    folds = json.loads((real["out"] / "eth_ucy_splits.json").read_text())
+    for fold, expected in FOLD_ROWS.items():
+        got = tuple(sum(rows_per_file[f] for f in folds[fold][split]) for split in ("train", "val", "test"))
+        assert got == expected, fold
+
+
+@pytest.mark.parametrize(("fold", "test_file"), [("eth", "biwi_eth.txt"), ("hotel", "biwi_hotel.txt"), ("zara1", "crowds_zara01.txt")])
+def test_target_counts_match_the_sgan_loader(real: dict, fold: str, test_file: str) -> None:
+    windows = pq.read_table(real["out"] / "windows_eth_ucy.parquet", columns=["source_file", "is_target"])
+    ours = int(pc.sum(windows.filter(pc.equal(windows["source_file"], test_file))["is_target"]).as_py())
+    assert ours == sgan_target_count(REPO / "data/raw/eth_ucy/sgan_splits" / fold / "test" / test_file)
+
+
+def test_trajnet_segment_counts(real: dict) -> None:
+    windows = pq.read_table(real["out"] / "windows_sdd_trajnet.parquet", columns=["source_file", "is_target"])
+    targets = windows.filter(windows["is_target"])["source_file"].to_numpy(zero_copy_only=False)
+    # data/raw/README.md: 8,494 train and 2,829 test segments.
+    assert (np.char.startswith(targets.astype(str), "train/").sum(), np.char.startswith(targets.astype(str), "test/").sum()) == (8494, 2829)

@@ -1,0 +1,49 @@
+"""Report: the reports/eth_ucy.json shape, the five-scene mean, and the paper-style table."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from potential_field.evaluation.report import add_mean, markdown_table, report_stage
+
+SCENES = ("eth", "hotel", "univ", "zara1", "zara2")
+
+
+def write_metrics(root: Path) -> None:
+    for i, scene in enumerate(SCENES):
+        values = {
+            "cvm": {"ADE": 0.1 * (i + 1), "FDE": 0.2 * (i + 1), "targets": 10 * (i + 1)},
+            "cvm_s": {"minADE_20": 0.05 * (i + 1), "minFDE_20": 0.1, "targets": 10 * (i + 1)},
+        }
+        (root / "eth_ucy").mkdir(parents=True, exist_ok=True)
+        (root / "eth_ucy" / f"{scene}.json").write_text(json.dumps(values))
+    (root / "sdd").mkdir(parents=True, exist_ok=True)
+    (root / "sdd" / "trajnet.json").write_text(json.dumps({"cvm": {"ADE": 19.7, "FDE": 40.0, "targets": 5}}))
+
+
+def test_report_json_shape_and_mean(tmp_path: Path) -> None:
+    write_metrics(tmp_path / "metrics")
+    report_stage(tmp_path / "metrics", tmp_path / "reports", {"eth_ucy": list(SCENES), "sdd": ["trajnet"]}, 20)
+    report = json.loads((tmp_path / "reports" / "eth_ucy.json").read_text())
+    assert set(report) == {"cvm", "cvm_s"}
+    assert list(report["cvm"]) == [*SCENES, "mean"]
+    assert report["cvm"]["mean"]["ADE"] == pytest.approx(0.3)  # (0.1 + ... + 0.5) / 5
+    assert report["cvm"]["mean"]["targets"] == 150
+    assert set(report["cvm_s"]["eth"]) == {"minADE_20", "minFDE_20", "targets"}  # no ADE for a sampler
+    markdown = (tmp_path / "reports" / "eth_ucy.md").read_text()
+    assert "| Potential Field (paper) | 0.85/1.66 |" in markdown
+    assert "| cvm | **0.10**/**0.20** |" in markdown  # best eth column
+    sdd = json.loads((tmp_path / "reports" / "sdd.json").read_text())
+    assert sdd == {"cvm": {"trajnet": {"ADE": 19.7, "FDE": 40.0, "targets": 5}}}
+    assert "| cvm | **19.70** | **40.00** | – | – | 5 |" in (tmp_path / "reports" / "sdd.md").read_text()
+
+
+def test_mean_needs_every_scene() -> None:
+    scores = {"m": {"eth": {"ADE": 1.0, "targets": 1}, "hotel": {"ADE": 2.0, "targets": 1}}}
+    assert "mean" not in add_mean(scores, SCENES)["m"]
+
+
+def test_bold_marks_the_minimum_per_column() -> None:
+    lines = markdown_table({"a": {"eth": {"ADE": 1.0, "FDE": 3.0}}, "b": {"eth": {"ADE": 2.0, "FDE": 2.0}}}, {}, ["eth"], "ADE", "FDE", "m")
+    assert lines[2:] == ["| a | **1.00**/3.00 |", "| b | 2.00/**2.00** |"]
