@@ -1,0 +1,34 @@
+"""Slow: the full pipeline on the bundled data, in a temporary copy, reproduces the committed
+metrics/ and reports/ byte for byte (and dvc.lock's output hashes)."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+import yaml
+
+from conftest import REPO
+from test_pipeline_e2e import dvc
+
+COPIED = ("dvc.yaml", "params.yaml", "pipeline", "src", "data/raw")
+
+
+@pytest.mark.slow
+def test_full_repro_matches_committed_results(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{tmp_path / 'mlflow.db'}")
+    project = tmp_path / "project"
+    for name in COPIED:
+        source, target = REPO / name, project / name
+        target.parent.mkdir(parents=True, exist_ok=True)
+        (shutil.copytree if source.is_dir() else shutil.copy)(source, target)
+    dvc(project, "init", "--no-scm", "-q")
+    dvc(project, "repro")
+    committed = sorted(p.relative_to(REPO) for d in ("metrics", "reports") for p in (REPO / d).rglob("*.*"))
+    assert committed, "metrics/ and reports/ are committed"
+    for relative in committed:
+        assert (project / relative).read_bytes() == (REPO / relative).read_bytes(), relative
+    ours, theirs = (yaml.safe_load((root / "dvc.lock").read_text())["stages"] for root in (project, REPO))
+    for stage, entry in theirs.items():
+        assert [o["md5"] for o in ours[stage].get("outs", [])] == [o["md5"] for o in entry.get("outs", [])], stage
