@@ -34,6 +34,78 @@ stages:
         - data.${item}.root
       outs:
         - data/windows/${item}.parquet
+  label:
+    foreach: [eth_ucy, sdd_trajnet]
+    do:
+      desc: windows -> per-target inertial field, neighbours' field B and motion targets (agent frame)
+      cmd: python -m pipeline.label --dataset ${item}
+      deps:
+        - data/windows/${item}.parquet
+        - pipeline/label.py
+        - src/potential_field/config.py
+        - src/potential_field/stage_metrics.py
+        - src/potential_field/fields/potential.py
+        - src/potential_field/fields/raster.py
+        - src/potential_field/fields/targets.py
+        - src/potential_field/fields/label.py
+        - src/potential_field/fields/store.py
+        - src/potential_field/geometry
+      params:
+        - fields.${item}
+        - windows.${item}.obs_len
+        - windows.${item}.pred_len
+      outs:
+        - data/fields/${item}
+      metrics:
+        - metrics/stages/label-${item}.json:
+            cache: false
+  patches:
+    foreach: [eth_ucy, sdd_trajnet]
+    do:
+      desc: rotated scene patches of every target, and the environment training set (left -> right pieces)
+      cmd: python -m pipeline.patches --dataset ${item}
+      deps:
+        - data/fields/${item}
+        - data/trajectories/${item}.parquet
+        - data/trajectories/${item}_splits.json
+        - data/raw
+        - pipeline/patches.py
+        - src/potential_field/config.py
+        - src/potential_field/stage_metrics.py
+        - src/potential_field/data/scenes.py
+        - src/potential_field/fields/environment.py
+        - src/potential_field/fields/potential.py
+        - src/potential_field/fields/raster.py
+        - src/potential_field/fields/store.py
+        - src/potential_field/geometry
+        - src/potential_field/patches
+      params:
+        - fields.${item}
+        - patches.${item}
+        - data.${item}
+      outs:
+        - data/patches/${item}
+      metrics:
+        - metrics/stages/patches-${item}.json:
+            cache: false
+  figures:
+    desc: Figure-3-style pictures of the stored fields (docs/figures/fields/*.png), also logged to MLflow
+    cmd: python -m pipeline.figures
+    deps:
+      - data/fields
+      - data/patches
+      - data/windows
+      - data/trajectories
+      - pipeline/figures.py
+      - src/potential_field/plotting
+      - src/potential_field/tracking.py
+    params:
+      - figures
+      - fields
+      - windows
+    outs:
+      - docs/figures/fields:
+          cache: false
   evaluate:
     foreach: ${evaluations}
     do:

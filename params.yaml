@@ -71,6 +71,78 @@ windows:
     protocol: segment
     obs_len: 8
     pred_len: 12
+fields:
+  eth_ucy:
+    geometry:
+      height_cells: 64
+      width_cells: 64
+      metres_per_cell: 0.375
+      agent_col: 24.0
+      agent_row: 32.0
+    width_cells: 3.0
+    neighbour_radius_m: 5.0
+    chunk_targets: 4096
+  sdd_trajnet:
+    geometry:
+      height_cells: 64
+      width_cells: 64
+      metres_per_cell: 0.375
+      agent_col: 24.0
+      agent_row: 32.0
+    width_cells: 3.0
+    neighbour_radius_m: 5.0
+    chunk_targets: 4096
+patches:
+  eth_ucy:
+    border_value: 0
+    chunk_patches: 4096
+    environment:
+      centre_grid_m: 3.0
+      min_points: 10
+      max_centres: 32
+      rotations: 8
+      max_angle_deg: 45.0
+      min_net_u_fraction: 0.25
+      require_entry_exit: false
+      min_inside_points: 2
+      max_pieces_per_patch: 4
+      seed: 0
+  sdd_trajnet:
+    border_value: 0
+    chunk_patches: 4096
+    environment:
+      centre_grid_m: 3.0
+      min_points: 10
+      max_centres: 24
+      max_pieces_per_patch: 3
+      rotations: 8
+      max_angle_deg: 45.0
+      min_net_u_fraction: 0.25
+      require_entry_exit: false
+      min_inside_points: 2
+      seed: 0
+figures:
+  fields:
+    a_environment_zara:
+      kind: environment
+      dataset: eth_ucy
+      source_file: crowds_zara01_train.txt
+    b_inertial_zara:
+      kind: inertial
+      dataset: eth_ucy
+      source_file: crowds_zara01.txt
+    b_inertial_eth:
+      kind: inertial
+      dataset: eth_ucy
+      source_file: biwi_eth.txt
+    b_inertial_sdd:
+      kind: inertial
+      dataset: sdd_trajnet
+      source_file: test/quad_0.txt
+    c_neighbours_univ:
+      kind: social
+      dataset: eth_ucy
+      source_file: students003.txt
 eval:
   methods:
   - linear

@@ -3,6 +3,9 @@
 defaults:
   - data: default
   - windows: default
+  - fields: default
+  - patches: default
+  - figures: default
   - eval: default
   - _self_
 

@@ -28,9 +28,19 @@ def compose_params(overrides: list[str] | None = None) -> dict:
     return OmegaConf.to_container(config, resolve=True)
 
 
+TINY_FIGURES = {
+    "a_environment": {"kind": "environment", "dataset": "eth_ucy", "source_file": "biwi_hotel_train.txt"},
+    "b_inertial": {"kind": "inertial", "dataset": "eth_ucy", "source_file": "biwi_eth.txt"},
+    "b_inertial_sdd": {"kind": "inertial", "dataset": "sdd_trajnet", "source_file": "test/quad_0.txt"},
+    "c_neighbours": {"kind": "social", "dataset": "eth_ucy", "source_file": "biwi_hotel.txt"},
+}
+
+
 @pytest.fixture(scope="session")
 def tiny_params() -> dict:
-    return compose_params(TINY_OVERRIDES)
+    params = compose_params(TINY_OVERRIDES)
+    params["figures"]["fields"] = TINY_FIGURES  # examples from the synthetic files
+    return params
 
 
 @pytest.fixture

@@ -38,6 +38,7 @@ def test_dvc_repro_on_tiny_config(tiny_project: Path) -> None:
     first = dvc(tiny_project, "repro")
     assert ran_stages(first) == {
         "ingest@eth_ucy", "ingest@sdd_trajnet", "ingest@sdd_raw", "windows@eth_ucy", "windows@sdd_trajnet",
+        "label@eth_ucy", "label@sdd_trajnet", "patches@eth_ucy", "patches@sdd_trajnet", "figures",
         "evaluate@eth", "evaluate@hotel", "evaluate@trajnet", "report",
     }  # fmt: skip
     report = json.loads((tiny_project / "reports/eth_ucy.json").read_text())
@@ -46,6 +47,9 @@ def test_dvc_repro_on_tiny_config(tiny_project: Path) -> None:
     assert report["cvm"]["eth"]["targets"] > 0 and report["cvm"]["eth"]["ADE"] > 0
     assert "minADE_20" in report["cvm_s"]["hotel"] and "ADE" not in report["cvm_s"]["hotel"]
     assert json.loads((tiny_project / "metrics/sdd/trajnet.json").read_text())["linear"]["targets"] == 6
+    assert sorted(p.name for p in (tiny_project / "docs/figures/fields").glob("*.png")) == [
+        "a_environment.png", "b_inertial.png", "b_inertial_sdd.png", "c_neighbours.png",
+    ]  # fmt: skip
     assert "Data and pipelines are up to date" in dvc(tiny_project, "repro")
 
     params = yaml.safe_load((tiny_project / "params.yaml").read_text())

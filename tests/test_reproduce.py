@@ -1,5 +1,5 @@
 """Slow: the full pipeline on the bundled data, in a temporary copy, reproduces the committed
-metrics/ and reports/ byte for byte (and dvc.lock's output hashes)."""
+metrics/, reports/ and figures byte for byte (and dvc.lock's output hashes)."""
 
 from __future__ import annotations
 
@@ -25,7 +25,12 @@ def test_full_repro_matches_committed_results(tmp_path: Path, monkeypatch: pytes
         (shutil.copytree if source.is_dir() else shutil.copy)(source, target)
     dvc(project, "init", "--no-scm", "-q")
     dvc(project, "repro")
-    committed = sorted(p.relative_to(REPO) for d in ("metrics", "reports") for p in (REPO / d).rglob("*.*"))
+    committed = sorted(
+        p.relative_to(REPO)
+        for d in ("metrics", "reports", "docs/figures")
+        for p in (REPO / d).rglob("*.*")
+        if "stages" not in p.parts  # per-stage timings differ between runs by nature
+    )
     assert committed, "metrics/ and reports/ are committed"
     for relative in committed:
         assert (project / relative).read_bytes() == (REPO / relative).read_bytes(), relative

@@ -54,3 +54,15 @@ def log_run(
         mlflow.log_params(flatten(params))
         mlflow.log_metrics(dict(metrics))
         return run.info.run_id
+
+
+def log_artifacts(experiment: str, run_name: str, tags: Mapping[str, str], paths: list[Path], folder: str) -> str:
+    """Record one run holding the given files (e.g. figures) under ``folder``; returns its id."""
+    import mlflow
+
+    mlflow.set_tracking_uri(tracking_uri())
+    mlflow.set_experiment(experiment)
+    with mlflow.start_run(run_name=run_name, tags=run_tags(**tags)) as run:
+        for path in paths:
+            mlflow.log_artifact(str(path), artifact_path=folder)
+        return run.info.run_id

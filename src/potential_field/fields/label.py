@@ -1,0 +1,143 @@
+"""Stage ``label``: windows -> per-target fields and motion targets, one shard per source file."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
+from tqdm import tqdm
+
+from potential_field.data.atomic import atomic_directory, write_parquet
+from potential_field.fields.store import ShardWriter, pack_mask, source_key
+from potential_field.fields.targets import target_samples
+from potential_field.geometry.frames import PatchGeometry, transform_points
+from potential_field.windows.schema import fixed_list_to_numpy
+
+INDEX_SCHEMA = pa.schema(
+    [
+        pa.field("dataset", pa.string(), nullable=False),
+        pa.field("scene", pa.string(), nullable=False),
+        pa.field("source_file", pa.string(), nullable=False),
+        pa.field("shard", pa.string(), nullable=False),  # folder of the source file's arrays
+        pa.field("offset", pa.int64(), nullable=False),  # row in that folder's arrays
+        pa.field("window_id", pa.int64(), nullable=False),
+        pa.field("agent_id", pa.int64(), nullable=False),
+        pa.field("neighbour_count", pa.int32(), nullable=False),
+    ]
+)
+
+
+def geometry_of(cfg: Mapping[str, Any]) -> PatchGeometry:
+    """Patch geometry from a ``fields.<dataset>.geometry`` config."""
+    g = cfg["geometry"]
+    return PatchGeometry(
+        int(g["height_cells"]), int(g["width_cells"]), float(g["metres_per_cell"]),
+        (float(g["agent_col"]), float(g["agent_row"])),
+    )  # fmt: skip
+
+
+def target_spec(geometry: PatchGeometry, obs_len: int, pred_len: int) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
+    """Arrays stored per target (row shapes and dtypes)."""
+    h, w = geometry.height_cells, geometry.width_cells
+    packed = (h, (w + 7) // 8)
+    f16, f32, u8 = np.dtype(np.float16), np.dtype(np.float32), np.dtype(np.uint8)
+    return {
+        "world_to_cell": ((3, 3), np.dtype(np.float64)),  # world meters -> agent-frame cells
+        "past_cells": ((obs_len, 2), f32),  # observed steps, (col, row)
+        "inertial_field": ((h, w), f16),  # Eq. 7 field of the full sample
+        "inertial_visited": (packed, u8),
+        "neighbour_field": ((h, w), f16),  # B: sum of neighbours' observed-track fields
+        "neighbour_visited": (packed, u8),
+        "future_cells": ((pred_len, 2), f32),
+        "step_start_cells": ((pred_len, 2), f32),  # where future step k starts
+        "step_direction": ((pred_len, 2), f32),  # unit (col, row); 0 where not moving
+        "step_moving": ((pred_len,), np.dtype(bool)),
+        "step_speed_cells": ((pred_len,), f32),  # cells per step
+        "step_speed_m": ((pred_len,), f32),  # meters per step
+    }
+
+
+def _chunks(window_index: np.ndarray, is_target: np.ndarray, chunk_targets: int) -> list[np.ndarray]:
+    """Member-row slices covering whole windows, about ``chunk_targets`` targets each."""
+    targets_before = np.cumsum(is_target) - is_target  # targets in rows before this one
+    starts = np.flatnonzero(np.r_[True, window_index[1:] != window_index[:-1]])
+    chunk_of_window = targets_before[starts] // chunk_targets
+    boundaries = starts[np.r_[True, chunk_of_window[1:] != chunk_of_window[:-1]]]
+    edges = np.r_[boundaries, len(window_index)]
+    return [np.arange(a, b) for a, b in zip(edges[:-1], edges[1:])]
+
+
+def label_source(
+    rows: pa.Table, geometry: PatchGeometry, cfg: Mapping[str, Any], obs_len: int, pred_len: int, folder: Path
+) -> pa.Table:
+    """All targets of one source file's windows -> arrays in ``folder``; returns their index rows."""
+    steps = obs_len + pred_len
+    xy = fixed_list_to_numpy(rows["xy"], (steps, 2)).astype(np.float64)
+    present = fixed_list_to_numpy(rows["present"], (steps,))
+    is_target = rows["is_target"].to_numpy(zero_copy_only=False)
+    _, window_index = np.unique(rows["window_id"].to_numpy(), return_inverse=True)
+    writer = ShardWriter(folder, int(is_target.sum()), target_spec(geometry, obs_len, pred_len))
+    counts, offset = [], 0
+    for chunk in _chunks(window_index, is_target, int(cfg["chunk_targets"])):
+        s = target_samples(
+            xy[chunk], present[chunk], window_index[chunk], is_target[chunk], geometry,
+            float(cfg["width_cells"]), float(cfg["neighbour_radius_m"]), obs_len, steps,
+        )  # fmt: skip
+        past = transform_points(s.world_to_cell, xy[chunk][s.member_index, :obs_len])
+        writer.write(
+            offset,
+            {
+                "world_to_cell": s.world_to_cell,
+                "past_cells": past,
+                "inertial_field": s.inertial_field,
+                "inertial_visited": pack_mask(s.inertial_visited),
+                "neighbour_field": s.neighbour_field,
+                "neighbour_visited": pack_mask(s.neighbour_visited),
+                "future_cells": s.future_cells,
+                "step_start_cells": s.step_start_cells,
+                "step_direction": s.step_direction,
+                "step_moving": s.step_moving,
+                "step_speed_cells": s.step_speed_cells,
+                "step_speed_m": s.step_speed_m,
+            },
+        )
+        offset += len(s.member_index)
+        counts.append(s.neighbour_count)
+    writer.close()
+    targets = rows.filter(rows["is_target"])
+    n = targets.num_rows
+    return pa.table(
+        {
+            "dataset": targets["dataset"],
+            "scene": targets["scene"],
+            "source_file": targets["source_file"],
+            "shard": pa.array([folder.name] * n, pa.string()),
+            "offset": pa.array(np.arange(n), pa.int64()),
+            "window_id": targets["window_id"],
+            "agent_id": targets["agent_id"],
+            "neighbour_count": pa.array(np.concatenate(counts) if counts else [], pa.int32()),
+        },
+        schema=INDEX_SCHEMA,
+    )
+
+
+def label_dataset(
+    windows_path: Path, cfg: Mapping[str, Any], obs_len: int, pred_len: int, out_dir: Path
+) -> dict[str, int]:
+    """Label every source file of a dataset into ``out_dir`` (replaced atomically when complete)."""
+    geometry = geometry_of(cfg)
+    windows = pq.read_table(windows_path)
+    sources = sorted(pc.unique(windows["source_file"]).to_pylist())
+    with atomic_directory(out_dir) as tmp:
+        indexes = []
+        for source in tqdm(sources, desc=f"label {out_dir.name}", unit="file"):
+            rows = windows.filter(pc.equal(windows["source_file"], source))
+            indexes.append(label_source(rows, geometry, cfg, obs_len, pred_len, tmp / source_key(source)))
+        index = pa.concat_tables(indexes) if indexes else INDEX_SCHEMA.empty_table()
+        write_parquet(index, tmp / "index.parquet")
+    return {"rows": index.num_rows, "files": len(sources)}

@@ -1,0 +1,202 @@
+"""Dense rasterisation of trajectory potentials onto a grid of cells (paper §3, supp. A3).
+
+Cell convention: points are continuous cell coordinates (col, row), floats. Cell (r, c)
+(row r, column c of an (H, W) array) covers [c, c + 1) x [r, r + 1) and has its centre at
+(c + 0.5, r + 0.5); the grid spans [0, W) x [0, H).
+
+Every cell whose centre lies within w/2 (inclusive) of a trajectory's polyline gets the
+potential of its nearest point on the polyline, linearly interpolated along that segment; it
+is marked visited. Other cells hold 0 and are unvisited (0 is also a valid mid-path value, so
+the mask is explicit). Ties between equidistant segments go to the earliest segment. A
+trajectory whose valid points are isolated (no valid neighbour point) marks the disk of radius
+w/2 around each such point with its potential.
+
+Speed: each segment is split into sub-segments of at most `max_subsegment_cells`, each sub-segment
+only visits a fixed K x K window of cells around itself, and per cell the nearest candidate is
+chosen by one `scatter_reduce('amin')` over a packed int64 key (float32 squared distance bits in
+the high word, candidate index in the low word). Distances are always measured to the whole
+parent segment, so the split changes the work, not the result.
+"""
+
+import math
+
+import numpy as np
+import torch
+
+_NO_CANDIDATE = torch.iinfo(torch.int64).max
+
+
+def rasterize_potentials(
+    points_cr: np.ndarray,
+    potentials: np.ndarray,
+    valid: np.ndarray,
+    grid_hw: tuple[int, int],
+    width_cells: float,
+    chunk_size: int = 512,
+    max_subsegment_cells: float = 1.5,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Dense field and visited mask of each trajectory.
+
+    points_cr: (N, T, 2) float, continuous cell coordinates (col, row); ignored where invalid.
+    potentials: (N, T) float, e.g. Eq. 7 labels. valid: (N, T) bool.
+    grid_hw: (H, W) cells. width_cells: trajectory width w in cells (cells within w/2 are visited).
+    chunk_size: trajectories per vectorised chunk (bounds memory, roughly 0.1 MB per trajectory at
+        64 x 64 cells and T = 20).
+    Returns (field (N, H, W) float32, visited (N, H, W) bool).
+    """
+    points, pots, val = _as_tensors(points_cr, potentials, valid)
+    height, width = grid_hw
+    field = torch.zeros(points.shape[0] * height * width, dtype=torch.float32)
+    visited = torch.zeros(points.shape[0] * height * width, dtype=torch.bool)
+    for start in range(0, points.shape[0], chunk_size):
+        stop = min(start + chunk_size, points.shape[0])
+        flat, value = _nearest_potentials(
+            points[start:stop], pots[start:stop], val[start:stop],
+            grid_hw, width_cells, max_subsegment_cells,
+        )
+        flat += start * height * width
+        field[flat] = value
+        visited[flat] = True
+    shape = (points.shape[0], height, width)
+    return field.reshape(shape).numpy(), visited.reshape(shape).numpy()
+
+
+def rasterize_potentials_summed(
+    points_cr: np.ndarray,
+    potentials: np.ndarray,
+    valid: np.ndarray,
+    group_index: np.ndarray,
+    n_groups: int,
+    grid_hw: tuple[int, int],
+    width_cells: float,
+    chunk_size: int = 512,
+    max_subsegment_cells: float = 1.5,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Sum of the dense fields of the trajectories in each group, and the union of their masks.
+
+    This is the neighbours' field B = Σ_c P_{X_past^c} (paper §4.3) without materialising one
+    (H, W) field per trajectory. Arguments as `rasterize_potentials`, plus
+    group_index: (N,) int in [0, n_groups), the group each trajectory is summed into.
+    Returns (field_sum (G, H, W) float32, visited_any (G, H, W) bool); an empty group is all 0/False.
+    """
+    points, pots, val = _as_tensors(points_cr, potentials, valid)
+    groups = torch.as_tensor(np.asarray(group_index), dtype=torch.int64)
+    if groups.shape != points.shape[:1]:
+        raise ValueError(f"group_index must be ({points.shape[0]},), got {tuple(groups.shape)}")
+    if groups.numel() and (groups.min() < 0 or groups.max() >= n_groups):
+        raise ValueError("group_index out of range")
+    height, width = grid_hw
+    cells = height * width
+    field = torch.zeros(n_groups * cells, dtype=torch.float32)
+    hits = torch.zeros(n_groups * cells, dtype=torch.int32)
+    for start in range(0, points.shape[0], chunk_size):
+        stop = min(start + chunk_size, points.shape[0])
+        flat, value = _nearest_potentials(
+            points[start:stop], pots[start:stop], val[start:stop],
+            grid_hw, width_cells, max_subsegment_cells,
+        )
+        target = groups[start:stop][flat // cells] * cells + flat % cells
+        field.index_add_(0, target, value)
+        hits.index_add_(0, target, torch.ones_like(target, dtype=torch.int32))
+    shape = (n_groups, height, width)
+    return field.reshape(shape).numpy(), (hits > 0).reshape(shape).numpy()
+
+
+def _as_tensors(
+    points_cr: np.ndarray, potentials: np.ndarray, valid: np.ndarray
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Validate shapes and convert to float32/bool torch tensors (N, T, 2), (N, T), (N, T)."""
+    points = torch.as_tensor(np.asarray(points_cr, dtype=np.float32))
+    pots = torch.as_tensor(np.asarray(potentials, dtype=np.float32))
+    val = torch.as_tensor(np.asarray(valid, dtype=bool))
+    if points.ndim != 3 or points.shape[2] != 2:
+        raise ValueError(f"points_cr must be (N, T, 2), got {tuple(points.shape)}")
+    if pots.shape != points.shape[:2] or val.shape != points.shape[:2]:
+        raise ValueError("potentials and valid must be (N, T) like points_cr")
+    if not torch.isfinite(points[val]).all() or not torch.isfinite(pots[val]).all():
+        raise ValueError("valid points and their potentials must be finite")
+    return points, pots, val
+
+
+def _nearest_potentials(
+    points: torch.Tensor,
+    pots: torch.Tensor,
+    val: torch.Tensor,
+    grid_hw: tuple[int, int],
+    width_cells: float,
+    max_subsegment_cells: float,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Visited cells of a chunk of n trajectories and their potentials.
+
+    points (n, T, 2) float32 cells (col, row), pots (n, T) float32, val (n, T) bool.
+    Returns (flat (V,) int64 index into (n, H, W) flattened, value (V,) float32), one entry per
+    visited cell.
+    """
+    height, width = grid_hw
+    radius = 0.5 * width_cells
+    n, n_points = val.shape
+
+    # Segment k joins point k to k + 1; an isolated valid point is a zero-length segment.
+    next_valid = torch.cat([val[:, 1:], torch.zeros_like(val[:, :1])], dim=1)
+    prev_valid = torch.cat([torch.zeros_like(val[:, :1]), val[:, :-1]], dim=1)
+    real = val & next_valid
+    active = real | (val & ~prev_valid & ~next_valid)
+    next_points = torch.cat([points[:, 1:], points[:, -1:]], dim=1)
+    next_pots = torch.cat([pots[:, 1:], pots[:, -1:]], dim=1)
+    start = points[active]
+    end = torch.where(real[..., None], next_points, points)[active]
+    pot_start = pots[active]
+    pot_end = torch.where(real, next_pots, pots)[active]
+    traj = torch.arange(n).repeat_interleave(n_points).reshape(n, n_points)[active]
+
+    # Drop segments whose w/2-neighbourhood misses every cell centre of the grid.
+    lo = torch.minimum(start, end) - radius
+    hi = torch.maximum(start, end) + radius
+    near = (hi[:, 0] >= 0.5) & (lo[:, 0] <= width - 0.5) & (hi[:, 1] >= 0.5) & (lo[:, 1] <= height - 0.5)
+    start, end, pot_start, pot_end, traj, lo = (
+        x[near] for x in (start, end, pot_start, pot_end, traj, lo)
+    )
+
+    # Split into sub-segments of at most max_subsegment_cells; each owns one K x K window.
+    seg = end - start
+    length = torch.linalg.vector_norm(seg, dim=1)
+    n_sub = torch.clamp(torch.ceil(length / max_subsegment_cells), min=1).to(torch.int64)
+    parent = torch.arange(n_sub.numel()).repeat_interleave(n_sub)
+    first_sub = torch.cumsum(n_sub, 0) - n_sub
+    sub = torch.arange(parent.numel()) - first_sub[parent]
+    frac0 = (sub / n_sub[parent]).to(torch.float32)
+    frac1 = ((sub + 1) / n_sub[parent]).to(torch.float32)
+    sub_lo = torch.minimum(
+        start[parent] + frac0[:, None] * seg[parent], start[parent] + frac1[:, None] * seg[parent]
+    ) - radius
+    # First cell index whose centre (index + 0.5) is >= the window's low edge.
+    origin = torch.ceil(sub_lo - 0.5).to(torch.int64)
+    side = math.floor(max_subsegment_cells + 2.0 * radius + 1e-3) + 1
+    offsets = torch.arange(side)
+    col = (origin[:, 0, None, None] + offsets[None, None, :]).expand(-1, side, side).reshape(-1)
+    row = (origin[:, 1, None, None] + offsets[None, :, None]).expand(-1, side, side).reshape(-1)
+    cand_parent = parent.repeat_interleave(side * side)
+
+    # Distance from each candidate cell centre to its whole parent segment.
+    a = start[cand_parent]
+    ab = seg[cand_parent]
+    centre = torch.stack([col, row], dim=1).to(torch.float32) + 0.5
+    ap = centre - a
+    ab_sq = (ab * ab).sum(1)
+    t = torch.where(ab_sq > 0, (ap * ab).sum(1) / torch.where(ab_sq > 0, ab_sq, 1.0), 0.0)
+    t = t.clamp(0.0, 1.0)
+    gap = ap - t[:, None] * ab
+    dist_sq = (gap * gap).sum(1)
+    keep = (dist_sq <= radius * radius) & (col >= 0) & (col < width) & (row >= 0) & (row < height)
+    keep_idx = torch.nonzero(keep).squeeze(1)
+    cand_parent, t, dist_sq = cand_parent[keep_idx], t[keep_idx], dist_sq[keep_idx]
+    flat = traj[cand_parent] * (height * width) + row[keep_idx] * width + col[keep_idx]
+    value = pot_start[cand_parent] + t * (pot_end[cand_parent] - pot_start[cand_parent])
+
+    # Nearest candidate per cell; non-negative float32 bits order like the floats, and the low
+    # word (candidate order = trajectory, segment, sub-segment) breaks ties towards earlier.
+    key = (dist_sq.view(torch.int32).to(torch.int64) << 32) | torch.arange(keep_idx.numel())
+    best = torch.full((n * height * width,), _NO_CANDIDATE, dtype=torch.int64)
+    best.scatter_reduce_(0, flat, key, reduce="amin")
+    wins = best[flat] == key
+    return flat[wins], value[wins]

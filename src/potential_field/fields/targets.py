@@ -1,0 +1,173 @@
+"""Per-target training arrays from windows: inertial field, neighbours' field, future motion.
+
+A batch of windows is given member-wise: member m of window `window_index[m]` has positions
+xy_world[m] (total_len steps, world meters) present where present[m]. Targets (is_target) must be
+present at every step. Everything is expressed in each target's agent frame
+(`potential_field.geometry.frames`) with the cell convention of `potential_field.fields.raster`.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from potential_field.fields.potential import potential_values_batch
+from potential_field.fields.raster import rasterize_potentials, rasterize_potentials_summed
+from potential_field.geometry.frames import PatchGeometry, agent_world_to_cell, transform_points
+
+
+@dataclass(frozen=True)
+class TargetSamples:
+    """Training arrays of K targets (K = is_target.sum(), in member order); pred = total - obs.
+
+    member_index: (K,) int, the target's row in the member arrays.
+    world_to_cell: (K, 3, 3) float64, world meters -> agent-frame cells.
+    inertial_field, inertial_visited: (K, H, W) float32 / bool, field of the full sample (Eq. 7
+        over all total_len steps).
+    neighbour_field, neighbour_visited: (K, H, W) float32 / bool, B = sum of the neighbours'
+        observed-track fields and the union of their masks. neighbour_count: (K,) int.
+    future_cells: (K, pred, 2) float64, true positions (col, row) at steps obs_len .. total_len-1.
+    step_start_cells: (K, pred, 2) float64, positions at steps obs_len-1 .. total_len-2, where
+        future step k starts (where the rollout reads its fields).
+    step_direction: (K, pred, 2) float64, unit (col, row) direction of future step k
+        (start -> future position); 0 where not step_moving.
+    step_moving: (K, pred) bool, step longer than min_step_m (its direction is defined).
+    step_speed_cells: (K, pred) float64, step length in cells per step (per δt).
+    step_speed_m: (K, pred) float64, step length in meters per step (per δt).
+    """
+
+    member_index: np.ndarray
+    world_to_cell: np.ndarray
+    inertial_field: np.ndarray
+    inertial_visited: np.ndarray
+    neighbour_field: np.ndarray
+    neighbour_visited: np.ndarray
+    neighbour_count: np.ndarray
+    future_cells: np.ndarray
+    step_start_cells: np.ndarray
+    step_direction: np.ndarray
+    step_moving: np.ndarray
+    step_speed_cells: np.ndarray
+    step_speed_m: np.ndarray
+
+
+def neighbour_pairs(
+    last_xy_world: np.ndarray,
+    present_last: np.ndarray,
+    window_index: np.ndarray,
+    is_target: np.ndarray,
+    radius_m: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(target, neighbour) member pairs: same window, neighbour present, ‖x_t^c - x_t‖ <= r.
+
+    last_xy_world: (M, 2) world meters at the last observed step. present_last: (M,) bool.
+    window_index: (M,) int. is_target: (M,) bool. radius_m: r in meters (inclusive).
+    Returns (target_member (P,), neighbour_member (P,)) int, sorted by target then member.
+    """
+    window_index = np.asarray(window_index)
+    present_last = np.asarray(present_last, dtype=bool)
+    order = np.argsort(window_index, kind="stable")
+    windows, first, count = np.unique(
+        window_index[order], return_index=True, return_counts=True
+    )
+    targets = np.flatnonzero(is_target)
+    group = np.searchsorted(windows, window_index[targets])
+    n_candidates = count[group]
+    target_member = np.repeat(targets, n_candidates)
+    rank = np.arange(n_candidates.sum()) - np.repeat(np.cumsum(n_candidates) - n_candidates, n_candidates)
+    member = order[np.repeat(first[group], n_candidates) + rank]
+    valid_last = present_last[member] & present_last[target_member]
+    gap = np.where(valid_last[:, None], last_xy_world[member] - last_xy_world[target_member], np.inf)
+    keep = (member != target_member) & valid_last & (np.linalg.norm(gap, axis=1) <= radius_m)
+    return target_member[keep], member[keep]
+
+
+def target_samples(
+    xy_world: np.ndarray,
+    present: np.ndarray,
+    window_index: np.ndarray,
+    is_target: np.ndarray,
+    geometry: PatchGeometry,
+    width_cells: float,
+    neighbour_radius_m: float,
+    obs_len: int,
+    total_len: int,
+    min_step_m: float = 1e-3,
+) -> TargetSamples:
+    """Inertial field, neighbours' field B and future motion of every target, in its agent frame.
+
+    xy_world: (M, total_len, 2) world meters (any value where absent). present: (M, total_len) bool.
+    window_index: (M,) int grouping members into windows. is_target: (M,) bool.
+    width_cells: trajectory width w in cells. neighbour_radius_m: r in meters.
+    A neighbour is another member of the target's window present at step obs_len - 1 within r of
+    the target there; its observed track is its contiguous present run ending at step obs_len - 1
+    (steps before a gap are dropped), labelled with Eq. 7 over that run.
+    min_step_m: future steps shorter than this (meters) have no direction (step_moving False).
+    Raises ValueError on inconsistent shapes or a target missing at some step.
+    """
+    xy_world = np.asarray(xy_world, dtype=np.float64)
+    present = np.asarray(present, dtype=bool)
+    is_target = np.asarray(is_target, dtype=bool)
+    n_members = xy_world.shape[0]
+    if xy_world.shape != (n_members, total_len, 2) or present.shape != (n_members, total_len):
+        raise ValueError(
+            f"need xy_world (M, {total_len}, 2) and present (M, {total_len}), "
+            f"got {xy_world.shape} and {present.shape}"
+        )
+    if np.shape(window_index) != (n_members,) or is_target.shape != (n_members,):
+        raise ValueError("window_index and is_target must be (M,)")
+    if not 1 <= obs_len < total_len:
+        raise ValueError(f"need 1 <= obs_len < total_len, got {obs_len}, {total_len}")
+    targets = np.flatnonzero(is_target)
+    if not present[targets].all():
+        raise ValueError("targets must be present at every step")
+    grid_hw = (geometry.height_cells, geometry.width_cells)
+
+    world_to_cell = agent_world_to_cell(xy_world[targets, :obs_len], geometry)
+    sample_cells = transform_points(world_to_cell, xy_world[targets])
+    inertial_field, inertial_visited = rasterize_potentials(
+        sample_cells, potential_values_batch(xy_world[targets]),
+        np.ones((len(targets), total_len), bool), grid_hw, width_cells,
+    )
+
+    pair_target, pair_member = neighbour_pairs(
+        xy_world[:, obs_len - 1], present[:, obs_len - 1], window_index, is_target,
+        neighbour_radius_m,
+    )
+    target_slot = np.full(n_members, -1)
+    target_slot[targets] = np.arange(len(targets))
+    pair_slot = target_slot[pair_target]
+    # Contiguous present run ending at the last observed step.
+    observed_run = np.cumprod(present[:, obs_len - 1 :: -1], axis=1)[:, ::-1].astype(bool)
+    observed_potentials = potential_values_batch(xy_world[:, :obs_len], observed_run)
+    neighbour_field, neighbour_visited = rasterize_potentials_summed(
+        transform_points(world_to_cell[pair_slot], xy_world[pair_member, :obs_len]),
+        observed_potentials[pair_member], observed_run[pair_member],
+        pair_slot, len(targets), grid_hw, width_cells,
+    )
+
+    step_start_cells = sample_cells[:, obs_len - 1 : -1]
+    future_cells = sample_cells[:, obs_len:]
+    step_cells = future_cells - step_start_cells
+    step_speed_cells = np.linalg.norm(step_cells, axis=2)
+    step_speed_m = np.linalg.norm(np.diff(xy_world[targets, obs_len - 1 :], axis=1), axis=2)
+    step_moving = step_speed_m > min_step_m
+    step_direction = np.where(
+        step_moving[..., None],
+        step_cells / np.where(step_moving, step_speed_cells, 1.0)[..., None],
+        0.0,
+    )
+    return TargetSamples(
+        member_index=targets,
+        world_to_cell=world_to_cell,
+        inertial_field=inertial_field,
+        inertial_visited=inertial_visited,
+        neighbour_field=neighbour_field,
+        neighbour_visited=neighbour_visited,
+        neighbour_count=np.bincount(pair_slot, minlength=len(targets)),
+        future_cells=future_cells,
+        step_start_cells=step_start_cells,
+        step_direction=step_direction,
+        step_moving=step_moving,
+        step_speed_cells=step_speed_cells,
+        step_speed_m=step_speed_m,
+    )

@@ -1,0 +1,1 @@
+"""Coordinate frames: world meters, agent-frame patch cells."""

@@ -1,0 +1,134 @@
+"""The agent frame: a similarity transform from world meters to patch cells (paper §3.2).
+
+Patch cells use the cell convention of `potential_field.fields.raster`: continuous (col, row),
+cell (r, c) centred at (c + 0.5, r + 0.5), the patch spanning [0, W) x [0, H).
+
+World -> cell for an agent with origin o (world meters, the last observed position) and
+heading θ (radians, world angle from +x towards +y):
+    col = col_0 + ( cos θ (x - o_x) + sin θ (y - o_y)) / metres_per_cell
+    row = row_0 + (-sin θ (x - o_x) + cos θ (y - o_y)) / metres_per_cell
+so the heading points along +u (+col, left -> right) and +v (+row) is the heading turned by
++90° (from world +x towards world +y). The linear part is a rotation times a positive scale
+(determinant > 0): the map keeps the world's handedness, never mirrors. In a world whose y axis
+points up in the scene image (UCY, for instance) +row is the agent's left, and a patch drawn with
+row 0 at the top is a mirror image of the scene photo; in a y-down world (SDD, meters = pixels x
+ratio) +row is the agent's right and the patch looks like the rotated photo.
+
+Matrices are (N, 3, 3) float64 acting on homogeneous column vectors [x, y, 1] so they compose
+with image homographies.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class PatchGeometry:
+    """Patch size and scale, and where the agent sits in the patch.
+
+    height_cells, width_cells: patch size H x W in cells. metres_per_cell: cell side in meters.
+    agent_col_row: continuous cell coordinates (col, row) of the agent's last observed position,
+    e.g. (W / 2, H / 2) for the patch centre (see `centred`), or a smaller col to leave room ahead.
+    """
+
+    height_cells: int
+    width_cells: int
+    metres_per_cell: float
+    agent_col_row: tuple[float, float]
+
+    @classmethod
+    def centred(cls, height_cells: int, width_cells: int, metres_per_cell: float) -> "PatchGeometry":
+        """Geometry with the agent at the patch centre (W / 2, H / 2)."""
+        return cls(height_cells, width_cells, metres_per_cell, (width_cells / 2, height_cells / 2))
+
+
+def past_heading_rad(past_xy_world: np.ndarray, min_displacement_m: float = 1e-3) -> np.ndarray:
+    """Heading of each agent's past motion, world radians.
+
+    past_xy_world: (N, t_obs, 2) float, world meters, all steps present.
+    The heading is the direction of last minus first observed position. When that is shorter
+    than min_displacement_m (an agent standing still or returning), fall back to the last step
+    at least min_displacement_m long, and when there is none, to 0 (world +x).
+    Returns (N,) float64 in (-π, π].
+    """
+    past_xy_world = np.asarray(past_xy_world, dtype=np.float64)
+    if past_xy_world.ndim != 3 or past_xy_world.shape[2] != 2 or past_xy_world.shape[1] < 1:
+        raise ValueError(f"past_xy_world must be (N, t_obs >= 1, 2), got {past_xy_world.shape}")
+    n_agents = past_xy_world.shape[0]
+    net = past_xy_world[:, -1:] - past_xy_world[:, :1]
+    latest_first_steps = np.diff(past_xy_world, axis=1)[:, ::-1]
+    plus_x = np.broadcast_to([[[1.0, 0.0]]], (n_agents, 1, 2))
+    # Candidates in order of preference; the first one long enough wins (+x always does).
+    candidates = np.concatenate([net, latest_first_steps, plus_x], axis=1)
+    long_enough = np.linalg.norm(candidates, axis=2) >= min_displacement_m
+    long_enough[:, -1] = True
+    direction = candidates[np.arange(n_agents), np.argmax(long_enough, axis=1)]
+    return np.arctan2(direction[:, 1], direction[:, 0])
+
+
+def world_to_cell_matrices(
+    origin_xy_world: np.ndarray, heading_rad: np.ndarray, geometry: PatchGeometry
+) -> np.ndarray:
+    """Similarity transforms placing each origin at geometry.agent_col_row, heading along +u.
+
+    origin_xy_world: (N, 2) world meters. heading_rad: (N,) world radians.
+    Returns (N, 3, 3) float64 world meters -> patch cells (col, row).
+    """
+    origin_xy_world = np.asarray(origin_xy_world, dtype=np.float64)
+    heading_rad = np.asarray(heading_rad, dtype=np.float64)
+    if origin_xy_world.ndim != 2 or origin_xy_world.shape[1] != 2:
+        raise ValueError(f"origin_xy_world must be (N, 2), got {origin_xy_world.shape}")
+    if heading_rad.shape != origin_xy_world.shape[:1]:
+        raise ValueError(f"heading_rad must be ({len(origin_xy_world)},), got {heading_rad.shape}")
+    if geometry.metres_per_cell <= 0:
+        raise ValueError("metres_per_cell must be positive")
+    scale = 1.0 / geometry.metres_per_cell
+    cos, sin = np.cos(heading_rad) * scale, np.sin(heading_rad) * scale
+    linear = np.stack([np.stack([cos, sin], -1), np.stack([-sin, cos], -1)], -2)  # (N, 2, 2)
+    matrices = np.zeros((len(heading_rad), 3, 3))
+    matrices[:, :2, :2] = linear
+    matrices[:, :2, 2] = np.asarray(geometry.agent_col_row) - np.einsum(
+        "nij,nj->ni", linear, origin_xy_world
+    )
+    matrices[:, 2, 2] = 1.0
+    return matrices
+
+
+def agent_world_to_cell(
+    past_xy_world: np.ndarray, geometry: PatchGeometry, min_displacement_m: float = 1e-3
+) -> np.ndarray:
+    """Agent frames from observed pasts: origin at the last observed position, past motion along +u.
+
+    past_xy_world: (N, t_obs, 2) world meters, all steps present.
+    Returns (N, 3, 3) float64 world meters -> patch cells (col, row).
+    """
+    past_xy_world = np.asarray(past_xy_world, dtype=np.float64)
+    heading = past_heading_rad(past_xy_world, min_displacement_m)
+    return world_to_cell_matrices(past_xy_world[:, -1], heading, geometry)
+
+
+def cell_to_world_matrices(world_to_cell: np.ndarray) -> np.ndarray:
+    """Inverse transforms, patch cells -> world meters.
+
+    world_to_cell: (N, 3, 3) invertible. Returns (N, 3, 3) float64.
+    """
+    return np.linalg.inv(np.asarray(world_to_cell, dtype=np.float64))
+
+
+def transform_points(matrices: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Apply one homogeneous 3 x 3 transform per batch item to its points.
+
+    matrices: (N, 3, 3). points: (N, ..., 2) in the matrices' source frame.
+    Returns (N, ..., 2) float64 in the target frame (divided by the homogeneous coordinate, so
+    perspective matrices work too).
+    """
+    matrices = np.asarray(matrices, dtype=np.float64)
+    points = np.asarray(points, dtype=np.float64)
+    if matrices.ndim != 3 or matrices.shape[1:] != (3, 3):
+        raise ValueError(f"matrices must be (N, 3, 3), got {matrices.shape}")
+    if points.ndim < 2 or points.shape[-1] != 2 or points.shape[0] != matrices.shape[0]:
+        raise ValueError(f"points must be ({matrices.shape[0]}, ..., 2), got {points.shape}")
+    flat = points.reshape(points.shape[0], int(np.prod(points.shape[1:-1])), 2)
+    mapped = np.einsum("nij,nkj->nki", matrices[:, :, :2], flat) + matrices[:, None, :, 2]
+    return (mapped[..., :2] / mapped[..., 2:]).reshape(points.shape)

@@ -1,0 +1,1 @@
+"""Agent-frame image patches cut from scene images."""

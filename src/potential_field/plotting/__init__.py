@@ -1,0 +1,1 @@
+"""Pictures of fields and predictions (matplotlib, Agg backend, no screen needed)."""

@@ -1,0 +1,80 @@
+"""Agent frame: round trips, heading along +u, agent placement, handedness, fallbacks."""
+
+import numpy as np
+import pytest
+
+from potential_field.geometry.frames import (
+    PatchGeometry,
+    agent_world_to_cell,
+    cell_to_world_matrices,
+    past_heading_rad,
+    transform_points,
+    world_to_cell_matrices,
+)
+
+GEOMETRY = PatchGeometry(height_cells=64, width_cells=48, metres_per_cell=0.375, agent_col_row=(16.0, 32.5))
+
+
+def _pasts(rng: np.random.Generator, n: int) -> np.ndarray:
+    """(n, 8, 2) world-meter pasts with random headings and a little noise."""
+    heading = rng.uniform(-np.pi, np.pi, n)
+    direction = np.stack([np.cos(heading), np.sin(heading)], -1)
+    steps = direction[:, None] * rng.uniform(0.2, 0.6, (n, 7, 1)) + rng.normal(scale=0.05, size=(n, 7, 2))
+    start = rng.uniform(-20, 20, (n, 1, 2))
+    return np.concatenate([start, start + np.cumsum(steps, axis=1)], axis=1)
+
+
+def test_hand_computed_matrix() -> None:
+    # Heading +y (90°), 0.5 m per cell, agent at (10, 20): world (1, 2) + (0, 1) m -> 2 cells along +u,
+    # world (1, 2) + (-1, 0) m (the heading turned +90°) -> 2 cells along +row.
+    geometry = PatchGeometry(40, 40, 0.5, (10.0, 20.0))
+    matrices = world_to_cell_matrices(np.array([[1.0, 2.0]]), np.array([np.pi / 2]), geometry)
+    cells = transform_points(matrices, np.array([[[1.0, 2.0], [1.0, 3.0], [0.0, 2.0]]]))
+    np.testing.assert_allclose(cells[0], [[10.0, 20.0], [12.0, 20.0], [10.0, 22.0]], atol=1e-12)
+
+
+def test_round_trip_world_patch_world() -> None:
+    rng = np.random.default_rng(0)
+    pasts = _pasts(rng, 100)
+    world_to_cell = agent_world_to_cell(pasts, GEOMETRY)
+    points = rng.uniform(-30, 30, (100, 5, 3, 2))
+    back = transform_points(cell_to_world_matrices(world_to_cell), transform_points(world_to_cell, points))
+    np.testing.assert_allclose(back, points, atol=1e-6)
+
+
+def test_agent_on_configured_cell_and_past_along_plus_u() -> None:
+    pasts = _pasts(np.random.default_rng(1), 100)
+    cells = transform_points(agent_world_to_cell(pasts, GEOMETRY), pasts)
+    np.testing.assert_allclose(cells[:, -1], np.broadcast_to(GEOMETRY.agent_col_row, (100, 2)), atol=1e-9)
+    net = cells[:, -1] - cells[:, 0]
+    np.testing.assert_allclose(net[:, 1], 0.0, atol=1e-9)
+    assert np.all(net[:, 0] > 0)
+    # Scale: cells = meters / metres_per_cell.
+    np.testing.assert_allclose(
+        net[:, 0], np.linalg.norm(pasts[:, -1] - pasts[:, 0], axis=1) / GEOMETRY.metres_per_cell
+    )
+
+
+def test_proper_rotation_no_reflection() -> None:
+    pasts = _pasts(np.random.default_rng(2), 20)
+    assert np.all(np.linalg.det(agent_world_to_cell(pasts, GEOMETRY)[:, :2, :2]) > 0)
+
+
+def test_centred_geometry() -> None:
+    assert PatchGeometry.centred(64, 32, 0.4).agent_col_row == (16.0, 32.0)
+
+
+def test_heading_fallbacks() -> None:
+    pasts = np.zeros((3, 4, 2))
+    pasts[0] = [[0, 0], [0, 1], [0, 0], [0, 0]]  # returns to its start: last long step is -y
+    pasts[1] = [[0, 0], [1, 1], [1, 1], [1, 1]]  # stops: net motion still wins
+    heading = past_heading_rad(pasts)  # pasts[2] stands still: +x
+    np.testing.assert_allclose(heading, [-np.pi / 2, np.pi / 4, 0.0], atol=1e-12)
+    np.testing.assert_allclose(past_heading_rad(np.zeros((1, 1, 2))), [0.0])
+
+
+def test_bad_inputs() -> None:
+    with pytest.raises(ValueError):
+        world_to_cell_matrices(np.zeros((2, 2)), np.zeros(3), GEOMETRY)
+    with pytest.raises(ValueError):
+        transform_points(np.eye(3)[None], np.zeros((2, 4, 2)))
