@@ -106,6 +106,175 @@ stages:
     outs:
       - docs/figures/fields:
           cache: false
+  train_env:
+    foreach: ${evaluations}
+    do:
+      desc: train the environment network kappa on the environment set on the fold's train files (model selection on its val files)
+      cmd: python -m pipeline.train --net env --fold ${key}
+      deps:
+        - data/fields/${item.dataset}
+        - data/patches/${item.dataset}
+        - data/trajectories/${item.dataset}_splits.json
+        - pipeline/train.py
+        - src/potential_field/config.py
+        - src/potential_field/tracking.py
+        - src/potential_field/fields/label.py
+        - src/potential_field/fields/store.py
+        - src/potential_field/models
+        - src/potential_field/training
+      params:
+        - train.common
+        - train.held_out_val
+        - train.env
+        - train.budget.env
+        - trainer
+        - fields.${item.dataset}.geometry
+        - windows.${item.dataset}.obs_len
+        - windows.${item.dataset}.pred_len
+        - model.env
+      outs:
+        - models/${item.benchmark}/${key}/env.ckpt
+      metrics:
+        - metrics/train/${key}/env.json:
+            cache: false
+  train_inertial:
+    foreach: ${evaluations}
+    do:
+      desc: train the inertial network phi on the fold's train files (model selection on its val files)
+      cmd: python -m pipeline.train --net inertial --fold ${key}
+      deps:
+        - data/fields/${item.dataset}
+        - data/patches/${item.dataset}
+        - data/trajectories/${item.dataset}_splits.json
+        - pipeline/train.py
+        - src/potential_field/config.py
+        - src/potential_field/tracking.py
+        - src/potential_field/fields/label.py
+        - src/potential_field/fields/store.py
+        - src/potential_field/models
+        - src/potential_field/training
+      params:
+        - train.common
+        - train.held_out_val
+        - train.inertial
+        - train.budget.inertial
+        - trainer
+        - fields.${item.dataset}.geometry
+        - windows.${item.dataset}.obs_len
+        - windows.${item.dataset}.pred_len
+        - model.inertial
+      outs:
+        - models/${item.benchmark}/${key}/inertial.ckpt
+      metrics:
+        - metrics/train/${key}/inertial.json:
+            cache: false
+  train_motion:
+    foreach: ${evaluations}
+    do:
+      desc: train the motion networks zeta_I, zeta_X and the fusion chi on the frozen env/inertial estimates on the fold's train files (model selection on its val files)
+      cmd: python -m pipeline.train --net motion --fold ${key}
+      deps:
+        - data/fields/${item.dataset}
+        - data/patches/${item.dataset}
+        - data/trajectories/${item.dataset}_splits.json
+        - models/${item.benchmark}/${key}/env.ckpt
+        - models/${item.benchmark}/${key}/inertial.ckpt
+        - pipeline/train.py
+        - src/potential_field/config.py
+        - src/potential_field/tracking.py
+        - src/potential_field/fields/label.py
+        - src/potential_field/fields/store.py
+        - src/potential_field/models
+        - src/potential_field/training
+      params:
+        - train.common
+        - train.held_out_val
+        - train.motion
+        - train.budget.motion
+        - trainer
+        - fields.${item.dataset}.geometry
+        - windows.${item.dataset}.obs_len
+        - windows.${item.dataset}.pred_len
+        - model.motion
+        - model.env
+        - model.inertial
+      outs:
+        - models/${item.benchmark}/${key}/motion.ckpt
+      metrics:
+        - metrics/train/${key}/motion.json:
+            cache: false
+  train_speed:
+    foreach: ${evaluations}
+    do:
+      desc: train the speed network psi on the frozen inertial estimate on the fold's train files (model selection on its val files)
+      cmd: python -m pipeline.train --net speed --fold ${key}
+      deps:
+        - data/fields/${item.dataset}
+        - data/patches/${item.dataset}
+        - data/trajectories/${item.dataset}_splits.json
+        - models/${item.benchmark}/${key}/inertial.ckpt
+        - pipeline/train.py
+        - src/potential_field/config.py
+        - src/potential_field/tracking.py
+        - src/potential_field/fields/label.py
+        - src/potential_field/fields/store.py
+        - src/potential_field/models
+        - src/potential_field/training
+      params:
+        - train.common
+        - train.held_out_val
+        - train.speed
+        - train.budget.speed
+        - trainer
+        - fields.${item.dataset}.geometry
+        - windows.${item.dataset}.obs_len
+        - windows.${item.dataset}.pred_len
+        - model.speed
+        - model.inertial
+      outs:
+        - models/${item.benchmark}/${key}/speed.ckpt
+      metrics:
+        - metrics/train/${key}/speed.json:
+            cache: false
+  train_social:
+    foreach: ${evaluations}
+    do:
+      desc: train the social network rho on the residual of the frozen rest on the fold's train files (model selection on its val files)
+      cmd: python -m pipeline.train --net social --fold ${key}
+      deps:
+        - data/fields/${item.dataset}
+        - data/patches/${item.dataset}
+        - data/trajectories/${item.dataset}_splits.json
+        - models/${item.benchmark}/${key}/env.ckpt
+        - models/${item.benchmark}/${key}/inertial.ckpt
+        - models/${item.benchmark}/${key}/motion.ckpt
+        - models/${item.benchmark}/${key}/speed.ckpt
+        - pipeline/train.py
+        - src/potential_field/config.py
+        - src/potential_field/tracking.py
+        - src/potential_field/fields/label.py
+        - src/potential_field/fields/store.py
+        - src/potential_field/models
+        - src/potential_field/training
+      params:
+        - train.common
+        - train.held_out_val
+        - train.social
+        - train.budget.social
+        - trainer
+        - fields.${item.dataset}.geometry
+        - windows.${item.dataset}.obs_len
+        - windows.${item.dataset}.pred_len
+        - model.social
+        - model.env
+        - model.inertial
+        - model.motion
+        - model.speed
+      outs:
+        - models/${item.benchmark}/${key}/social.ckpt
+      metrics:
+        - metrics/train/${key}/social.json:
+            cache: false
   evaluate:
     foreach: ${evaluations}
     do:

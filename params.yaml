@@ -161,6 +161,91 @@ eval:
       split: test
       coordinates: uv
       unit: px
+model:
+  env:
+    base_width: 8
+    depth: 3
+    stem_stride: 2
+  inertial:
+    hidden:
+    - 128
+    start_channels: 32
+    n_up: 4
+    min_width: 8
+  motion:
+    zeta:
+      base_width: 8
+      depth: 3
+      stem_stride: 2
+    chi:
+      hidden: 8
+      n_hidden_layers: 2
+  speed:
+    base_width: 8
+    depth: 3
+    stem_stride: 2
+    pooled_size: 4
+    hidden:
+    - 64
+  social:
+    base_width: 8
+    depth: 3
+    stem_stride: 2
+train:
+  common:
+    seed: 0
+    batch_size: 64
+    num_workers: 0
+    torch_threads: 2
+    lr: 0.001
+    weight_decay: 0.0
+    early_stopping_patience: 2
+    log_every_n_steps: 20
+  held_out_val:
+    sdd_trajnet:
+    - train/bookstore_3.txt
+    - train/deathCircle_4.txt
+    - train/gates_8.txt
+    - train/hyang_9.txt
+    - train/nexus_9.txt
+  env:
+    unvisited_weight: 0.01
+    rotation_jitter_deg: 22.5
+  inertial:
+    unvisited_weight: 0.01
+  motion: {}
+  speed: {}
+  social:
+    smoothness_weight: 0.1
+  budget:
+    env:
+      max_epochs: 6
+      train_samples_per_epoch: 6144
+      val_samples: 1024
+    inertial:
+      max_epochs: 6
+      train_samples_per_epoch: 8192
+      val_samples: 1024
+    motion:
+      max_epochs: 4
+      train_samples_per_epoch: 4096
+      val_samples: 1024
+    speed:
+      max_epochs: 5
+      train_samples_per_epoch: 8192
+      val_samples: 1024
+    social:
+      max_epochs: 4
+      train_samples_per_epoch: 4096
+      val_samples: 1024
+trainer:
+  accelerator: cpu
+  devices: 1
+  num_nodes: 1
+  strategy: auto
+  precision: 32-true
+  deterministic: true
+profile_name: default
 seed: 0
 evaluations:
   eth:

@@ -7,6 +7,10 @@ defaults:
   - patches: default
   - figures: default
   - eval: default
+  - model: default
+  - train: default
+  - trainer: cpu
+  - profile: default
   - _self_
 
 seed: 0

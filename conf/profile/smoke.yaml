@@ -1,0 +1,10 @@
+# @package _global_
+# A quick check of the whole DAG (`dvc exp run -S profile=smoke`): one tiny epoch per network.
+profile_name: smoke
+train:
+  budget:
+    env: {max_epochs: 1, train_samples_per_epoch: 128, val_samples: 64}
+    inertial: {max_epochs: 1, train_samples_per_epoch: 128, val_samples: 64}
+    motion: {max_epochs: 1, train_samples_per_epoch: 128, val_samples: 64}
+    speed: {max_epochs: 1, train_samples_per_epoch: 128, val_samples: 64}
+    social: {max_epochs: 1, train_samples_per_epoch: 128, val_samples: 64}

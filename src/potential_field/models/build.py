@@ -1,0 +1,65 @@
+"""Networks from their config blocks (``model.<net>``) and from training checkpoints."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import torch
+from torch import nn
+
+from potential_field.errors import InputError
+from potential_field.models.environment import EnvironmentNet
+from potential_field.models.inertial import InertialNet
+from potential_field.models.motion import FusionNet, MotionNet
+from potential_field.models.social import SocialNet
+from potential_field.models.speed import SpeedNet
+
+NETWORKS = ("env", "inertial", "motion", "speed", "social")
+# Each network is trained on the outputs of these frozen, already trained networks (DESIGN §4).
+UPSTREAM: dict[str, tuple[str, ...]] = {
+    "env": (),
+    "inertial": (),
+    "motion": ("env", "inertial"),
+    "speed": ("inertial",),
+    "social": ("env", "inertial", "motion", "speed"),
+}
+
+
+def _kwargs(cfg: Mapping[str, Any]) -> dict[str, Any]:
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in cfg.items()}
+
+
+def build_network(name: str, model_cfg: Mapping[str, Any], geometry_hw: tuple[int, int], obs_len: int, pred_len: int) -> nn.Module:
+    """A fresh network ``name`` (motion is the module dict of zeta_I, zeta_X and chi)."""
+    cfg = model_cfg[name]
+    if name == "env":
+        return EnvironmentNet(**_kwargs(cfg))
+    if name == "inertial":
+        return InertialNet(obs_len=obs_len, height=geometry_hw[0], width=geometry_hw[1], **_kwargs(cfg))
+    if name == "motion":
+        return nn.ModuleDict(
+            {
+                "zeta_i": MotionNet(**_kwargs(cfg["zeta"])),
+                "zeta_x": MotionNet(**_kwargs(cfg["zeta"])),
+                "chi": FusionNet(**_kwargs(cfg["chi"])),
+            }
+        )
+    if name == "speed":
+        return SpeedNet(pred_len=pred_len, **_kwargs(cfg))
+    if name == "social":
+        return SocialNet(**_kwargs(cfg))
+    raise InputError("--net", f"unknown network {name!r} (known: {', '.join(NETWORKS)})")
+
+
+def load_network(
+    path: Path, name: str, model_cfg: Mapping[str, Any], geometry_hw: tuple[int, int], obs_len: int, pred_len: int
+) -> nn.Module:
+    """The trained network ``name`` from a Lightning checkpoint (its ``net.*`` weights), in eval mode."""
+    if not path.is_file():
+        raise InputError(path, f"checkpoint of the {name} network is missing (train it first)")
+    state = torch.load(path, map_location="cpu", weights_only=True)["state_dict"]
+    network = build_network(name, model_cfg, geometry_hw, obs_len, pred_len)
+    network.load_state_dict({k.removeprefix("net."): v for k, v in state.items() if k.startswith("net.")})
+    return network.eval()

@@ -1,0 +1,144 @@
+"""Training losses of the five networks (paper Eqs. of Secs. 3.2–4.3, DESIGN A6).
+
+Likelihoods are torch's `F.gaussian_nll_loss(..., full=True)`, i.e. the exact negative log
+density 0.5·(log σ² + (x − μ)²/σ² + log 2π), and every read of a dense output at a true
+position is the bilinear `read_at`. Positions are (col, row) cells of the agent-frame grid.
+"""
+
+import torch
+import torch.nn.functional as F
+
+from potential_field.models.motion import signed_angle
+from potential_field.models.sampling import read_at
+
+
+def _masked_mean(values: torch.Tensor, mask: torch.Tensor | None) -> torch.Tensor:
+    """Mean of values over mask (all when None); 0 (still differentiable) when mask is empty.
+
+    Masked-out values must still be finite: their gradient is zero only if they are.
+    """
+    if mask is None:
+        return values.mean()
+    if mask.shape != values.shape:
+        raise ValueError(f"mask {tuple(mask.shape)} does not match values {tuple(values.shape)}")
+    return torch.where(mask, values, 0.0).sum() / mask.sum().clamp(min=1)
+
+
+def _weighted_squared_error(
+    pred: torch.Tensor, target: torch.Tensor, visited: torch.Tensor, unvisited_weight: float
+) -> torch.Tensor:
+    """Per sample Σ_cells w·(pred − target)², w = 1 on visited, unvisited_weight elsewhere: (S,)."""
+    if not pred.shape == target.shape == visited.shape:
+        raise ValueError(
+            f"pred {tuple(pred.shape)}, target {tuple(target.shape)} and visited "
+            f"{tuple(visited.shape)} must have the same shape"
+        )
+    if visited.dtype != torch.bool:
+        raise TypeError(f"visited must be a bool mask, got {visited.dtype}")
+    weight = torch.where(visited, 1.0, unvisited_weight)
+    # Targets may be stored as float16 (CONVENTIONS: float16 fields); compare in pred's dtype.
+    squared_error = F.mse_loss(pred, target.to(pred.dtype), reduction="none")
+    return (weight * squared_error).flatten(1).sum(dim=1)
+
+
+def masked_field_loss(
+    pred: torch.Tensor,
+    target: torch.Tensor,
+    visited: torch.Tensor,
+    unvisited_weight: float = 0.01,
+) -> torch.Tensor:
+    """L_X: per sample Σ_cells w·(P̂ − P)², averaged over the batch.
+
+    pred, target: (N, 1, H, W) float; visited: (N, 1, H, W) bool. w = 1 on visited cells and
+    λ = unvisited_weight elsewhere. The paper writes ‖M·(P − P̂)‖ with M ∈ {1, λ}; we use the
+    squared norm and put λ on the squared error (the literal M inside the norm would be λ²).
+    """
+    return _weighted_squared_error(pred, target, visited, unvisited_weight).mean()
+
+
+def grouped_masked_field_loss(
+    pred: torch.Tensor,
+    target: torch.Tensor,
+    visited: torch.Tensor,
+    group_index: torch.Tensor,
+    unvisited_weight: float = 0.01,
+) -> torch.Tensor:
+    """L_I: per patch Σ_s Σ_cells w_s·(P̂ − P_s)² over its trajectories s, averaged over patches.
+
+    pred: (G, 1, H, W), one field per image patch. target, visited: (S, 1, H, W), one per
+    trajectory; group_index: (S,) long, the patch of each trajectory. Normalised by G (the
+    number of patches in the batch), so a patch with many trajectories weighs more, as the
+    paper's sum over s does; equals S/G · masked_field_loss(pred[group_index], target, visited).
+    """
+    if group_index.ndim != 1 or group_index.shape[0] != target.shape[0]:
+        raise ValueError(
+            f"group_index must be (S,) with S = {target.shape[0]}, got {tuple(group_index.shape)}"
+        )
+    per_trajectory = _weighted_squared_error(pred[group_index], target, visited, unvisited_weight)
+    return per_trajectory.sum() / pred.shape[0]
+
+
+def direction_nll(
+    direction: torch.Tensor,
+    angle_var: torch.Tensor,
+    step_start_cr: torch.Tensor,
+    true_dir: torch.Tensor,
+    moving: torch.Tensor,
+) -> torch.Tensor:
+    """L_O: Gaussian NLL of the true step directions under N(angle(O(x_τ)), σ²(x_τ)).
+
+    direction: (N, 2, H, W) (unit) field; angle_var: (N, 1, H, W) rad². step_start_cr:
+    (N, T, 2) where each true step starts; true_dir: (N, T, 2) unit (col, row) step directions;
+    moving: (N, T) bool, steps with a defined direction. Both maps are read bilinearly at the
+    step starts; the residual is the wrapped angle from the read direction to the true one, in
+    [-π, π]. Mean over moving steps (0 if there are none).
+    """
+    pred_dir = read_at(direction, step_start_cr)
+    var = read_at(angle_var, step_start_cr)[..., 0]
+    # Undefined (zero) true directions make atan2(0, 0), whose gradient is NaN even when masked.
+    safe_dir = torch.where(moving.unsqueeze(-1), true_dir.to(pred_dir.dtype), pred_dir.detach())
+    angle = signed_angle(pred_dir, safe_dir)
+    nll = F.gaussian_nll_loss(angle, torch.zeros_like(angle), var, full=True, reduction="none")
+    return _masked_mean(nll, moving)
+
+
+def speed_nll(
+    mean: torch.Tensor,
+    var: torch.Tensor,
+    true_speed: torch.Tensor,
+    valid: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """L_S: Gaussian NLL of the true speeds |v_τ| under N(S(τ), Σ_S(τ)), mean over steps.
+
+    mean, var, true_speed: (N, T) (cells per step; var in its square). valid: optional (N, T)
+    bool, steps to count (all by default).
+    """
+    nll = F.gaussian_nll_loss(mean, true_speed.to(mean.dtype), var, full=True, reduction="none")
+    return _masked_mean(nll, valid)
+
+
+def force_smoothness(force: torch.Tensor) -> torch.Tensor:
+    """Mean squared finite difference of F between neighbouring cells, columns plus rows.
+
+    force: (N, 2, H, W) -> scalar, (cells per step)² per cell².
+    """
+    return force.diff(dim=-1).square().mean() + force.diff(dim=-2).square().mean()
+
+
+def social_loss(
+    force: torch.Tensor,
+    step_start_cr: torch.Tensor,
+    residual: torch.Tensor,
+    smoothness_weight: float = 0.1,
+    valid: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """L_F (A6): mean ‖F(x_τ) − r_τ‖² over steps + smoothness_weight · force_smoothness(F).
+
+    force: (N, 2, H, W) cells per step, read bilinearly at step_start_cr (N, T, 2), the true
+    step starts (teacher forcing). residual: (N, T, 2), the true displacement minus the
+    non-social one O(x_τ)·S(τ) of the frozen upstream nets, computed by the caller.
+    valid: optional (N, T) bool, steps to count in the fit term (all by default).
+    """
+    fitted = read_at(force, step_start_cr)
+    squared_error = F.mse_loss(fitted, residual.to(fitted.dtype), reduction="none").sum(dim=-1)
+    return _masked_mean(squared_error, valid) + smoothness_weight * force_smoothness(force)

@@ -1,0 +1,1 @@
+"""Lightning training of the five networks on the stored field tensors (stage ``train``)."""

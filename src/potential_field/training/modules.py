@@ -1,0 +1,243 @@
+"""One LightningModule per network over a shared base; upstream networks are frozen inputs."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import lightning as L
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import torch  # noqa: E402
+import torch.nn.functional as F  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+from torch import nn  # noqa: E402
+
+from potential_field.models import losses  # noqa: E402
+from potential_field.models.build import UPSTREAM, build_network, load_network  # noqa: E402
+from potential_field.models.motion import FusedMotion  # noqa: E402
+from potential_field.models.sampling import read_at  # noqa: E402
+from potential_field.models.summary import count_parameters  # noqa: E402
+
+
+class NetworkModule(L.LightningModule):
+    """Shared training logic: Adam on ``self.net``, frozen ``self.upstream``, train/val loss logging.
+
+    Subclasses define ``net_name`` and ``loss(batch)``, and ``figure(batch)`` for the per-epoch
+    picture of predicted vs target field on a fixed validation sample.
+    """
+
+    net_name: str = ""
+
+    def __init__(
+        self,
+        model_cfg: Mapping[str, Any],
+        train_cfg: Mapping[str, Any],
+        geometry_hw: tuple[int, int],
+        agent_cr: tuple[float, float],
+        obs_len: int,
+        pred_len: int,
+        upstream_paths: Mapping[str, str] | None = None,
+    ) -> None:
+        super().__init__()
+        self.save_hyperparameters(ignore=["upstream_paths"])
+        self.train_cfg = dict(train_cfg)
+        self.net = build_network(self.net_name, model_cfg, geometry_hw, obs_len, pred_len)
+        upstream = {
+            name: load_network(Path(upstream_paths[name]), name, model_cfg, geometry_hw, obs_len, pred_len)
+            for name in UPSTREAM[self.net_name]
+        } if upstream_paths else {}  # fmt: skip
+        self.upstream = nn.ModuleDict(upstream)
+        self.upstream.requires_grad_(False)
+
+    @property
+    def parameter_count(self) -> int:
+        return count_parameters(self.net)
+
+    def train(self, mode: bool = True) -> NetworkModule:
+        super().train(mode)
+        self.upstream.eval()  # frozen, batch-norm statistics included
+        return self
+
+    def on_after_batch_transfer(self, batch: dict[str, torch.Tensor], dataloader_idx: int) -> dict[str, torch.Tensor]:
+        """uint8 images -> [0, 1] floats, float16 fields -> float32."""
+        out = {}
+        for key, value in batch.items():
+            if key == "image":
+                out[key] = value.float() / 255.0
+            elif value.dtype == torch.float16:
+                out[key] = value.float()
+            else:
+                out[key] = value
+        return out
+
+    def configure_optimizers(self) -> torch.optim.Optimizer:
+        return torch.optim.Adam(self.net.parameters(), lr=float(self.train_cfg["lr"]), weight_decay=float(self.train_cfg["weight_decay"]))
+
+    def loss(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+        raise NotImplementedError
+
+    def training_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> torch.Tensor:
+        loss = self.loss(self.augment(batch))
+        self.log("train/loss", loss, on_step=True, on_epoch=True, prog_bar=True, batch_size=len(next(iter(batch.values()))))
+        return loss
+
+    def validation_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> None:
+        self.log("val/loss", self.loss(batch), on_epoch=True, prog_bar=True, batch_size=len(next(iter(batch.values()))))
+
+    def augment(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """Training-time augmentation (none by default)."""
+        return batch
+
+    def figure(self, batch: dict[str, torch.Tensor]) -> Figure:
+        raise NotImplementedError
+
+    # Frozen upstream estimates, as the downstream networks see them at test time.
+    def environment_field(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+        return self.upstream["env"](batch["image"])
+
+    def inertial_field(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+        return self.upstream["inertial"](batch["past_cells"])
+
+
+def _field_panels(pairs: list[tuple[str, torch.Tensor, tuple[float, float]]], title: str) -> Figure:
+    fig, axes = plt.subplots(1, len(pairs), figsize=(3.2 * len(pairs), 3.2), constrained_layout=True)
+    for ax, (name, image, (vmin, vmax)) in zip(axes, pairs):
+        shown = ax.imshow(image.detach().cpu().float().numpy(), cmap="viridis", vmin=vmin, vmax=vmax)
+        ax.set_title(name, fontsize=9)
+        ax.set_xticks([])
+        ax.set_yticks([])
+        fig.colorbar(shown, ax=ax, fraction=0.046)
+    fig.suptitle(title, fontsize=10)
+    return fig
+
+
+class EnvironmentModule(NetworkModule):
+    """kappa on the environment set: image patch -> field, masked loss per trajectory piece."""
+
+    net_name = "env"
+
+    def augment(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """Rotate image, field and mask together about the agent cell by U(-j, j) degrees."""
+        jitter = float(self.train_cfg["rotation_jitter_deg"])
+        if jitter <= 0:
+            return batch
+        n, _, h, w = batch["image"].shape
+        angle = (torch.rand(n, device=self.device) * 2 - 1) * math.radians(jitter)
+        cos, sin = torch.cos(angle), torch.sin(angle)
+        col, row = self.hparams.agent_cr
+        centre = torch.tensor([2 * col / w - 1, 2 * row / h - 1], device=self.device)
+        rotation = torch.stack([torch.stack([cos, -sin], -1), torch.stack([sin, cos], -1)], -2)  # (N, 2, 2)
+        theta = torch.cat([rotation, (centre - rotation @ centre)[..., None]], dim=2)
+        grid = F.affine_grid(theta, (n, 1, h, w), align_corners=False)
+        rotate = lambda x, mode: F.grid_sample(x, grid, mode=mode, padding_mode="zeros", align_corners=False)  # noqa: E731
+        return {
+            "image": rotate(batch["image"], "bilinear"),
+            "field": rotate(batch["field"], "nearest"),
+            "visited": rotate(batch["visited"].float(), "nearest") > 0.5,
+        }
+
+    def loss(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+        return losses.masked_field_loss(self.net(batch["image"]), batch["field"], batch["visited"], float(self.train_cfg["unvisited_weight"]))
+
+    def figure(self, batch: dict[str, torch.Tensor]) -> Figure:
+        pred = self.net(batch["image"][:1])[0, 0]
+        target = torch.where(batch["visited"][0, 0], batch["field"][0, 0], torch.nan)
+        return _field_panels([("image (gray)", batch["image"][0].mean(0), (0, 1)), ("target P_s", target, (-1, 1)), ("predicted", pred, (-1, 1))], "environment field")
+
+
+class InertialModule(NetworkModule):
+    """phi: observed past -> field of the full sample, masked loss."""
+
+    net_name = "inertial"
+
+    def loss(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+        return losses.masked_field_loss(self.net(batch["past_cells"]), batch["inertial_field"], batch["inertial_visited"], float(self.train_cfg["unvisited_weight"]))
+
+    def figure(self, batch: dict[str, torch.Tensor]) -> Figure:
+        pred = self.net(batch["past_cells"][:1])[0, 0]
+        target = torch.where(batch["inertial_visited"][0, 0], batch["inertial_field"][0, 0], torch.nan)
+        return _field_panels([("target P_X", target, (-1, 1)), ("predicted", pred, (-1, 1))], "inertial field")
+
+
+def motion_fields(module: NetworkModule, motion: nn.Module, batch: dict[str, torch.Tensor]) -> tuple:
+    """(O_I, O_X, fused O) from the frozen env and inertial estimates."""
+    o_i = motion["zeta_i"](module.environment_field(batch))
+    o_x = motion["zeta_x"](module.inertial_field(batch))
+    return o_i, o_x, motion["chi"](o_x, o_i)
+
+
+class MotionModule(NetworkModule):
+    """zeta_I, zeta_X and chi: direction NLL of O_I, O_X and the fused O at the true step starts."""
+
+    net_name = "motion"
+
+    def loss(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+        args = (batch["step_start_cells"], batch["step_direction"], batch["step_moving"])
+        return sum(losses.direction_nll(field.direction, field.angle_var, *args) for field in motion_fields(self, self.net, batch))
+
+    def figure(self, batch: dict[str, torch.Tensor]) -> Figure:
+        first = {k: v[:1] for k, v in batch.items()}
+        o_i, o_x, fused = motion_fields(self, self.net, first)
+        angle = lambda d: torch.atan2(d[0, 1], d[0, 0])  # noqa: E731
+        return _field_panels([("angle O_I", angle(o_i.direction), (-math.pi, math.pi)), ("angle O_X", angle(o_x.direction), (-math.pi, math.pi)),
+                              ("weight Y of O_X", fused.weight[0, 0], (0, 1)), ("fused sigma (rad)", fused.angle_var[0, 0].sqrt(), (0, 1.5))], "motion fields")  # fmt: skip
+
+
+class SpeedModule(NetworkModule):
+    """psi: speed mean and variance per future step from the frozen inertial estimate."""
+
+    net_name = "speed"
+
+    def loss(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+        speed = self.net(self.inertial_field(batch))
+        return losses.speed_nll(speed.mean, speed.var, batch["step_speed_cells"])
+
+    def figure(self, batch: dict[str, torch.Tensor]) -> Figure:
+        speed = self.net(self.inertial_field({k: v[:4] for k, v in batch.items()}))
+        fig, ax = plt.subplots(figsize=(5, 3.2), constrained_layout=True)
+        steps = torch.arange(1, speed.mean.shape[1] + 1)
+        for i in range(len(speed.mean)):
+            line = ax.plot(steps, batch["step_speed_cells"][i].cpu(), "o", ms=3)[0]
+            mean, std = speed.mean[i].detach().cpu(), speed.var[i].detach().cpu().sqrt()
+            ax.plot(steps, mean, "-", color=line.get_color())
+            ax.fill_between(steps, mean - std, mean + std, color=line.get_color(), alpha=0.2)
+        ax.set_xlabel("future step")
+        ax.set_ylabel("speed (cells/step)")
+        ax.set_title("speed: truth (dots), mean ± sigma", fontsize=9)
+        return fig
+
+
+def non_social_displacement(fused: FusedMotion, speed_mean: torch.Tensor, positions_cr: torch.Tensor) -> torch.Tensor:
+    """O(x_tau) * S(tau): the fused unit direction read at each position times that step's mean speed."""
+    return read_at(fused.direction, positions_cr) * speed_mean[..., None]
+
+
+class SocialModule(NetworkModule):
+    """rho: force field from B, fit to the residual of the frozen non-social model (teacher forcing)."""
+
+    net_name = "social"
+
+    def residual(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+        with torch.no_grad():
+            _, _, fused = motion_fields(self, self.upstream["motion"], batch)
+            speed = self.upstream["speed"](self.inertial_field(batch))
+            pushed = non_social_displacement(fused, speed.mean, batch["step_start_cells"])
+        return batch["future_cells"] - batch["step_start_cells"] - pushed
+
+    def loss(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+        force = self.net(batch["neighbour_field"])
+        return losses.social_loss(force, batch["step_start_cells"], self.residual(batch), float(self.train_cfg["smoothness_weight"]))
+
+    def figure(self, batch: dict[str, torch.Tensor]) -> Figure:
+        force = self.net(batch["neighbour_field"][:1])[0]
+        return _field_panels([("neighbours' field B", batch["neighbour_field"][0, 0], (-2, 2)), ("|F| (cells/step)", force.norm(dim=0), (0, 1))], "social force field")
+
+
+MODULES: dict[str, type[NetworkModule]] = {
+    m.net_name: m for m in (EnvironmentModule, InertialModule, MotionModule, SpeedModule, SocialModule)
+}

@@ -1,0 +1,206 @@
+"""Forward shapes, output ranges, bad inputs and state_dict round trips of the six networks."""
+
+import io
+import math
+from collections.abc import Callable
+
+import pytest
+import torch
+from torch import nn
+
+from potential_field.models import (
+    EnvironmentNet,
+    FusionNet,
+    InertialNet,
+    MotionField,
+    MotionNet,
+    SocialNet,
+    SpeedNet,
+    count_parameters,
+    fuse_motion,
+)
+from potential_field.models.motion import signed_angle, unit_vectors
+
+N, H, W = 3, 64, 64
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _one_thread():
+    """Small batches gain nothing from a second intra-op thread, which on a busy 2-core machine
+    only adds contention (20x slower here)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+def random_motion(n: int = N, height: int = H, width: int = W) -> MotionField:
+    return MotionField(
+        nn.functional.normalize(torch.randn(n, 2, height, width), dim=1),
+        torch.rand(n, 1, height, width) + 0.01,
+    )
+
+
+def random_past(n: int = N) -> torch.Tensor:
+    """(n, 8, 2) tracks ending at the patch centre, moving along +u about one cell per step."""
+    steps = torch.stack([1.0 + 0.2 * torch.randn(n, 8), 0.2 * torch.randn(n, 8)], dim=-1)
+    still_to_go = steps.flip(1).cumsum(1).flip(1) - steps  # Σ of the steps after step i
+    return torch.tensor([W / 2, H / 2]) - still_to_go
+
+
+def test_environment_net_is_bounded() -> None:
+    torch.manual_seed(0)
+    field = EnvironmentNet()(torch.rand(N, 3, H, W))
+    assert field.shape == (N, 1, H, W)
+    assert field.abs().max() <= 1.0
+
+
+def test_inertial_net_is_bounded() -> None:
+    torch.manual_seed(0)
+    field = InertialNet(obs_len=8, height=H, width=W)(random_past())
+    assert field.shape == (N, 1, H, W)
+    assert field.abs().max() <= 1.0
+
+
+def test_inertial_net_non_square_patch() -> None:
+    torch.manual_seed(0)
+    field = InertialNet(obs_len=8, height=32, width=48, n_up=3)(random_past())
+    assert field.shape == (N, 1, 32, 48)
+
+
+@pytest.mark.parametrize("in_channels", [1, 2])
+def test_motion_net_unit_directions_positive_variance(in_channels: int) -> None:
+    torch.manual_seed(0)
+    direction, angle_var = MotionNet(in_channels=in_channels)(torch.rand(N, in_channels, H, W) * 2 - 1)
+    assert direction.shape == (N, 2, H, W)
+    assert angle_var.shape == (N, 1, H, W)
+    torch.testing.assert_close(direction.norm(dim=1), torch.ones(N, H, W), atol=1e-5, rtol=0)
+    assert (angle_var >= 1e-3).all()
+
+
+def test_fusion_net_weight_in_unit_interval() -> None:
+    torch.manual_seed(0)
+    inertial, environment = random_motion(), random_motion()
+    fused = FusionNet()(inertial, environment)
+    assert fused.weight.shape == (N, 1, H, W)
+    assert ((fused.weight >= 0) & (fused.weight <= 1)).all()
+    torch.testing.assert_close(fused.direction.norm(dim=1), torch.ones(N, H, W), atol=1e-5, rtol=0)
+    lower = torch.minimum(inertial.angle_var, environment.angle_var)
+    assert (fused.angle_var >= lower - 1e-6).all()
+
+
+def test_fuse_motion_hand_case() -> None:
+    """O_X = +u, O_I = +v, Y = 1/2: the bisector and Y·σ²_X + (1−Y)·σ²_I + Y(1−Y)(π/2)²."""
+    inertial = MotionField(torch.tensor([1.0, 0.0]).view(1, 2, 1, 1), torch.full((1, 1, 1, 1), 0.1))
+    environment = MotionField(torch.tensor([0.0, 1.0]).view(1, 2, 1, 1), torch.full((1, 1, 1, 1), 0.3))
+    fused = fuse_motion(inertial, environment, torch.full((1, 1, 1, 1), 0.5))
+    torch.testing.assert_close(fused.direction.flatten(), torch.tensor([1.0, 1.0]) / math.sqrt(2))
+    expected_var = 0.5 * 0.1 + 0.5 * 0.3 + 0.25 * (math.pi / 2) ** 2
+    torch.testing.assert_close(fused.angle_var.item(), expected_var)
+
+
+@pytest.mark.parametrize("weight", [0.0, 1.0])
+def test_fuse_motion_extreme_weights_select_one_field(weight: float) -> None:
+    torch.manual_seed(0)
+    inertial, environment = random_motion(), random_motion()
+    fused = fuse_motion(inertial, environment, torch.full((N, 1, H, W), weight))
+    chosen = inertial if weight == 1.0 else environment
+    torch.testing.assert_close(fused.direction, chosen.direction)
+    torch.testing.assert_close(fused.angle_var, chosen.angle_var)
+
+
+def test_unit_vectors_match_normalize_and_are_safe_at_zero() -> None:
+    torch.manual_seed(0)
+    vectors = torch.randn(2, 2, 4, 4)
+    torch.testing.assert_close(unit_vectors(vectors), nn.functional.normalize(vectors, dim=1))
+    zero = torch.zeros(1, 2, 1, 1, requires_grad=True)
+    unit_vectors(zero).sum().backward()
+    assert torch.isfinite(zero.grad).all()
+
+
+def test_signed_angle_hand_cases() -> None:
+    from_dir = torch.tensor([[1.0, 0.0], [1.0, 0.0], [0.0, 2.0], [1.0, 1.0]])
+    to_dir = torch.tensor([[0.0, 1.0], [0.0, -3.0], [-1.0, 0.0], [1.0, 1.0]])
+    expected = torch.tensor([math.pi / 2, -math.pi / 2, math.pi / 2, 0.0])
+    torch.testing.assert_close(signed_angle(from_dir, to_dir), expected)
+
+
+def test_speed_net_shapes_and_ranges() -> None:
+    torch.manual_seed(0)
+    mean, var = SpeedNet(pred_len=12)(torch.rand(N, 1, H, W) * 2 - 1)
+    assert mean.shape == var.shape == (N, 12)
+    assert (mean >= 0).all()
+    assert (var > 0).all()
+
+
+@pytest.mark.parametrize("max_force_cells", [None, 2.0])
+def test_social_net_shape_and_bound(max_force_cells: float | None) -> None:
+    torch.manual_seed(0)
+    net = SocialNet(max_force_cells=max_force_cells)
+    assert torch.equal(net(torch.rand(N, 1, H, W)), torch.zeros(N, 2, H, W))  # zero head at init
+    nn.init.normal_(net.unet.head.weight, std=10.0)
+    force = net(torch.rand(N, 1, H, W) * 5)  # B is a sum of fields: beyond [-1, 1]
+    assert force.shape == (N, 2, H, W)
+    if max_force_cells is not None:
+        assert force.abs().max() <= max_force_cells
+
+
+def test_bad_inputs_raise() -> None:
+    with pytest.raises(ValueError, match="divisible"):
+        EnvironmentNet()(torch.rand(1, 3, 60, 60))
+    with pytest.raises(ValueError, match="past_cr"):
+        InertialNet(obs_len=8)(torch.rand(1, 7, 2))
+    with pytest.raises(ValueError, match="divisible"):
+        InertialNet(height=40, width=40, n_up=4)
+    with pytest.raises(ValueError, match="min_variance"):
+        MotionNet(min_variance=0.0)
+
+
+# (name, constructor, input maker): the net is called as net(*inputs()).
+NETWORKS: list[tuple[str, Callable[[], nn.Module], Callable[[], tuple]]] = [
+    ("environment", EnvironmentNet, lambda: (torch.rand(N, 3, H, W),)),
+    ("inertial", InertialNet, lambda: (random_past(),)),
+    ("motion", MotionNet, lambda: (torch.rand(N, 1, H, W),)),
+    ("fusion", FusionNet, lambda: (random_motion(), random_motion())),
+    ("speed", SpeedNet, lambda: (torch.rand(N, 1, H, W),)),
+    ("social", SocialNet, lambda: (torch.rand(N, 1, H, W),)),
+]
+
+
+def flat_outputs(outputs: torch.Tensor | tuple[torch.Tensor, ...]) -> tuple[torch.Tensor, ...]:
+    return (outputs,) if isinstance(outputs, torch.Tensor) else tuple(outputs)
+
+
+@pytest.mark.parametrize(("name", "build", "inputs"), NETWORKS, ids=[n[0] for n in NETWORKS])
+def test_state_dict_round_trip_reproduces_outputs(name: str, build, inputs) -> None:
+    torch.manual_seed(0)
+    net = build()
+    for p in net.parameters():  # away from the init (e.g. the zero head of ρ)
+        p.data.add_(0.05 * torch.randn_like(p))
+    x = inputs()
+    net.train()
+    net(*x)  # moves BatchNorm running statistics away from their initial values
+    net.eval()
+    buffer = io.BytesIO()
+    torch.save(net.state_dict(), buffer)
+    buffer.seek(0)
+    torch.manual_seed(1)
+    fresh = build()
+    fresh.load_state_dict(torch.load(buffer, weights_only=True))
+    fresh.eval()
+    with torch.no_grad():
+        for a, b in zip(flat_outputs(net(*x)), flat_outputs(fresh(*x)), strict=True):
+            assert torch.equal(a, b)
+
+
+@pytest.mark.parametrize(("name", "build", "inputs"), NETWORKS, ids=[n[0] for n in NETWORKS])
+def test_default_sizes_stay_small(name: str, build, inputs) -> None:
+    """Defaults sized for a leave-one-out run on a laptop CPU (see benchmarks/bench_models.py)."""
+    assert 0 < count_parameters(build()) <= 300_000
+
+
+def test_count_parameters_hand_case() -> None:
+    layer = nn.Linear(3, 2)
+    layer.bias.requires_grad_(False)
+    assert count_parameters(layer) == 8
+    assert count_parameters(layer, trainable_only=True) == 6
