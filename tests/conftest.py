@@ -40,6 +40,9 @@ TINY_FIGURES = {
 def tiny_params() -> dict:
     params = compose_params(TINY_OVERRIDES)
     params["figures"]["fields"] = TINY_FIGURES  # examples from the synthetic files
+    params["train"]["held_out_val"] = {"sdd_trajnet": ["train/gates_4.txt"]}
+    for dataset in ("eth_ucy", "sdd_trajnet"):  # the synthetic scenes are small: looser environment pieces
+        params["patches"][dataset]["environment"] |= {"centre_grid_m": 1.0, "min_points": 1, "min_net_u_fraction": 0.05}
     return params
 
 

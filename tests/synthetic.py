@@ -50,8 +50,8 @@ ETH_UCY_SCENES = {"biwi_eth": "eth", "biwi_hotel": "hotel"}
 def write_eth_ucy(root: Path) -> None:
     """Two folds (eth, hotel), each testing on the other scene's full file, as in the SGAN release."""
     files = {
-        "biwi_eth": walkers(6, 24, 780, 10, seed=1),
-        "biwi_hotel": walkers(5, 22, 0, 10, seed=2),
+        "biwi_eth": walkers(6, 40, 780, 10, seed=1),
+        "biwi_hotel": walkers(6, 40, 0, 10, seed=2),
     }
     for prefix, scene in ETH_UCY_SCENES.items():
         write_image(root / scene / "reference.png")
@@ -60,10 +60,10 @@ def write_eth_ucy(root: Path) -> None:
         test = "biwi_eth" if fold == "eth" else "biwi_hotel"
         split = root / "sgan_splits" / fold
         write_eth_file(split / "test" / f"{test}.txt", files[test])
-        rows = files[other]
-        cut = rows[int(len(rows) * 0.7)][0]
-        write_eth_file(split / "train" / f"{other}_train.txt", [r for r in rows if r[0] < cut])
-        write_eth_file(split / "val" / f"{other}_val.txt", [r for r in rows if r[0] >= cut])
+        rows = files[other]  # overlapping time ranges, each long enough for windows
+        train_end, val_start = rows[int(len(rows) * 0.7)][0], rows[int(len(rows) * 0.4)][0]
+        write_eth_file(split / "train" / f"{other}_train.txt", [r for r in rows if r[0] < train_end])
+        write_eth_file(split / "val" / f"{other}_val.txt", [r for r in rows if r[0] >= val_start])
 
 
 def write_trajnet_file(path: Path, n_segments: int, seed: int, ratio: float) -> None:

@@ -35,7 +35,7 @@ def test_dvc_repro_on_tiny_config(tiny_project: Path) -> None:
         source = REPO / name
         (shutil.copytree if source.is_dir() else shutil.copy)(source, tiny_project / name)
     dvc(tiny_project, "init", "--no-scm", "-q")
-    first = dvc(tiny_project, "repro")
+    first = dvc(tiny_project, "repro", "report", "figures")  # training: tests/test_training.py
     assert ran_stages(first) == {
         "ingest@eth_ucy", "ingest@sdd_trajnet", "ingest@sdd_raw", "windows@eth_ucy", "windows@sdd_trajnet",
         "label@eth_ucy", "label@sdd_trajnet", "patches@eth_ucy", "patches@sdd_trajnet", "figures",
@@ -50,9 +50,9 @@ def test_dvc_repro_on_tiny_config(tiny_project: Path) -> None:
     assert sorted(p.name for p in (tiny_project / "docs/figures/fields").glob("*.png")) == [
         "a_environment.png", "b_inertial.png", "b_inertial_sdd.png", "c_neighbours.png",
     ]  # fmt: skip
-    assert "Data and pipelines are up to date" in dvc(tiny_project, "repro")
+    assert "Data and pipelines are up to date" in dvc(tiny_project, "repro", "report", "figures")
 
     params = yaml.safe_load((tiny_project / "params.yaml").read_text())
     params["eval"]["cvm_s"]["heading_sigma_deg"] = 10.0
     (tiny_project / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
-    assert ran_stages(dvc(tiny_project, "repro")) == {"evaluate@eth", "evaluate@hotel", "evaluate@trajnet", "report"}
+    assert ran_stages(dvc(tiny_project, "repro", "report", "figures")) == {"evaluate@eth", "evaluate@hotel", "evaluate@trajnet", "report"}

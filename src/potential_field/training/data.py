@@ -8,7 +8,7 @@ validation (model selection never sees a test file).
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 import torch
-from torch.utils.data import DataLoader, Dataset, RandomSampler
+from torch.utils.data import DataLoader, Dataset, Sampler
 
 from potential_field.errors import InputError
 from potential_field.fields.store import load_array, unpack_mask
@@ -138,6 +138,27 @@ class EnvironmentDataset(ShardRows):
         return {k: v[0] for k, v in self.__getitems__([index]).items()}
 
 
+class EpochSampler(Sampler[int]):
+    """``num_samples`` distinct random indices per epoch, seeded by (seed, epoch).
+
+    Lightning calls ``set_epoch`` before every epoch, so a run resumed from a checkpoint draws the
+    same samples in each epoch as an uninterrupted one.
+    """
+
+    def __init__(self, size: int, num_samples: int, seed: int) -> None:
+        self.size, self.num_samples, self.seed, self.epoch = size, min(num_samples, size), seed, 0
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = epoch
+
+    def __len__(self) -> int:
+        return self.num_samples
+
+    def __iter__(self) -> Iterator[int]:
+        generator = torch.Generator().manual_seed(self.seed * 100_003 + self.epoch)
+        return iter(torch.randperm(self.size, generator=generator)[: self.num_samples].tolist())
+
+
 def _identity(batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
     return batch
 
@@ -172,8 +193,9 @@ class FieldDataModule(L.LightningDataModule):
 
     def _loader(self, split: str, samples: int, shuffle: bool) -> DataLoader:
         dataset = self.datasets[split]
-        generator = torch.Generator().manual_seed(int(self.cfg["seed"]) + (split == "val"))
-        sampler = RandomSampler(dataset, num_samples=min(samples, len(dataset)), generator=generator) if shuffle else None
+        sampler = EpochSampler(len(dataset), samples, int(self.cfg["seed"]) + (split == "val"))
+        if not shuffle:  # the same subset every epoch
+            sampler = sorted(sampler)
         return DataLoader(
             dataset, batch_size=int(self.cfg["batch_size"]), sampler=sampler, shuffle=False,
             num_workers=int(self.cfg["num_workers"]), collate_fn=_identity,
@@ -184,4 +206,4 @@ class FieldDataModule(L.LightningDataModule):
 
     def val_dataloader(self) -> DataLoader:
         # A fixed, seeded subset of the val files, the same every epoch (comparable val losses).
-        return self._loader("val", int(self.cfg["val_samples"]), shuffle=True)
+        return self._loader("val", int(self.cfg["val_samples"]), shuffle=False)

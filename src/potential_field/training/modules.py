@@ -127,7 +127,9 @@ class EnvironmentModule(NetworkModule):
         if jitter <= 0:
             return batch
         n, _, h, w = batch["image"].shape
-        angle = (torch.rand(n, device=self.device) * 2 - 1) * math.radians(jitter)
+        # Seeded by the step, not the global RNG, so a resumed run draws the same rotations.
+        generator = torch.Generator().manual_seed(int(self.train_cfg["seed"]) * 100_003 + self.global_step)
+        angle = ((torch.rand(n, generator=generator) * 2 - 1) * math.radians(jitter)).to(self.device)
         cos, sin = torch.cos(angle), torch.sin(angle)
         col, row = self.hparams.agent_cr
         centre = torch.tensor([2 * col / w - 1, 2 * row / h - 1], device=self.device)

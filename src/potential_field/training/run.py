@@ -66,11 +66,14 @@ def train_config(params: Mapping[str, Any], net: str) -> dict[str, Any]:
 def train_network(
     *, net: str, benchmark: str, dataset: str, fold: str, params: Mapping[str, Any],
     models_dir: Path, metrics_path: Path, resume_dir: Path, data_root: Path = Path("data"), logger: bool = True,
-) -> dict[str, Any]:  # fmt: skip
+    callbacks: list[Callback] | None = None,
+) -> dict[str, Any] | None:  # fmt: skip
     """Train ``net`` on ``fold`` and write ``<models_dir>/<net>.ckpt`` (best val loss) and its metrics.
 
     Checkpoints of the current run live in ``resume_dir`` (outside DVC's outputs, which DVC deletes
     before a rerun): a killed run resumes from ``last.ckpt`` there when the stage is run again.
+    ``callbacks`` are extra Lightning callbacks. Under DDP only the global-zero process writes the
+    outputs and returns the metrics (the others return None).
     """
     cfg = train_config(params, net)
     windows = params["windows"][dataset]
@@ -100,7 +103,10 @@ def train_network(
     trainer = L.Trainer(
         **params["trainer"],
         max_epochs=int(cfg["max_epochs"]),
-        callbacks=[best, last, EarlyStopping(monitor="val/loss", mode="min", patience=int(cfg["early_stopping_patience"])), FieldPictures()],
+        callbacks=[
+            best, last, EarlyStopping(monitor="val/loss", mode="min", patience=int(cfg["early_stopping_patience"])),
+            FieldPictures(), *(callbacks or []),
+        ],  # fmt: skip
         logger=mlflow_logger,
         default_root_dir=resume_dir,
         log_every_n_steps=int(cfg["log_every_n_steps"]),
@@ -115,6 +121,8 @@ def train_network(
     start = time.perf_counter()
     trainer.fit(module, datamodule=data, ckpt_path=str(resume) if resume.is_file() else None)
     wall = time.perf_counter() - start
+    if not trainer.is_global_zero:
+        return None
     export_checkpoint(Path(best.best_model_path), models_dir / f"{net}.ckpt")
     epochs = trainer.current_epoch
     samples = epochs * min(int(cfg["train_samples_per_epoch"]), len(data.datasets["train"]))

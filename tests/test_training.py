@@ -1,0 +1,123 @@
+"""Training on the tiny synthetic project: every network trains, checkpoints reload exactly, runs are
+deterministic, and an interrupted run resumes from its last checkpoint."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import lightning as L
+import pytest
+import torch
+
+from pipeline import ingest, label, patches, windows
+from potential_field.config import run_stage
+from potential_field.models.build import NETWORKS, UPSTREAM, load_network
+from potential_field.training.data import FieldDataModule
+from potential_field.training.modules import MODULES
+from potential_field.training.run import export_checkpoint, train_config, train_network
+
+TINY_BUDGET = {"max_epochs": 2, "train_samples_per_epoch": 32, "val_samples": 16}
+
+
+@pytest.fixture
+def tensors(tiny_project: Path, tiny_params: dict) -> dict:
+    """The tiny project through `patches`, with a tiny training budget; returns the params."""
+    for dataset in ("eth_ucy", "sdd_trajnet"):
+        for stage in (ingest, windows, label, patches):
+            run_stage(stage.main, ["--dataset", dataset])
+    params = json.loads(json.dumps(tiny_params))
+    params["train"]["budget"] = {net: dict(TINY_BUDGET) for net in NETWORKS}
+    params["train"]["common"]["batch_size"] = 8
+    return params
+
+
+def train(params: dict, net: str, fold: str = "eth", root: Path = Path("models")) -> dict:
+    return train_network(
+        net=net, benchmark="eth_ucy", dataset="eth_ucy", fold=fold, params=params, models_dir=root / fold,
+        metrics_path=root / f"{fold}-{net}.json", resume_dir=Path(".cache") / root.name / net, logger=False,
+    )  # fmt: skip
+
+
+def test_every_network_trains_in_order_and_writes_metrics(tensors: dict) -> None:
+    for net in NETWORKS:
+        metrics = train(tensors, net)
+        assert set(metrics) >= {"best_val_loss", "epochs", "wall_seconds", "samples_per_second", "parameters"}
+        assert metrics["epochs"] == 2 and metrics["parameters"] > 1000
+        assert torch.isfinite(torch.tensor(metrics["best_val_loss"]))
+        assert (Path("models/eth") / f"{net}.ckpt").is_file()
+        assert json.loads(Path(f"models/eth-{net}.json").read_text()) == metrics
+    assert not Path(".cache/models").exists() or not any(Path(".cache/models").iterdir()), "resume state removed"
+
+
+def test_downstream_network_needs_its_upstream_checkpoints(tensors: dict) -> None:
+    with pytest.raises(Exception, match="checkpoint of the env network is missing"):
+        train(tensors, "motion")
+
+
+def test_training_is_deterministic(tensors: dict) -> None:
+    first = train(tensors, "inertial", root=Path("run_a"))
+    second = train(tensors, "inertial", root=Path("run_b"))
+    drop = lambda m: {k: v for k, v in m.items() if k not in ("wall_seconds", "samples_per_second")}  # noqa: E731
+    assert drop(first) == drop(second)
+    assert Path("run_a/eth/inertial.ckpt").read_bytes() == Path("run_b/eth/inertial.ckpt").read_bytes()
+
+
+def test_exported_checkpoint_reproduces_the_network_exactly(tensors: dict, tmp_path: Path) -> None:
+    cfg = train_config(tensors, "env")
+    data = FieldDataModule(dataset="eth_ucy", fold="eth", net="env", data_root=Path("data"), cfg=cfg)
+    module = MODULES["env"](tensors["model"], cfg, (64, 64), (24.0, 32.0), 8, 12, {})
+    trainer = L.Trainer(max_steps=3, accelerator="cpu", logger=False, enable_checkpointing=False, enable_progress_bar=False, num_sanity_val_steps=0, limit_val_batches=0)
+    trainer.fit(module, datamodule=data)
+    trainer.save_checkpoint(tmp_path / "full.ckpt")
+    export_checkpoint(tmp_path / "full.ckpt", tmp_path / "env.ckpt")
+    loaded = load_network(tmp_path / "env.ckpt", "env", tensors["model"], (64, 64), 8, 12)
+    images = torch.rand(4, 3, 64, 64)
+    module.net.eval()
+    assert torch.equal(loaded(images), module.net(images))
+    assert UPSTREAM["social"] == ("env", "inertial", "motion", "speed")
+
+
+class Interrupt(L.Callback):
+    """Stops a run as the second epoch starts, as a kill would (epoch 0's last.ckpt is written)."""
+
+    def on_train_epoch_start(self, trainer: L.Trainer, module: L.LightningModule) -> None:
+        if trainer.current_epoch == 1:
+            raise RuntimeError("interrupted")
+
+
+def test_interrupted_training_resumes_and_matches_an_uninterrupted_run(tensors: dict, capsys) -> None:
+    for net in ("env",):  # env: rotation jitter and the epoch sampler both must survive the resume
+        whole = train(tensors, net, root=Path("whole"))
+        with pytest.raises(RuntimeError, match="interrupted"):
+            train_network(
+                net=net, benchmark="eth_ucy", dataset="eth_ucy", fold="eth", params=tensors, models_dir=Path("cut/eth"),
+                metrics_path=Path("cut/m.json"), resume_dir=Path(".cache/cut") / net, logger=False, callbacks=[Interrupt()],
+            )  # fmt: skip
+        assert (Path(".cache/cut") / net / "last.ckpt").is_file() and not Path("cut/eth/env.ckpt").exists()
+        resumed = train(tensors, net, root=Path("cut"))
+        assert "resuming eth_ucy/eth/env from" in capsys.readouterr().out
+        assert resumed["best_val_loss"] == whole["best_val_loss"] and resumed["epochs"] == whole["epochs"]
+        assert Path("cut/eth/env.ckpt").read_bytes() == Path("whole/eth/env.ckpt").read_bytes()
+
+
+@pytest.mark.slow
+def test_ddp_on_cpu_with_two_processes(tensors: dict) -> None:
+    """`trainer=ddp`: two CPU processes (gloo) train one epoch; only rank zero writes the outputs."""
+    import os
+    import subprocess
+    import sys
+
+    import yaml
+
+    tensors["trainer"] = {**tensors["trainer"], "accelerator": "cpu", "devices": 2, "strategy": "ddp"}
+    tensors["train"]["budget"]["inertial"]["max_epochs"] = 1
+    Path("params.yaml").write_text(yaml.safe_dump(tensors, sort_keys=False))
+    done = subprocess.run(
+        [sys.executable, "-m", "pipeline.train", "--net", "inertial", "--fold", "eth"],
+        capture_output=True, text=True, timeout=600, env={**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])},
+    )  # fmt: skip
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    assert "world_size=2" in done.stdout + done.stderr or "distributed_backend=gloo" in done.stdout + done.stderr
+    metrics = json.loads(Path("metrics/train/eth/inertial.json").read_text())
+    assert metrics["epochs"] == 1 and Path("models/eth_ucy/eth/inertial.ckpt").is_file()
