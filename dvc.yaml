@@ -100,7 +100,7 @@ stages:
       - src/potential_field/plotting
       - src/potential_field/tracking.py
     params:
-      - figures
+      - figures.fields
       - fields
       - windows
     outs:
@@ -278,28 +278,78 @@ stages:
   evaluate:
     foreach: ${evaluations}
     do:
-      desc: baselines (and later the model) on the fold's test targets -> metrics
+      desc: baselines and the potential-field methods on the fold's test targets -> metrics
       cmd: python -m pipeline.evaluate --benchmark ${item.benchmark} --fold ${key} --dataset ${item.dataset}
       deps:
         - data/windows/${item.dataset}.parquet
         - data/trajectories/${item.dataset}_splits.json
+        - data/fields/${item.dataset}
+        - data/patches/${item.dataset}
+        - models/${item.benchmark}/${key}/env.ckpt
+        - models/${item.benchmark}/${key}/inertial.ckpt
+        - models/${item.benchmark}/${key}/motion.ckpt
+        - models/${item.benchmark}/${key}/speed.ckpt
+        - models/${item.benchmark}/${key}/social.ckpt
         - pipeline/evaluate.py
         - src/potential_field/config.py
         - src/potential_field/tracking.py
         - src/potential_field/evaluation/evaluate.py
         - src/potential_field/evaluation/metrics.py
+        - src/potential_field/evaluation/collisions.py
+        - src/potential_field/evaluation/likelihood.py
         - src/potential_field/prediction
+        - src/potential_field/models
+        - src/potential_field/training/data.py
       params:
-        - eval.methods
-        - eval.k_samples
-        - eval.cvm_s
-        - eval.seed
-        - eval.benchmarks.${item.benchmark}
+        - eval
         - windows.${item.dataset}.obs_len
         - windows.${item.dataset}.pred_len
+        - fields.${item.dataset}.geometry
+        - data.${item.dataset}
+        - model
       metrics:
         - metrics/${item.benchmark}/${key}.json:
             cache: false
+  prediction_figures:
+    desc: Figure-4/5-style pictures of trained predictions (docs/figures/predictions/*.png), also logged to MLflow
+    cmd: python -m pipeline.prediction_figures
+    deps:
+      - data/fields/eth_ucy
+      - data/patches/eth_ucy
+      - models/eth_ucy/zara1/env.ckpt
+      - models/eth_ucy/zara1/inertial.ckpt
+      - models/eth_ucy/zara1/motion.ckpt
+      - models/eth_ucy/zara1/speed.ckpt
+      - models/eth_ucy/zara1/social.ckpt
+      - models/eth_ucy/eth/env.ckpt
+      - models/eth_ucy/eth/inertial.ckpt
+      - models/eth_ucy/eth/motion.ckpt
+      - models/eth_ucy/eth/speed.ckpt
+      - models/eth_ucy/eth/social.ckpt
+      - models/eth_ucy/hotel/env.ckpt
+      - models/eth_ucy/hotel/inertial.ckpt
+      - models/eth_ucy/hotel/motion.ckpt
+      - models/eth_ucy/hotel/speed.ckpt
+      - models/eth_ucy/hotel/social.ckpt
+      - models/eth_ucy/univ/env.ckpt
+      - models/eth_ucy/univ/inertial.ckpt
+      - models/eth_ucy/univ/motion.ckpt
+      - models/eth_ucy/univ/speed.ckpt
+      - models/eth_ucy/univ/social.ckpt
+      - pipeline/prediction_figures.py
+      - src/potential_field/plotting
+      - src/potential_field/prediction
+      - src/potential_field/models
+      - src/potential_field/training/data.py
+    params:
+      - figures.predictions
+      - fields.eth_ucy
+      - windows.eth_ucy
+      - model
+      - evaluations
+    outs:
+      - docs/figures/predictions:
+          cache: false
   report:
     desc: per-fold metrics -> paper-style tables (reports/eth_ucy.md, reports/sdd.md) and their JSON
     cmd: python -m pipeline.report

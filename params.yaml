@@ -143,14 +143,40 @@ figures:
       kind: social
       dataset: eth_ucy
       source_file: students003.txt
+  predictions:
+    k_samples: 20
+    seed: 0
+    examples:
+      zara1_long:
+        kind: long
+        fold: zara1
+        source_file: crowds_zara01.txt
+      eth_turn:
+        kind: turn
+        fold: eth
+        source_file: biwi_eth.txt
+      hotel_long:
+        kind: long
+        fold: hotel
+        source_file: biwi_hotel.txt
+      univ_social:
+        kind: social
+        fold: univ
+        source_file: students003.txt
 eval:
   methods:
   - linear
   - cvm
   - cvm_s
+  - pf
+  - pf_no_social
+  - pf_inertial_env
+  - pf_inertial
   k_samples: 20
   cvm_s:
     heading_sigma_deg: 25.0
+  collision_radius_m: 0.2
+  batch_size: 256
   seed: 0
   benchmarks:
     eth_ucy:

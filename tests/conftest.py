@@ -4,11 +4,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import json
+
 import pytest
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 import synthetic
+from pipeline import ingest, label, patches, windows
+from potential_field.config import run_stage
+from potential_field.models.build import NETWORKS
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -18,6 +23,7 @@ TINY_OVERRIDES = [
     "~evaluations.univ",
     "~evaluations.zara1",
     "~evaluations.zara2",
+    "~evaluations.hotel",  # the hotel fold is ingested, but only eth and SDD TrajNet are trained and evaluated
 ]
 
 
@@ -26,6 +32,9 @@ def compose_params(overrides: list[str] | None = None) -> dict:
     with initialize_config_dir(config_dir=str(REPO / "conf"), version_base=None):
         config = compose(config_name="config", overrides=overrides or [])
     return OmegaConf.to_container(config, resolve=True)
+
+
+TINY_BUDGET = {"max_epochs": 2, "train_samples_per_epoch": 32, "val_samples": 16}
 
 
 TINY_FIGURES = {
@@ -41,6 +50,8 @@ def tiny_params() -> dict:
     params = compose_params(TINY_OVERRIDES)
     params["figures"]["fields"] = TINY_FIGURES  # examples from the synthetic files
     params["train"]["held_out_val"] = {"sdd_trajnet": ["train/gates_4.txt"]}
+    params["train"]["budget"] = {net: dict(TINY_BUDGET) for net in NETWORKS}
+    params["train"]["common"]["batch_size"] = 8
     for dataset in ("eth_ucy", "sdd_trajnet"):  # the synthetic scenes are small: looser environment pieces
         params["patches"][dataset]["environment"] |= {"centre_grid_m": 1.0, "min_points": 1, "min_net_u_fraction": 0.05}
     return params
@@ -60,3 +71,12 @@ def tiny_project(tmp_path: Path, tiny_params: dict, monkeypatch: pytest.MonkeyPa
 def _no_repo_mlflow(monkeypatch: pytest.MonkeyPatch, tmp_path_factory: pytest.TempPathFactory) -> None:
     """Tests never write to the repository's (or the caller's) MLflow database."""
     monkeypatch.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{tmp_path_factory.getbasetemp() / 'mlflow.db'}")
+
+
+@pytest.fixture
+def tensors(tiny_project: Path, tiny_params: dict) -> dict:
+    """The tiny project through `patches`; returns (a copy of) its params, with a tiny training budget."""
+    for dataset in ("eth_ucy", "sdd_trajnet"):
+        for stage in (ingest, windows, label, patches):
+            run_stage(stage.main, ["--dataset", dataset])
+    return json.loads(json.dumps(tiny_params))  # a copy the test may change

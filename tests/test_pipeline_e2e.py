@@ -1,5 +1,5 @@
-"""The DAG end to end with DVC on the tiny config in a temporary copy: repro, no-op repro, and a
-change to an evaluation-only param reruns only evaluate and report."""
+"""The whole DAG (training included) with DVC on the tiny config in a temporary copy: repro, no-op
+repro, and a change to an evaluation-only param reruns only evaluate and report."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ from pathlib import Path
 import yaml
 
 from conftest import REPO
+from potential_field.models.build import NETWORKS
 
 
 def dvc(project: Path, *args: str) -> str:
@@ -35,24 +36,26 @@ def test_dvc_repro_on_tiny_config(tiny_project: Path) -> None:
         source = REPO / name
         (shutil.copytree if source.is_dir() else shutil.copy)(source, tiny_project / name)
     dvc(tiny_project, "init", "--no-scm", "-q")
-    first = dvc(tiny_project, "repro", "report", "figures")  # training: tests/test_training.py
+    first = dvc(tiny_project, "repro")
+    trainings = {f"train_{net}@{fold}" for net in NETWORKS for fold in ("eth", "trajnet")}
     assert ran_stages(first) == {
         "ingest@eth_ucy", "ingest@sdd_trajnet", "ingest@sdd_raw", "windows@eth_ucy", "windows@sdd_trajnet",
         "label@eth_ucy", "label@sdd_trajnet", "patches@eth_ucy", "patches@sdd_trajnet", "figures",
-        "evaluate@eth", "evaluate@hotel", "evaluate@trajnet", "report",
+        "evaluate@eth", "evaluate@trajnet", "report", *trainings,
     }  # fmt: skip
     report = json.loads((tiny_project / "reports/eth_ucy.json").read_text())
-    assert set(report) == {"linear", "cvm", "cvm_s"}
-    assert set(report["cvm"]) == {"eth", "hotel"}  # two folds in the tiny config: no five-scene mean
+    assert set(report) == {"linear", "cvm", "cvm_s", "pf", "pf_no_social", "pf_inertial_env", "pf_inertial"}
+    assert set(report["cvm"]) == {"eth"}  # one ETH/UCY fold in the tiny config: no five-scene mean
     assert report["cvm"]["eth"]["targets"] > 0 and report["cvm"]["eth"]["ADE"] > 0
-    assert "minADE_20" in report["cvm_s"]["hotel"] and "ADE" not in report["cvm_s"]["hotel"]
+    assert "minADE_20" in report["cvm_s"]["eth"] and "ADE" not in report["cvm_s"]["eth"]
     assert json.loads((tiny_project / "metrics/sdd/trajnet.json").read_text())["linear"]["targets"] == 6
     assert sorted(p.name for p in (tiny_project / "docs/figures/fields").glob("*.png")) == [
         "a_environment.png", "b_inertial.png", "b_inertial_sdd.png", "c_neighbours.png",
     ]  # fmt: skip
-    assert "Data and pipelines are up to date" in dvc(tiny_project, "repro", "report", "figures")
+    assert (tiny_project / "models/sdd/trajnet/social.ckpt").is_file()
+    assert "Data and pipelines are up to date" in dvc(tiny_project, "repro")
 
     params = yaml.safe_load((tiny_project / "params.yaml").read_text())
     params["eval"]["cvm_s"]["heading_sigma_deg"] = 10.0
     (tiny_project / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
-    assert ran_stages(dvc(tiny_project, "repro", "report", "figures")) == {"evaluate@eth", "evaluate@hotel", "evaluate@trajnet", "report"}
+    assert ran_stages(dvc(tiny_project, "repro")) == {"evaluate@eth", "evaluate@trajnet", "report"}

@@ -13,13 +13,13 @@ SCENES = ("eth", "hotel", "univ", "zara1", "zara2")
 def write_metrics(root: Path) -> None:
     for i, scene in enumerate(SCENES):
         values = {
-            "cvm": {"ADE": 0.1 * (i + 1), "FDE": 0.2 * (i + 1), "targets": 10 * (i + 1)},
+            "cvm": {"ADE": 0.1 * (i + 1), "FDE": 0.2 * (i + 1), "collision_rate": 0.01 * i, "targets": 10 * (i + 1)},
             "cvm_s": {"minADE_20": 0.05 * (i + 1), "minFDE_20": 0.1, "targets": 10 * (i + 1)},
         }
         (root / "eth_ucy").mkdir(parents=True, exist_ok=True)
         (root / "eth_ucy" / f"{scene}.json").write_text(json.dumps(values))
     (root / "sdd").mkdir(parents=True, exist_ok=True)
-    (root / "sdd" / "trajnet.json").write_text(json.dumps({"cvm": {"ADE": 19.7, "FDE": 40.0, "targets": 5}}))
+    (root / "sdd" / "trajnet.json").write_text(json.dumps({"cvm": {"ADE": 19.7, "FDE": 40.0, "collision_rate": 0.0125, "targets": 5}}))
 
 
 def test_report_json_shape_and_mean(tmp_path: Path) -> None:
@@ -32,11 +32,12 @@ def test_report_json_shape_and_mean(tmp_path: Path) -> None:
     assert report["cvm"]["mean"]["targets"] == 150
     assert set(report["cvm_s"]["eth"]) == {"minADE_20", "minFDE_20", "targets"}  # no ADE for a sampler
     markdown = (tmp_path / "reports" / "eth_ucy.md").read_text()
+    assert "| cvm | **0.0%**/– | **1.0%**/– | **2.0%**/– | **3.0%**/– | **4.0%**/– | **2.0%**/– |" in markdown
     assert "| Potential Field (paper) | 0.85/1.66 |" in markdown
     assert "| cvm | **0.10**/**0.20** |" in markdown  # best eth column
     sdd = json.loads((tmp_path / "reports" / "sdd.json").read_text())
-    assert sdd == {"cvm": {"trajnet": {"ADE": 19.7, "FDE": 40.0, "targets": 5}}}
-    assert "| cvm | **19.70** | **40.00** | – | – | 5 |" in (tmp_path / "reports" / "sdd.md").read_text()
+    assert sdd == {"cvm": {"trajnet": {"ADE": 19.7, "FDE": 40.0, "collision_rate": 0.0125, "targets": 5}}}
+    assert "| cvm | **19.70** | **40.00** | – | – | **1.2%** | – | 5 |" in (tmp_path / "reports" / "sdd.md").read_text()
 
 
 def test_mean_needs_every_scene() -> None:

@@ -10,27 +10,10 @@ import lightning as L
 import pytest
 import torch
 
-from pipeline import ingest, label, patches, windows
-from potential_field.config import run_stage
 from potential_field.models.build import NETWORKS, UPSTREAM, load_network
 from potential_field.training.data import FieldDataModule
 from potential_field.training.modules import MODULES
 from potential_field.training.run import export_checkpoint, train_config, train_network
-
-TINY_BUDGET = {"max_epochs": 2, "train_samples_per_epoch": 32, "val_samples": 16}
-
-
-@pytest.fixture
-def tensors(tiny_project: Path, tiny_params: dict) -> dict:
-    """The tiny project through `patches`, with a tiny training budget; returns the params."""
-    for dataset in ("eth_ucy", "sdd_trajnet"):
-        for stage in (ingest, windows, label, patches):
-            run_stage(stage.main, ["--dataset", dataset])
-    params = json.loads(json.dumps(tiny_params))
-    params["train"]["budget"] = {net: dict(TINY_BUDGET) for net in NETWORKS}
-    params["train"]["common"]["batch_size"] = 8
-    return params
-
 
 def train(params: dict, net: str, fold: str = "eth", root: Path = Path("models")) -> dict:
     return train_network(

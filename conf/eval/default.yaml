@@ -1,8 +1,10 @@
-# Evaluation (stages `evaluate`, `report`).
-methods: [linear, cvm, cvm_s]
-k_samples: 20                      # best-of-K for minADE_K / minFDE_K
+# Evaluation (stages `evaluate`, `report`). Every method runs on the same targets of the fold's test files.
+methods: [linear, cvm, cvm_s, pf, pf_no_social, pf_inertial_env, pf_inertial]
+k_samples: 20                      # best-of-K for minADE_K / minFDE_K, and the samples of the KDE NLL
 cvm_s:
   heading_sigma_deg: 25.0          # CVM-S (Schoeller et al. 2020): heading rotated by N(0, sigma) per sample
+collision_radius_m: 0.2            # a predicted target collides when this close to another agent's true position
+batch_size: 256                    # targets per batch of the potential-field methods
 seed: 0
 benchmarks:
   eth_ucy:

@@ -1,26 +1,42 @@
-"""Evaluation of every method on one fold's targets (stage ``evaluate``)."""
+"""Evaluation of every method on one fold's targets (stage ``evaluate``).
+
+All methods run on exactly the same targets (the fold's test files' windows, in table order) and
+predict in world meters; errors are measured in the benchmark's coordinates (ETH/UCY meters, SDD
+pixels of the reference image through inv(H)), collisions in meters.
+"""
 
 from __future__ import annotations
 
 import json
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 import pyarrow.parquet as pq
+import torch
+from torch.utils.data import DataLoader
 
 from potential_field.data.atomic import write_json
+from potential_field.data.checks import apply_homography
+from potential_field.data.scenes import scene_view
 from potential_field.errors import InputError
 from potential_field.evaluation import metrics
+from potential_field.evaluation.collisions import collision_rate, neighbour_pairs_by_window
+from potential_field.evaluation.likelihood import kde_nll
+from potential_field.fields.label import geometry_of
 from potential_field.prediction import baselines
+from potential_field.prediction.predictor import ABLATIONS, FoldNetworks, model_inputs, predict_batch, to_world
 from potential_field.tracking import log_run
+from potential_field.training.data import TargetDataset
 from potential_field.windows.schema import fixed_list_to_numpy
 
-Prediction = tuple[np.ndarray | None, np.ndarray | None]  # (single (N, T, 2), samples (N, K, T, 2))
-Method = Callable[[np.ndarray, int, Mapping[str, Any], np.random.Generator], Prediction]
+Prediction = tuple[np.ndarray | None, np.ndarray | None]  # (single (N, T, 2), samples (N, K, T, 2)), meters
+Baseline = Callable[[np.ndarray, int, Mapping[str, Any], np.random.Generator], Prediction]
 
-METHODS: dict[str, Method] = {
+BASELINES: dict[str, Baseline] = {
     "linear": lambda obs, pred_len, cfg, rng: (baselines.linear(obs, pred_len), None),
     "cvm": lambda obs, pred_len, cfg, rng: (baselines.cvm(obs, pred_len), None),
     "cvm_s": lambda obs, pred_len, cfg, rng: (
@@ -28,74 +44,170 @@ METHODS: dict[str, Method] = {
         baselines.cvm_s(obs, pred_len, int(cfg["k_samples"]), float(cfg["cvm_s"]["heading_sigma_deg"]), rng),
     ),
 }
+KNOWN_METHODS = (*BASELINES, *ABLATIONS)
 
 
-def load_targets(windows_path: Path, source_files: list[str], coordinates: str, steps: int) -> np.ndarray:
-    """Target trajectories ``(N, steps, 2)`` of the given files, in ``xy`` (m) or ``uv`` (px), in table order."""
-    table = pq.read_table(
-        windows_path,
-        columns=[coordinates],
-        filters=[("source_file", "in", source_files), ("is_target", "==", True)],
-    )
-    return fixed_list_to_numpy(table[coordinates], (steps, 2)).astype(np.float64)
+@dataclass(frozen=True)
+class FoldTargets:
+    """The fold's targets and their windows' members (for collisions), in window-table order."""
+
+    xy: np.ndarray  # (N, T, 2) meters, the targets' whole windows
+    scene: np.ndarray  # (N,) str
+    pairs: tuple[np.ndarray, np.ndarray]  # (target, member) of the same window
+    member_future_xy: np.ndarray  # (M, T_pred, 2)
+    member_future_present: np.ndarray  # (M, T_pred)
 
 
-def score(name: str, truth: np.ndarray, single: np.ndarray | None, samples: np.ndarray | None) -> dict[str, float]:
-    """The metrics a method produces: ADE/FDE for a single prediction, minADE_K/minFDE_K for samples."""
-    scores: dict[str, float] = {"targets": int(len(truth))}
+def load_fold_targets(windows_path: Path, source_files: list[str], obs_len: int, steps: int) -> FoldTargets:
+    """Targets and window members of the given files (every member, for the collision metric)."""
+    table = pq.read_table(windows_path, columns=["source_file", "window_id", "scene", "is_target", "present", "xy"],
+                          filters=[("source_file", "in", source_files)])  # fmt: skip
+    if table.num_rows == 0:
+        raise InputError(windows_path, f"no windows in the files {source_files}")
+    xy = fixed_list_to_numpy(table["xy"], (steps, 2)).astype(np.float64)
+    present = fixed_list_to_numpy(table["present"], (steps,))
+    is_target = table["is_target"].to_numpy(zero_copy_only=False)
+    window_key = pd.factorize(pd.Series(table["source_file"].to_numpy(zero_copy_only=False)) + ":" + pd.Series(table["window_id"].to_numpy()).astype(str))[0]
+    target_rows = np.flatnonzero(is_target)
+    pairs = neighbour_pairs_by_window(window_key[target_rows], target_rows, window_key)
+    return FoldTargets(
+        xy=xy[target_rows], scene=table["scene"].to_numpy(zero_copy_only=False)[target_rows], pairs=pairs,
+        member_future_xy=xy[:, obs_len:], member_future_present=present[:, obs_len:],
+    )  # fmt: skip
+
+
+def to_eval_coordinates(world: np.ndarray, scenes: np.ndarray, image_from_world: Mapping[str, np.ndarray] | None) -> np.ndarray:
+    """World meters (N, ..., 2) -> the benchmark's coordinates (identity, or pixels through inv(H) per scene)."""
+    if image_from_world is None:
+        return world
+    out = np.empty_like(world)
+    for scene in np.unique(scenes):
+        rows = scenes == scene
+        out[rows] = apply_homography(image_from_world[scene], world[rows].reshape(-1, 2)).reshape(world[rows].shape)
+    return out
+
+
+def score(
+    truth: np.ndarray, single: np.ndarray | None, samples: np.ndarray | None, collisions: float, kde: float | None
+) -> dict[str, float]:
+    """ADE/FDE for a single prediction, minADE_K/minFDE_K for samples, collision rate, KDE NLL."""
+    scores: dict[str, float] = {"targets": int(len(truth)), "collision_rate": collisions}
     if single is not None:
         scores |= {"ADE": metrics.ade(single, truth), "FDE": metrics.fde(single, truth)}
     if samples is not None:
         k = samples.shape[1]
         scores |= {f"minADE_{k}": metrics.min_ade(samples, truth), f"minFDE_{k}": metrics.min_fde(samples, truth)}
+    if kde is not None:
+        scores["kde_nll"] = kde
     return {key: round(value, 6) if isinstance(value, float) else value for key, value in scores.items()}
 
 
+@dataclass(frozen=True)
+class ModelContext:
+    """What the potential-field methods need: the fold's networks and its labelled test targets."""
+
+    networks: FoldNetworks
+    dataset: TargetDataset
+    world_to_cell: np.ndarray  # (N, 3, 3)
+    batch_size: int
+
+
+def potential_field_predictions(context: ModelContext, method: str, k: int, seed: int) -> Prediction:
+    """Single and K-sample futures of every target in world meters, batched over agents and samples."""
+    generator = torch.Generator().manual_seed(seed)
+    loader = DataLoader(context.dataset, batch_size=context.batch_size, shuffle=False, collate_fn=lambda b: b)
+    singles, sampled = [], []
+    for batch in loader:
+        single, samples = predict_batch(context.networks, model_inputs(batch), method, k, generator)
+        singles.append(single)
+        sampled.append(samples)
+    single_cells, sample_cells = np.concatenate(singles), np.concatenate(sampled)
+    return to_world(single_cells, context.world_to_cell), to_world(sample_cells, context.world_to_cell)
+
+
 def evaluate_fold(
-    truth_windows: np.ndarray, obs_len: int, cfg: Mapping[str, Any], seed: int
-) -> dict[str, dict[str, float]]:
-    """Run every configured method on the targets ``(N, obs_len + pred_len, 2)``; metrics per method."""
-    if len(truth_windows) == 0:
+    targets: FoldTargets, obs_len: int, cfg: Mapping[str, Any], seed: int,
+    image_from_world: Mapping[str, np.ndarray] | None = None, context: ModelContext | None = None,
+) -> dict[str, dict[str, float]]:  # fmt: skip
+    """Run every configured method on the fold's targets; metrics per method."""
+    if len(targets.xy) == 0:
         raise InputError("evaluation", "the fold has no prediction targets")
-    observed, truth = truth_windows[:, :obs_len], truth_windows[:, obs_len:]
+    observed, truth_world = targets.xy[:, :obs_len], targets.xy[:, obs_len:]
+    truth = to_eval_coordinates(truth_world, targets.scene, image_from_world)
+    radius = float(cfg["collision_radius_m"])
     results = {}
     for name in cfg["methods"]:
-        if name not in METHODS:
-            raise InputError("eval.methods", f"unknown method {name!r} (known: {', '.join(METHODS)})")
-        rng = np.random.default_rng(seed)  # each method gets the same stream, whatever the order
-        single, samples = METHODS[name](observed, truth.shape[1], cfg, rng)
-        results[name] = score(name, truth, single, samples)
+        if name in BASELINES:
+            single, samples = BASELINES[name](observed, truth.shape[1], cfg, np.random.default_rng(seed))
+        elif name in ABLATIONS:
+            if context is None:
+                raise InputError("eval.methods", f"method {name!r} needs the fold's trained networks")
+            single, samples = potential_field_predictions(context, name, int(cfg["k_samples"]), seed)
+        else:
+            raise InputError("eval.methods", f"unknown method {name!r} (known: {', '.join(KNOWN_METHODS)})")
+        judged = single if single is not None else samples
+        collisions = collision_rate(judged, targets.pairs, targets.member_future_xy, targets.member_future_present, radius)
+        eval_single = None if single is None else to_eval_coordinates(single, targets.scene, image_from_world)
+        eval_samples = None if samples is None else to_eval_coordinates(samples, targets.scene, image_from_world)
+        kde = None if eval_samples is None else kde_nll(eval_samples, truth)
+        results[name] = score(truth, eval_single, eval_samples, collisions, kde)
     return results
 
 
-def evaluate_stage(
-    *,
-    benchmark: str,
-    fold: str,
-    dataset: str,
-    windows_path: Path,
-    splits_path: Path,
-    windows_cfg: Mapping[str, Any],
-    eval_cfg: Mapping[str, Any],
-    out_path: Path,
-) -> dict[str, dict[str, float]]:
-    """Evaluate all methods on a fold's split, write ``out_path`` and log one MLflow run per method."""
+def model_context(
+    models_dir: Path, fields_dir: Path, patches_dir: Path, files: list[str], params: Mapping[str, Any], dataset: str
+) -> ModelContext:
+    """Load the fold's networks and the labelled targets of its test files."""
+    windows = params["windows"][dataset]
+    geometry = geometry_of(params["fields"][dataset])
+    networks = FoldNetworks.load(models_dir, params["model"], (geometry.height_cells, geometry.width_cells),
+                                 int(windows["obs_len"]), int(windows["pred_len"]))  # fmt: skip
+    index = pq.read_table(fields_dir / "index.parquet").to_pandas()
+    rows = index[index.source_file.isin(files)].reset_index(drop=True)
+    data = TargetDataset(rows, fields_dir, patches_dir, with_image=True)
+    world_to_cell = np.concatenate([np.asarray(np.load(fields_dir / shard / "world_to_cell.npy", mmap_mode="r"))[group.offset.to_numpy()]
+                                    for shard, group in rows.groupby("shard", sort=False)])  # fmt: skip
+    return ModelContext(networks, data, world_to_cell, int(params["eval"]["batch_size"]))
+
+
+def evaluate_split(
+    *, benchmark: str, fold: str, dataset: str, params: Mapping[str, Any], data_root: Path, models_dir: Path,
+) -> dict[str, dict[str, float]]:  # fmt: skip
+    """Every method of ``params["eval"]["methods"]`` on the fold's evaluation split."""
+    eval_cfg, windows_cfg = params["eval"], params["windows"][dataset]
     bench_cfg = eval_cfg["benchmarks"][benchmark]
+    splits_path = data_root / "trajectories" / f"{dataset}_splits.json"
     splits = json.loads(splits_path.read_text())
     if fold not in splits:
         raise InputError(splits_path, f"unknown fold {fold!r} (known: {', '.join(sorted(splits))})")
     files = splits[fold][bench_cfg["split"]]
     obs_len = int(windows_cfg["obs_len"])
-    steps = obs_len + int(windows_cfg["pred_len"])
-    targets = load_targets(windows_path, files, bench_cfg["coordinates"], steps)
-    results = evaluate_fold(targets, obs_len, eval_cfg, int(eval_cfg["seed"]))
+    targets = load_fold_targets(data_root / "windows" / f"{dataset}.parquet", files, obs_len, obs_len + int(windows_cfg["pred_len"]))
+    image_from_world = None
+    if bench_cfg["coordinates"] == "uv":
+        data_cfg = params["data"][dataset]
+        image_from_world = {scene: np.linalg.inv(scene_view(dataset, data_cfg, files[0], scene)[1]) for scene in np.unique(targets.scene)}
+    context = None
+    if any(m in ABLATIONS for m in eval_cfg["methods"]):
+        context = model_context(models_dir, data_root / "fields" / dataset, data_root / "patches" / dataset, files, params, dataset)
+        if len(context.dataset) != len(targets.xy):
+            raise InputError(data_root / "fields" / dataset, "labelled targets do not match the windows' targets")
+    return evaluate_fold(targets, obs_len, eval_cfg, int(eval_cfg["seed"]), image_from_world, context)
+
+
+def evaluate_stage(
+    *, benchmark: str, fold: str, dataset: str, params: Mapping[str, Any], data_root: Path, models_dir: Path, out_path: Path,
+) -> dict[str, dict[str, float]]:  # fmt: skip
+    """Evaluate all methods on a fold's split, write ``out_path`` and log one MLflow run per method."""
+    results = evaluate_split(benchmark=benchmark, fold=fold, dataset=dataset, params=params, data_root=data_root, models_dir=models_dir)
     write_json(results, out_path)
+    eval_cfg = params["eval"]
     for method, values in results.items():
         log_run(
             experiment="evaluate",
             run_name=f"{benchmark}/{fold}/{method}",
             tags={"benchmark": benchmark, "fold": fold, "method": method, "dataset": dataset},
-            params={"eval": eval_cfg, "windows": windows_cfg, "split": bench_cfg["split"]},
+            params={"eval": eval_cfg, "windows": params["windows"][dataset], "split": eval_cfg["benchmarks"][benchmark]["split"]},
             metrics={f"test/{key}": value for key, value in values.items()},
         )
     return results

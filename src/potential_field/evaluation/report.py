@@ -39,13 +39,20 @@ def add_mean(scores: Scores, scenes: Sequence[str]) -> Scores:
     return result
 
 
+def _format(key: str, value: float) -> str:
+    return f"{100 * value:.1f}%" if key == "collision_rate" else f"{value:.2f}"
+
+
 def _cell(values: Mapping[str, float], first: str, second: str, best: Mapping[str, float]) -> str:
-    if first not in values or second not in values:
+    if first not in values and second not in values:
         return "–"
     parts = []
     for key in (first, second):
-        text = f"{values[key]:.2f}"
-        parts.append(f"**{text}**" if key in best and round(values[key], 2) == round(best[key], 2) else text)
+        if key not in values:
+            parts.append("–")
+            continue
+        text = _format(key, values[key])
+        parts.append(f"**{text}**" if key in best and text == _format(key, best[key]) else text)
     return "/".join(parts)
 
 
@@ -72,6 +79,13 @@ def markdown_table(
     return lines
 
 
+METHOD_LEGEND = (
+    "Methods: `linear` least-squares line, `cvm` constant velocity, `cvm_s` CVM with sampled heading; "
+    "`pf` the full potential-field model (ours), `pf_no_social` and `pf_inertial_env` without the social "
+    "force (inertial + environment), `pf_inertial` the inertial field alone (no environment, no social)."
+)
+
+
 def eth_ucy_markdown(scores: Scores, k: int) -> str:
     """The ETH/UCY leave-one-out report: single prediction and best-of-K tables, paper rows beside ours."""
     columns = [*paper_results.ETH_UCY_SCENES, "mean"]
@@ -93,7 +107,17 @@ def eth_ucy_markdown(scores: Scores, k: int) -> str:
             "",
             *markdown_table(scores, paper_results.ETH_UCY, columns, f"minADE_{k}", f"minFDE_{k}", "m"),
             "",
+            "## Beyond ADE/FDE",
+            "",
+            f"Collision rate (share of predicted targets within the collision radius of another agent's true position",
+            f"at the same step; for samplers the mean over the K = {k} samples) and KDE negative log-likelihood of the",
+            "ground truth under the K samples (Trajectron++'s metric, meters; samplers only).",
+            "",
+            *markdown_table(scores, {}, columns, "collision_rate", "kde_nll", "–"),
+            "",
             f"Target agents (the same for every method): {counts}.",
+            "",
+            METHOD_LEGEND,
             "",
         ]
     )
@@ -109,23 +133,24 @@ def sdd_markdown(scores: Scores, k: int) -> str:
         "Test split of TrajNet SDD (pedestrians, 17 videos); errors in pixels of the full-resolution",
         "reference image (meters / Ratio). The paper does not report this protocol.",
         "",
-        f"| method | ADE | FDE | minADE_{k} | minFDE_{k} | targets |",
-        "|---|---|---|---|---|---|",
+        f"| method | ADE | FDE | minADE_{k} | minFDE_{k} | collision rate | KDE NLL | targets |",
+        "|---|---|---|---|---|---|---|---|",
     ]
+    keys = ("ADE", "FDE", f"minADE_{k}", f"minFDE_{k}", "collision_rate", "kde_nll")
     best = {}
-    for key in ("ADE", "FDE", f"minADE_{k}", f"minFDE_{k}"):
+    for key in keys:
         values = [m["trajnet"][key] for m in scores.values() if key in m.get("trajnet", {})]
         if values:
             best[key] = min(values)
     for method, per_fold in scores.items():
         entry = per_fold.get("trajnet", {})
         cells = []
-        for key in ("ADE", "FDE", f"minADE_{k}", f"minFDE_{k}"):
+        for key in keys:
             if key not in entry:
                 cells.append("–")
             else:
-                text = f"{entry[key]:.2f}"
-                cells.append(f"**{text}**" if round(entry[key], 2) == round(best[key], 2) else text)
+                text = _format(key, entry[key])
+                cells.append(f"**{text}**" if text == _format(key, best[key]) else text)
         lines.append(f"| {method} | " + " | ".join(cells) + f" | {entry.get('targets', '–')} |")
     lines += [
         "",
@@ -137,7 +162,7 @@ def sdd_markdown(scores: Scores, k: int) -> str:
     for method, per_metric in paper_results.SDD_PAPER_PROTOCOL.items():
         for metric, values in per_metric.items():
             lines.append(f"| {method} | {metric} | " + " | ".join(f"{v:.2f}" for v in values) + " |")
-    lines += ["", "Our numbers under the paper's SDD protocol are not computed yet.", ""]
+    lines += ["", "Our numbers under the paper's SDD protocol are not computed yet.", "", METHOD_LEGEND, ""]
     return "\n".join(lines)
 
 

@@ -81,6 +81,43 @@ def neighbour_pairs(
     return target_member[keep], member[keep]
 
 
+def neighbours_field(
+    observed_xy_world: np.ndarray,
+    observed_present: np.ndarray,
+    window_index: np.ndarray,
+    is_target: np.ndarray,
+    world_to_cell: np.ndarray,
+    geometry: PatchGeometry,
+    width_cells: float,
+    neighbour_radius_m: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """B = sum of the neighbours' observed-track fields, in each target's agent frame.
+
+    observed_xy_world: (M, t_obs, 2) meters, observed_present: (M, t_obs) bool; window_index,
+    is_target: (M,). world_to_cell: (K, 3, 3) of the K targets in member order. A neighbour is
+    another member of the target's window present at the last observed step within r of the target
+    there; its track is its contiguous present run ending at that step, labelled with Eq. 7.
+    Returns (field (K, H, W) float32, visited (K, H, W) bool, neighbour count (K,) int).
+    """
+    obs_len = observed_xy_world.shape[1]
+    targets = np.flatnonzero(is_target)
+    pair_target, pair_member = neighbour_pairs(
+        observed_xy_world[:, -1], observed_present[:, -1], window_index, is_target, neighbour_radius_m,
+    )
+    target_slot = np.full(len(observed_xy_world), -1)
+    target_slot[targets] = np.arange(len(targets))
+    pair_slot = target_slot[pair_target]
+    # Contiguous present run ending at the last observed step.
+    observed_run = np.cumprod(observed_present[:, ::-1], axis=1)[:, ::-1].astype(bool)
+    observed_potentials = potential_values_batch(observed_xy_world, observed_run)
+    field, visited = rasterize_potentials_summed(
+        transform_points(world_to_cell[pair_slot], observed_xy_world[pair_member, :obs_len]),
+        observed_potentials[pair_member], observed_run[pair_member],
+        pair_slot, len(targets), (geometry.height_cells, geometry.width_cells), width_cells,
+    )
+    return field, visited, np.bincount(pair_slot, minlength=len(targets))
+
+
 def target_samples(
     xy_world: np.ndarray,
     present: np.ndarray,
@@ -129,20 +166,9 @@ def target_samples(
         np.ones((len(targets), total_len), bool), grid_hw, width_cells,
     )
 
-    pair_target, pair_member = neighbour_pairs(
-        xy_world[:, obs_len - 1], present[:, obs_len - 1], window_index, is_target,
-        neighbour_radius_m,
-    )
-    target_slot = np.full(n_members, -1)
-    target_slot[targets] = np.arange(len(targets))
-    pair_slot = target_slot[pair_target]
-    # Contiguous present run ending at the last observed step.
-    observed_run = np.cumprod(present[:, obs_len - 1 :: -1], axis=1)[:, ::-1].astype(bool)
-    observed_potentials = potential_values_batch(xy_world[:, :obs_len], observed_run)
-    neighbour_field, neighbour_visited = rasterize_potentials_summed(
-        transform_points(world_to_cell[pair_slot], xy_world[pair_member, :obs_len]),
-        observed_potentials[pair_member], observed_run[pair_member],
-        pair_slot, len(targets), grid_hw, width_cells,
+    neighbour_field, neighbour_visited, neighbour_count = neighbours_field(
+        xy_world[:, :obs_len], present[:, :obs_len], window_index, is_target, world_to_cell,
+        geometry, width_cells, neighbour_radius_m,
     )
 
     step_start_cells = sample_cells[:, obs_len - 1 : -1]
@@ -163,7 +189,7 @@ def target_samples(
         inertial_visited=inertial_visited,
         neighbour_field=neighbour_field,
         neighbour_visited=neighbour_visited,
-        neighbour_count=np.bincount(pair_slot, minlength=len(targets)),
+        neighbour_count=neighbour_count,
         future_cells=future_cells,
         step_start_cells=step_start_cells,
         step_direction=step_direction,

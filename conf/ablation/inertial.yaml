@@ -1,0 +1,3 @@
+# Evaluation-time switch on the trained networks (no retraining): method pf_inertial.
+name: inertial
+method: pf_inertial

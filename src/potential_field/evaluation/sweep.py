@@ -1,0 +1,67 @@
+"""Hydra multirun ablations: one MLflow parent run per sweep, a child run per job, writes serialised.
+
+SQLite allows one writer at a time, so every MLflow write of a sweep job happens under a file lock
+beside the database (``<db>.lock``); parallel joblib jobs then queue instead of failing with
+"database is locked" or racing the first-use schema migration.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+from filelock import FileLock
+from hydra.experimental.callback import Callback
+from omegaconf import DictConfig
+
+from potential_field.data.atomic import write_json
+from potential_field.evaluation.evaluate import evaluate_split
+from potential_field.tracking import flatten, log_run, repository_root, tracking_uri
+
+PARENT_FILE = "mlflow_parent_run_id"
+EXPERIMENT = "sweeps"
+
+
+@contextmanager
+def mlflow_write_lock() -> Iterator[None]:
+    """Exclusive access to the MLflow database for the duration of the block (SQLite URIs only)."""
+    uri = tracking_uri()
+    target = Path(uri.removeprefix("sqlite:///")) if uri.startswith("sqlite:///") else repository_root() / "mlflow.db"
+    with FileLock(str(target) + ".lock", timeout=600):
+        yield
+
+
+class MlflowSweepParent(Callback):
+    """Creates the sweep's parent run before the jobs start and records its id in the sweep folder."""
+
+    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        import mlflow
+
+        sweep_dir = Path(config.hydra.sweep.dir)
+        sweep_dir.mkdir(parents=True, exist_ok=True)
+        with mlflow_write_lock():
+            mlflow.set_tracking_uri(tracking_uri())
+            mlflow.set_experiment(EXPERIMENT)
+            with mlflow.start_run(run_name=f"sweep {sweep_dir.name}", tags={"sweep": sweep_dir.name}) as run:
+                mlflow.log_param("overrides", " ".join(config.hydra.overrides.task))
+        (sweep_dir / PARENT_FILE).write_text(run.info.run_id)
+
+
+def run_ablation_job(params: Mapping[str, Any], fold: str, method: str, output_dir: Path, sweep_dir: Path | None) -> dict[str, float]:
+    """Evaluate one ablation on one fold; write ``metrics.json`` there and log a (child) MLflow run."""
+    run = params["evaluations"][fold]
+    eval_params = {**params, "eval": {**params["eval"], "methods": [method]}}
+    results = evaluate_split(
+        benchmark=run["benchmark"], fold=fold, dataset=run["dataset"], params=eval_params, data_root=Path("data"),
+        models_dir=Path("models") / run["benchmark"] / fold,
+    )[method]  # fmt: skip
+    write_json(results, output_dir / "metrics.json")
+    parent = (sweep_dir / PARENT_FILE).read_text().strip() if sweep_dir and (sweep_dir / PARENT_FILE).is_file() else None
+    tags = {"benchmark": run["benchmark"], "fold": fold, "method": method, "ablation": str(params["ablation"]["name"])}
+    if parent:
+        tags |= {"mlflow.parentRunId": parent, "sweep": sweep_dir.name}
+    with mlflow_write_lock():
+        log_run(EXPERIMENT, f"{fold}/{params['ablation']['name']}", tags, flatten({"eval": eval_params["eval"]}), {f"test/{k}": v for k, v in results.items()})
+    return results

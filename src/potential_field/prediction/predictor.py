@@ -1,0 +1,79 @@
+"""The trained networks of a fold, turned into fields and rolled out into world-coordinate futures.
+
+Ablations are evaluation-time switches on the same trained networks (no retraining):
+``pf`` (fused motion + social force), ``pf_no_social`` and ``pf_inertial_env`` (fused motion,
+F = 0), ``pf_inertial`` (inertial motion only: Y = 1, F = 0).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from potential_field.geometry.frames import cell_to_world_matrices, transform_points
+from potential_field.models.build import NETWORKS, load_network
+from potential_field.models.motion import fuse_motion
+from potential_field.prediction.rollout import Fields, rollout, sample_rollouts
+
+ABLATIONS: dict[str, dict[str, bool]] = {
+    "pf": {"environment": True, "social": True},
+    "pf_no_social": {"environment": True, "social": False},
+    "pf_inertial_env": {"environment": True, "social": False},
+    "pf_inertial": {"environment": False, "social": False},
+}
+
+
+@dataclass
+class FoldNetworks:
+    """The five trained networks of one fold, in eval mode."""
+
+    nets: dict[str, nn.Module]
+
+    @classmethod
+    def load(cls, models_dir: Path, model_cfg: Mapping[str, Any], geometry_hw: tuple[int, int], obs_len: int, pred_len: int) -> FoldNetworks:
+        return cls({name: load_network(models_dir / f"{name}.ckpt", name, model_cfg, geometry_hw, obs_len, pred_len) for name in NETWORKS})
+
+    @torch.no_grad()
+    def fields(self, batch: Mapping[str, torch.Tensor], environment: bool, social: bool) -> Fields:
+        """Direction, speed and force fields of a batch (images in [0, 1], fields float32)."""
+        motion = self.nets["motion"]
+        inertial_field = self.nets["inertial"](batch["past_cells"])
+        o_x = motion["zeta_x"](inertial_field)
+        if environment:
+            o_i = motion["zeta_i"](self.nets["env"](batch["image"]))
+            fused = motion["chi"](o_x, o_i)
+        else:
+            fused = fuse_motion(o_x, o_x, torch.ones_like(o_x.angle_var))  # Y = 1: O = O_X
+        speed = self.nets["speed"](inertial_field)
+        force = self.nets["social"](batch["neighbour_field"]) if social else None
+        return Fields(fused.direction, fused.angle_var, speed.mean, speed.var, force)
+
+
+def model_inputs(batch: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """Stored batch -> network inputs: uint8 images to [0, 1] floats, float16 fields to float32."""
+    return {
+        key: value.float() / 255.0 if key == "image" else value.float() if value.dtype == torch.float16 else value
+        for key, value in batch.items()
+    }
+
+
+def to_world(cells: np.ndarray, world_to_cell: np.ndarray) -> np.ndarray:
+    """Agent-frame cells (N, ..., 2) back to world meters with each agent's inverse transform."""
+    return transform_points(cell_to_world_matrices(world_to_cell), cells)
+
+
+def predict_batch(
+    networks: FoldNetworks, batch: Mapping[str, torch.Tensor], method: str, k: int, generator: torch.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """Single (N, T, 2) and K-sample (N, K, T, 2) futures in agent-frame cells."""
+    fields = networks.fields(batch, **ABLATIONS[method])
+    start = batch["past_cells"][:, -1]
+    single = rollout(fields, start)
+    samples = sample_rollouts(fields, start, k, generator)
+    return single.numpy().astype(np.float64), samples.numpy().astype(np.float64)

@@ -1,0 +1,76 @@
+"""Rollout of predicted fields into trajectories (paper Sec. 4.4): no learned parameters.
+
+D_tau = O * S(tau) + F;  x_{tau+1} = x_tau + D_tau(x_tau), every map read bilinearly at the current
+sub-cell position (``models.sampling.read_at``, i.e. ``F.grid_sample``; positions that leave the
+patch read the border value). Positions are agent-frame cells (col, row).
+
+K samples (DESIGN §4, A7): per sample j one draw eps_j ~ N(0, 1) for the heading and one eps'_j for
+the speed, shared over cells and steps and scaled by the local standard deviations: the direction
+read at x is rotated by eps_j * sigma_O(x), and the speed of step tau is max(0, S(tau) + eps'_j *
+sigma_S(tau)).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+from potential_field.models.sampling import read_at
+
+
+@dataclass(frozen=True)
+class Fields:
+    """What the rollout reads, for N agents. Angle variance in rad², speeds in cells per step."""
+
+    direction: torch.Tensor  # (N, 2, H, W) unit (col, row)
+    angle_var: torch.Tensor  # (N, 1, H, W)
+    speed_mean: torch.Tensor  # (N, T)
+    speed_var: torch.Tensor  # (N, T)
+    force: torch.Tensor | None = None  # (N, 2, H, W) cells per step, or None (no social term)
+
+    def repeat(self, k: int) -> Fields:
+        """The same fields for K samples of each agent: (N * K, ...), sample-major within agent."""
+        rep = lambda t: None if t is None else t.repeat_interleave(k, dim=0)  # noqa: E731
+        return Fields(rep(self.direction), rep(self.angle_var), rep(self.speed_mean), rep(self.speed_var), rep(self.force))
+
+
+def _rotate(vectors: torch.Tensor, angle: torch.Tensor) -> torch.Tensor:
+    cos, sin = torch.cos(angle), torch.sin(angle)
+    return torch.stack([cos * vectors[..., 0] - sin * vectors[..., 1], sin * vectors[..., 0] + cos * vectors[..., 1]], dim=-1)
+
+
+def rollout(
+    fields: Fields, start_cr: torch.Tensor, heading_noise: torch.Tensor | None = None, speed_noise: torch.Tensor | None = None
+) -> torch.Tensor:
+    """Future positions (N, T, 2) in cells from ``start_cr`` (N, 2).
+
+    ``heading_noise``/``speed_noise``: (N,) standard-normal draws (one per trajectory), or None for
+    the mean prediction.
+    """
+    steps = fields.speed_mean.shape[1]
+    position = start_cr
+    speed = fields.speed_mean
+    if speed_noise is not None:
+        speed = (speed + speed_noise[:, None] * fields.speed_var.sqrt()).clamp(min=0.0)
+    out = []
+    for tau in range(steps):  # a loop over the 12 steps only; agents and samples are batched
+        here = position[:, None]
+        direction = read_at(fields.direction, here)[:, 0]
+        if heading_noise is not None:
+            sigma = read_at(fields.angle_var, here)[:, 0, 0].sqrt()
+            direction = _rotate(direction, heading_noise * sigma)
+        step = direction * speed[:, tau, None]
+        if fields.force is not None:
+            step = step + read_at(fields.force, here)[:, 0]
+        position = position + step
+        out.append(position)
+    return torch.stack(out, dim=1)
+
+
+def sample_rollouts(fields: Fields, start_cr: torch.Tensor, k: int, generator: torch.Generator) -> torch.Tensor:
+    """K sampled futures per agent: (N, K, T, 2) cells."""
+    n = start_cr.shape[0]
+    noise = torch.randn((2, n * k), generator=generator, dtype=start_cr.dtype)
+    futures = rollout(fields.repeat(k), start_cr.repeat_interleave(k, dim=0), noise[0], noise[1])
+    return futures.reshape(n, k, *futures.shape[1:])

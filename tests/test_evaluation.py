@@ -1,0 +1,69 @@
+"""Evaluation: collisions and KDE NLL against hand/scipy values, coordinates, and every method
+(baselines and the potential-field ablations) on the same targets of a tiny trained fold."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.stats import gaussian_kde
+
+from potential_field.evaluation.collisions import collided, neighbour_pairs_by_window
+from potential_field.evaluation.evaluate import evaluate_stage, to_eval_coordinates
+from potential_field.evaluation.likelihood import kde_nll
+from potential_field.models.build import NETWORKS
+from potential_field.training.run import train_network
+
+
+def test_collision_needs_presence_and_the_radius() -> None:
+    # Window 0: members 0 (target), 1, 2; window 1: member 3 (target) alone.
+    member_window = np.array([0, 0, 0, 1])
+    pairs = neighbour_pairs_by_window(np.array([0, 1]), np.array([0, 3]), member_window)
+    assert sorted(zip(*pairs)) == [(0, 1), (0, 2)]
+    member_xy = np.zeros((4, 2, 2))
+    member_xy[1] = [[5.0, 5.0], [1.0, 0.15]]  # within 0.2 m of the target's step-1 prediction (1, 0)
+    member_xy[2] = [[0.0, 0.1], [9.0, 9.0]]
+    present = np.ones((4, 2), bool)
+    predicted = np.array([[[0.5, 0.0], [1.0, 0.0]], [[0.0, 0.0], [0.0, 0.0]]])
+    assert collided(predicted, pairs, member_xy, present, 0.2).tolist() == [True, False]
+    present[1, 1] = False  # member 1 is not there at that step; member 2 at step 0 is 0.5 m away
+    assert collided(predicted, pairs, member_xy, present, 0.2).tolist() == [False, False]
+    assert collided(predicted, pairs, member_xy, present, 0.6).tolist() == [True, False]
+
+
+def test_kde_nll_matches_scipy() -> None:
+    rng = np.random.default_rng(0)
+    samples = rng.normal(size=(3, 20, 2, 2))
+    truth = rng.normal(size=(3, 2, 2))
+    expected = -np.mean([gaussian_kde(samples[n, :, t].T).logpdf(truth[n, t])[0] for n in range(3) for t in range(2)])
+    assert kde_nll(samples, truth, min_variance=0.0) == pytest.approx(expected, rel=1e-9)
+
+
+def test_kde_nll_is_floored_for_far_truth() -> None:
+    samples = np.zeros((1, 20, 1, 2)) + np.random.default_rng(1).normal(scale=0.01, size=(1, 20, 1, 2))
+    assert kde_nll(samples, np.full((1, 1, 2), 100.0)) == pytest.approx(20.0)
+
+
+def test_pixels_through_inverse_homography() -> None:
+    world = np.array([[[0.4, 0.8]], [[1.0, 1.0]]])
+    to_px = {"a": np.diag([1 / 0.04, 1 / 0.04, 1.0]), "b": np.eye(3)}
+    np.testing.assert_allclose(to_eval_coordinates(world, np.array(["a", "b"]), to_px), [[[10.0, 20.0]], [[1.0, 1.0]]])
+
+
+def test_every_method_on_the_same_targets_of_a_trained_fold(tensors: dict) -> None:
+    for net in NETWORKS:
+        train_network(net=net, benchmark="eth_ucy", dataset="eth_ucy", fold="eth", params=tensors, models_dir=Path("models/eth_ucy/eth"),
+                      metrics_path=Path(f"metrics/train/eth/{net}.json"), resume_dir=Path(".cache") / net, logger=False)  # fmt: skip
+    results = evaluate_stage(benchmark="eth_ucy", fold="eth", dataset="eth_ucy", params=tensors, data_root=Path("data"),
+                             models_dir=Path("models/eth_ucy/eth"), out_path=Path("metrics/eth_ucy/eth.json"))  # fmt: skip
+    assert list(results) == tensors["eval"]["methods"]
+    assert len({r["targets"] for r in results.values()}) == 1
+    for method in ("pf", "pf_no_social", "pf_inertial", "pf_inertial_env"):
+        assert {"ADE", "FDE", "minADE_20", "minFDE_20", "collision_rate", "kde_nll"} <= set(results[method])
+        assert 0.0 <= results[method]["collision_rate"] <= 1.0
+    assert results["pf_inertial_env"] == results["pf_no_social"]  # the same switches
+    assert results["pf"]["ADE"] != results["pf_no_social"]["ADE"]  # the social force moves the rollout
+    assert "kde_nll" not in results["cvm"] and "kde_nll" in results["cvm_s"]
+    assert json.loads(Path("metrics/eth_ucy/eth.json").read_text()) == results

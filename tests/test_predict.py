@@ -1,0 +1,100 @@
+"""`potential-field predict` on user tracks with a trained tiny fold, and its bad-input errors."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+import synthetic
+from potential_field.cli import main
+from potential_field.models.build import NETWORKS
+from potential_field.training.run import train_network
+
+
+@pytest.fixture
+def trained(tensors: dict) -> dict:
+    import yaml
+
+    for net in NETWORKS:
+        train_network(net=net, benchmark="eth_ucy", dataset="eth_ucy", fold="eth", params=tensors, models_dir=Path("models/eth_ucy/eth"),
+                      metrics_path=Path(f"metrics/train/eth/{net}.json"), resume_dir=Path(".cache") / net, logger=False)  # fmt: skip
+    Path("params.yaml").write_text(yaml.safe_dump(tensors, sort_keys=False))
+    rows = synthetic.walkers(4, 12, 0, 10, seed=7)  # 4 agents, 12 steps each, entering 2 steps apart
+    pd.DataFrame(rows, columns=["frame", "agent_id", "x", "y"]).to_csv("tracks.csv", index=False)
+    return tensors
+
+
+def test_predict_writes_k_futures_per_fully_observed_agent(trained: dict) -> None:
+    main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "pred.parquet", "--plot", "pred.png", "--k", "5"])
+    result = pd.read_parquet("pred.parquet")
+    # The last frame is agent 4's step 11 (frame 170); the last 8 grid frames are 100..170: agents 3
+    # (present 40..150) and 4 (60..170) are not present throughout; 1 and 2 end before 170 too.
+    tracks = pd.read_csv("tracks.csv")
+    last = tracks.frame.max()
+    window = set(range(last - 70, last + 1, 10))
+    full = [a for a, g in tracks.groupby("agent_id") if window <= set(g.frame)]
+    assert sorted(result.agent_id.unique()) == full
+    assert len(result) == len(full) * (5 + 1) * 12
+    assert sorted(result["sample"].unique()) == [-1, 0, 1, 2, 3, 4]
+    assert result.frame.min() == last + 10 and result.frame.max() == last + 120
+    assert Path("pred.png").stat().st_size > 10_000
+
+
+BAD = [
+    ("missing_column", lambda: pd.read_csv("tracks.csv").drop(columns="y").to_csv("tracks.csv", index=False), [], "missing columns y"),
+    ("non_numeric", lambda: Path("tracks.csv").write_text(Path("tracks.csv").read_text().replace(",", ",abc,", 1).replace("frame,abc,", "frame,")), [], "is not a finite number"),
+    ("too_short", lambda: pd.read_csv("tracks.csv").groupby("agent_id").head(5).to_csv("tracks.csv", index=False), [], "no agent has all 8 observed steps"),
+    ("unknown_scene", lambda: None, ["--scene", "moon"], "unknown scene 'moon'"),
+    ("unknown_fold", lambda: None, ["--fold", "mars"], "unknown fold 'mars'"),
+    ("missing_tracks", lambda: Path("tracks.csv").unlink(), [], "tracks file is missing"),
+]
+
+
+@pytest.mark.parametrize(("corrupt", "extra", "message"), [b[1:] for b in BAD], ids=[b[0] for b in BAD])
+def test_predict_bad_input(trained: dict, capsys, corrupt, extra, message) -> None:
+    corrupt()
+    args = ["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "pred.parquet", *extra]
+    if "--scene" in extra:
+        args = ["predict", "--tracks", "tracks.csv", "--out", "pred.parquet", *extra]
+    with pytest.raises(SystemExit) as exit_info:
+        main(args)
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert message in err and err.startswith("error: "), err
+    assert not Path("pred.parquet").exists()
+
+
+@pytest.mark.slow
+def test_hydra_multirun_ablations_with_joblib_log_parent_and_children(trained: dict, tmp_path: Path) -> None:
+    """Two parallel joblib jobs: both finish, both are MLflow children of the sweep's parent run,
+    and the SQLite database passes an integrity check."""
+    import os
+    import sqlite3
+    import subprocess
+    import sys
+
+    import mlflow
+
+    from conftest import REPO
+
+    db = Path.cwd() / "sweep_mlflow.db"
+    env = {**os.environ, "MLFLOW_TRACKING_URI": f"sqlite:///{db}", "PYTHONPATH": str(REPO)}
+    done = subprocess.run(
+        [sys.executable, str(REPO / "pipeline" / "sweep.py"), "--multirun", "ablation=full,no_social", "fold=eth",
+         "hydra/launcher=joblib", "hydra.launcher.n_jobs=2"],
+        capture_output=True, text=True, timeout=900, env=env,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    metrics = sorted(Path("outputs/sweeps").glob("*/*/metrics.json"))
+    assert len(metrics) == 2
+    mlflow.set_tracking_uri(f"sqlite:///{db}")
+    runs = mlflow.search_runs(experiment_names=["sweeps"])
+    parents = runs[runs["tags.mlflow.parentRunId"].isna()]
+    children = runs[runs["tags.mlflow.parentRunId"].notna()]
+    assert len(parents) == 1 and len(children) == 2
+    assert set(children["tags.mlflow.parentRunId"]) == set(parents.run_id)
+    assert set(children["tags.ablation"]) == {"full", "no_social"} and children["metrics.test/ADE"].notna().all()
+    with sqlite3.connect(db) as connection:
+        assert connection.execute("PRAGMA integrity_check").fetchone()[0] == "ok"

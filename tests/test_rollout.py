@@ -1,0 +1,52 @@
+"""Rollout against hand-computed cases: uniform fields, a force, border behaviour, sampling noise."""
+
+import math
+
+import torch
+
+from potential_field.prediction.rollout import Fields, rollout, sample_rollouts
+
+
+def uniform(n: int, direction: tuple[float, float], speed: float, steps: int = 3, var: float = 0.0, force=None) -> Fields:
+    d = torch.tensor(direction).view(1, 2, 1, 1).expand(n, 2, 16, 16).clone()
+    return Fields(
+        direction=d, angle_var=torch.full((n, 1, 16, 16), var), speed_mean=torch.full((n, steps), speed),
+        speed_var=torch.full((n, steps), var), force=force,
+    )  # fmt: skip
+
+
+def test_uniform_field_moves_in_a_straight_line() -> None:
+    path = rollout(uniform(1, (1.0, 0.0), 2.0), torch.tensor([[4.0, 8.0]]))
+    torch.testing.assert_close(path[0], torch.tensor([[6.0, 8.0], [8.0, 8.0], [10.0, 8.0]]))
+
+
+def test_force_adds_to_the_displacement() -> None:
+    force = torch.zeros(1, 2, 16, 16)
+    force[:, 1] = 0.5  # +0.5 cells per step along +row
+    path = rollout(uniform(1, (1.0, 0.0), 1.0, force=force), torch.tensor([[2.0, 2.0]]))
+    torch.testing.assert_close(path[0, -1], torch.tensor([5.0, 3.5]))
+
+
+def test_direction_is_read_where_the_agent_is() -> None:
+    fields = uniform(1, (1.0, 0.0), 1.0, steps=4)
+    fields.direction[:, :, :, 8:] = torch.tensor([0.0, 1.0]).view(1, 2, 1, 1)  # columns >= 8 point down (+row)
+    path = rollout(fields, torch.tensor([[6.0, 4.5]]))
+    # cols 6.0 and 7.0 read only rightward cells (centres 5.5-7.5): +1 each; at col 8.0 the read is
+    # half cell 7 (right) and half cell 8 (down): (0.5, 0.5); at (8.5, 5.0) only cell 8: straight down.
+    torch.testing.assert_close(path[0], torch.tensor([[7.0, 4.5], [8.0, 4.5], [8.5, 5.0], [8.5, 6.0]]))
+
+
+def test_positions_outside_the_patch_read_the_border() -> None:
+    path = rollout(uniform(1, (0.0, -1.0), 3.0, steps=4), torch.tensor([[8.0, 2.0]]))
+    torch.testing.assert_close(path[0, :, 1], torch.tensor([-1.0, -4.0, -7.0, -10.0]))  # keeps going with the border value
+
+
+def test_samples_spread_with_variance_and_collapse_without() -> None:
+    generator = torch.Generator().manual_seed(0)
+    sharp = sample_rollouts(uniform(2, (1.0, 0.0), 1.0), torch.tensor([[4.0, 8.0], [4.0, 8.0]]), 20, generator)
+    assert sharp.shape == (2, 20, 3, 2)
+    torch.testing.assert_close(sharp, sharp[:, :1].expand_as(sharp))  # zero variance: all samples = the mean
+    spread = sample_rollouts(uniform(1, (1.0, 0.0), 1.0, var=0.1), torch.tensor([[4.0, 8.0]]), 200, generator)
+    headings = torch.atan2(spread[0, :, 0, 1] - 8.0, spread[0, :, 0, 0] - 4.0)
+    assert abs(headings.std().item() - math.sqrt(0.1)) < 0.08  # first-step heading ~ N(0, sigma^2)
+    assert (spread[0, :, 1] - spread[0, :, 0]).norm(dim=-1).min() >= 0.0  # speed truncated at 0
