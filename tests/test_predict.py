@@ -42,9 +42,16 @@ def test_predict_writes_k_futures_per_fully_observed_agent(trained: dict) -> Non
     assert Path("pred.png").stat().st_size > 10_000
 
 
+def _set_cell(row: int, column: str, value: str) -> None:
+    table = pd.read_csv("tracks.csv", dtype=str)
+    table.loc[row, column] = value
+    table.to_csv("tracks.csv", index=False)
+
+
 BAD = [
     ("missing_column", lambda: pd.read_csv("tracks.csv").drop(columns="y").to_csv("tracks.csv", index=False), [], "missing columns y"),
-    ("non_numeric", lambda: Path("tracks.csv").write_text(Path("tracks.csv").read_text().replace(",", ",abc,", 1).replace("frame,abc,", "frame,")), [], "is not a finite number"),
+    ("non_numeric", lambda: _set_cell(3, "x", "abc"), [], "x 'abc' is not a finite number"),
+    ("nan", lambda: _set_cell(2, "y", "nan"), [], "is not a finite number"),
     ("too_short", lambda: pd.read_csv("tracks.csv").groupby("agent_id").head(5).to_csv("tracks.csv", index=False), [], "no agent has all 8 observed steps"),
     ("unknown_scene", lambda: None, ["--scene", "moon"], "unknown scene 'moon'"),
     ("unknown_fold", lambda: None, ["--fold", "mars"], "unknown fold 'mars'"),
