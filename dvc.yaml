@@ -311,45 +311,33 @@ stages:
         - metrics/${item.benchmark}/${key}.json:
             cache: false
   prediction_figures:
-    desc: Figure-4/5-style pictures of trained predictions (docs/figures/predictions/*.png), also logged to MLflow
-    cmd: python -m pipeline.prediction_figures
-    deps:
-      - data/fields/eth_ucy
-      - data/patches/eth_ucy
-      - models/eth_ucy/zara1/env.ckpt
-      - models/eth_ucy/zara1/inertial.ckpt
-      - models/eth_ucy/zara1/motion.ckpt
-      - models/eth_ucy/zara1/speed.ckpt
-      - models/eth_ucy/zara1/social.ckpt
-      - models/eth_ucy/eth/env.ckpt
-      - models/eth_ucy/eth/inertial.ckpt
-      - models/eth_ucy/eth/motion.ckpt
-      - models/eth_ucy/eth/speed.ckpt
-      - models/eth_ucy/eth/social.ckpt
-      - models/eth_ucy/hotel/env.ckpt
-      - models/eth_ucy/hotel/inertial.ckpt
-      - models/eth_ucy/hotel/motion.ckpt
-      - models/eth_ucy/hotel/speed.ckpt
-      - models/eth_ucy/hotel/social.ckpt
-      - models/eth_ucy/univ/env.ckpt
-      - models/eth_ucy/univ/inertial.ckpt
-      - models/eth_ucy/univ/motion.ckpt
-      - models/eth_ucy/univ/speed.ckpt
-      - models/eth_ucy/univ/social.ckpt
-      - pipeline/prediction_figures.py
-      - src/potential_field/plotting
-      - src/potential_field/prediction
-      - src/potential_field/models
-      - src/potential_field/training/data.py
-    params:
-      - figures.predictions
-      - fields.eth_ucy
-      - windows.eth_ucy
-      - model
-      - evaluations
-    outs:
-      - docs/figures/predictions:
-          cache: false
+    foreach: ${figures.predictions.examples}
+    do:
+      desc: a Figure-4/5-style picture of a trained fold's predictions (docs/figures/predictions/<example>.png, also in MLflow)
+      cmd: python -m pipeline.prediction_figures --example ${key}
+      deps:
+        - data/fields/eth_ucy
+        - data/patches/eth_ucy
+        - models/eth_ucy/${item.fold}/env.ckpt
+        - models/eth_ucy/${item.fold}/inertial.ckpt
+        - models/eth_ucy/${item.fold}/motion.ckpt
+        - models/eth_ucy/${item.fold}/speed.ckpt
+        - models/eth_ucy/${item.fold}/social.ckpt
+        - pipeline/prediction_figures.py
+        - src/potential_field/plotting
+        - src/potential_field/prediction
+        - src/potential_field/models
+        - src/potential_field/training/data.py
+      params:
+        - figures.predictions.k_samples
+        - figures.predictions.seed
+        - figures.predictions.examples.${key}
+        - fields.eth_ucy
+        - windows.eth_ucy
+        - model
+      outs:
+        - docs/figures/predictions/${key}.png:
+            cache: false
   report:
     desc: per-fold metrics -> paper-style tables (reports/eth_ucy.md, reports/sdd.md) and their JSON
     cmd: python -m pipeline.report

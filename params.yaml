@@ -272,7 +272,6 @@ trainer:
   precision: 32-true
   deterministic: true
 profile_name: default
-seed: 0
 evaluations:
   eth:
     benchmark: eth_ucy

@@ -13,12 +13,3 @@ defaults:
   - profile: default
   - _self_
 
-seed: 0
-# Evaluation runs, one DVC stage `evaluate@<fold>` each: the leave-one-out ETH/UCY folds and SDD TrajNet.
-evaluations:
-  eth: {benchmark: eth_ucy, dataset: eth_ucy}
-  hotel: {benchmark: eth_ucy, dataset: eth_ucy}
-  univ: {benchmark: eth_ucy, dataset: eth_ucy}
-  zara1: {benchmark: eth_ucy, dataset: eth_ucy}
-  zara2: {benchmark: eth_ucy, dataset: eth_ucy}
-  trajnet: {benchmark: sdd, dataset: sdd_trajnet}

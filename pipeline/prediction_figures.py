@@ -1,4 +1,4 @@
-"""DVC stage ``prediction_figures``: Figure-4/5-style pictures of trained predictions -> docs/figures/predictions/ (and MLflow)."""
+"""DVC stage ``prediction_figures@<example>``: a Figure-4/5-style picture of trained predictions -> docs/figures/predictions/ (and MLflow)."""
 
 import argparse
 from pathlib import Path
@@ -9,12 +9,15 @@ from potential_field.tracking import log_artifacts
 
 
 def main(argv: list[str] | None = None) -> None:
-    argparse.ArgumentParser(description=__doc__).parse_args(argv)
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--example", required=True, help="a key of figures.predictions.examples")
+    args = parser.parse_args(argv)
     params = load_params()
     cfg = section(params, "figures.predictions")
-    written = prediction_figures(params, cfg["examples"], Path("docs/figures/predictions"), int(cfg["k_samples"]), int(cfg["seed"]))
-    log_artifacts("figures", "predictions", {"stage": "prediction_figures"}, written, "predictions")
-    print("prediction figures: " + ", ".join(str(p) for p in written))
+    example = section(params, f"figures.predictions.examples.{args.example}")
+    written = prediction_figures(params, {args.example: example}, Path("docs/figures/predictions"), int(cfg["k_samples"]), int(cfg["seed"]))
+    log_artifacts("figures", f"predictions/{args.example}", {"stage": "prediction_figures"}, written, "predictions")
+    print("prediction figure: " + ", ".join(str(p) for p in written))
 
 
 if __name__ == "__main__":

@@ -49,6 +49,7 @@ TINY_FIGURES = {
 def tiny_params() -> dict:
     params = compose_params(TINY_OVERRIDES)
     params["figures"]["fields"] = TINY_FIGURES  # examples from the synthetic files
+    params["figures"]["predictions"]["examples"] = {"eth_long": {"kind": "long", "fold": "eth", "source_file": "biwi_eth.txt"}}
     params["train"]["held_out_val"] = {"sdd_trajnet": ["train/gates_4.txt"]}
     params["train"]["budget"] = {net: dict(TINY_BUDGET) for net in NETWORKS}
     params["train"]["common"]["batch_size"] = 8

@@ -41,7 +41,7 @@ def test_dvc_repro_on_tiny_config(tiny_project: Path) -> None:
     assert ran_stages(first) == {
         "ingest@eth_ucy", "ingest@sdd_trajnet", "ingest@sdd_raw", "windows@eth_ucy", "windows@sdd_trajnet",
         "label@eth_ucy", "label@sdd_trajnet", "patches@eth_ucy", "patches@sdd_trajnet", "figures",
-        "evaluate@eth", "evaluate@trajnet", "report", *trainings,
+        "evaluate@eth", "evaluate@trajnet", "report", "prediction_figures@eth_long", *trainings,
     }  # fmt: skip
     report = json.loads((tiny_project / "reports/eth_ucy.json").read_text())
     assert set(report) == {"linear", "cvm", "cvm_s", "pf", "pf_no_social", "pf_inertial_env", "pf_inertial"}
@@ -53,6 +53,7 @@ def test_dvc_repro_on_tiny_config(tiny_project: Path) -> None:
         "a_environment.png", "b_inertial.png", "b_inertial_sdd.png", "c_neighbours.png",
     ]  # fmt: skip
     assert (tiny_project / "models/sdd/trajnet/social.ckpt").is_file()
+    assert (tiny_project / "docs/figures/predictions/eth_long.png").stat().st_size > 10_000
     assert "Data and pipelines are up to date" in dvc(tiny_project, "repro")
 
     params = yaml.safe_load((tiny_project / "params.yaml").read_text())

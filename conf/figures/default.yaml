@@ -11,11 +11,7 @@ fields:
   c_neighbours_univ:
     {kind: social, dataset: eth_ucy, source_file: students003.txt}
 # Predictions of the trained networks (stage `prediction_figures` -> docs/figures/predictions/<name>.png).
+# The examples (which fold's networks, which test file) come with the profile (conf/profile/).
 predictions:
   k_samples: 20
   seed: 0
-  examples:
-    zara1_long: {kind: long, fold: zara1, source_file: crowds_zara01.txt}
-    eth_turn: {kind: turn, fold: eth, source_file: biwi_eth.txt}
-    hotel_long: {kind: long, fold: hotel, source_file: biwi_hotel.txt}
-    univ_social: {kind: social, fold: univ, source_file: students003.txt}
