@@ -10,7 +10,7 @@ from potential_field.evaluation.report import report_stage
 def main(argv: list[str] | None = None) -> None:
     argparse.ArgumentParser(description=__doc__).parse_args(argv)
     params = load_params()
-    folds: dict[str, list[str]] = {}
+    folds: dict[str, list[str]] = {"eth_ucy": [], "sdd": []}  # both reports, even if a profile skips one
     for fold, run in section(params, "evaluations").items():
         folds.setdefault(run["benchmark"], []).append(fold)
     report_stage(Path("metrics"), Path("reports"), folds, int(section(params, "eval.k_samples")))

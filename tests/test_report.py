@@ -48,3 +48,11 @@ def test_mean_needs_every_scene() -> None:
 def test_bold_marks_the_minimum_per_column() -> None:
     lines = markdown_table({"a": {"eth": {"ADE": 1.0, "FDE": 3.0}}, "b": {"eth": {"ADE": 2.0, "FDE": 2.0}}}, {}, ["eth"], "ADE", "FDE", "m")
     assert lines[2:] == ["| a | **1.00**/3.00 |", "| b | 2.00/**2.00** |"]
+
+
+def test_a_benchmark_without_folds_still_gets_its_reports(tmp_path: Path) -> None:
+    write_metrics(tmp_path / "metrics")
+    report_stage(tmp_path / "metrics", tmp_path / "reports", {"eth_ucy": ["zara1"], "sdd": []}, 20)
+    assert json.loads((tmp_path / "reports" / "sdd.json").read_text()) == {}
+    assert "| method | ADE |" in (tmp_path / "reports" / "sdd.md").read_text()
+    assert list(json.loads((tmp_path / "reports" / "eth_ucy.json").read_text())["cvm"]) == ["zara1"]

@@ -89,8 +89,8 @@ METHOD_LEGEND = (
 def eth_ucy_markdown(scores: Scores, k: int) -> str:
     """The ETH/UCY leave-one-out report: single prediction and best-of-K tables, paper rows beside ours."""
     columns = [*paper_results.ETH_UCY_SCENES, "mean"]
-    first_method = scores[next(iter(scores))]
-    counts = ", ".join(f"{s} {first_method[s]['targets']}" for s in paper_results.ETH_UCY_SCENES if s in first_method)
+    first_method = next(iter(scores.values()), {})
+    counts = ", ".join(f"{s} {first_method[s]['targets']}" for s in paper_results.ETH_UCY_SCENES if s in first_method) or "none (no fold evaluated)"
     return "\n".join(
         [
             "# ETH/UCY leave-one-out (Social-GAN splits, 8 observed + 12 predicted steps at 0.4 s)",
