@@ -16,9 +16,10 @@ stages:
         - data.${item}
       outs:
         - data/trajectories/${item}.parquet
-        - data/trajectories/${item}_splits.json
+        - data/trajectories/${item}_splits.json:
+            cache: false  # committed: the fold definitions (SDD raw: the seeded video split)
   windows:
-    foreach: [eth_ucy, sdd_trajnet]
+    foreach: [eth_ucy, sdd_trajnet, sdd_raw]
     do:
       desc: trajectories -> benchmark windows (targets and their neighbours), once per source file
       cmd: python -m pipeline.windows --dataset ${item}
@@ -35,7 +36,7 @@ stages:
       outs:
         - data/windows/${item}.parquet
   label:
-    foreach: [eth_ucy, sdd_trajnet]
+    foreach: [eth_ucy, sdd_trajnet, sdd_raw]
     do:
       desc: windows -> per-target inertial field, neighbours' field B and motion targets (agent frame)
       cmd: python -m pipeline.label --dataset ${item}
@@ -60,7 +61,7 @@ stages:
         - metrics/stages/label-${item}.json:
             cache: false
   patches:
-    foreach: [eth_ucy, sdd_trajnet]
+    foreach: [eth_ucy, sdd_trajnet, sdd_raw]
     do:
       desc: rotated scene patches of every target, and the environment training set (left -> right pieces)
       cmd: python -m pipeline.patches --dataset ${item}

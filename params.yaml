@@ -59,6 +59,7 @@ data:
     seconds_per_step: 0.4
     split:
       test_fraction: 0.2
+      val_fraction: 0.15
       seed: 0
 windows:
   eth_ucy:
@@ -71,6 +72,14 @@ windows:
     protocol: segment
     obs_len: 8
     pred_len: 12
+  sdd_raw:
+    protocol: scene
+    obs_len: 8
+    pred_len: 10
+    stride: 2
+    min_agents: 1
+    target_types:
+    - Pedestrian
 fields:
   eth_ucy:
     geometry:
@@ -83,6 +92,16 @@ fields:
     neighbour_radius_m: 5.0
     chunk_targets: 4096
   sdd_trajnet:
+    geometry:
+      height_cells: 64
+      width_cells: 64
+      metres_per_cell: 0.375
+      agent_col: 24.0
+      agent_row: 32.0
+    width_cells: 3.0
+    neighbour_radius_m: 5.0
+    chunk_targets: 4096
+  sdd_raw:
     geometry:
       height_cells: 64
       width_cells: 64
@@ -108,6 +127,20 @@ patches:
       max_pieces_per_patch: 4
       seed: 0
   sdd_trajnet:
+    border_value: 0
+    chunk_patches: 4096
+    environment:
+      centre_grid_m: 3.0
+      min_points: 10
+      max_centres: 24
+      max_pieces_per_patch: 3
+      rotations: 8
+      max_angle_deg: 45.0
+      min_net_u_fraction: 0.25
+      require_entry_exit: false
+      min_inside_points: 2
+      seed: 0
+  sdd_raw:
     border_value: 0
     chunk_patches: 4096
     environment:
@@ -187,6 +220,14 @@ eval:
       split: test
       coordinates: uv
       unit: px
+  datasets:
+    sdd_raw:
+      pixel_scale: 0.2
+      horizons_s:
+      - 1.0
+      - 2.0
+      - 3.0
+      - 4.0
 model:
   env:
     base_width: 8
@@ -291,3 +332,6 @@ evaluations:
   trajnet:
     benchmark: sdd
     dataset: sdd_trajnet
+  paper:
+    benchmark: sdd
+    dataset: sdd_raw

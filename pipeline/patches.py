@@ -10,7 +10,7 @@ from potential_field.stage_metrics import measured
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--dataset", required=True, choices=["eth_ucy", "sdd_trajnet"])
+    parser.add_argument("--dataset", required=True, choices=["eth_ucy", "sdd_trajnet", "sdd_raw"])
     args = parser.parse_args(argv)
     params = load_params()
     out = Path(f"data/patches/{args.dataset}")

@@ -51,9 +51,10 @@ def tiny_params() -> dict:
     params["figures"]["fields"] = TINY_FIGURES  # examples from the synthetic files
     params["figures"]["predictions"]["examples"] = {"eth_long": {"kind": "long", "fold": "eth", "source_file": "biwi_eth.txt"}}
     params["train"]["held_out_val"] = {"sdd_trajnet": ["train/gates_4.txt"]}
+    params["data"]["sdd_raw"]["split"]["val_fraction"] = 0.5  # 3 videos: 1 test, 1 val, 1 train
     params["train"]["budget"] = {net: dict(TINY_BUDGET) for net in NETWORKS}
     params["train"]["common"]["batch_size"] = 8
-    for dataset in ("eth_ucy", "sdd_trajnet"):  # the synthetic scenes are small: looser environment pieces
+    for dataset in ("eth_ucy", "sdd_trajnet", "sdd_raw"):  # the synthetic scenes are small: looser environment pieces
         params["patches"][dataset]["environment"] |= {"centre_grid_m": 1.0, "min_points": 1, "min_net_u_fraction": 0.05}
     return params
 
@@ -77,7 +78,7 @@ def _no_repo_mlflow(monkeypatch: pytest.MonkeyPatch, tmp_path_factory: pytest.Te
 @pytest.fixture
 def tensors(tiny_project: Path, tiny_params: dict) -> dict:
     """The tiny project through `patches`; returns (a copy of) its params, with a tiny training budget."""
-    for dataset in ("eth_ucy", "sdd_trajnet"):
+    for dataset in ("eth_ucy", "sdd_trajnet", "sdd_raw"):
         for stage in (ingest, windows, label, patches):
             run_stage(stage.main, ["--dataset", dataset])
     return json.loads(json.dumps(tiny_params))  # a copy the test may change

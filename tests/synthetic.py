@@ -97,19 +97,28 @@ def write_sdd(root: Path) -> None:
     write_trajnet_file(root / "trajnet_split" / "train" / "gates_2.txt", 5, 3, RATIOS["gates_2"])
     write_trajnet_file(root / "trajnet_split" / "train" / "gates_4.txt", 4, 4, RATIOS["gates_4"])
     write_trajnet_file(root / "trajnet_split" / "test" / "quad_0.txt", 6, 5, RATIOS["quad_0"])
-    for video in SDD_VIDEOS:
+    for seed, video in enumerate(SDD_VIDEOS):
         scene, number = video.split("_")
-        write_sdd_annotations(root / "raw" / scene / f"video{number}" / "annotations.txt")
+        write_sdd_annotations(root / "raw" / scene / f"video{number}" / "annotations.txt", seed)
 
 
-def write_sdd_annotations(path: Path) -> None:
-    """Three tracks of boxes at 30 fps (frames 0..47), one lost stretch, three labels."""
+def write_sdd_annotations(path: Path, seed: int = 0) -> None:
+    """Boxes at 30 fps: three short tracks (frames 0..47; one lost stretch, three labels), then five
+    long walkers (ids 3..7, ~1 px per frame over 300 frames; id 7 a biker) for 8 + 10 step windows."""
     rows = []
     for track, label in enumerate(("Pedestrian", "Biker", "Car")):
         for frame in range(48):
             lost = int(track == 0 and 24 <= frame < 36)
             x0, y0 = 100 + 10 * track + frame, 200 + 2 * frame
             rows.append(f'{track} {x0} {y0} {x0 + 20} {y0 + 40} {frame} {lost} 0 0 "{label}"\n')
+    rng = np.random.default_rng(seed)
+    for track in range(3, 8):
+        start, heading = rng.uniform(10, 50, 2), rng.uniform(0, 2 * np.pi)
+        velocity = np.array([np.cos(heading), np.sin(heading)])
+        label = "Biker" if track == 7 else "Pedestrian"
+        for frame in range(24 * (track - 3), 24 * (track - 3) + 300):
+            x0, y0 = np.round(start + velocity * (frame - 24 * (track - 3))).astype(int)
+            rows.append(f'{track} {x0} {y0} {x0 + 6} {y0 + 10} {frame} 0 0 0 "{label}"\n')
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("".join(rows))
 

@@ -11,7 +11,7 @@ import pytest
 from scipy.stats import gaussian_kde
 
 from potential_field.evaluation.collisions import collided, neighbour_pairs_by_window
-from potential_field.evaluation.evaluate import evaluate_stage, to_eval_coordinates
+from potential_field.evaluation.evaluate import Protocol, evaluate_stage, score, to_eval_coordinates
 from potential_field.evaluation.likelihood import kde_nll
 from potential_field.models.build import NETWORKS
 from potential_field.training.run import train_network
@@ -50,6 +50,20 @@ def test_pixels_through_inverse_homography() -> None:
     world = np.array([[[0.4, 0.8]], [[1.0, 1.0]]])
     to_px = {"a": np.diag([1 / 0.04, 1 / 0.04, 1.0]), "b": np.eye(3)}
     np.testing.assert_allclose(to_eval_coordinates(world, np.array(["a", "b"]), to_px), [[[10.0, 20.0]], [[1.0, 1.0]]])
+
+
+def test_paper_protocol_scales_units_and_adds_horizons() -> None:
+    np.testing.assert_allclose(to_eval_coordinates(np.array([[[10.0, 5.0]]]), np.array(["a"]), {"a": np.eye(3)}, 0.2), [[[2.0, 1.0]]])
+    truth = np.zeros((1, 10, 2))
+    single = truth.copy()
+    single[0, :, 1] = np.arange(1, 11)  # 1 px off per step
+    samples = np.stack([single, truth], axis=1)  # one exact sample
+    scores = score(truth, single, samples, 0.0, None, Protocol(horizons_s=(1.0, 4.0), seconds_per_step=0.4))
+    assert scores["ADE@1s"] == pytest.approx((1 + 2 + 2.5) / 3) and scores["FDE@1s"] == pytest.approx(2.5)
+    assert scores["FDE@4s"] == scores["FDE"] == pytest.approx(10.0)
+    assert scores["minFDE_2@1s"] == 0.0 and scores["minADE_2@4s"] == 0.0
+    assert Protocol.of({"datasets": {"sdd_raw": {"pixel_scale": 0.2, "horizons_s": [1, 2]}}}, "sdd_raw", 0.4) == Protocol(0.2, (1.0, 2.0), 0.4)
+    assert Protocol.of({}, "eth_ucy", 0.4) == Protocol(1.0, (), 0.4)
 
 
 def test_every_method_on_the_same_targets_of_a_trained_fold(tensors: dict) -> None:

@@ -84,5 +84,8 @@ def test_sdd_scene_view_is_the_ratio_scaling(tiny_project: Path, tiny_params: di
     image, matrix = scene_view("sdd_trajnet", tiny_params["data"]["sdd_trajnet"], "test/quad_0.txt", "quad_0")
     assert image.name == "reference.jpg" and image.parent.name == "video0"
     np.testing.assert_allclose(matrix, np.diag([0.0430147, 0.0430147, 1.0]))
+    image, matrix = scene_view("sdd_raw", tiny_params["data"]["sdd_raw"], "raw/gates/video4/annotations.txt", "gates_4")
+    assert image.parent.name == "video4"
+    np.testing.assert_allclose(matrix, np.diag([0.04412268, 0.04412268, 1.0]))  # the video's estimated scale
     with pytest.raises(ValueError, match="no scene views"):
-        scene_view("sdd_raw", {"root": "."}, "x", "y")
+        scene_view("kitti", {"root": "."}, "x", "y")

@@ -74,7 +74,8 @@ def test_sdd_raw_box_centres_every_12th_frame(tiny_project: Path) -> None:
     car = video[(video.agent_id == 2) & (video.frame == 12)].iloc[0]
     assert (car.u, car.v) == (100 + 20 + 12 + 10, 200 + 24 + 20)  # centre of the box
     assert car.x == pytest.approx(car.u * synthetic.RATIOS["gates_2"])
-    assert dict(zip(video.agent_id, video.agent_type)) == {0: "Pedestrian", 1: "Biker", 2: "Car"}
+    short = video[video.agent_id < 3]
+    assert dict(zip(short.agent_id, short.agent_type)) == {0: "Pedestrian", 1: "Biker", 2: "Car"}
     assert car.t == pytest.approx(0.4)
 
 

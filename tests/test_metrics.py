@@ -38,3 +38,30 @@ def test_min_is_per_agent_then_mean() -> None:
     truth = np.zeros((2, 1, 2))
     samples = np.array([[[[1.0, 0.0]], [[3.0, 0.0]]], [[[5.0, 0.0]], [[2.0, 0.0]]]])  # agent 0: 1,3; agent 1: 5,2
     assert metrics.min_ade(samples, truth) == pytest.approx((1 + 2) / 2)
+
+
+def test_up_to_horizon_interpolates_between_steps() -> None:
+    # 0.4 s per step: 1 s is halfway between the 2nd (0.8 s) and 3rd (1.2 s) future steps.
+    future = np.array([[[1.0, 0.0], [2.0, 0.0], [4.0, 2.0], [8.0, 0.0], [9.0, 0.0]]])
+    np.testing.assert_allclose(
+        metrics.up_to_horizon(future, 1.0, 0.4), [[[1.0, 0.0], [2.0, 0.0], [3.0, 1.0]]]
+    )
+    np.testing.assert_allclose(metrics.up_to_horizon(future, 2.0, 0.4), future)  # exactly step 5
+    np.testing.assert_allclose(metrics.up_to_horizon(future, 0.4, 0.4), future[:, :1])
+
+
+def test_errors_at_horizons_by_hand() -> None:
+    # Truth at rest at the origin; prediction drifts 1 px per step along x.
+    truth = np.zeros((1, 10, 2))
+    pred = np.zeros((1, 10, 2))
+    pred[0, :, 0] = np.arange(1, 11)
+    at_1s_pred = metrics.up_to_horizon(pred, 1.0, 0.4)  # errors 1, 2, 2.5
+    at_1s_truth = metrics.up_to_horizon(truth, 1.0, 0.4)
+    assert metrics.ade(at_1s_pred, at_1s_truth) == pytest.approx((1 + 2 + 2.5) / 3)
+    assert metrics.fde(at_1s_pred, at_1s_truth) == pytest.approx(2.5)
+    assert metrics.fde(metrics.up_to_horizon(pred, 3.0, 0.4), metrics.up_to_horizon(truth, 3.0, 0.4)) == pytest.approx(7.5)
+
+
+def test_horizon_beyond_the_prediction_is_refused() -> None:
+    with pytest.raises(ValueError, match="outside"):
+        metrics.up_to_horizon(np.zeros((1, 10, 2)), 4.4, 0.4)

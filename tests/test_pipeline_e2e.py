@@ -37,11 +37,11 @@ def test_dvc_repro_on_tiny_config(tiny_project: Path) -> None:
         (shutil.copytree if source.is_dir() else shutil.copy)(source, tiny_project / name)
     dvc(tiny_project, "init", "--no-scm", "-q")
     first = dvc(tiny_project, "repro")
-    trainings = {f"train_{net}@{fold}" for net in NETWORKS for fold in ("eth", "trajnet")}
+    trainings = {f"train_{net}@{fold}" for net in NETWORKS for fold in ("eth", "trajnet", "paper")}
+    per_dataset = {f"{stage}@{d}" for stage in ("ingest", "windows", "label", "patches") for d in ("eth_ucy", "sdd_trajnet", "sdd_raw")}
     assert ran_stages(first) == {
-        "ingest@eth_ucy", "ingest@sdd_trajnet", "ingest@sdd_raw", "windows@eth_ucy", "windows@sdd_trajnet",
-        "label@eth_ucy", "label@sdd_trajnet", "patches@eth_ucy", "patches@sdd_trajnet", "figures",
-        "evaluate@eth", "evaluate@trajnet", "report", "prediction_figures@eth_long", *trainings,
+        *per_dataset, "figures", "evaluate@eth", "evaluate@trajnet", "evaluate@paper", "report",
+        "prediction_figures@eth_long", *trainings,
     }  # fmt: skip
     report = json.loads((tiny_project / "reports/eth_ucy.json").read_text())
     assert set(report) == {"linear", "cvm", "cvm_s", "pf", "pf_no_social", "pf_inertial_env", "pf_inertial"}
@@ -53,10 +53,14 @@ def test_dvc_repro_on_tiny_config(tiny_project: Path) -> None:
         "a_environment.png", "b_inertial.png", "b_inertial_sdd.png", "c_neighbours.png",
     ]  # fmt: skip
     assert (tiny_project / "models/sdd/trajnet/social.ckpt").is_file()
+    paper = json.loads((tiny_project / "metrics/sdd/paper.json").read_text())  # SDD under the paper's protocol
+    assert {"ADE@1s", "FDE@4s", "minADE_20@2s", "minFDE_20@3s"} <= set(paper["pf"])
+    assert paper["pf"]["FDE@4s"] == paper["pf"]["FDE"]  # 4 s is the last of the 10 predicted steps
+    assert "### Single prediction" in (tiny_project / "reports/sdd.md").read_text()
     assert (tiny_project / "docs/figures/predictions/eth_long.png").stat().st_size > 10_000
     assert "Data and pipelines are up to date" in dvc(tiny_project, "repro")
 
     params = yaml.safe_load((tiny_project / "params.yaml").read_text())
     params["eval"]["cvm_s"]["heading_sigma_deg"] = 10.0
     (tiny_project / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
-    assert ran_stages(dvc(tiny_project, "repro")) == {"evaluate@eth", "evaluate@trajnet", "report"}
+    assert ran_stages(dvc(tiny_project, "repro")) == {"evaluate@eth", "evaluate@trajnet", "evaluate@paper", "report"}

@@ -56,3 +56,21 @@ def test_a_benchmark_without_folds_still_gets_its_reports(tmp_path: Path) -> Non
     assert json.loads((tmp_path / "reports" / "sdd.json").read_text()) == {}
     assert "| method | ADE |" in (tmp_path / "reports" / "sdd.md").read_text()
     assert list(json.loads((tmp_path / "reports" / "eth_ucy.json").read_text())["cvm"]) == ["zara1"]
+
+
+def test_sdd_paper_protocol_table_by_horizon(tmp_path: Path) -> None:
+    write_metrics(tmp_path / "metrics")
+    horizons = {f"{key}@{h}s": value * h for h in (1, 2, 3, 4) for key, value in (("ADE", 0.5), ("FDE", 1.0))}
+    (tmp_path / "metrics" / "sdd" / "paper.json").write_text(json.dumps({
+        "cvm": {"ADE": 2.0, "FDE": 4.0, "targets": 7, **horizons},
+        "cvm_s": {"minADE_20": 1.0, "minFDE_20": 2.0, "minFDE_20@1s": 0.9, "minFDE_20@4s": 2.0, "targets": 7},
+    }))  # fmt: skip
+    report_stage(tmp_path / "metrics", tmp_path / "reports", {"eth_ucy": list(SCENES), "sdd": ["trajnet", "paper"]}, 20)
+    markdown = (tmp_path / "reports" / "sdd.md").read_text()
+    # ADE/FDE at 1, 2, 3, 4 s; our cvm beats every published single row here, so it is bold.
+    assert "| cvm | **0.50**/**1.00** | **1.00**/**2.00** | **1.50**/**3.00** | **2.00**/**4.00** |" in markdown
+    assert "| Potential Field (paper) | 0.73/1.16 | 1.55/2.89 | 2.51/5.25 | 3.70/8.10 |" in markdown
+    assert "| cvm_s | –/**0.90** | – | – | –/**2.00** |" in markdown
+    assert "| DESIRE (paper) | –/1.29 | –/2.35 | –/**3.47** | –/5.33 |" in markdown
+    assert "Target agents: 7." in markdown
+    assert "| cvm | **19.70** |" in markdown  # the TrajNet table still lists only its own fold

@@ -56,6 +56,16 @@ def test_stride_and_min_agents() -> None:
     assert scene_windows(tracks({1: (0, 40), 2: (0, 10)}), 10, STEPS, 1, 2).num_rows == 0
 
 
+def test_target_types_keep_other_agents_as_neighbours() -> None:
+    table = tracks({1: (0, 19), 2: (0, 19)})
+    types = np.where(table["agent_id"].to_numpy() == 2, "Biker", "Pedestrian")
+    table = table.set_column(table.schema.get_field_index("agent_type"), "agent_type", pa.array(types))
+    rows = scene_windows(table, 10, STEPS, 1, 1, ["Pedestrian"]).to_pandas()
+    assert dict(zip(rows.agent_id, rows.is_target)) == {1: True, 2: False}  # the biker is a full neighbour
+    assert scene_windows(table, 10, STEPS, 1, 1, ["Skater"]).num_rows == 0  # no eligible target: no window
+    assert scene_windows(table, 10, STEPS, 1, 1).to_pandas().is_target.all()  # no filter: every type
+
+
 def test_window_on_frame_grid_not_on_present_frames() -> None:
     # Nobody is present on steps 10..14: a window over the gap would jump 2 s; it must not count.
     spans = {1: (0, 9), 2: (0, 9)}

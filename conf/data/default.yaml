@@ -36,4 +36,5 @@ sdd_raw:
   seconds_per_step: 0.4
   split:                           # the paper's protocol: random 4:1 train/test split by video
     test_fraction: 0.2
+    val_fraction: 0.15             # of the training videos, held out for model selection
     seed: 0

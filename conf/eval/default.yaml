@@ -15,3 +15,7 @@ benchmarks:
     split: test
     coordinates: uv                # pixels of the full-resolution reference image
     unit: px
+datasets:                          # per dataset: error unit scale and horizons (seconds) of extra ADE/FDE columns
+  sdd_raw:                         # the paper's SDD protocol (Table 2, after DESIRE)
+    pixel_scale: 0.2               # pixels at 1/5 resolution
+    horizons_s: [1.0, 2.0, 3.0, 4.0]

@@ -20,3 +20,13 @@ sdd_trajnet:
   width_cells: 3.0
   neighbour_radius_m: 5.0
   chunk_targets: 4096
+sdd_raw:                           # the paper's SDD protocol: meters = pixels x the video's estimated scale
+  geometry:
+    height_cells: 64
+    width_cells: 64
+    metres_per_cell: 0.375
+    agent_col: 24.0
+    agent_row: 32.0
+  width_cells: 3.0
+  neighbour_radius_m: 5.0
+  chunk_targets: 4096

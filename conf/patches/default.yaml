@@ -27,3 +27,17 @@ sdd_trajnet:
     require_entry_exit: false
     min_inside_points: 2
     seed: 0
+sdd_raw:
+  border_value: 0
+  chunk_patches: 4096
+  environment:
+    centre_grid_m: 3.0
+    min_points: 10
+    max_centres: 24
+    max_pieces_per_patch: 3
+    rotations: 8
+    max_angle_deg: 45.0
+    min_net_u_fraction: 0.25
+    require_entry_exit: false
+    min_inside_points: 2
+    seed: 0

@@ -3,7 +3,7 @@
 # Per network: epochs, training samples drawn per epoch (seeded), validation samples (fixed subset).
 profile_name: default
 # Folds to train and evaluate (one DVC stage `train_<net>@<fold>` per network and `evaluate@<fold>`):
-# the leave-one-out ETH/UCY folds and SDD TrajNet.
+# the leave-one-out ETH/UCY folds, SDD TrajNet and SDD under the paper's protocol (raw annotations).
 evaluations:
   eth: {benchmark: eth_ucy, dataset: eth_ucy}
   hotel: {benchmark: eth_ucy, dataset: eth_ucy}
@@ -11,6 +11,7 @@ evaluations:
   zara1: {benchmark: eth_ucy, dataset: eth_ucy}
   zara2: {benchmark: eth_ucy, dataset: eth_ucy}
   trajnet: {benchmark: sdd, dataset: sdd_trajnet}
+  paper: {benchmark: sdd, dataset: sdd_raw}
 figures:
   predictions:
     examples:

@@ -9,3 +9,10 @@ sdd_trajnet:
   protocol: segment                # every TrajNet track is one 20-step segment and one target
   obs_len: 8
   pred_len: 12
+sdd_raw:                           # the paper's SDD protocol: 3.2 s observed, 4 s predicted
+  protocol: scene
+  obs_len: 8
+  pred_len: 10
+  stride: 2                        # a window every 0.8 s (stride 1 doubles the field set on disk)
+  min_agents: 1                    # SDD targets need no company
+  target_types: [Pedestrian]       # targets are pedestrians; bikers, skaters, carts, cars and buses are neighbours

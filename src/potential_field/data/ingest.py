@@ -31,7 +31,8 @@ def ingest(dataset: str, cfg: Mapping[str, Any], out_dir: Path) -> dict[str, int
     elif dataset == "sdd_raw":
         table = ingest_sdd_raw(cfg)
         files = sorted(pc.unique(table["source_file"]).to_pylist())
-        splits = {"paper": split_by_video(files, float(cfg["split"]["test_fraction"]), int(cfg["split"]["seed"]))}
+        split = cfg["split"]
+        splits = {"paper": split_by_video(files, float(split["test_fraction"]), float(split["val_fraction"]), int(split["seed"]))}
     else:
         raise InputError("--dataset", f"unknown dataset {dataset!r} (known: {', '.join(DATASETS)})")
     write_parquet(table, out_dir / f"{dataset}.parquet")

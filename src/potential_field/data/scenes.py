@@ -10,14 +10,15 @@ import numpy as np
 
 from potential_field.data.checks import load_homography
 from potential_field.data.eth_ucy import scene_of
-from potential_field.data.sdd import read_ratios, video_image
+from potential_field.data.sdd import read_estimated_scales, read_ratios, video_image
 
 
 def scene_view(dataset: str, cfg: Mapping[str, Any], source_file: str, scene: str) -> tuple[Path, np.ndarray]:
     """(reference image path, H with [x, y, 1] ~ H [u, v, 1]) for a source file of ``dataset``.
 
     ETH/UCY: the configured view's image and ``H_img2world_uv.txt``. SDD TrajNet: the video's image,
-    and H = diag(Ratio, Ratio, 1) since its meters are pixels x Ratio.
+    and H = diag(Ratio, Ratio, 1) since its meters are pixels x Ratio. SDD raw: the same with the
+    video's scale from ``estimated_scales.yaml``.
     """
     root = Path(cfg["root"])
     if dataset == "eth_ucy":
@@ -26,4 +27,7 @@ def scene_view(dataset: str, cfg: Mapping[str, Any], source_file: str, scene: st
     if dataset == "sdd_trajnet":
         ratio = read_ratios(root / cfg["ratio_file"], cfg["ratio_version"])[scene]
         return video_image(root, cfg, scene, root / source_file), np.diag([ratio, ratio, 1.0])
+    if dataset == "sdd_raw":
+        scale = read_estimated_scales(root / cfg["scales_file"])[scene]
+        return video_image(root, cfg, scene, root / source_file), np.diag([scale, scale, 1.0])
     raise ValueError(f"no scene views for dataset {dataset!r}")

@@ -145,12 +145,19 @@ def check_segments(table: TextTable, frame: np.ndarray, agent_id: np.ndarray, fr
         )
 
 
-def split_by_video(videos: list[str], test_fraction: float, seed: int) -> dict[str, list[str]]:
-    """Seeded random train/test split of whole videos (the paper's 4:1 SDD protocol)."""
+def split_by_video(videos: list[str], test_fraction: float, val_fraction: float, seed: int) -> dict[str, list[str]]:
+    """Seeded random split of whole videos: the paper's 4:1 train/test SDD protocol, and a share of
+    the training videos held out as ``val`` for model selection (never the test videos)."""
     order = np.random.default_rng(seed).permutation(len(videos))
     n_test = int(round(test_fraction * len(videos)))
+    n_val = int(round(val_fraction * (len(videos) - n_test)))
     test = {videos[i] for i in order[:n_test]}
-    return {"train": sorted(v for v in videos if v not in test), "test": sorted(test)}
+    val = {videos[i] for i in order[n_test : n_test + n_val]}
+    return {
+        "train": sorted(v for v in videos if v not in test | val),
+        "val": sorted(val),
+        "test": sorted(test),
+    }
 
 
 def read_raw_annotations(path: Path, frames_per_step: int) -> dict[str, np.ndarray]:

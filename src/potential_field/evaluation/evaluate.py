@@ -76,27 +76,58 @@ def load_fold_targets(windows_path: Path, source_files: list[str], obs_len: int,
     )  # fmt: skip
 
 
-def to_eval_coordinates(world: np.ndarray, scenes: np.ndarray, image_from_world: Mapping[str, np.ndarray] | None) -> np.ndarray:
-    """World meters (N, ..., 2) -> the benchmark's coordinates (identity, or pixels through inv(H) per scene)."""
+def to_eval_coordinates(
+    world: np.ndarray, scenes: np.ndarray, image_from_world: Mapping[str, np.ndarray] | None, scale: float = 1.0
+) -> np.ndarray:
+    """World meters (N, ..., 2) -> the benchmark's coordinates (identity, or pixels through inv(H) per
+    scene), times ``scale`` (0.2: pixels at 1/5 resolution)."""
     if image_from_world is None:
-        return world
+        return world * scale
     out = np.empty_like(world)
     for scene in np.unique(scenes):
         rows = scenes == scene
         out[rows] = apply_homography(image_from_world[scene], world[rows].reshape(-1, 2)).reshape(world[rows].shape)
-    return out
+    return out * scale
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """How errors are measured: a unit scale (SDD paper protocol: 1/5-resolution pixels) and optional
+    horizons (seconds) at which ADE/FDE are also reported."""
+
+    scale: float = 1.0
+    horizons_s: tuple[float, ...] = ()
+    seconds_per_step: float = 0.4
+
+    @classmethod
+    def of(cls, eval_cfg: Mapping[str, Any], dataset: str, seconds_per_step: float) -> Protocol:
+        """The ``eval.datasets.<dataset>`` settings (defaults where the dataset has none)."""
+        cfg = eval_cfg.get("datasets", {}).get(dataset, {})
+        return cls(float(cfg.get("pixel_scale", 1.0)), tuple(float(h) for h in cfg.get("horizons_s", ())), seconds_per_step)
+
+
+def _errors(truth: np.ndarray, single: np.ndarray | None, samples: np.ndarray | None, suffix: str = "") -> dict[str, float]:
+    """ADE/FDE of a single prediction and minADE_K/minFDE_K of samples, keys suffixed (e.g. ``@1s``)."""
+    scores: dict[str, float] = {}
+    if single is not None:
+        scores |= {f"ADE{suffix}": metrics.ade(single, truth), f"FDE{suffix}": metrics.fde(single, truth)}
+    if samples is not None:
+        k = samples.shape[1]
+        scores |= {f"minADE_{k}{suffix}": metrics.min_ade(samples, truth), f"minFDE_{k}{suffix}": metrics.min_fde(samples, truth)}
+    return scores
 
 
 def score(
-    truth: np.ndarray, single: np.ndarray | None, samples: np.ndarray | None, collisions: float, kde: float | None
-) -> dict[str, float]:
-    """ADE/FDE for a single prediction, minADE_K/minFDE_K for samples, collision rate, KDE NLL."""
+    truth: np.ndarray, single: np.ndarray | None, samples: np.ndarray | None, collisions: float, kde: float | None,
+    protocol: Protocol = Protocol(),
+) -> dict[str, float]:  # fmt: skip
+    """ADE/FDE for a single prediction, minADE_K/minFDE_K for samples (over the whole future and at the
+    protocol's horizons, ``ADE@1s`` ...), collision rate, KDE NLL."""
     scores: dict[str, float] = {"targets": int(len(truth)), "collision_rate": collisions}
-    if single is not None:
-        scores |= {"ADE": metrics.ade(single, truth), "FDE": metrics.fde(single, truth)}
-    if samples is not None:
-        k = samples.shape[1]
-        scores |= {f"minADE_{k}": metrics.min_ade(samples, truth), f"minFDE_{k}": metrics.min_fde(samples, truth)}
+    scores |= _errors(truth, single, samples)
+    for horizon in protocol.horizons_s:
+        cut = [None if f is None else metrics.up_to_horizon(f, horizon, protocol.seconds_per_step) for f in (truth, single, samples)]
+        scores |= _errors(*cut, f"@{horizon:g}s")
     if kde is not None:
         scores["kde_nll"] = kde
     return {key: round(value, 6) if isinstance(value, float) else value for key, value in scores.items()}
@@ -128,12 +159,13 @@ def potential_field_predictions(context: ModelContext, method: str, k: int, seed
 def evaluate_fold(
     targets: FoldTargets, obs_len: int, cfg: Mapping[str, Any], seed: int,
     image_from_world: Mapping[str, np.ndarray] | None = None, context: ModelContext | None = None,
+    protocol: Protocol = Protocol(),
 ) -> dict[str, dict[str, float]]:  # fmt: skip
     """Run every configured method on the fold's targets; metrics per method."""
     if len(targets.xy) == 0:
         raise InputError("evaluation", "the fold has no prediction targets")
     observed, truth_world = targets.xy[:, :obs_len], targets.xy[:, obs_len:]
-    truth = to_eval_coordinates(truth_world, targets.scene, image_from_world)
+    truth = to_eval_coordinates(truth_world, targets.scene, image_from_world, protocol.scale)
     radius = float(cfg["collision_radius_m"])
     results = {}
     for name in cfg["methods"]:
@@ -147,10 +179,10 @@ def evaluate_fold(
             raise InputError("eval.methods", f"unknown method {name!r} (known: {', '.join(KNOWN_METHODS)})")
         judged = single if single is not None else samples
         collisions = collision_rate(judged, targets.pairs, targets.member_future_xy, targets.member_future_present, radius)
-        eval_single = None if single is None else to_eval_coordinates(single, targets.scene, image_from_world)
-        eval_samples = None if samples is None else to_eval_coordinates(samples, targets.scene, image_from_world)
+        eval_single = None if single is None else to_eval_coordinates(single, targets.scene, image_from_world, protocol.scale)
+        eval_samples = None if samples is None else to_eval_coordinates(samples, targets.scene, image_from_world, protocol.scale)
         kde = None if eval_samples is None else kde_nll(eval_samples, truth)
-        results[name] = score(truth, eval_single, eval_samples, collisions, kde)
+        results[name] = score(truth, eval_single, eval_samples, collisions, kde, protocol)
     return results
 
 
@@ -192,7 +224,8 @@ def evaluate_split(
         context = model_context(models_dir, data_root / "fields" / dataset, data_root / "patches" / dataset, files, params, dataset)
         if len(context.dataset) != len(targets.xy):
             raise InputError(data_root / "fields" / dataset, "labelled targets do not match the windows' targets")
-    return evaluate_fold(targets, obs_len, eval_cfg, int(eval_cfg["seed"]), image_from_world, context)
+    protocol = Protocol.of(eval_cfg, dataset, float(params["data"][dataset]["seconds_per_step"]))
+    return evaluate_fold(targets, obs_len, eval_cfg, int(eval_cfg["seed"]), image_from_world, context, protocol)
 
 
 def evaluate_stage(

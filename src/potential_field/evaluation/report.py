@@ -124,7 +124,7 @@ def eth_ucy_markdown(scores: Scores, k: int) -> str:
 
 
 def sdd_markdown(scores: Scores, k: int) -> str:
-    """The SDD report (TrajNet protocol), with the paper's numbers under its own protocol for reference."""
+    """The SDD report: the TrajNet protocol (fold ``trajnet``) and the paper's protocol (fold ``paper``)."""
     lines = [
         "# Stanford Drone Dataset",
         "",
@@ -143,7 +143,9 @@ def sdd_markdown(scores: Scores, k: int) -> str:
         if values:
             best[key] = min(values)
     for method, per_fold in scores.items():
-        entry = per_fold.get("trajnet", {})
+        if "trajnet" not in per_fold:
+            continue
+        entry = per_fold["trajnet"]
         cells = []
         for key in keys:
             if key not in entry:
@@ -152,18 +154,47 @@ def sdd_markdown(scores: Scores, k: int) -> str:
                 text = _format(key, entry[key])
                 cells.append(f"**{text}**" if text == _format(key, best[key]) else text)
         lines.append(f"| {method} | " + " | ".join(cells) + f" | {entry.get('targets', '–')} |")
-    lines += [
-        "",
-        "## Paper protocol (3.2 s observed / 4 s predicted, pixels at 1/5 resolution), published numbers",
-        "",
-        "| method | metric | 1 s | 2 s | 3 s | 4 s |",
-        "|---|---|---|---|---|---|",
-    ]
-    for method, per_metric in paper_results.SDD_PAPER_PROTOCOL.items():
-        for metric, values in per_metric.items():
-            lines.append(f"| {method} | {metric} | " + " | ".join(f"{v:.2f}" for v in values) + " |")
-    lines += ["", "Our numbers under the paper's SDD protocol are not computed yet.", "", METHOD_LEGEND, ""]
+    lines += ["", *sdd_paper_protocol_markdown(scores, k), "", METHOD_LEGEND, ""]
     return "\n".join(lines)
+
+
+def by_horizon(per_fold: Mapping[str, Mapping[str, float]], fold: str, keys: Sequence[str]) -> dict[str, dict[str, float]]:
+    """A fold's ``<key>@<h>s`` metrics regrouped as horizon column -> key -> value (paper Table 2 layout)."""
+    entry = per_fold.get(fold, {})
+    columns: dict[str, dict[str, float]] = {}
+    for column in paper_results.SDD_HORIZONS:
+        suffix = f"@{column.split()[0]}s"
+        values = {key: entry[key + suffix] for key in keys if key + suffix in entry}
+        if values:
+            columns[column] = values
+    return columns
+
+
+def sdd_paper_protocol_markdown(scores: Scores, k: int, fold: str = "paper") -> list[str]:
+    """Table 2 of the paper: single and best-of-K errors at 1/2/3/4 s, published rows beside ours."""
+    single = {m: by_horizon(v, fold, ("ADE", "FDE")) for m, v in scores.items()}
+    multi = {m: by_horizon(v, fold, (f"minADE_{k}", f"minFDE_{k}")) for m, v in scores.items()}
+    targets = next((v[fold]["targets"] for v in scores.values() if fold in v), None)
+    columns = list(paper_results.SDD_HORIZONS)
+    return [
+        "## Paper protocol (8 observed + 10 predicted steps at 0.4 s, pixels at 1/5 resolution)",
+        "",
+        "The paper's Table 2 protocol on the raw SDD annotations that are present (23 of the 60 videos):",
+        "a seeded random 4:1 train/test split by video (`data/trajectories/sdd_raw_splits.json`, part of",
+        "the training videos held out for model selection), pedestrian targets, every other agent a",
+        "neighbour. Errors in pixels at 1/5 of the reference image's resolution, up to (ADE) and at (FDE)",
+        "1, 2, 3 and 4 s; 1 s and 3 s fall between 0.4 s steps and are interpolated linearly. The paper's",
+        "rows are its published numbers on all 60 videos with its own split, so they compare in scale only.",
+        f"Target agents: {targets if targets is not None else 'none (fold not evaluated)'}.",
+        "",
+        "### Single prediction",
+        "",
+        *markdown_table(single, paper_results.SDD_PAPER_SINGLE, columns, "ADE", "FDE", "px at 1/5"),
+        "",
+        f"### Best of K = {k}",
+        "",
+        *markdown_table(multi, paper_results.SDD_PAPER_MULTI if k == 20 else {}, columns, f"minADE_{k}", f"minFDE_{k}", "px at 1/5"),
+    ]
 
 
 def report_stage(metrics_dir: Path, reports_dir: Path, folds: Mapping[str, Sequence[str]], k: int) -> None:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -28,10 +28,15 @@ def _positions(rows: pa.Table) -> tuple[np.ndarray, np.ndarray]:
     return xy, uv
 
 
-def scene_windows(rows: pa.Table, frames_per_step: int, steps: int, stride: int, min_agents: int) -> pa.Table:
+def scene_windows(
+    rows: pa.Table, frames_per_step: int, steps: int, stride: int, min_agents: int,
+    target_types: Sequence[str] | None = None,
+) -> pa.Table:  # fmt: skip
     """ETH/UCY protocol on one file: every ``stride``-th start on the frame grid whose ``steps`` frames
     hold at least ``min_agents`` agents present throughout; those agents are the targets and every
     other agent seen in the window is a member (neighbour) with its presence mask.
+    ``target_types``: only agents of these types (their first row's ``agent_type``) can be targets;
+    ``None`` allows every type. Other agents remain members.
     """
     first, step_index, agents, agent_index, _ = _file_grid(rows, frames_per_step)
     n_steps, n_agents = int(step_index.max()) + 1, len(agents)
@@ -47,6 +52,10 @@ def scene_windows(rows: pa.Table, frames_per_step: int, steps: int, stride: int,
     counts = np.cumsum(np.vstack([np.zeros((1, n_agents), dtype=np.int64), present]), axis=0)
     in_window = counts[steps:] - counts[:-steps]  # (W, A) steps present in window starting at w
     full = in_window == steps
+    if target_types is not None:
+        first_row = np.unique(agent_index, return_index=True)[1]
+        eligible = np.isin(rows["agent_type"].to_numpy(zero_copy_only=False)[first_row], list(target_types))
+        full &= eligible[None, :]
     starts = np.arange(len(in_window))
     keep = (full.sum(axis=1) >= min_agents) & (starts % stride == 0)
     member_w, member_a = np.nonzero(in_window[keep] > 0)
@@ -115,7 +124,7 @@ def build_windows(trajectories: pa.Table, cfg: Mapping[str, Any], frames_per_ste
         rows = trajectories.filter(pc.equal(trajectories["source_file"], source))
         if protocol == "scene":
             tables.append(
-                scene_windows(rows, frames_per_step, steps, int(cfg["stride"]), int(cfg["min_agents"]))
+                scene_windows(rows, frames_per_step, steps, int(cfg["stride"]), int(cfg["min_agents"]), cfg.get("target_types"))
             )
         elif protocol == "segment":
             tables.append(segment_windows(rows, frames_per_step, steps, f"{raw_dir}/{source}"))
