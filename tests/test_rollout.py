@@ -50,3 +50,22 @@ def test_samples_spread_with_variance_and_collapse_without() -> None:
     headings = torch.atan2(spread[0, :, 0, 1] - 8.0, spread[0, :, 0, 0] - 4.0)
     assert abs(headings.std().item() - math.sqrt(0.1)) < 0.08  # first-step heading ~ N(0, sigma^2)
     assert (spread[0, :, 1] - spread[0, :, 0]).norm(dim=-1).min() >= 0.0  # speed truncated at 0
+
+
+def test_each_sample_is_its_agents_rollout_with_its_own_noise() -> None:
+    """Samples read their agent's maps in place: the same as rolling out a copy of the maps per sample."""
+    gen = torch.Generator().manual_seed(3)
+    n, k, steps = 3, 5, 4
+    fields = Fields(
+        direction=torch.nn.functional.normalize(torch.randn((n, 2, 16, 16), generator=gen), dim=1),
+        angle_var=torch.rand((n, 1, 16, 16), generator=gen), speed_mean=torch.rand((n, steps), generator=gen) * 2,
+        speed_var=torch.rand((n, steps), generator=gen), force=0.3 * torch.randn((n, 2, 16, 16), generator=gen),
+    )  # fmt: skip
+    start = torch.rand((n, 2), generator=gen) * 16
+    samples = sample_rollouts(fields, start, k, torch.Generator().manual_seed(7))
+    noise = torch.randn((2, n * k), generator=torch.Generator().manual_seed(7))  # agent-major, sample-minor
+    copies = fields.map(lambda t: t.repeat_interleave(k, dim=0))
+    expected = rollout(copies, start.repeat_interleave(k, dim=0), noise[0], noise[1]).reshape(n, k, steps, 2)
+    torch.testing.assert_close(samples, expected, rtol=0, atol=1e-5)
+    certain = Fields(fields.direction, torch.zeros_like(fields.angle_var), fields.speed_mean, torch.zeros_like(fields.speed_var), fields.force)
+    torch.testing.assert_close(sample_rollouts(certain, start, 2, gen)[:, 0], rollout(fields, start))  # no variance: the mean

@@ -241,6 +241,6 @@ def evaluate_stage(
             run_name=f"{benchmark}/{fold}/{method}",
             tags={"benchmark": benchmark, "fold": fold, "method": method, "dataset": dataset},
             params={"eval": eval_cfg, "windows": params["windows"][dataset], "split": eval_cfg["benchmarks"][benchmark]["split"]},
-            metrics={f"test/{key}": value for key, value in values.items()},
+            metrics={f"test/{key.replace('@', '_at_')}": value for key, value in values.items()},  # MLflow names: no '@'
         )
     return results

@@ -12,10 +12,11 @@ trajectory whose valid points are isolated (no valid neighbour point) marks the 
 w/2 around each such point with its potential.
 
 Speed: each segment is split into sub-segments of at most `max_subsegment_cells`, each sub-segment
-only visits a fixed K x K window of cells around itself, and per cell the nearest candidate is
-chosen by one `scatter_reduce('amin')` over a packed int64 key (float32 squared distance bits in
-the high word, candidate index in the low word). Distances are always measured to the whole
-parent segment, so the split changes the work, not the result.
+only visits a fixed K x K window of cells around itself (distances computed as (S, K, K) broadcasts
+of per-sub-segment values, so only the kept candidates are gathered, with `index_select`), and per
+cell the nearest candidate is chosen by one `scatter_reduce('amin')` over a packed int64 key
+(float32 squared distance bits in the high word, candidate index in the low word). Distances are
+always measured to the whole parent segment, so the split changes the work, not the result.
 """
 
 import math
@@ -55,8 +56,8 @@ def rasterize_potentials(
             grid_hw, width_cells, max_subsegment_cells,
         )
         flat += start * height * width
-        field[flat] = value
-        visited[flat] = True
+        field.index_copy_(0, flat, value)
+        visited.index_fill_(0, flat, True)
     shape = (points.shape[0], height, width)
     return field.reshape(shape).numpy(), visited.reshape(shape).numpy()
 
@@ -88,18 +89,18 @@ def rasterize_potentials_summed(
     height, width = grid_hw
     cells = height * width
     field = torch.zeros(n_groups * cells, dtype=torch.float32)
-    hits = torch.zeros(n_groups * cells, dtype=torch.int32)
+    visited = torch.zeros(n_groups * cells, dtype=torch.bool)
     for start in range(0, points.shape[0], chunk_size):
         stop = min(start + chunk_size, points.shape[0])
         flat, value = _nearest_potentials(
             points[start:stop], pots[start:stop], val[start:stop],
             grid_hw, width_cells, max_subsegment_cells,
         )
-        target = groups[start:stop][flat // cells] * cells + flat % cells
+        target = groups[start:stop].index_select(0, flat // cells) * cells + flat % cells
         field.index_add_(0, target, value)
-        hits.index_add_(0, target, torch.ones_like(target, dtype=torch.int32))
+        visited.index_fill_(0, target, True)
     shape = (n_groups, height, width)
-    return field.reshape(shape).numpy(), (hits > 0).reshape(shape).numpy()
+    return field.reshape(shape).numpy(), visited.reshape(shape).numpy()
 
 
 def _as_tensors(
@@ -140,22 +141,21 @@ def _nearest_potentials(
     next_valid = torch.cat([val[:, 1:], torch.zeros_like(val[:, :1])], dim=1)
     prev_valid = torch.cat([torch.zeros_like(val[:, :1]), val[:, :-1]], dim=1)
     real = val & next_valid
-    active = real | (val & ~prev_valid & ~next_valid)
+    active = torch.nonzero((real | (val & ~prev_valid & ~next_valid)).reshape(-1)).squeeze(1)
     next_points = torch.cat([points[:, 1:], points[:, -1:]], dim=1)
     next_pots = torch.cat([pots[:, 1:], pots[:, -1:]], dim=1)
-    start = points[active]
-    end = torch.where(real[..., None], next_points, points)[active]
-    pot_start = pots[active]
-    pot_end = torch.where(real, next_pots, pots)[active]
-    traj = torch.arange(n).repeat_interleave(n_points).reshape(n, n_points)[active]
+    start = points.reshape(-1, 2).index_select(0, active)
+    end = torch.where(real[..., None], next_points, points).reshape(-1, 2).index_select(0, active)
+    pot_start = pots.reshape(-1).index_select(0, active)
+    pot_end = torch.where(real, next_pots, pots).reshape(-1).index_select(0, active)
+    traj = active // n_points
 
     # Drop segments whose w/2-neighbourhood misses every cell centre of the grid.
     lo = torch.minimum(start, end) - radius
     hi = torch.maximum(start, end) + radius
     near = (hi[:, 0] >= 0.5) & (lo[:, 0] <= width - 0.5) & (hi[:, 1] >= 0.5) & (lo[:, 1] <= height - 0.5)
-    start, end, pot_start, pot_end, traj, lo = (
-        x[near] for x in (start, end, pot_start, pot_end, traj, lo)
-    )
+    near = torch.nonzero(near).squeeze(1)
+    start, end, pot_start, pot_end, traj = (x.index_select(0, near) for x in (start, end, pot_start, pot_end, traj))
 
     # Split into sub-segments of at most max_subsegment_cells; each owns one K x K window.
     seg = end - start
@@ -163,40 +163,42 @@ def _nearest_potentials(
     n_sub = torch.clamp(torch.ceil(length / max_subsegment_cells), min=1).to(torch.int64)
     parent = torch.arange(n_sub.numel()).repeat_interleave(n_sub)
     first_sub = torch.cumsum(n_sub, 0) - n_sub
-    sub = torch.arange(parent.numel()) - first_sub[parent]
-    frac0 = (sub / n_sub[parent]).to(torch.float32)
-    frac1 = ((sub + 1) / n_sub[parent]).to(torch.float32)
-    sub_lo = torch.minimum(
-        start[parent] + frac0[:, None] * seg[parent], start[parent] + frac1[:, None] * seg[parent]
-    ) - radius
+    sub = torch.arange(parent.numel()) - first_sub.index_select(0, parent)
+    n_sub_of = n_sub.index_select(0, parent)
+    frac0 = (sub / n_sub_of).to(torch.float32)
+    frac1 = ((sub + 1) / n_sub_of).to(torch.float32)
+    a, ab = start.index_select(0, parent), seg.index_select(0, parent)
+    sub_lo = torch.minimum(a + frac0[:, None] * ab, a + frac1[:, None] * ab) - radius
     # First cell index whose centre (index + 0.5) is >= the window's low edge.
     origin = torch.ceil(sub_lo - 0.5).to(torch.int64)
     side = math.floor(max_subsegment_cells + 2.0 * radius + 1e-3) + 1
     offsets = torch.arange(side)
-    col = (origin[:, 0, None, None] + offsets[None, None, :]).expand(-1, side, side).reshape(-1)
-    row = (origin[:, 1, None, None] + offsets[None, :, None]).expand(-1, side, side).reshape(-1)
-    cand_parent = parent.repeat_interleave(side * side)
+    col = origin[:, 0, None, None] + offsets[None, None, :]  # (S, 1, side): candidate cell columns
+    row = origin[:, 1, None, None] + offsets[None, :, None]  # (S, side, 1): candidate cell rows
 
-    # Distance from each candidate cell centre to its whole parent segment.
-    a = start[cand_parent]
-    ab = seg[cand_parent]
-    centre = torch.stack([col, row], dim=1).to(torch.float32) + 0.5
-    ap = centre - a
-    ab_sq = (ab * ab).sum(1)
-    t = torch.where(ab_sq > 0, (ap * ab).sum(1) / torch.where(ab_sq > 0, ab_sq, 1.0), 0.0)
+    # Distance from each candidate cell centre to its whole parent segment, as (S, side, side)
+    # broadcasts of per-sub-segment values (no per-candidate gathers).
+    ab_x, ab_y = ab[:, 0, None, None], ab[:, 1, None, None]
+    ap_x = (col.to(torch.float32) + 0.5) - a[:, 0, None, None]
+    ap_y = (row.to(torch.float32) + 0.5) - a[:, 1, None, None]
+    ab_sq = ab_x * ab_x + ab_y * ab_y
+    t = torch.where(ab_sq > 0, (ap_x * ab_x + ap_y * ab_y) / torch.where(ab_sq > 0, ab_sq, 1.0), 0.0)
     t = t.clamp(0.0, 1.0)
-    gap = ap - t[:, None] * ab
-    dist_sq = (gap * gap).sum(1)
-    keep = (dist_sq <= radius * radius) & (col >= 0) & (col < width) & (row >= 0) & (row < height)
-    keep_idx = torch.nonzero(keep).squeeze(1)
-    cand_parent, t, dist_sq = cand_parent[keep_idx], t[keep_idx], dist_sq[keep_idx]
-    flat = traj[cand_parent] * (height * width) + row[keep_idx] * width + col[keep_idx]
-    value = pot_start[cand_parent] + t * (pot_end[cand_parent] - pot_start[cand_parent])
+    gap_x, gap_y = ap_x - t * ab_x, ap_y - t * ab_y
+    dist_sq = gap_x * gap_x + gap_y * gap_y
+    inside = ((col >= 0) & (col < width)) & ((row >= 0) & (row < height))
+    keep_idx = torch.nonzero(((dist_sq <= radius * radius) & inside).reshape(-1)).squeeze(1)  # (sub, row, col) order
+    sub_pot = pot_start.index_select(0, parent)
+    sub_rise = pot_end.index_select(0, parent) - sub_pot
+    sub_flat = traj.index_select(0, parent) * (height * width)
+    flat = (sub_flat[:, None, None] + row * width + col).reshape(-1).index_select(0, keep_idx)
+    value = (sub_pot[:, None, None] + t * sub_rise[:, None, None]).reshape(-1).index_select(0, keep_idx)
 
     # Nearest candidate per cell; non-negative float32 bits order like the floats, and the low
     # word (candidate order = trajectory, segment, sub-segment) breaks ties towards earlier.
-    key = (dist_sq.view(torch.int32).to(torch.int64) << 32) | torch.arange(keep_idx.numel())
+    dist_bits = dist_sq.reshape(-1).index_select(0, keep_idx).view(torch.int32).to(torch.int64)
+    key = (dist_bits << 32) | keep_idx
     best = torch.full((n * height * width,), _NO_CANDIDATE, dtype=torch.int64)
     best.scatter_reduce_(0, flat, key, reduce="amin")
-    wins = best[flat] == key
-    return flat[wins], value[wins]
+    wins = torch.nonzero(best.index_select(0, flat) == key).squeeze(1)
+    return flat.index_select(0, wins), value.index_select(0, wins)

@@ -29,19 +29,41 @@ ABLATIONS: dict[str, dict[str, bool]] = {
 }
 
 
+PRECISIONS = ("fp32", "bf16")
+
+
 @dataclass
 class FoldNetworks:
-    """The five trained networks of one fold, in eval mode."""
+    """The five trained networks of one fold, in eval mode.
+
+    ``precision``: ``fp32`` (evaluation, the reported numbers) or ``bf16`` (CPU autocast: convolutions
+    and matrix products in bfloat16, several times faster on CPUs with AMX/AVX-512 BF16, at a small
+    cost in accuracy that ``benchmarks/bench_predict.py`` measures). The rollout is always float32.
+    """
 
     nets: dict[str, nn.Module]
+    precision: str = "fp32"
+
+    def __post_init__(self) -> None:
+        if self.precision not in PRECISIONS:
+            raise ValueError(f"precision must be one of {PRECISIONS}, got {self.precision!r}")
 
     @classmethod
-    def load(cls, models_dir: Path, model_cfg: Mapping[str, Any], geometry_hw: tuple[int, int], obs_len: int, pred_len: int) -> FoldNetworks:
-        return cls({name: load_network(models_dir / f"{name}.ckpt", name, model_cfg, geometry_hw, obs_len, pred_len) for name in NETWORKS})
+    def load(
+        cls, models_dir: Path, model_cfg: Mapping[str, Any], geometry_hw: tuple[int, int], obs_len: int, pred_len: int,
+        precision: str = "fp32",
+    ) -> FoldNetworks:  # fmt: skip
+        nets = {name: load_network(models_dir / f"{name}.ckpt", name, model_cfg, geometry_hw, obs_len, pred_len) for name in NETWORKS}
+        return cls(nets, precision)
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def fields(self, batch: Mapping[str, torch.Tensor], environment: bool, social: bool) -> Fields:
-        """Direction, speed and force fields of a batch (images in [0, 1], fields float32)."""
+        """Direction, speed and force fields of a batch (images in [0, 1]), float32 whatever the precision."""
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.precision == "bf16"):
+            fields = self._fields(batch, environment, social)
+        return fields.map(torch.Tensor.float)
+
+    def _fields(self, batch: Mapping[str, torch.Tensor], environment: bool, social: bool) -> Fields:
         motion = self.nets["motion"]
         inertial_field = self.nets["inertial"](batch["past_cells"])
         o_x = motion["zeta_x"](inertial_field)

@@ -12,6 +12,7 @@ sigma_S(tau)).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import torch
@@ -29,10 +30,10 @@ class Fields:
     speed_var: torch.Tensor  # (N, T)
     force: torch.Tensor | None = None  # (N, 2, H, W) cells per step, or None (no social term)
 
-    def repeat(self, k: int) -> Fields:
-        """The same fields for K samples of each agent: (N * K, ...), sample-major within agent."""
-        rep = lambda t: None if t is None else t.repeat_interleave(k, dim=0)  # noqa: E731
-        return Fields(rep(self.direction), rep(self.angle_var), rep(self.speed_mean), rep(self.speed_var), rep(self.force))
+    def map(self, function: Callable[[torch.Tensor], torch.Tensor]) -> Fields:
+        """The fields with ``function`` applied to each tensor (the absent force stays absent)."""
+        apply = lambda t: None if t is None else function(t)  # noqa: E731
+        return Fields(apply(self.direction), apply(self.angle_var), apply(self.speed_mean), apply(self.speed_var), apply(self.force))
 
 
 def _rotate(vectors: torch.Tensor, angle: torch.Tensor) -> torch.Tensor:
@@ -48,29 +49,35 @@ def rollout(
     ``heading_noise``/``speed_noise``: (N,) standard-normal draws (one per trajectory), or None for
     the mean prediction.
     """
-    steps = fields.speed_mean.shape[1]
-    position = start_cr
-    speed = fields.speed_mean
-    if speed_noise is not None:
-        speed = (speed + speed_noise[:, None] * fields.speed_var.sqrt()).clamp(min=0.0)
-    out = []
-    for tau in range(steps):  # a loop over the 12 steps only; agents and samples are batched
-        here = position[:, None]
-        direction = read_at(fields.direction, here)[:, 0]
-        if heading_noise is not None:
-            sigma = read_at(fields.angle_var, here)[:, 0, 0].sqrt()
-            direction = _rotate(direction, heading_noise * sigma)
-        step = direction * speed[:, tau, None]
-        if fields.force is not None:
-            step = step + read_at(fields.force, here)[:, 0]
-        position = position + step
-        out.append(position)
-    return torch.stack(out, dim=1)
+    noise = [None if e is None else e[:, None] for e in (heading_noise, speed_noise)]
+    return _rollouts(fields, start_cr[:, None], *noise)[:, 0]
 
 
 def sample_rollouts(fields: Fields, start_cr: torch.Tensor, k: int, generator: torch.Generator) -> torch.Tensor:
-    """K sampled futures per agent: (N, K, T, 2) cells."""
+    """K sampled futures per agent: (N, K, T, 2) cells. Every sample reads its agent's maps (no copies)."""
     n = start_cr.shape[0]
-    noise = torch.randn((2, n * k), generator=generator, dtype=start_cr.dtype)
-    futures = rollout(fields.repeat(k), start_cr.repeat_interleave(k, dim=0), noise[0], noise[1])
-    return futures.reshape(n, k, *futures.shape[1:])
+    noise = torch.randn((2, n * k), generator=generator, dtype=start_cr.dtype).reshape(2, n, k)
+    return _rollouts(fields, start_cr[:, None].expand(n, k, 2), noise[0], noise[1])
+
+
+def _rollouts(
+    fields: Fields, start_cr: torch.Tensor, heading_noise: torch.Tensor | None, speed_noise: torch.Tensor | None
+) -> torch.Tensor:
+    """P trajectories per agent through the agent's fields: start (N, P, 2), noise (N, P) -> (N, P, T, 2)."""
+    steps = fields.speed_mean.shape[1]
+    position = start_cr
+    speed = fields.speed_mean[:, None, :]  # (N, 1, T)
+    if speed_noise is not None:
+        speed = (speed + speed_noise[..., None] * fields.speed_var.sqrt()[:, None, :]).clamp(min=0.0)  # (N, P, T)
+    out = []
+    for tau in range(steps):  # a loop over the predicted steps only; agents and samples are batched
+        direction = read_at(fields.direction, position)  # (N, P, 2)
+        if heading_noise is not None:
+            sigma = read_at(fields.angle_var, position)[..., 0].sqrt()
+            direction = _rotate(direction, heading_noise * sigma)
+        step = direction * speed[:, :, tau, None]
+        if fields.force is not None:
+            step = step + read_at(fields.force, position)
+        position = position + step
+        out.append(position)
+    return torch.stack(out, dim=2)
