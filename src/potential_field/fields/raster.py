@@ -195,10 +195,36 @@ def _nearest_potentials(
     value = (sub_pot[:, None, None] + t * sub_rise[:, None, None]).reshape(-1).index_select(0, keep_idx)
 
     # Nearest candidate per cell; non-negative float32 bits order like the floats, and the low
-    # word (candidate order = trajectory, segment, sub-segment) breaks ties towards earlier.
+    # word (candidate order = trajectory, segment, sub-segment) breaks ties towards earlier. The
+    # per-cell minimum lives in a buffer over each trajectory's bounding box of candidate windows
+    # (tens of cells for a neighbour's track, not the whole H x W grid).
     dist_bits = dist_sq.reshape(-1).index_select(0, keep_idx).view(torch.int32).to(torch.int64)
     key = (dist_bits << 32) | keep_idx
-    best = torch.full((n * height * width,), _NO_CANDIDATE, dtype=torch.int64)
-    best.scatter_reduce_(0, flat, key, reduce="amin")
-    wins = torch.nonzero(best.index_select(0, flat) == key).squeeze(1)
+    local, cells = _box_cells(origin, traj.index_select(0, parent), n, side)
+    local = local.reshape(-1).index_select(0, keep_idx)
+    best = torch.full((cells,), _NO_CANDIDATE, dtype=torch.int64)
+    best.scatter_reduce_(0, local, key, reduce="amin")
+    wins = torch.nonzero(best.index_select(0, local) == key).squeeze(1)
     return flat.index_select(0, wins), value.index_select(0, wins)
+
+
+def _box_cells(origin: torch.Tensor, sub_traj: torch.Tensor, n: int, side: int) -> tuple[torch.Tensor, int]:
+    """Index of every candidate cell in a buffer of the trajectories' bounding boxes, one after another.
+
+    origin (S, 2) int64 (col, row) of each sub-segment's side x side window, sub_traj (S,) its
+    trajectory in [0, n). Returns (index (S, side, side) int64, buffer size): distinct cells of the
+    same trajectory get distinct indices, different trajectories never share one.
+    """
+    big = torch.iinfo(torch.int64).max
+    low = torch.full((n, 2), big, dtype=torch.int64)
+    high = torch.full((n, 2), -big, dtype=torch.int64)
+    low.scatter_reduce_(0, sub_traj[:, None].expand(-1, 2), origin, reduce="amin")
+    high.scatter_reduce_(0, sub_traj[:, None].expand(-1, 2), origin + (side - 1), reduce="amax")
+    extent = torch.where(high >= low, high - low + 1, 0)  # (n, 2) box width, height; 0 without windows
+    area = extent[:, 0] * extent[:, 1]
+    base = torch.cumsum(area, 0) - area
+    box_low, box_width = low.index_select(0, sub_traj), extent[:, 0].index_select(0, sub_traj)
+    corner = base.index_select(0, sub_traj) + (origin[:, 1] - box_low[:, 1]) * box_width + (origin[:, 0] - box_low[:, 0])
+    offsets = torch.arange(side)
+    index = corner[:, None, None] + offsets[None, :, None] * box_width[:, None, None] + offsets[None, None, :]
+    return index, int(area.sum())
