@@ -1,9 +1,32 @@
-"""Compose conf/ into params.yaml exactly as `dvc exp run` does (for `make params` and the drift test)."""
+"""Compose conf/ into params.yaml exactly as `dvc exp run` does (for `make params` and the drift test).
+
+A bad override (an unknown key, a value of the wrong type, a group option that does not exist) is one
+``error: conf: ...`` line, exit code 2, and params.yaml is left as it was.
+"""
 
 import argparse
+import tempfile
 from pathlib import Path
 
 from dvc.utils.hydra import compose_and_dump
+from hydra.errors import HydraException
+from omegaconf.errors import OmegaConfBaseException
+
+from potential_field.config import check_types, conf_defaults, load_params, run_stage
+from potential_field.data.atomic import write_text
+from potential_field.errors import InputError
+
+
+def compose(overrides: list[str], out: Path, conf_dir: Path = Path("conf")) -> None:
+    """Compose ``conf_dir`` with ``overrides``, check the value types, then write ``out`` atomically."""
+    with tempfile.TemporaryDirectory() as tmp:
+        composed = Path(tmp) / out.name  # DVC picks the format from the suffix
+        try:
+            compose_and_dump(composed, str(conf_dir.resolve()), None, "config", str(Path.cwd()), overrides)
+        except (HydraException, OmegaConfBaseException) as exc:
+            raise InputError(conf_dir, str(exc)) from None
+        check_types(load_params(composed), conf_defaults(conf_dir), conf_dir)
+        write_text(composed.read_text(), out)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -11,8 +34,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("overrides", nargs="*", help="Hydra overrides, as for `dvc exp run -S`")
     parser.add_argument("--out", type=Path, default=Path("params.yaml"))
     args = parser.parse_args(argv)
-    compose_and_dump(args.out, str(Path("conf").resolve()), None, "config", str(Path.cwd()), args.overrides)
+    compose(args.overrides, args.out)
 
 
 if __name__ == "__main__":
-    main()
+    run_stage(main)

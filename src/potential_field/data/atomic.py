@@ -1,7 +1,15 @@
-"""Atomic output writing: a killed stage never leaves a half-written file behind."""
+"""Atomic output writing: a killed stage never leaves a half-written file behind.
+
+Every output is written to a temporary sibling ``.<name>.<random>.tmp`` and renamed onto its path
+only when complete. A SIGKILL leaves the temporary behind; the next write of the same output removes
+it (one stage owns each output, so no other writer can be using it). A full disk becomes one
+``OutputError`` naming the output, and the temporary is removed.
+"""
 
 from __future__ import annotations
 
+import errno
+import glob
 import json
 import os
 import shutil
@@ -14,23 +22,55 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from potential_field.errors import OutputError
+
+DISK_FULL = (errno.ENOSPC, errno.EDQUOT)
+
+
+def remove_stale_temporaries(target: Path) -> None:
+    """Delete what killed writers of ``target`` left: ``.<name>.*.tmp`` files or folders beside it."""
+    for stale in target.parent.glob(f".{glob.escape(target.name)}.*.tmp"):
+        if stale.is_dir() and not stale.is_symlink():
+            shutil.rmtree(stale, ignore_errors=True)
+        else:
+            stale.unlink(missing_ok=True)
+
+
+@contextmanager
+def disk_full_as_output_error(target: Path) -> Iterator[None]:
+    """Turn ENOSPC/EDQUOT raised inside the block into one ``OutputError`` naming ``target``.
+
+    An ``OutputError`` of a file inside ``target``'s temporary folder is renamed to ``target`` too,
+    so the user sees the output DVC knows, not a temporary path.
+    """
+    try:
+        yield
+    except OutputError as exc:
+        raise OutputError(target, exc.reason) from None
+    except OSError as exc:
+        if exc.errno not in DISK_FULL:
+            raise
+        raise OutputError(target, f"cannot write output: {os.strerror(exc.errno).lower()}; free some space and rerun") from None
+
 
 @contextmanager
 def atomic_path(target: str | os.PathLike[str]) -> Iterator[Path]:
     """Yield a temporary path beside ``target``; rename it onto ``target`` only on success."""
     target = Path(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    os.close(fd)
-    tmp = Path(tmp_name)
-    umask = os.umask(0)
-    os.umask(umask)
-    tmp.chmod(0o666 & ~umask)  # mkstemp makes 0600; outputs get the usual permissions
-    try:
-        yield tmp
-        os.replace(tmp, target)
-    finally:
-        tmp.unlink(missing_ok=True)
+    with disk_full_as_output_error(target):
+        target.parent.mkdir(parents=True, exist_ok=True)
+        remove_stale_temporaries(target)
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+        os.close(fd)
+        tmp = Path(tmp_name)
+        umask = os.umask(0)
+        os.umask(umask)
+        tmp.chmod(0o666 & ~umask)  # mkstemp makes 0600; outputs get the usual permissions
+        try:
+            yield tmp
+            os.replace(tmp, target)
+        finally:
+            tmp.unlink(missing_ok=True)
 
 
 def write_parquet(table: pa.Table, target: str | os.PathLike[str]) -> None:
@@ -55,14 +95,16 @@ def write_text(text: str, target: str | os.PathLike[str]) -> None:
 def atomic_directory(target: str | os.PathLike[str]) -> Iterator[Path]:
     """Yield a fresh temporary directory beside ``target``; it replaces ``target`` only on success."""
     target = Path(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
-    try:
-        yield tmp
-        tmp.chmod(0o755)
-        if target.exists():
-            shutil.rmtree(target)
-        os.replace(tmp, target)
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp)
+    with disk_full_as_output_error(target):
+        target.parent.mkdir(parents=True, exist_ok=True)
+        remove_stale_temporaries(target)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
+        try:
+            yield tmp
+            tmp.chmod(0o755)
+            if target.exists():
+                shutil.rmtree(target)
+            os.replace(tmp, target)
+        finally:
+            if tmp.exists():
+                shutil.rmtree(tmp)
