@@ -47,7 +47,9 @@ def scene_source(args: argparse.Namespace, data_cfg: dict) -> tuple[Path, np.nda
     if args.scene not in views:
         raise InputError("--scene", f"unknown scene {args.scene!r} (known: {', '.join(views)}; or give --image and --homography)")
     root = Path(data_cfg["root"])
-    return root / args.scene / data_cfg["image"], load_homography(root / args.scene / data_cfg["homography"]), args.scene
+    image = root / args.scene / data_cfg["image"]
+    check_image(image)
+    return image, load_homography(root / args.scene / data_cfg["homography"]), args.scene
 
 
 def predict(args: argparse.Namespace) -> None:
@@ -58,16 +60,17 @@ def predict(args: argparse.Namespace) -> None:
     if fold not in params["evaluations"] or params["evaluations"][fold]["dataset"] != "eth_ucy":
         known = [f for f, run in params["evaluations"].items() if run["dataset"] == "eth_ucy"]
         raise InputError("--fold", f"unknown fold {fold!r} (known: {', '.join(known)})")
-    tracks = read_tracks(args.tracks)
-    windows = params["windows"]["eth_ucy"]
-    obs_len, pred_len = int(windows["obs_len"]), int(windows["pred_len"])
-    geometry = geometry_of(params["fields"]["eth_ucy"])
-    networks = FoldNetworks.load(args.models / "eth_ucy" / fold, params["model"], (geometry.height_cells, geometry.width_cells), obs_len, pred_len)
-    image = read_image(image_path)
     k = int(args.k if args.k is not None else params["eval"]["k_samples"])
     if k < 1:
         raise InputError("--k", f"needs at least one sample, got {k}")
+    windows = params["windows"]["eth_ucy"]
+    obs_len, pred_len = int(windows["obs_len"]), int(windows["pred_len"])
     frames_per_step = int(data_cfg["frames_per_step"])
+    tracks = read_tracks(args.tracks)
+    observed_window(tracks, obs_len, frames_per_step, args.tracks)  # every input checked before the networks load
+    geometry = geometry_of(params["fields"]["eth_ucy"])
+    networks = FoldNetworks.load(args.models / "eth_ucy" / fold, params["model"], (geometry.height_cells, geometry.width_cells), obs_len, pred_len)
+    image = read_image(image_path)
     result = predict_tracks(tracks, args.tracks, image, image_to_world, networks, geometry, params["fields"]["eth_ucy"],
                             obs_len, frames_per_step, k, args.seed)  # fmt: skip
     write_parquet(pa.Table.from_pandas(result, preserve_index=False), args.out)

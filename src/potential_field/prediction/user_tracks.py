@@ -25,28 +25,43 @@ from potential_field.prediction.predictor import FoldNetworks, predict_batch, to
 REQUIRED = ("frame", "agent_id", "x", "y")
 
 
+def _line(path: Path, row: int) -> int | None:
+    """The file line of table row ``row``: CSV has a header line; Parquet has no lines."""
+    return None if path.suffix == ".parquet" else row + 2
+
+
 def read_tracks(path: Path) -> pd.DataFrame:
     """Validated tracks: the required columns, numeric and finite, no duplicate (frame, agent)."""
     if not path.is_file():
         raise InputError(path, "tracks file is missing")
+    if path.suffix != ".parquet":
+        raw = path.read_bytes()
+        try:
+            raw.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise InputError(path, "not UTF-8 text", raw[: exc.start].count(b"\n") + 1) from None
     try:
         table = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
-    except (ValueError, OSError, UnicodeDecodeError, pd.errors.ParserError) as exc:
+    except (ValueError, OSError, pd.errors.ParserError) as exc:
         raise InputError(path, f"cannot read tracks ({exc})") from None
     missing = [c for c in REQUIRED if c not in table.columns]
     if missing:
         raise InputError(path, f"missing columns {', '.join(missing)} (need {', '.join(REQUIRED)})")
+    if table.empty:
+        raise InputError(path, "tracks file has no data rows")
     for column in REQUIRED:
         values = pd.to_numeric(table[column], errors="coerce")
         bad = values.isna() | ~np.isfinite(values.astype(float))
         if bad.any():
             row = int(np.flatnonzero(bad.to_numpy())[0])
-            raise InputError(path, f"{column} {table[column].iloc[row]!r} is not a finite number", row + 2 if path.suffix != ".parquet" else None)
+            value = table[column].iloc[row]
+            shown = repr(value) if isinstance(value, str) else str(value)  # 'abc', nan, inf (not np.float64(inf))
+            raise InputError(path, f"{column} {shown} is not a finite number", _line(path, row))
         table[column] = values
     duplicate = table.duplicated(["frame", "agent_id"])
     if duplicate.any():
         row = int(np.flatnonzero(duplicate.to_numpy())[0])
-        raise InputError(path, f"duplicate row for frame {table.frame.iloc[row]}, agent {table.agent_id.iloc[row]}", row + 2 if path.suffix != ".parquet" else None)
+        raise InputError(path, f"duplicate row for frame {table.frame.iloc[row]}, agent {table.agent_id.iloc[row]}", _line(path, row))
     return table.astype({"frame": np.int64, "agent_id": np.int64, "x": np.float64, "y": np.float64})
 
 
@@ -54,8 +69,10 @@ def observed_window(tracks: pd.DataFrame, obs_len: int, frames_per_step: int, so
     """(agent ids (M,), xy (M, obs_len, 2), present (M, obs_len), last frame) over the last obs_len grid frames."""
     last = int(tracks.frame.max())
     offset = last - tracks.frame.to_numpy()
-    if (offset % frames_per_step != 0).any():
-        raise InputError(source, f"frames are not on a grid of {frames_per_step} frames per step")
+    off_grid = np.flatnonzero(offset % frames_per_step != 0)
+    if len(off_grid):
+        row = int(off_grid[0])
+        raise InputError(source, f"frame {tracks.frame.iloc[row]} is off the grid of {frames_per_step} frames per step ending at frame {last}", _line(source, row))
     step = obs_len - 1 - offset // frames_per_step
     rows = tracks[(step >= 0)]
     step = step[step >= 0]
