@@ -41,6 +41,13 @@ def test_predict_writes_k_futures_per_fully_observed_agent(trained: dict) -> Non
     assert result.frame.min() == last + 10 and result.frame.max() == last + 120
     assert Path("pred.png").stat().st_size > 10_000
 
+    # bf16 networks: the same rows, predictions close to the fp32 ones (not equal: bfloat16 arithmetic).
+    main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "pred_bf16.parquet", "--k", "5", "--precision", "bf16"])
+    fast = pd.read_parquet("pred_bf16.parquet")
+    assert fast[["agent_id", "sample", "step"]].equals(result[["agent_id", "sample", "step"]])
+    gap = ((fast.x - result.x) ** 2 + (fast.y - result.y) ** 2) ** 0.5
+    assert 0.0 < gap[result["sample"] == -1].mean() < 0.5  # meters: bf16 really ran, and stays close
+
 
 def _set_cell(row: int, column: str, value: str) -> None:
     table = pd.read_csv("tracks.csv", dtype=str)

@@ -256,6 +256,21 @@ def test_disk_full_is_one_clear_error(request, tiny_project: Path, monkeypatch, 
     assert list(target.parent.glob(f".{target.name}.*")) == [], "no temporary left behind"
 
 
+def test_disk_full_for_memory_mapped_shards_is_one_clear_error(tiny_project: Path, monkeypatch, capsys) -> None:
+    """The label shards are memory-mapped: their blocks are claimed up front (no SIGBUS mid-write)."""
+    for stage in (ingest, windows):
+        run_stage(stage.main, ["--dataset", "eth_ucy"])
+    capsys.readouterr()
+
+    def no_room(fd: int, offset: int, length: int) -> None:
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(os, "posix_fallocate", no_room)
+    fails_with(capsys, lambda: run_stage(label.main, ["--dataset", "eth_ucy"]), "cannot write output: no space left on device", "data/fields/eth_ucy:")
+    assert not Path("data/fields/eth_ucy").exists()
+    assert list(Path("data/fields").glob(".eth_ucy.*")) == [], "no temporary left behind"
+
+
 def test_a_killed_writers_temporary_is_removed_by_the_next_write(tmp_path: Path) -> None:
     """SIGKILL skips the clean-up; the next write of the same output removes what was left."""
     target = tmp_path / "out" / "table.parquet"

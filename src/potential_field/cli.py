@@ -14,7 +14,7 @@ from potential_field.data.checks import apply_homography, check_image, load_homo
 from potential_field.errors import InputError
 from potential_field.fields.label import geometry_of
 from potential_field.patches.stage import read_image
-from potential_field.prediction.predictor import FoldNetworks
+from potential_field.prediction.predictor import PRECISIONS, FoldNetworks
 from potential_field.prediction.user_tracks import observed_window, predict_tracks, read_tracks
 
 
@@ -31,6 +31,8 @@ def _parser() -> argparse.ArgumentParser:
     predict.add_argument("--plot", type=Path, help="optional PNG of the predictions over the scene image")
     predict.add_argument("--k", type=int, default=None, help="samples per agent (default: eval.k_samples)")
     predict.add_argument("--seed", type=int, default=0)
+    predict.add_argument("--precision", choices=PRECISIONS, default="fp32",
+                         help="network arithmetic: fp32 (as evaluated) or bf16 (faster on CPUs with AMX / AVX-512 BF16)")
     predict.add_argument("--params", type=Path, default=Path("params.yaml"))
     predict.add_argument("--models", type=Path, default=Path("models"))
     return parser
@@ -69,7 +71,8 @@ def predict(args: argparse.Namespace) -> None:
     tracks = read_tracks(args.tracks)
     observed_window(tracks, obs_len, frames_per_step, args.tracks)  # every input checked before the networks load
     geometry = geometry_of(params["fields"]["eth_ucy"])
-    networks = FoldNetworks.load(args.models / "eth_ucy" / fold, params["model"], (geometry.height_cells, geometry.width_cells), obs_len, pred_len)
+    networks = FoldNetworks.load(args.models / "eth_ucy" / fold, params["model"], (geometry.height_cells, geometry.width_cells), obs_len, pred_len,
+                                 args.precision)  # fmt: skip
     image = read_image(image_path)
     result = predict_tracks(tracks, args.tracks, image, image_to_world, networks, geometry, params["fields"]["eth_ucy"],
                             obs_len, frames_per_step, k, args.seed)  # fmt: skip

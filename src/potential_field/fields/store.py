@@ -7,6 +7,7 @@ without loading a shard.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -27,15 +28,23 @@ def unpack_mask(packed: np.ndarray, width: int) -> np.ndarray:
     return np.unpackbits(np.asarray(packed), axis=-1, count=width).astype(bool)
 
 
+def _reserve_blocks(path: Path) -> None:
+    """Claim a new file's disk blocks now. A memory-mapped write into a sparse file on a full disk
+    kills the process with SIGBUS; ``posix_fallocate`` fails first, with ENOSPC (a clear error)."""
+    with open(path, "r+b") as file:
+        os.posix_fallocate(file.fileno(), 0, os.fstat(file.fileno()).st_size)
+
+
 class ShardWriter:
     """Fills preallocated ``.npy`` arrays of ``rows`` rows chunk by chunk (bounded memory)."""
 
     def __init__(self, folder: Path, rows: int, spec: dict[str, tuple[tuple[int, ...], np.dtype]]):
         folder.mkdir(parents=True, exist_ok=True)
-        self.arrays = {
-            name: np.lib.format.open_memmap(folder / f"{name}.npy", mode="w+", dtype=dtype, shape=(rows, *shape))
-            for name, (shape, dtype) in spec.items()
-        }
+        self.arrays = {}
+        for name, (shape, dtype) in spec.items():
+            path = folder / f"{name}.npy"
+            self.arrays[name] = np.lib.format.open_memmap(path, mode="w+", dtype=dtype, shape=(rows, *shape))
+            _reserve_blocks(path)
 
     def write(self, start: int, values: dict[str, np.ndarray]) -> None:
         """Store rows ``start .. start + len`` of every array (all arrays must be given)."""

@@ -130,5 +130,8 @@ def transform_points(matrices: np.ndarray, points: np.ndarray) -> np.ndarray:
     if points.ndim < 2 or points.shape[-1] != 2 or points.shape[0] != matrices.shape[0]:
         raise ValueError(f"points must be ({matrices.shape[0]}, ..., 2), got {points.shape}")
     flat = points.reshape(points.shape[0], int(np.prod(points.shape[1:-1])), 2)
-    mapped = np.einsum("nij,nkj->nki", matrices[:, :, :2], flat) + matrices[:, None, :, 2]
-    return (mapped[..., :2] / mapped[..., 2:]).reshape(points.shape)
+    x, y = flat[..., 0], flat[..., 1]
+    m = matrices[:, :, :, None]  # (N, 3, 3, 1): broadcast over each item's points (einsum is slow here)
+    w = m[:, 2, 0] * x + m[:, 2, 1] * y + m[:, 2, 2]
+    out = np.stack([(m[:, 0, 0] * x + m[:, 0, 1] * y + m[:, 0, 2]) / w, (m[:, 1, 0] * x + m[:, 1, 1] * y + m[:, 1, 2]) / w], axis=-1)
+    return out.reshape(points.shape)

@@ -34,7 +34,7 @@ PRECISIONS = ("fp32", "bf16")
 
 @dataclass
 class FoldNetworks:
-    """The five trained networks of one fold, in eval mode.
+    """The five trained networks of one fold, in eval mode and channels-last memory format.
 
     ``precision``: ``fp32`` (evaluation, the reported numbers) or ``bf16`` (CPU autocast: convolutions
     and matrix products in bfloat16, several times faster on CPUs with AMX/AVX-512 BF16, at a small
@@ -47,6 +47,8 @@ class FoldNetworks:
     def __post_init__(self) -> None:
         if self.precision not in PRECISIONS:
             raise ValueError(f"precision must be one of {PRECISIONS}, got {self.precision!r}")
+        for net in self.nets.values():  # oneDNN's CPU convolutions run about twice as fast on NHWC
+            net.to(memory_format=torch.channels_last)
 
     @classmethod
     def load(
@@ -59,8 +61,9 @@ class FoldNetworks:
     @torch.inference_mode()
     def fields(self, batch: Mapping[str, torch.Tensor], environment: bool, social: bool) -> Fields:
         """Direction, speed and force fields of a batch (images in [0, 1]), float32 whatever the precision."""
+        nhwc = {key: value.contiguous(memory_format=torch.channels_last) if value.ndim == 4 else value for key, value in batch.items()}
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.precision == "bf16"):
-            fields = self._fields(batch, environment, social)
+            fields = self._fields(nhwc, environment, social)
         return fields.map(torch.Tensor.float)
 
     def _fields(self, batch: Mapping[str, torch.Tensor], environment: bool, social: bool) -> Fields:
