@@ -190,7 +190,8 @@ def _nearest_potentials(
     keep_idx = torch.nonzero(((dist_sq <= radius * radius) & inside).reshape(-1)).squeeze(1)  # (sub, row, col) order
     sub_pot = pot_start.index_select(0, parent)
     sub_rise = pot_end.index_select(0, parent) - sub_pot
-    sub_flat = traj.index_select(0, parent) * (height * width)
+    sub_traj = traj.index_select(0, parent)
+    sub_flat = sub_traj * (height * width)
     flat = (sub_flat[:, None, None] + row * width + col).reshape(-1).index_select(0, keep_idx)
     value = (sub_pot[:, None, None] + t * sub_rise[:, None, None]).reshape(-1).index_select(0, keep_idx)
 
@@ -200,7 +201,7 @@ def _nearest_potentials(
     # (tens of cells for a neighbour's track, not the whole H x W grid).
     dist_bits = dist_sq.reshape(-1).index_select(0, keep_idx).view(torch.int32).to(torch.int64)
     key = (dist_bits << 32) | keep_idx
-    local, cells = _box_cells(origin, traj.index_select(0, parent), n, side)
+    local, cells = _box_cells(origin, sub_traj, n, side)
     local = local.reshape(-1).index_select(0, keep_idx)
     best = torch.full((cells,), _NO_CANDIDATE, dtype=torch.int64)
     best.scatter_reduce_(0, local, key, reduce="amin")
