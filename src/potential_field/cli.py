@@ -69,20 +69,19 @@ def predict(args: argparse.Namespace) -> None:
     obs_len, pred_len = int(windows["obs_len"]), int(windows["pred_len"])
     frames_per_step = int(data_cfg["frames_per_step"])
     tracks = read_tracks(args.tracks)
-    observed_window(tracks, obs_len, frames_per_step, args.tracks)  # every input checked before the networks load
+    window = observed_window(tracks, obs_len, frames_per_step, args.tracks)  # every input checked before the networks load
     geometry = geometry_of(params["fields"]["eth_ucy"])
     networks = FoldNetworks.load(args.models / "eth_ucy" / fold, params["model"], (geometry.height_cells, geometry.width_cells), obs_len, pred_len,
                                  args.precision)  # fmt: skip
     image = read_image(image_path)
-    result = predict_tracks(tracks, args.tracks, image, image_to_world, networks, geometry, params["fields"]["eth_ucy"],
-                            obs_len, frames_per_step, k, args.seed)  # fmt: skip
+    result = predict_tracks(window, image, image_to_world, networks, geometry, params["fields"]["eth_ucy"], frames_per_step, k, args.seed)
     write_parquet(pa.Table.from_pandas(result, preserve_index=False), args.out)
     if args.plot:
         from potential_field.plotting.fields import save
         from potential_field.plotting.predictions import predictions_figure
 
         world_to_px = np.linalg.inv(image_to_world)
-        agents, xy, present, _ = observed_window(tracks, obs_len, frames_per_step, args.tracks)
+        _, xy, present, _ = window
         full = present.all(axis=1)
         history = [apply_homography(world_to_px, track) for track in xy[full]]
         to_px = lambda a: apply_homography(world_to_px, a.reshape(-1, 2)).reshape(a.shape)  # noqa: E731

@@ -87,11 +87,12 @@ def observed_window(tracks: pd.DataFrame, obs_len: int, frames_per_step: int, so
 
 
 def predict_tracks(
-    tracks: pd.DataFrame, source: Path, image: np.ndarray, image_to_world: np.ndarray, networks: FoldNetworks,
-    geometry: PatchGeometry, fields_cfg: Mapping[str, Any], obs_len: int, frames_per_step: int, k: int, seed: int,
+    window: tuple[np.ndarray, np.ndarray, np.ndarray, int], image: np.ndarray, image_to_world: np.ndarray,
+    networks: FoldNetworks, geometry: PatchGeometry, fields_cfg: Mapping[str, Any], frames_per_step: int, k: int, seed: int,
 ) -> pd.DataFrame:  # fmt: skip
-    """Mean (sample = -1) and K sampled futures of every fully observed agent, world meters."""
-    agents, xy, present, last = observed_window(tracks, obs_len, frames_per_step, source)
+    """Mean (sample = -1) and K sampled futures of every fully observed agent of ``window`` (what
+    ``observed_window`` returns), world meters."""
+    agents, xy, present, last = window
     is_target = present.all(axis=1)
     world_to_cell = agent_world_to_cell(xy[is_target], geometry)
     field, _, _ = neighbours_field(xy, present, np.zeros(len(agents), int), is_target, world_to_cell, geometry,
