@@ -88,6 +88,7 @@ fields:
       metres_per_cell: 0.375
       agent_col: 24.0
       agent_row: 32.0
+      heading: last_step
     width_cells: 3.0
     neighbour_radius_m: 5.0
     chunk_targets: 4096
@@ -98,6 +99,7 @@ fields:
       metres_per_cell: 0.375
       agent_col: 24.0
       agent_row: 32.0
+      heading: last_step
     width_cells: 3.0
     neighbour_radius_m: 5.0
     chunk_targets: 4096
@@ -108,6 +110,7 @@ fields:
       metres_per_cell: 0.375
       agent_col: 24.0
       agent_row: 32.0
+      heading: last_step
     width_cells: 3.0
     neighbour_radius_m: 5.0
     chunk_targets: 4096
@@ -267,6 +270,8 @@ train:
     lr: 0.001
     weight_decay: 0.0
     early_stopping_patience: 2
+    monitor: val/loss
+    nll_beta: 0.0
     log_every_n_steps: 20
   held_out_val:
     sdd_trajnet:
@@ -280,8 +285,10 @@ train:
     rotation_jitter_deg: 22.5
   inertial:
     unvisited_weight: 0.01
-  motion: {}
-  speed: {}
+  motion:
+    monitor: val/rollout_ade
+  speed:
+    monitor: val/rollout_ade
   social:
     smoothness_weight: 0.1
   budget:
@@ -294,11 +301,11 @@ train:
       train_samples_per_epoch: 8192
       val_samples: 1024
     motion:
-      max_epochs: 4
+      max_epochs: 6
       train_samples_per_epoch: 4096
       val_samples: 1024
     speed:
-      max_epochs: 5
+      max_epochs: 8
       train_samples_per_epoch: 8192
       val_samples: 1024
     social:

@@ -42,16 +42,18 @@ def test_round_trip_world_patch_world() -> None:
     np.testing.assert_allclose(back, points, atol=1e-6)
 
 
-def test_agent_on_configured_cell_and_past_along_plus_u() -> None:
+@pytest.mark.parametrize(("heading", "first"), [("last_step", -2), ("net_past", 0)])
+def test_agent_on_configured_cell_and_past_along_plus_u(heading: str, first: int) -> None:
+    geometry = PatchGeometry(64, 48, 0.375, (16.0, 32.5), heading)
     pasts = _pasts(np.random.default_rng(1), 100)
-    cells = transform_points(agent_world_to_cell(pasts, GEOMETRY), pasts)
-    np.testing.assert_allclose(cells[:, -1], np.broadcast_to(GEOMETRY.agent_col_row, (100, 2)), atol=1e-9)
-    net = cells[:, -1] - cells[:, 0]
-    np.testing.assert_allclose(net[:, 1], 0.0, atol=1e-9)
-    assert np.all(net[:, 0] > 0)
+    cells = transform_points(agent_world_to_cell(pasts, geometry), pasts)
+    np.testing.assert_allclose(cells[:, -1], np.broadcast_to(geometry.agent_col_row, (100, 2)), atol=1e-9)
+    motion = cells[:, -1] - cells[:, first]  # the last step, or the whole past
+    np.testing.assert_allclose(motion[:, 1], 0.0, atol=1e-9)
+    assert np.all(motion[:, 0] > 0)
     # Scale: cells = meters / metres_per_cell.
     np.testing.assert_allclose(
-        net[:, 0], np.linalg.norm(pasts[:, -1] - pasts[:, 0], axis=1) / GEOMETRY.metres_per_cell
+        motion[:, 0], np.linalg.norm(pasts[:, -1] - pasts[:, first], axis=1) / geometry.metres_per_cell
     )
 
 
@@ -67,10 +69,24 @@ def test_centred_geometry() -> None:
 def test_heading_fallbacks() -> None:
     pasts = np.zeros((3, 4, 2))
     pasts[0] = [[0, 0], [0, 1], [0, 0], [0, 0]]  # returns to its start: last long step is -y
-    pasts[1] = [[0, 0], [1, 1], [1, 1], [1, 1]]  # stops: net motion still wins
-    heading = past_heading_rad(pasts)  # pasts[2] stands still: +x
-    np.testing.assert_allclose(heading, [-np.pi / 2, np.pi / 4, 0.0], atol=1e-12)
-    np.testing.assert_allclose(past_heading_rad(np.zeros((1, 1, 2))), [0.0])
+    pasts[1] = [[0, 0], [1, 1], [1, 1], [1, 1]]  # stops: net motion, and the last long step
+    for heading in ("last_step", "net_past"):  # pasts[2] stands still: +x
+        np.testing.assert_allclose(past_heading_rad(pasts, heading=heading), [-np.pi / 2, np.pi / 4, 0.0], atol=1e-12)
+        np.testing.assert_allclose(past_heading_rad(np.zeros((1, 1, 2)), heading=heading), [0.0])
+
+
+def test_heading_last_step_vs_net_past() -> None:
+    turning = np.array([[[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [2.0, 1.0]]])  # +x twice, then +y
+    np.testing.assert_allclose(past_heading_rad(turning, heading="last_step"), [np.pi / 2])
+    np.testing.assert_allclose(past_heading_rad(turning, heading="net_past"), [np.arctan2(1.0, 2.0)])
+    # In the last-step frame the last observed step points exactly along +u.
+    frame = agent_world_to_cell(turning, GEOMETRY)
+    last_step = np.diff(transform_points(frame, turning[:, -2:]), axis=1)[0, 0]
+    np.testing.assert_allclose(last_step / np.linalg.norm(last_step), [1.0, 0.0], atol=1e-12)
+    with pytest.raises(ValueError, match="heading"):
+        past_heading_rad(turning, heading="first_step")
+    with pytest.raises(ValueError, match="heading"):
+        PatchGeometry(8, 8, 0.5, (4.0, 4.0), "sideways")
 
 
 def test_bad_inputs() -> None:

@@ -6,6 +6,7 @@ import pytest
 import torch
 
 from potential_field.models.losses import (
+    beta_weighted,
     direction_nll,
     force_smoothness,
     grouped_masked_field_loss,
@@ -149,6 +150,24 @@ def test_speed_nll_closed_form() -> None:
     assert speed_nll(mean, var, true_speed).item() == pytest.approx(sum(expected_each) / 2)
     valid = torch.tensor([[False, True]])
     assert speed_nll(mean, var, true_speed, valid).item() == pytest.approx(expected_each[1])
+
+
+def test_beta_nll_weights_each_term_by_its_detached_variance() -> None:
+    mean = torch.tensor([[1.0, 2.0]], requires_grad=True)
+    var = torch.tensor([[0.25, 4.0]], requires_grad=True)
+    true_speed = torch.tensor([[1.5, 0.0]])
+    each = [gaussian_nll(1.5, 1.0, 0.25), gaussian_nll(0.0, 2.0, 4.0)]
+    # beta = 0.5: terms times sigma = sqrt(var): 0.5 and 2.
+    loss = speed_nll(mean, var, true_speed, beta=0.5)
+    assert loss.item() == pytest.approx((0.5 * each[0] + 2.0 * each[1]) / 2)
+    loss.backward()
+    # d/dmean of 0.5 (x - mu)^2 / var, times sigma, over 2 terms: the second term's mean gradient
+    # is -(0 - 2) / 4 * 2 / 2 = 0.5 (plain NLL: 0.25); the weight itself gets no gradient.
+    assert mean.grad[0, 1].item() == pytest.approx(0.5)
+    plain = torch.tensor([[0.3, 1.2]])
+    assert torch.equal(beta_weighted(plain, torch.tensor([[9.0, 9.0]]), 0.0), plain)
+    with pytest.raises(ValueError, match="beta"):
+        beta_weighted(plain, plain, -0.5)
 
 
 def test_force_smoothness_hand_case() -> None:

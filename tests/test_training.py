@@ -12,7 +12,7 @@ import torch
 
 from potential_field.models.build import NETWORKS, UPSTREAM, load_network
 from potential_field.training.data import FieldDataModule
-from potential_field.training.modules import MODULES
+from potential_field.training.modules import MODULES, along_track_ade, direction_rollout_ade
 from potential_field.training.run import export_checkpoint, train_config, train_network
 
 def train(params: dict, net: str, fold: str = "eth", root: Path = Path("models")) -> dict:
@@ -25,9 +25,9 @@ def train(params: dict, net: str, fold: str = "eth", root: Path = Path("models")
 def test_every_network_trains_in_order_and_writes_metrics(tensors: dict) -> None:
     for net in NETWORKS:
         metrics = train(tensors, net)
-        assert set(metrics) >= {"best_val_loss", "epochs", "wall_seconds", "samples_per_second", "parameters"}
+        assert set(metrics) >= {"monitor", "best_val", "epochs", "wall_seconds", "samples_per_second", "parameters"}
         assert metrics["epochs"] == 2 and metrics["parameters"] > 1000
-        assert torch.isfinite(torch.tensor(metrics["best_val_loss"]))
+        assert torch.isfinite(torch.tensor(metrics["best_val"]))
         assert (Path("models/eth") / f"{net}.ckpt").is_file()
         assert json.loads(Path(f"models/eth-{net}.json").read_text()) == metrics
     assert not Path(".cache/models").exists() or not any(Path(".cache/models").iterdir()), "resume state removed"
@@ -80,7 +80,7 @@ def test_interrupted_training_resumes_and_matches_an_uninterrupted_run(tensors: 
         assert (Path(".cache/cut") / net / "last.ckpt").is_file() and not Path("cut/eth/env.ckpt").exists()
         resumed = train(tensors, net, root=Path("cut"))
         assert "resuming eth_ucy/eth/env from" in capsys.readouterr().out
-        assert resumed["best_val_loss"] == whole["best_val_loss"] and resumed["epochs"] == whole["epochs"]
+        assert resumed["best_val"] == whole["best_val"] and resumed["epochs"] == whole["epochs"]
         assert Path("cut/eth/env.ckpt").read_bytes() == Path("whole/eth/env.ckpt").read_bytes()
 
 
@@ -104,3 +104,14 @@ def test_ddp_on_cpu_with_two_processes(tensors: dict) -> None:
     assert "world_size=2" in done.stdout + done.stderr or "distributed_backend=gloo" in done.stdout + done.stderr
     metrics = json.loads(Path("metrics/train/eth/inertial.json").read_text())
     assert metrics["epochs"] == 1 and Path("models/eth_ucy/eth/inertial.ckpt").is_file()
+
+
+def test_rollout_selection_metrics_hand_case() -> None:
+    direction = torch.zeros(1, 2, 16, 16)
+    direction[:, 0] = 1.0  # +u everywhere
+    start = torch.tensor([[5.0, 5.0]])
+    truth = torch.tensor([[[6.0, 5.0], [8.0, 8.0]]])  # 0 then 3 cells from the rollout (6, 5), (8, 5)
+    speeds = torch.tensor([[1.0, 2.0]])
+    assert direction_rollout_ade(direction, speeds, start, truth).item() == pytest.approx(1.5)
+    # Travel 1, 2 against 1, 3: along-track errors 0 and 1.
+    assert along_track_ade(torch.tensor([[1.0, 1.0]]), speeds).item() == pytest.approx(0.5)

@@ -7,6 +7,7 @@ eth_ucy:
     metres_per_cell: 0.375         # 24 m x 24 m patch
     agent_col: 24.0                # last observed position 9 m from the left edge: 15 m ahead, 9 m behind
     agent_row: 32.0
+    heading: last_step             # +u = the last observed step (net_past: last minus first position)
   width_cells: 3.0                 # trajectory width w: cells within w/2 of the polyline are visited
   neighbour_radius_m: 5.0          # r: neighbours within r of the target at the last observed step
   chunk_targets: 4096              # targets per vectorised chunk (bounds memory)
@@ -17,6 +18,7 @@ sdd_trajnet:
     metres_per_cell: 0.375
     agent_col: 24.0
     agent_row: 32.0
+    heading: last_step
   width_cells: 3.0
   neighbour_radius_m: 5.0
   chunk_targets: 4096
@@ -27,6 +29,7 @@ sdd_raw:                           # the paper's SDD protocol: meters = pixels x
     metres_per_cell: 0.375
     agent_col: 24.0
     agent_row: 32.0
+    heading: last_step
   width_cells: 3.0
   neighbour_radius_m: 5.0
   chunk_targets: 4096

@@ -6,7 +6,9 @@ common:
   torch_threads: 2
   lr: 1.0e-3
   weight_decay: 0.0
-  early_stopping_patience: 2       # epochs without a better val loss
+  early_stopping_patience: 2       # epochs without a better monitored validation number
+  monitor: val/loss                # what selects the kept checkpoint (and stops early)
+  nll_beta: 0.0                    # beta-NLL exponent of the direction and speed losses (0: plain NLL)
   log_every_n_steps: 20
 held_out_val:                      # datasets without val files: training videos held out for model selection
   sdd_trajnet: [train/bookstore_3.txt, train/deathCircle_4.txt, train/gates_8.txt, train/hyang_9.txt, train/nexus_9.txt]
@@ -15,7 +17,9 @@ env:
   rotation_jitter_deg: 22.5        # random patch rotation in training (test patches are not multiples of 45 degrees)
 inertial:
   unvisited_weight: 0.01
-motion: {}
-speed: {}
+motion:
+  monitor: val/rollout_ade         # the fused field rolled out at the true speeds: ADE in cells
+speed:
+  monitor: val/rollout_ade         # along-track ADE of the mean speeds, cells
 social:
   smoothness_weight: 0.1

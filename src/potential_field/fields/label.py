@@ -37,7 +37,7 @@ def geometry_of(cfg: Mapping[str, Any]) -> PatchGeometry:
     g = cfg["geometry"]
     return PatchGeometry(
         int(g["height_cells"]), int(g["width_cells"]), float(g["metres_per_cell"]),
-        (float(g["agent_col"]), float(g["agent_row"])),
+        (float(g["agent_col"]), float(g["agent_row"])), str(g["heading"]),
     )  # fmt: skip
 
 

@@ -14,6 +14,11 @@ points up in the scene image (UCY, for instance) +row is the agent's left, and a
 row 0 at the top is a mirror image of the scene photo; in a y-down world (SDD, meters = pixels x
 ratio) +row is the agent's right and the patch looks like the rotated photo.
 
+The heading θ of an agent is, by default (``heading: last_step``), the direction of its last
+observed step: +u is then exactly the constant-velocity direction, and the networks learn the
+deviations from it. ``net_past`` (last minus first observed position, this project's first choice)
+stays available for comparison; on the zara1 validation files it gave 0.64 m ADE against 0.54 m.
+
 Matrices are (N, 3, 3) float64 acting on homogeneous column vectors [x, y, 1] so they compose
 with image homographies.
 """
@@ -21,6 +26,9 @@ with image homographies.
 from dataclasses import dataclass
 
 import numpy as np
+
+# How the agent frame's heading (+u) is taken from the observed past (see `past_heading_rad`).
+HEADINGS = ("last_step", "net_past")
 
 
 @dataclass(frozen=True)
@@ -30,12 +38,18 @@ class PatchGeometry:
     height_cells, width_cells: patch size H x W in cells. metres_per_cell: cell side in meters.
     agent_col_row: continuous cell coordinates (col, row) of the agent's last observed position,
     e.g. (W / 2, H / 2) for the patch centre (see `centred`), or a smaller col to leave room ahead.
+    heading: which past motion points along +u, one of `HEADINGS` (see `past_heading_rad`).
     """
 
     height_cells: int
     width_cells: int
     metres_per_cell: float
     agent_col_row: tuple[float, float]
+    heading: str = "last_step"
+
+    def __post_init__(self) -> None:
+        if self.heading not in HEADINGS:
+            raise ValueError(f"heading must be one of {HEADINGS}, got {self.heading!r}")
 
     @classmethod
     def centred(cls, height_cells: int, width_cells: int, metres_per_cell: float) -> "PatchGeometry":
@@ -43,15 +57,19 @@ class PatchGeometry:
         return cls(height_cells, width_cells, metres_per_cell, (width_cells / 2, height_cells / 2))
 
 
-def past_heading_rad(past_xy_world: np.ndarray, min_displacement_m: float = 1e-3) -> np.ndarray:
+def past_heading_rad(past_xy_world: np.ndarray, min_displacement_m: float = 1e-3, heading: str = "last_step") -> np.ndarray:
     """Heading of each agent's past motion, world radians.
 
     past_xy_world: (N, t_obs, 2) float, world meters, all steps present.
-    The heading is the direction of last minus first observed position. When that is shorter
-    than min_displacement_m (an agent standing still or returning), fall back to the last step
-    at least min_displacement_m long, and when there is none, to 0 (world +x).
+    ``last_step``: the direction of the latest observed step at least min_displacement_m long
+    (an agent that stopped keeps the heading it had when it last moved). ``net_past``: the
+    direction of last minus first observed position, falling back to ``last_step`` when that is
+    shorter than min_displacement_m (an agent standing still or returning). Either way an agent
+    that never moved gets 0 (world +x).
     Returns (N,) float64 in (-π, π].
     """
+    if heading not in HEADINGS:
+        raise ValueError(f"heading must be one of {HEADINGS}, got {heading!r}")
     past_xy_world = np.asarray(past_xy_world, dtype=np.float64)
     if past_xy_world.ndim != 3 or past_xy_world.shape[2] != 2 or past_xy_world.shape[1] < 1:
         raise ValueError(f"past_xy_world must be (N, t_obs >= 1, 2), got {past_xy_world.shape}")
@@ -60,7 +78,8 @@ def past_heading_rad(past_xy_world: np.ndarray, min_displacement_m: float = 1e-3
     latest_first_steps = np.diff(past_xy_world, axis=1)[:, ::-1]
     plus_x = np.broadcast_to([[[1.0, 0.0]]], (n_agents, 1, 2))
     # Candidates in order of preference; the first one long enough wins (+x always does).
-    candidates = np.concatenate([net, latest_first_steps, plus_x], axis=1)
+    preferred = [net] if heading == "net_past" else []
+    candidates = np.concatenate([*preferred, latest_first_steps, plus_x], axis=1)
     long_enough = np.linalg.norm(candidates, axis=2) >= min_displacement_m
     long_enough[:, -1] = True
     direction = candidates[np.arange(n_agents), np.argmax(long_enough, axis=1)]
@@ -98,13 +117,14 @@ def world_to_cell_matrices(
 def agent_world_to_cell(
     past_xy_world: np.ndarray, geometry: PatchGeometry, min_displacement_m: float = 1e-3
 ) -> np.ndarray:
-    """Agent frames from observed pasts: origin at the last observed position, past motion along +u.
+    """Agent frames from observed pasts: origin at the last observed position, past motion
+    (``geometry.heading``) along +u.
 
     past_xy_world: (N, t_obs, 2) world meters, all steps present.
     Returns (N, 3, 3) float64 world meters -> patch cells (col, row).
     """
     past_xy_world = np.asarray(past_xy_world, dtype=np.float64)
-    heading = past_heading_rad(past_xy_world, min_displacement_m)
+    heading = past_heading_rad(past_xy_world, min_displacement_m, geometry.heading)
     return world_to_cell_matrices(past_xy_world[:, -1], heading, geometry)
 
 

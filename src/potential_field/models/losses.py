@@ -78,12 +78,26 @@ def grouped_masked_field_loss(
     return per_trajectory.sum() / pred.shape[0]
 
 
+def beta_weighted(nll: torch.Tensor, var: torch.Tensor, beta: float) -> torch.Tensor:
+    """β-NLL (Seitzer et al., ICLR 2022): each term times σ^(2β), the variance detached.
+
+    With β = 0 this is the plain NLL, whose gradient on the mean is scaled by 1/σ²: where the
+    network raises σ² it stops fitting the mean, and a lower NLL can come with worse means (the
+    rollout follows the means). β = 1 gives the mean the gradient of a squared error; β = 0.5 is
+    the paper's recommended compromise. The variance stays a likelihood estimate at any β.
+    """
+    if beta < 0:
+        raise ValueError(f"beta must be >= 0, got {beta}")
+    return nll if beta == 0 else nll * var.detach() ** beta
+
+
 def direction_nll(
     direction: torch.Tensor,
     angle_var: torch.Tensor,
     step_start_cr: torch.Tensor,
     true_dir: torch.Tensor,
     moving: torch.Tensor,
+    beta: float = 0.0,
 ) -> torch.Tensor:
     """L_O: Gaussian NLL of the true step directions under N(angle(O(x_τ)), σ²(x_τ)).
 
@@ -91,7 +105,7 @@ def direction_nll(
     (N, T, 2) where each true step starts; true_dir: (N, T, 2) unit (col, row) step directions;
     moving: (N, T) bool, steps with a defined direction. Both maps are read bilinearly at the
     step starts; the residual is the wrapped angle from the read direction to the true one, in
-    [-π, π]. Mean over moving steps (0 if there are none).
+    [-π, π]. Mean over moving steps (0 if there are none). ``beta``: see `beta_weighted`.
     """
     pred_dir = read_at(direction, step_start_cr)
     var = read_at(angle_var, step_start_cr)[..., 0]
@@ -99,7 +113,7 @@ def direction_nll(
     safe_dir = torch.where(moving.unsqueeze(-1), true_dir.to(pred_dir.dtype), pred_dir.detach())
     angle = signed_angle(pred_dir, safe_dir)
     nll = F.gaussian_nll_loss(angle, torch.zeros_like(angle), var, full=True, reduction="none")
-    return _masked_mean(nll, moving)
+    return _masked_mean(beta_weighted(nll, var, beta), moving)
 
 
 def speed_nll(
@@ -107,14 +121,15 @@ def speed_nll(
     var: torch.Tensor,
     true_speed: torch.Tensor,
     valid: torch.Tensor | None = None,
+    beta: float = 0.0,
 ) -> torch.Tensor:
     """L_S: Gaussian NLL of the true speeds |v_τ| under N(S(τ), Σ_S(τ)), mean over steps.
 
     mean, var, true_speed: (N, T) (cells per step; var in its square). valid: optional (N, T)
-    bool, steps to count (all by default).
+    bool, steps to count (all by default). ``beta``: see `beta_weighted`.
     """
     nll = F.gaussian_nll_loss(mean, true_speed.to(mean.dtype), var, full=True, reduction="none")
-    return _masked_mean(nll, valid)
+    return _masked_mean(beta_weighted(nll, var, beta), valid)
 
 
 def force_smoothness(force: torch.Tensor) -> torch.Tensor:

@@ -39,31 +39,37 @@ class FoldNetworks:
     ``precision``: ``fp32`` (evaluation, the reported numbers) or ``bf16`` (CPU autocast: convolutions
     and matrix products in bfloat16, several times faster on CPUs with AMX/AVX-512 BF16, at a small
     cost in accuracy that ``benchmarks/bench_predict.py`` measures). The rollout is always float32.
+    ``compiled``: run the five networks as one ``torch.compile`` graph (Inductor, weights frozen:
+    batch norms folded into the convolutions, element-wise ops fused). The first call of each
+    batch size and ablation compiles (tens of seconds); later calls are several times faster on
+    large batches. Equal to eager within float rounding; evaluation runs eager.
     """
 
     nets: dict[str, nn.Module]
     precision: str = "fp32"
+    compiled: bool = False
 
     def __post_init__(self) -> None:
         if self.precision not in PRECISIONS:
             raise ValueError(f"precision must be one of {PRECISIONS}, got {self.precision!r}")
         for net in self.nets.values():  # oneDNN's CPU convolutions run about twice as fast on NHWC
             net.to(memory_format=torch.channels_last)
+        self._run = torch.compile(self._fields, dynamic=False, options={"freezing": True}) if self.compiled else self._fields
 
     @classmethod
     def load(
         cls, models_dir: Path, model_cfg: Mapping[str, Any], geometry_hw: tuple[int, int], obs_len: int, pred_len: int,
-        precision: str = "fp32",
+        precision: str = "fp32", compiled: bool = False,
     ) -> FoldNetworks:  # fmt: skip
         nets = {name: load_network(models_dir / f"{name}.ckpt", name, model_cfg, geometry_hw, obs_len, pred_len) for name in NETWORKS}
-        return cls(nets, precision)
+        return cls(nets, precision, compiled)
 
     @torch.inference_mode()
     def fields(self, batch: Mapping[str, torch.Tensor], environment: bool, social: bool) -> Fields:
         """Direction, speed and force fields of a batch (images in [0, 1]), float32 whatever the precision."""
         nhwc = {key: value.contiguous(memory_format=torch.channels_last) if value.ndim == 4 else value for key, value in batch.items()}
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.precision == "bf16"):
-            fields = self._fields(nhwc, environment, social)
+            fields = self._run(nhwc, environment, social)
         return fields.map(torch.Tensor.float)
 
     def _fields(self, batch: Mapping[str, torch.Tensor], environment: bool, social: bool) -> Fields:

@@ -22,6 +22,7 @@ from potential_field.models.build import UPSTREAM, build_network, load_network  
 from potential_field.models.motion import FusedMotion  # noqa: E402
 from potential_field.models.sampling import read_at  # noqa: E402
 from potential_field.models.summary import count_parameters  # noqa: E402
+from potential_field.prediction.rollout import Fields, rollout  # noqa: E402
 
 
 class NetworkModule(L.LightningModule):
@@ -87,7 +88,14 @@ class NetworkModule(L.LightningModule):
         return loss
 
     def validation_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> None:
-        self.log("val/loss", self.loss(batch), on_epoch=True, prog_bar=True, batch_size=len(next(iter(batch.values()))))
+        size = len(next(iter(batch.values())))
+        self.log("val/loss", self.loss(batch), on_epoch=True, prog_bar=True, batch_size=size)
+        for name, value in self.validation_metrics(batch).items():
+            self.log(f"val/{name}", value, on_epoch=True, batch_size=size)
+
+    def validation_metrics(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """Validation numbers besides the loss, e.g. for ``train.<net>.monitor`` (none by default)."""
+        return {}
 
     def augment(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         """Training-time augmentation (none by default)."""
@@ -173,14 +181,32 @@ def motion_fields(module: NetworkModule, motion: nn.Module, batch: dict[str, tor
     return o_i, o_x, motion["chi"](o_x, o_i)
 
 
+def direction_rollout_ade(direction: torch.Tensor, true_speed: torch.Tensor, start_cr: torch.Tensor, future_cr: torch.Tensor) -> torch.Tensor:
+    """Mean distance (cells) from the truth (N, T, 2) of the rollout through a direction field
+    (N, 2, H, W) from start_cr (N, 2) at the true speeds (N, T): the direction part of the ADE."""
+    path = rollout(Fields(direction, torch.ones_like(direction[:, :1]), true_speed, torch.ones_like(true_speed)), start_cr)
+    return (path - future_cr).norm(dim=-1).mean()
+
+
+def along_track_ade(mean_speed: torch.Tensor, true_speed: torch.Tensor) -> torch.Tensor:
+    """Mean |Σ_{k<=τ} S(k) − Σ_{k<=τ} |v_k|| over steps (cells): the speed part of the ADE. (N, T) each."""
+    return (mean_speed.cumsum(dim=1) - true_speed.cumsum(dim=1)).abs().mean()
+
+
 class MotionModule(NetworkModule):
     """zeta_I, zeta_X and chi: direction NLL of O_I, O_X and the fused O at the true step starts."""
 
     net_name = "motion"
 
     def loss(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
-        args = (batch["step_start_cells"], batch["step_direction"], batch["step_moving"])
+        args = (batch["step_start_cells"], batch["step_direction"], batch["step_moving"], float(self.train_cfg["nll_beta"]))
         return sum(losses.direction_nll(field.direction, field.angle_var, *args) for field in motion_fields(self, self.net, batch))
+
+    def validation_metrics(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """rollout_ade: mean distance (cells) of the fused field's rollout at the true speeds from
+        the truth, the direction part of the single prediction's ADE."""
+        _, _, fused = motion_fields(self, self.net, batch)
+        return {"rollout_ade": direction_rollout_ade(fused.direction, batch["step_speed_cells"], batch["past_cells"][:, -1], batch["future_cells"])}
 
     def figure(self, batch: dict[str, torch.Tensor]) -> Figure:
         first = {k: v[:1] for k, v in batch.items()}
@@ -197,7 +223,12 @@ class SpeedModule(NetworkModule):
 
     def loss(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
         speed = self.net(self.inertial_field(batch))
-        return losses.speed_nll(speed.mean, speed.var, batch["step_speed_cells"])
+        return losses.speed_nll(speed.mean, speed.var, batch["step_speed_cells"], beta=float(self.train_cfg["nll_beta"]))
+
+    def validation_metrics(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """rollout_ade: mean along-track distance (cells) between the mean speeds' and the true
+        speeds' cumulative travel, the speed part of the single prediction's ADE."""
+        return {"rollout_ade": along_track_ade(self.net(self.inertial_field(batch)).mean, batch["step_speed_cells"])}
 
     def figure(self, batch: dict[str, torch.Tensor]) -> Figure:
         speed = self.net(self.inertial_field({k: v[:4] for k, v in batch.items()}))

@@ -90,7 +90,8 @@ def train_network(
         {name: str(models_dir / f"{name}.ckpt") for name in UPSTREAM[net]},
     )  # fmt: skip
     resume_dir.mkdir(parents=True, exist_ok=True)
-    best = ModelCheckpoint(dirpath=resume_dir, filename="best", monitor="val/loss", mode="min", save_top_k=1, enable_version_counter=False)
+    monitor = str(cfg["monitor"])  # the validation number that selects the checkpoint
+    best = ModelCheckpoint(dirpath=resume_dir, filename="best", monitor=monitor, mode="min", save_top_k=1, enable_version_counter=False)
     last = ModelCheckpoint(dirpath=resume_dir, filename="last", save_top_k=1, enable_version_counter=False)
     mlflow_logger = (
         MLFlowLogger(
@@ -104,7 +105,7 @@ def train_network(
         **params["trainer"],
         max_epochs=int(cfg["max_epochs"]),
         callbacks=[
-            best, last, EarlyStopping(monitor="val/loss", mode="min", patience=int(cfg["early_stopping_patience"])),
+            best, last, EarlyStopping(monitor=monitor, mode="min", patience=int(cfg["early_stopping_patience"])),
             FieldPictures(), *(callbacks or []),
         ],  # fmt: skip
         logger=mlflow_logger,
@@ -127,7 +128,8 @@ def train_network(
     epochs = trainer.current_epoch
     samples = epochs * min(int(cfg["train_samples_per_epoch"]), len(data.datasets["train"]))
     metrics = {
-        "best_val_loss": round(float(best.best_model_score), 6),
+        "monitor": monitor,
+        "best_val": round(float(best.best_model_score), 6),  # the monitored number of the kept checkpoint
         "epochs": int(epochs),
         "wall_seconds": round(wall, 1),
         "samples_per_second": round(samples / wall, 1),
@@ -136,7 +138,7 @@ def train_network(
         "val_samples": min(int(cfg["val_samples"]), len(data.datasets["val"])),
     }
     if mlflow_logger:
-        mlflow_logger.log_metrics({f"final/{k}": float(v) for k, v in metrics.items()})
+        mlflow_logger.log_metrics({f"final/{k}": float(v) for k, v in metrics.items() if k != "monitor"})
     write_json(metrics, metrics_path)
     shutil.rmtree(resume_dir)
     return metrics
