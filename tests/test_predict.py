@@ -112,3 +112,33 @@ def test_hydra_multirun_ablations_with_joblib_log_parent_and_children(trained: d
     assert set(children["tags.ablation"]) == {"full", "no_social"} and children["metrics.test/ADE"].notna().all()
     with sqlite3.connect(db) as connection:
         assert connection.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+
+
+@pytest.mark.slow
+def test_compiled_networks_give_the_eager_fields() -> None:
+    """One torch.compile graph (Inductor, frozen weights: batch norms folded) computes the same fields
+    as the eager networks, within float rounding, for the full model and an ablation."""
+    import torch
+
+    from conftest import compose_params
+
+    from potential_field.models.build import build_network
+    from potential_field.prediction.predictor import FoldNetworks
+
+    params = compose_params()
+    torch.manual_seed(0)
+    nets = {name: build_network(name, params["model"], (64, 64), 8, 12).eval() for name in NETWORKS}
+    for module in (m for net in nets.values() for m in net.modules() if isinstance(m, torch.nn.BatchNorm2d)):
+        module.running_mean.uniform_(-0.5, 0.5)  # trained statistics, so folding them is tested
+        module.running_var.uniform_(0.5, 2.0)
+    batch = {"past_cells": torch.cumsum(torch.rand(5, 8, 2), dim=1) + torch.tensor([16.0, 30.0]),
+             "image": torch.rand(5, 3, 64, 64), "neighbour_field": torch.randn(5, 1, 64, 64)}  # fmt: skip
+    eager, compiled = FoldNetworks(nets), FoldNetworks(nets, compiled=True)
+    for switches in ({"environment": True, "social": True}, {"environment": False, "social": False}):
+        want, got = eager.fields(batch, **switches), compiled.fields(batch, **switches)
+        for name in ("direction", "angle_var", "speed_mean", "speed_var", "force"):
+            expected, actual = getattr(want, name), getattr(got, name)
+            if expected is None:
+                assert actual is None
+            else:
+                torch.testing.assert_close(actual, expected, rtol=1e-4, atol=1e-4)
