@@ -18,7 +18,8 @@ The heading θ of an agent is, by default (``heading: last_step``), the directio
 observed step: +u is then exactly the constant-velocity direction, and the networks learn the
 deviations from it. ``net_past`` (last minus first observed position, this project's first choice)
 stays available for comparison: with it the five ETH/UCY test scenes' mean single ADE/FDE was
-0.73/1.48 m, with ``last_step`` 0.67/1.34 m (retrained, same budgets; README "The representation").
+0.73/1.48 m, with ``last_step`` 0.67/1.34 m (retrained together with the rollout-based checkpoint
+selection of motion and speed; README "The representation").
 
 Matrices are (N, 3, 3) float64 acting on homogeneous column vectors [x, y, 1] so they compose
 with image homographies.
