@@ -10,8 +10,14 @@ stages:
         - data/raw
         - pipeline/ingest.py
         - src/potential_field/config.py
+        - src/potential_field/data/atomic.py
+        - src/potential_field/data/checks.py
+        - src/potential_field/data/eth_ucy.py
+        - src/potential_field/data/ingest.py
+        - src/potential_field/data/schema.py
+        - src/potential_field/data/sdd.py
+        - src/potential_field/data/text_table.py
         - src/potential_field/errors.py
-        - src/potential_field/data
       params:
         - data.${item}
       outs:
@@ -27,8 +33,9 @@ stages:
         - data/trajectories/${item}.parquet
         - pipeline/windows.py
         - src/potential_field/config.py
-        - src/potential_field/windows
         - src/potential_field/data/atomic.py
+        - src/potential_field/errors.py
+        - src/potential_field/windows
       params:
         - windows.${item}
         - data.${item}.frames_per_step
@@ -44,13 +51,17 @@ stages:
         - data/windows/${item}.parquet
         - pipeline/label.py
         - src/potential_field/config.py
-        - src/potential_field/stage_metrics.py
+        - src/potential_field/data/atomic.py
+        - src/potential_field/errors.py
+        - src/potential_field/fields/__init__.py
+        - src/potential_field/fields/label.py
         - src/potential_field/fields/potential.py
         - src/potential_field/fields/raster.py
-        - src/potential_field/fields/targets.py
-        - src/potential_field/fields/label.py
         - src/potential_field/fields/store.py
-        - src/potential_field/geometry
+        - src/potential_field/fields/targets.py
+        - src/potential_field/geometry/frames.py
+        - src/potential_field/stage_metrics.py
+        - src/potential_field/windows/schema.py
       params:
         - fields.${item}
         - windows.${item}.obs_len
@@ -72,14 +83,22 @@ stages:
         - data/raw
         - pipeline/patches.py
         - src/potential_field/config.py
-        - src/potential_field/stage_metrics.py
+        - src/potential_field/data/atomic.py
+        - src/potential_field/data/checks.py
+        - src/potential_field/data/eth_ucy.py
         - src/potential_field/data/scenes.py
+        - src/potential_field/data/schema.py
+        - src/potential_field/data/sdd.py
+        - src/potential_field/data/text_table.py
+        - src/potential_field/errors.py
+        - src/potential_field/fields/__init__.py
         - src/potential_field/fields/environment.py
         - src/potential_field/fields/potential.py
         - src/potential_field/fields/raster.py
         - src/potential_field/fields/store.py
-        - src/potential_field/geometry
+        - src/potential_field/geometry/frames.py
         - src/potential_field/patches
+        - src/potential_field/stage_metrics.py
       params:
         - fields.${item}
         - patches.${item}
@@ -98,8 +117,18 @@ stages:
       - data/windows
       - data/trajectories
       - pipeline/figures.py
-      - src/potential_field/plotting
+      - src/potential_field/config.py
+      - src/potential_field/errors.py
+      - src/potential_field/fields/__init__.py
+      - src/potential_field/fields/potential.py
+      - src/potential_field/fields/raster.py
+      - src/potential_field/fields/store.py
+      - src/potential_field/fields/targets.py
+      - src/potential_field/geometry/frames.py
+      - src/potential_field/plotting/field_figures.py
+      - src/potential_field/plotting/fields.py
       - src/potential_field/tracking.py
+      - src/potential_field/windows/schema.py
     params:
       - figures.fields
       - fields
@@ -118,10 +147,15 @@ stages:
         - data/trajectories/${item.dataset}_splits.json
         - pipeline/train.py
         - src/potential_field/config.py
-        - src/potential_field/tracking.py
-        - src/potential_field/fields/label.py
+        - src/potential_field/data/atomic.py
+        - src/potential_field/errors.py
+        - src/potential_field/fields/__init__.py
+        - src/potential_field/fields/potential.py
         - src/potential_field/fields/store.py
+        - src/potential_field/geometry/frames.py
         - src/potential_field/models
+        - src/potential_field/prediction/rollout.py
+        - src/potential_field/tracking.py
         - src/potential_field/training
       params:
         - train.common
@@ -149,10 +183,15 @@ stages:
         - data/trajectories/${item.dataset}_splits.json
         - pipeline/train.py
         - src/potential_field/config.py
-        - src/potential_field/tracking.py
-        - src/potential_field/fields/label.py
+        - src/potential_field/data/atomic.py
+        - src/potential_field/errors.py
+        - src/potential_field/fields/__init__.py
+        - src/potential_field/fields/potential.py
         - src/potential_field/fields/store.py
+        - src/potential_field/geometry/frames.py
         - src/potential_field/models
+        - src/potential_field/prediction/rollout.py
+        - src/potential_field/tracking.py
         - src/potential_field/training
       params:
         - train.common
@@ -182,10 +221,15 @@ stages:
         - models/${item.benchmark}/${key}/inertial.ckpt
         - pipeline/train.py
         - src/potential_field/config.py
-        - src/potential_field/tracking.py
-        - src/potential_field/fields/label.py
+        - src/potential_field/data/atomic.py
+        - src/potential_field/errors.py
+        - src/potential_field/fields/__init__.py
+        - src/potential_field/fields/potential.py
         - src/potential_field/fields/store.py
+        - src/potential_field/geometry/frames.py
         - src/potential_field/models
+        - src/potential_field/prediction/rollout.py
+        - src/potential_field/tracking.py
         - src/potential_field/training
       params:
         - train.common
@@ -216,10 +260,15 @@ stages:
         - models/${item.benchmark}/${key}/inertial.ckpt
         - pipeline/train.py
         - src/potential_field/config.py
-        - src/potential_field/tracking.py
-        - src/potential_field/fields/label.py
+        - src/potential_field/data/atomic.py
+        - src/potential_field/errors.py
+        - src/potential_field/fields/__init__.py
+        - src/potential_field/fields/potential.py
         - src/potential_field/fields/store.py
+        - src/potential_field/geometry/frames.py
         - src/potential_field/models
+        - src/potential_field/prediction/rollout.py
+        - src/potential_field/tracking.py
         - src/potential_field/training
       params:
         - train.common
@@ -252,10 +301,15 @@ stages:
         - models/${item.benchmark}/${key}/speed.ckpt
         - pipeline/train.py
         - src/potential_field/config.py
-        - src/potential_field/tracking.py
-        - src/potential_field/fields/label.py
+        - src/potential_field/data/atomic.py
+        - src/potential_field/errors.py
+        - src/potential_field/fields/__init__.py
+        - src/potential_field/fields/potential.py
         - src/potential_field/fields/store.py
+        - src/potential_field/geometry/frames.py
         - src/potential_field/models
+        - src/potential_field/prediction/rollout.py
+        - src/potential_field/tracking.py
         - src/potential_field/training
       params:
         - train.common
@@ -293,14 +347,38 @@ stages:
         - models/${item.benchmark}/${key}/social.ckpt
         - pipeline/evaluate.py
         - src/potential_field/config.py
-        - src/potential_field/tracking.py
-        - src/potential_field/evaluation/evaluate.py
-        - src/potential_field/evaluation/metrics.py
+        - src/potential_field/data/atomic.py
+        - src/potential_field/data/checks.py
+        - src/potential_field/data/eth_ucy.py
+        - src/potential_field/data/scenes.py
+        - src/potential_field/data/schema.py
+        - src/potential_field/data/sdd.py
+        - src/potential_field/data/text_table.py
+        - src/potential_field/errors.py
         - src/potential_field/evaluation/collisions.py
+        - src/potential_field/evaluation/evaluate.py
         - src/potential_field/evaluation/likelihood.py
-        - src/potential_field/prediction
-        - src/potential_field/models
+        - src/potential_field/evaluation/metrics.py
+        - src/potential_field/fields/__init__.py
+        - src/potential_field/fields/potential.py
+        - src/potential_field/fields/store.py
+        - src/potential_field/geometry/frames.py
+        - src/potential_field/models/__init__.py
+        - src/potential_field/models/blocks.py
+        - src/potential_field/models/build.py
+        - src/potential_field/models/environment.py
+        - src/potential_field/models/inertial.py
+        - src/potential_field/models/motion.py
+        - src/potential_field/models/sampling.py
+        - src/potential_field/models/social.py
+        - src/potential_field/models/speed.py
+        - src/potential_field/models/summary.py
+        - src/potential_field/prediction/baselines.py
+        - src/potential_field/prediction/predictor.py
+        - src/potential_field/prediction/rollout.py
+        - src/potential_field/tracking.py
         - src/potential_field/training/data.py
+        - src/potential_field/windows/schema.py
       params:
         - eval
         - windows.${item.dataset}.obs_len
@@ -325,9 +403,27 @@ stages:
         - models/eth_ucy/${item.fold}/speed.ckpt
         - models/eth_ucy/${item.fold}/social.ckpt
         - pipeline/prediction_figures.py
-        - src/potential_field/plotting
-        - src/potential_field/prediction
-        - src/potential_field/models
+        - src/potential_field/config.py
+        - src/potential_field/errors.py
+        - src/potential_field/fields/__init__.py
+        - src/potential_field/fields/potential.py
+        - src/potential_field/fields/store.py
+        - src/potential_field/geometry/frames.py
+        - src/potential_field/models/__init__.py
+        - src/potential_field/models/blocks.py
+        - src/potential_field/models/build.py
+        - src/potential_field/models/environment.py
+        - src/potential_field/models/inertial.py
+        - src/potential_field/models/motion.py
+        - src/potential_field/models/sampling.py
+        - src/potential_field/models/social.py
+        - src/potential_field/models/speed.py
+        - src/potential_field/models/summary.py
+        - src/potential_field/plotting/fields.py
+        - src/potential_field/plotting/prediction_figures.py
+        - src/potential_field/prediction/predictor.py
+        - src/potential_field/prediction/rollout.py
+        - src/potential_field/tracking.py
         - src/potential_field/training/data.py
       params:
         - figures.predictions.k_samples
@@ -346,8 +442,11 @@ stages:
       - metrics/eth_ucy
       - metrics/sdd
       - pipeline/report.py
-      - src/potential_field/evaluation/report.py
+      - src/potential_field/config.py
+      - src/potential_field/data/atomic.py
+      - src/potential_field/errors.py
       - src/potential_field/evaluation/paper_results.py
+      - src/potential_field/evaluation/report.py
     params:
       - eval.k_samples
       - evaluations

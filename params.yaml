@@ -91,7 +91,8 @@ fields:
       heading: last_step
     width_cells: 3.0
     neighbour_radius_m: 5.0
-    chunk_targets: 4096
+    chunk_targets: 1024
+    workers: 2
   sdd_trajnet:
     geometry:
       height_cells: 64
@@ -102,7 +103,8 @@ fields:
       heading: last_step
     width_cells: 3.0
     neighbour_radius_m: 5.0
-    chunk_targets: 4096
+    chunk_targets: 1024
+    workers: 2
   sdd_raw:
     geometry:
       height_cells: 64
@@ -113,7 +115,8 @@ fields:
       heading: last_step
     width_cells: 3.0
     neighbour_radius_m: 5.0
-    chunk_targets: 4096
+    chunk_targets: 1024
+    workers: 2
 patches:
   eth_ucy:
     border_value: 0
@@ -287,10 +290,14 @@ train:
     unvisited_weight: 0.01
   motion:
     monitor: val/rollout_ade
+    rollout_weight: 16.0
   speed:
     monitor: val/rollout_ade
+    rollout_weight: 16.0
   social:
     smoothness_weight: 0.1
+    monitor: val/rollout_ade
+    rollout_weight: 1.0
   budget:
     env:
       max_epochs: 6

@@ -1,27 +1,30 @@
 """Labelling and patch throughput on the real ETH/UCY windows (run after `make repro`).
 
-Labelling = `fields.targets.target_samples` (agent frame, Eq. 7 labels, inertial field of the full
-sample, neighbours' field B, motion targets) over whole windows; patches = one OpenCV warp per
-target from the scene image. Prints windows/s, targets/s and patches/s per file and overall.
+Labelling = what the `label` stage does per source file (`fields.label.label_source`: agent frame,
+Eq. 7 labels, inertial field of the full sample, neighbours' field B, motion targets, stored as the
+shard's arrays in a temporary folder) in ``fields.eth_ucy.workers`` processes; patches = one OpenCV
+warp per target from the scene image. Prints windows/s, targets/s and patches/s per file and
+overall; the process pool is started (and warmed) before the clock starts.
 
-    .venv/bin/python benchmarks/bench_label.py [--files crowds_zara01.txt crowds_zara02.txt ...]
+    .venv/bin/python benchmarks/bench_label.py [--workers 1] [--files crowds_zara01.txt ...]
 """
 
 import argparse
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
-import torch
 from omegaconf import OmegaConf
 
 from potential_field.data.scenes import scene_view
-from potential_field.fields.label import geometry_of
-from potential_field.fields.targets import target_samples
+from potential_field.fields.label import label_source, labelling_pool
+from potential_field.fields.store import load_array
+from potential_field.geometry.frames import geometry_of
 from potential_field.patches.stage import read_image
 from potential_field.patches.warp import warp_patches
-from potential_field.windows.schema import fixed_list_to_numpy
 
 DEFAULT_FILES = ["biwi_eth.txt", "biwi_hotel.txt", "crowds_zara01.txt", "crowds_zara02.txt", "students003.txt"]
 
@@ -29,34 +32,37 @@ DEFAULT_FILES = ["biwi_eth.txt", "biwi_hotel.txt", "crowds_zara01.txt", "crowds_
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--files", nargs="+", default=DEFAULT_FILES)
+    parser.add_argument("--workers", type=int, help="labelling processes (default: fields.eth_ucy.workers)")
     args = parser.parse_args()
     params = OmegaConf.to_container(OmegaConf.load("params.yaml"), resolve=True)
     cfg, data_cfg = params["fields"]["eth_ucy"], params["data"]["eth_ucy"]
-    obs, steps = params["windows"]["eth_ucy"]["obs_len"], sum(params["windows"]["eth_ucy"][k] for k in ("obs_len", "pred_len"))
+    obs, pred = params["windows"]["eth_ucy"]["obs_len"], params["windows"]["eth_ucy"]["pred_len"]
+    workers = int(cfg["workers"]) if args.workers is None else args.workers
     geometry = geometry_of(cfg)
     table = pq.read_table("data/windows/eth_ucy.parquet")
     totals = np.zeros(4)  # windows, targets, label seconds, warp seconds
-    print(f"torch threads {torch.get_num_threads()}, patch {geometry.height_cells}x{geometry.width_cells}, w={cfg['width_cells']}")
-    for source in args.files:
-        rows = table.filter(pc.equal(table["source_file"], source))
-        xy = fixed_list_to_numpy(rows["xy"], (steps, 2)).astype(np.float64)
-        present = fixed_list_to_numpy(rows["present"], (steps,))
-        is_target = rows["is_target"].to_numpy(zero_copy_only=False)
-        window_ids, window_index = np.unique(rows["window_id"].to_numpy(), return_inverse=True)
-        start = time.perf_counter()
-        samples = target_samples(xy, present, window_index, is_target, geometry, float(cfg["width_cells"]),
-                                 float(cfg["neighbour_radius_m"]), obs, steps)  # fmt: skip
-        label_s = time.perf_counter() - start
-        image_path, image_to_world = scene_view("eth_ucy", data_cfg, source, rows["scene"][0].as_py())
-        image = read_image(image_path)
-        start = time.perf_counter()
-        warp_patches(image, image_to_world, samples.world_to_cell, (geometry.height_cells, geometry.width_cells))
-        warp_s = time.perf_counter() - start
-        n_targets = len(samples.member_index)
-        print(f"{source:22s} {len(window_ids):6d} windows {n_targets:6d} targets "
-              f"(mean {samples.neighbour_count.mean():4.1f} neighbours): label {len(window_ids) / label_s:8,.0f} windows/s "
-              f"{n_targets / label_s:8,.0f} targets/s | patches {n_targets / warp_s:8,.0f} patches/s")  # fmt: skip
-        totals += (len(window_ids), n_targets, label_s, warp_s)
+    print(f"{workers} labelling processes, {cfg['chunk_targets']} targets per chunk, patch {geometry.height_cells}x{geometry.width_cells}, w={cfg['width_cells']}")
+    with labelling_pool(workers) as pool, tempfile.TemporaryDirectory() as tmp:
+        warm = table.filter(pc.equal(table["source_file"], args.files[0])).slice(0, 256)
+        label_source(warm, geometry, cfg | {"chunk_targets": 16}, obs, pred, Path(tmp) / "warm", pool)  # imports, first calls
+        for source in args.files:
+            rows = table.filter(pc.equal(table["source_file"], source))
+            n_windows = len(pc.unique(rows["window_id"]))
+            start = time.perf_counter()
+            index = label_source(rows, geometry, cfg, obs, pred, Path(tmp) / source, pool)
+            label_s = time.perf_counter() - start
+            world_to_cell = np.asarray(load_array(Path(tmp) / source, "world_to_cell"))
+            neighbours = index["neighbour_count"].to_numpy()
+            image_path, image_to_world = scene_view("eth_ucy", data_cfg, source, rows["scene"][0].as_py())
+            image = read_image(image_path)
+            start = time.perf_counter()
+            warp_patches(image, image_to_world, world_to_cell, (geometry.height_cells, geometry.width_cells))
+            warp_s = time.perf_counter() - start
+            n_targets = len(world_to_cell)
+            print(f"{source:22s} {n_windows:6d} windows {n_targets:6d} targets "
+                  f"(mean {neighbours.mean():4.1f} neighbours): label {n_windows / label_s:8,.0f} windows/s "
+                  f"{n_targets / label_s:8,.0f} targets/s | patches {n_targets / warp_s:8,.0f} patches/s")  # fmt: skip
+            totals += (n_windows, n_targets, label_s, warp_s)
     print(f"{'all':22s} {int(totals[0]):6d} windows {int(totals[1]):6d} targets: label {totals[0] / totals[2]:8,.0f} windows/s "
           f"{totals[1] / totals[2]:8,.0f} targets/s | patches {totals[1] / totals[3]:8,.0f} patches/s")  # fmt: skip
 

@@ -19,10 +19,10 @@ from omegaconf import OmegaConf
 
 from pathlib import Path
 
-from potential_field.fields.label import geometry_of
-from potential_field.prediction.predictor import ABLATIONS, PRECISIONS, FoldNetworks, model_inputs
+from potential_field.geometry.frames import geometry_of
+from potential_field.prediction.predictor import ABLATIONS, PRECISIONS, FoldNetworks
 from potential_field.prediction.rollout import rollout, sample_rollouts
-from potential_field.training.data import TargetDataset
+from potential_field.training.data import TargetDataset, model_inputs
 
 
 def main() -> None:

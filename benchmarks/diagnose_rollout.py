@@ -19,18 +19,16 @@ validation numbers, never on a test scene.
 import argparse
 from pathlib import Path
 
-import numpy as np
-import pyarrow.parquet as pq
 import torch
 from omegaconf import OmegaConf
 from torch.utils.data import DataLoader
 
-from potential_field.fields.label import geometry_of
+from potential_field.evaluation.evaluate import model_context
+from potential_field.geometry.frames import geometry_of
 from potential_field.models.motion import signed_angle
 from potential_field.models.sampling import read_at
-from potential_field.prediction.predictor import FoldNetworks, model_inputs
 from potential_field.prediction.rollout import Fields, rollout
-from potential_field.training.data import TargetDataset, fold_files
+from potential_field.training.data import fold_files, model_inputs
 
 
 def straight(start: torch.Tensor, direction: torch.Tensor, speeds: torch.Tensor) -> torch.Tensor:
@@ -46,16 +44,13 @@ def main() -> None:
     params = OmegaConf.to_container(OmegaConf.load("params.yaml"), resolve=True)
     run = params["evaluations"][args.fold]
     dataset, benchmark = run["dataset"], run["benchmark"]
-    windows, geometry = params["windows"][dataset], geometry_of(params["fields"][dataset])
+    geometry = geometry_of(params["fields"][dataset])
     torch.set_num_threads(int(params["train"]["common"]["torch_threads"]))
-    networks = FoldNetworks.load(Path(f"models/{benchmark}/{args.fold}"), params["model"], (geometry.height_cells, geometry.width_cells),
-                                 int(windows["obs_len"]), int(windows["pred_len"]))  # fmt: skip
     held_out = params["train"]["held_out_val"].get(dataset, [])
     val_files = fold_files(Path(f"data/trajectories/{dataset}_splits.json"), args.fold, held_out)["val"]
-    index = pq.read_table(f"data/fields/{dataset}/index.parquet").to_pandas()
-    rows = index[index.source_file.isin(val_files)].reset_index(drop=True)
-    pick = np.sort(np.random.default_rng(0).choice(len(rows), min(args.targets, len(rows)), replace=False))
-    data = TargetDataset(rows.iloc[pick].reset_index(drop=True), Path(f"data/fields/{dataset}"), Path(f"data/patches/{dataset}"), with_image=True)
+    context = model_context(Path(f"models/{benchmark}/{args.fold}"), Path(f"data/fields/{dataset}"), Path(f"data/patches/{dataset}"),
+                            val_files, params, dataset, max_targets=args.targets)  # fmt: skip
+    networks, data = context.networks, context.dataset
 
     errors: dict[str, list[torch.Tensor]] = {}
     angles: dict[str, list[torch.Tensor]] = {}
@@ -92,7 +87,7 @@ def main() -> None:
                 angles.setdefault(f"{name}, first step", []).append(angle[:, 0][moving[:, 0]])
                 angles.setdefault(f"{name}, all steps", []).append(angle[moving])
 
-    print(f"fold {args.fold}: {len(data)} validation targets of {len(rows)} in {', '.join(val_files)}")
+    print(f"fold {args.fold}: a seeded sample of {len(data)} validation targets in {', '.join(val_files)}")
     print(f"{'single prediction':24s} {'ADE (m)':>8s} {'FDE (m)':>8s}")
     for name, parts in errors.items():
         ade, fde = torch.cat(parts).mean(dim=0).tolist()

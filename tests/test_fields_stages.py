@@ -5,11 +5,14 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
 import pytest
 
 from pipeline import ingest, label, patches, windows
-from potential_field.config import run_stage
+from potential_field.config import load_params, run_stage, section
+from potential_field.fields.label import label_source, labelling_pool
+from potential_field.geometry.frames import geometry_of
 from potential_field.data.scenes import scene_view
 from potential_field.fields.store import load_array, pack_mask, unpack_mask
 from potential_field.patches.stage import cap_per_patch, padded_tracks, training_files
@@ -89,3 +92,24 @@ def test_sdd_scene_view_is_the_ratio_scaling(tiny_project: Path, tiny_params: di
     np.testing.assert_allclose(matrix, np.diag([0.04412268, 0.04412268, 1.0]))  # the video's estimated scale
     with pytest.raises(ValueError, match="no scene views"):
         scene_view("kitti", {"root": "."}, "x", "y")
+
+
+def test_parallel_chunked_labelling_equals_one_serial_chunk(tiny_project: Path) -> None:
+    """The stage's split into chunks, each written by a worker process into its rows of the shard,
+    changes nothing, bit for bit."""
+    run(ingest, "eth_ucy")
+    run(windows, "eth_ucy")
+    params = load_params()
+    cfg = section(params, "fields.eth_ucy")
+    obs, pred = int(section(params, "windows.eth_ucy.obs_len")), int(section(params, "windows.eth_ucy.pred_len"))
+    table = pq.read_table("data/windows/eth_ucy.parquet")
+    rows = table.filter(pc.equal(table["source_file"], table["source_file"][0]))
+    geometry = geometry_of(cfg)
+    serial = label_source(rows, geometry, cfg | {"chunk_targets": 10**9}, obs, pred, Path("serial"), None)
+    with labelling_pool(2) as pool:
+        parallel = label_source(rows, geometry, cfg | {"chunk_targets": 5}, obs, pred, Path("parallel"), pool)
+    assert serial.num_rows > 15 and parallel.drop_columns("shard").equals(serial.drop_columns("shard"))
+    names = sorted(p.name for p in Path("serial").iterdir())
+    assert names == sorted(p.name for p in Path("parallel").iterdir()) and len(names) == 12
+    for name in names:
+        assert (Path("parallel") / name).read_bytes() == (Path("serial") / name).read_bytes(), name

@@ -115,3 +115,21 @@ def test_rollout_selection_metrics_hand_case() -> None:
     assert direction_rollout_ade(direction, speeds, start, truth).item() == pytest.approx(1.5)
     # Travel 1, 2 against 1, 3: along-track errors 0 and 1.
     assert along_track_ade(torch.tensor([[1.0, 1.0]]), speeds).item() == pytest.approx(0.5)
+
+
+def test_rollout_ade_trains_the_direction_field_towards_the_truth() -> None:
+    """The rollout term of the motion loss is differentiable in the field: a gradient step on a +u
+    field, for a truth that turns downwards (+row), lowers the ADE by rotating the cells the rollout read."""
+    direction = torch.zeros(1, 2, 16, 16)
+    direction[:, 0] = 1.0
+    direction.requires_grad_(True)
+    start, speeds = torch.tensor([[5.0, 5.0]]), torch.tensor([[1.0, 1.0]])
+    truth = torch.tensor([[[5.8, 5.6], [6.6, 6.2]]])
+    ade = direction_rollout_ade(direction, speeds, start, truth)
+    ade.backward()
+    grad = direction.grad[0]
+    assert grad[1, 5, 5] < 0, "the row component at the start cell is pushed up (towards the truth)"
+    assert grad[:, 12:, :].abs().sum() == 0 and grad[:, :, 12:].abs().sum() == 0, "cells the rollout never read get none"
+    with torch.no_grad():
+        stepped = direction - 0.5 * direction.grad
+    assert direction_rollout_ade(stepped, speeds, start, truth) < ade

@@ -10,7 +10,8 @@ eth_ucy:
     heading: last_step             # +u = the last observed step (net_past: last minus first position)
   width_cells: 3.0                 # trajectory width w: cells within w/2 of the polyline are visited
   neighbour_radius_m: 5.0          # r: neighbours within r of the target at the last observed step
-  chunk_targets: 4096              # targets per vectorised chunk (bounds memory)
+  chunk_targets: 1024              # targets per vectorised chunk (bounds memory; the unit of parallel work)
+  workers: 2                       # labelling processes (one torch thread each); the outputs do not depend on it
 sdd_trajnet:
   geometry:
     height_cells: 64
@@ -21,7 +22,8 @@ sdd_trajnet:
     heading: last_step
   width_cells: 3.0
   neighbour_radius_m: 5.0
-  chunk_targets: 4096
+  chunk_targets: 1024
+  workers: 2
 sdd_raw:                           # the paper's SDD protocol: meters = pixels x the video's estimated scale
   geometry:
     height_cells: 64
@@ -32,4 +34,5 @@ sdd_raw:                           # the paper's SDD protocol: meters = pixels x
     heading: last_step
   width_cells: 3.0
   neighbour_radius_m: 5.0
-  chunk_targets: 4096
+  chunk_targets: 1024
+  workers: 2

@@ -19,7 +19,14 @@ inertial:
   unvisited_weight: 0.01
 motion:
   monitor: val/rollout_ade         # the fused field rolled out at the true speeds: ADE in cells
+  rollout_weight: 16.0             # weight of that rollout ADE (cells) in the loss, next to the direction NLLs
+                                   # (zara1 val, best val/rollout_ade: 0 -> 1.17, 1 -> 0.84, 4 -> 0.81, 16 -> 0.80)
 speed:
   monitor: val/rollout_ade         # along-track ADE of the mean speeds, cells
+  rollout_weight: 16.0             # weight of that along-track ADE (cells) in the loss, next to the speed NLL
+                                   # (zara1 val, best val/rollout_ade: 0 -> 0.83, 4 -> 0.80, 16 -> 0.79)
 social:
   smoothness_weight: 0.1
+  monitor: val/rollout_ade         # the full single prediction (fused field, mean speeds, force) rolled out: ADE in cells
+  rollout_weight: 1.0              # weight of that rollout ADE in the loss, next to the teacher-forced fit
+                                   # (zara1 val, pf vs pf_no_social ADE: 0 -> 0.487 vs 0.454 m, 1 -> 0.451 vs 0.454 m)

@@ -12,7 +12,7 @@ from potential_field.config import load_params, run_stage
 from potential_field.data.atomic import write_parquet
 from potential_field.data.checks import apply_homography, check_image, load_homography
 from potential_field.errors import InputError
-from potential_field.fields.label import geometry_of
+from potential_field.geometry.frames import geometry_of
 from potential_field.patches.stage import read_image
 from potential_field.prediction.predictor import PRECISIONS, FoldNetworks
 from potential_field.prediction.user_tracks import observed_window, predict_tracks, read_tracks

@@ -26,11 +26,12 @@ from potential_field.errors import InputError
 from potential_field.evaluation import metrics
 from potential_field.evaluation.collisions import collision_rate, neighbour_pairs_by_window
 from potential_field.evaluation.likelihood import kde_nll
-from potential_field.fields.label import geometry_of
+from potential_field.fields.store import load_array
+from potential_field.geometry.frames import geometry_of
 from potential_field.prediction import baselines
-from potential_field.prediction.predictor import ABLATIONS, FoldNetworks, model_inputs, predict_batch, to_world
+from potential_field.prediction.predictor import ABLATIONS, FoldNetworks, predict_batch, to_world
 from potential_field.tracking import log_run
-from potential_field.training.data import TargetDataset
+from potential_field.training.data import TargetDataset, model_inputs
 from potential_field.windows.schema import fixed_list_to_numpy
 
 Prediction = tuple[np.ndarray | None, np.ndarray | None]  # (single (N, T, 2), samples (N, K, T, 2)), meters
@@ -187,17 +188,21 @@ def evaluate_fold(
 
 
 def model_context(
-    models_dir: Path, fields_dir: Path, patches_dir: Path, files: list[str], params: Mapping[str, Any], dataset: str
+    models_dir: Path, fields_dir: Path, patches_dir: Path, files: list[str], params: Mapping[str, Any], dataset: str,
+    max_targets: int | None = None,
 ) -> ModelContext:
-    """Load the fold's networks and the labelled targets of its test files."""
+    """Load the fold's networks and the labelled targets of ``files`` (its test files; all of them,
+    or a sample of ``max_targets`` drawn with seed 0 and kept in file order, for diagnostics)."""
     windows = params["windows"][dataset]
     geometry = geometry_of(params["fields"][dataset])
     networks = FoldNetworks.load(models_dir, params["model"], (geometry.height_cells, geometry.width_cells),
                                  int(windows["obs_len"]), int(windows["pred_len"]))  # fmt: skip
     index = pq.read_table(fields_dir / "index.parquet").to_pandas()
     rows = index[index.source_file.isin(files)].reset_index(drop=True)
+    if max_targets is not None and max_targets < len(rows):
+        rows = rows.iloc[np.sort(np.random.default_rng(0).choice(len(rows), max_targets, replace=False))].reset_index(drop=True)
     data = TargetDataset(rows, fields_dir, patches_dir, with_image=True)
-    world_to_cell = np.concatenate([np.asarray(np.load(fields_dir / shard / "world_to_cell.npy", mmap_mode="r"))[group.offset.to_numpy()]
+    world_to_cell = np.concatenate([np.asarray(load_array(fields_dir / shard, "world_to_cell"))[group.offset.to_numpy()]
                                     for shard, group in rows.groupby("shard", sort=False)])  # fmt: skip
     return ModelContext(networks, data, world_to_cell, int(params["eval"]["batch_size"]))
 

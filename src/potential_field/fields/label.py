@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import multiprocessing
+from collections.abc import Iterator, Mapping
+from concurrent.futures import Executor, ProcessPoolExecutor
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -10,12 +13,13 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
+import torch
 from tqdm import tqdm
 
 from potential_field.data.atomic import atomic_directory, write_parquet
-from potential_field.fields.store import ShardWriter, pack_mask, source_key
+from potential_field.fields.store import ShardWriter, pack_mask, source_key, write_rows
 from potential_field.fields.targets import target_samples
-from potential_field.geometry.frames import PatchGeometry, transform_points
+from potential_field.geometry.frames import PatchGeometry, geometry_of, transform_points
 from potential_field.windows.schema import fixed_list_to_numpy
 
 INDEX_SCHEMA = pa.schema(
@@ -30,15 +34,6 @@ INDEX_SCHEMA = pa.schema(
         pa.field("neighbour_count", pa.int32(), nullable=False),
     ]
 )
-
-
-def geometry_of(cfg: Mapping[str, Any]) -> PatchGeometry:
-    """Patch geometry from a ``fields.<dataset>.geometry`` config."""
-    g = cfg["geometry"]
-    return PatchGeometry(
-        int(g["height_cells"]), int(g["width_cells"]), float(g["metres_per_cell"]),
-        (float(g["agent_col"]), float(g["agent_row"])), str(g["heading"]),
-    )  # fmt: skip
 
 
 def target_spec(geometry: PatchGeometry, obs_len: int, pred_len: int) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
@@ -72,42 +67,88 @@ def _chunks(window_index: np.ndarray, is_target: np.ndarray, chunk_targets: int)
     return [np.arange(a, b) for a, b in zip(edges[:-1], edges[1:])]
 
 
+def chunk_arrays(
+    xy: np.ndarray, present: np.ndarray, window_index: np.ndarray, is_target: np.ndarray,
+    geometry: PatchGeometry, cfg: Mapping[str, Any], obs_len: int, pred_len: int,
+) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """The stored arrays (``target_spec`` dtypes) of the targets of whole windows, in member order,
+    and each target's neighbour count."""
+    s = target_samples(
+        xy, present, window_index, is_target, geometry,
+        float(cfg["width_cells"]), float(cfg["neighbour_radius_m"]), obs_len, obs_len + pred_len,
+    )  # fmt: skip
+    arrays = {
+        "world_to_cell": s.world_to_cell,
+        "past_cells": transform_points(s.world_to_cell, xy[s.member_index, :obs_len]),
+        "inertial_field": s.inertial_field,
+        "inertial_visited": pack_mask(s.inertial_visited),
+        "neighbour_field": s.neighbour_field,
+        "neighbour_visited": pack_mask(s.neighbour_visited),
+        "future_cells": s.future_cells,
+        "step_start_cells": s.step_start_cells,
+        "step_direction": s.step_direction,
+        "step_moving": s.step_moving,
+        "step_speed_cells": s.step_speed_cells,
+        "step_speed_m": s.step_speed_m,
+    }
+    spec = target_spec(geometry, obs_len, pred_len)
+    return {name: _cast(value, spec[name][1]) for name, value in arrays.items()}, s.neighbour_count
+
+
+def _cast(value: np.ndarray, dtype: np.dtype) -> np.ndarray:
+    """``value`` as ``dtype``; float32 -> float16 through torch (vectorised, twice numpy's speed here,
+    the same round-to-nearest-even bits)."""
+    if dtype == np.float16 and value.dtype == np.float32:
+        return torch.from_numpy(np.ascontiguousarray(value)).to(torch.float16).numpy()
+    return np.asarray(value, dtype=dtype)
+
+
+def label_chunk(
+    xy: np.ndarray, present: np.ndarray, window_index: np.ndarray, is_target: np.ndarray,
+    geometry: PatchGeometry, cfg: Mapping[str, Any], obs_len: int, pred_len: int, folder: Path, first_row: int,
+) -> np.ndarray:
+    """Label whole windows into rows ``first_row ..`` of the shard in ``folder`` (runs in a worker
+    process); returns the targets' neighbour counts."""
+    arrays, neighbour_count = chunk_arrays(xy, present, window_index, is_target, geometry, cfg, obs_len, pred_len)
+    write_rows(folder, first_row, arrays)
+    return neighbour_count
+
+
+def _init_worker() -> None:
+    """One torch thread per labelling process: the processes, not the threads, share the cores."""
+    torch.set_num_threads(1)
+
+
+@contextmanager
+def labelling_pool(workers: int) -> Iterator[Executor | None]:
+    """``workers`` labelling processes (spawned: no forked torch state), or None for in-process work."""
+    if workers <= 1:
+        yield None
+        return
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker) as pool:
+        yield pool
+
+
 def label_source(
-    rows: pa.Table, geometry: PatchGeometry, cfg: Mapping[str, Any], obs_len: int, pred_len: int, folder: Path
+    rows: pa.Table, geometry: PatchGeometry, cfg: Mapping[str, Any], obs_len: int, pred_len: int, folder: Path,
+    pool: Executor | None = None,
 ) -> pa.Table:
-    """All targets of one source file's windows -> arrays in ``folder``; returns their index rows."""
+    """All targets of one source file's windows -> arrays in ``folder``; returns their index rows.
+
+    Chunks of whole windows (about ``cfg["chunk_targets"]`` targets) run in ``pool``'s processes if
+    given, each writing its own rows of the shard. Every target's arrays depend on its own window
+    only, so neither the split nor the processes change a bit of the output."""
     steps = obs_len + pred_len
     xy = fixed_list_to_numpy(rows["xy"], (steps, 2)).astype(np.float64)
     present = fixed_list_to_numpy(rows["present"], (steps,))
     is_target = rows["is_target"].to_numpy(zero_copy_only=False)
     _, window_index = np.unique(rows["window_id"].to_numpy(), return_inverse=True)
+    chunks = _chunks(window_index, is_target, int(cfg["chunk_targets"]))
+    first_rows = np.cumsum([0] + [int(is_target[c].sum()) for c in chunks])[:-1].tolist()
     writer = ShardWriter(folder, int(is_target.sum()), target_spec(geometry, obs_len, pred_len))
-    counts, offset = [], 0
-    for chunk in _chunks(window_index, is_target, int(cfg["chunk_targets"])):
-        s = target_samples(
-            xy[chunk], present[chunk], window_index[chunk], is_target[chunk], geometry,
-            float(cfg["width_cells"]), float(cfg["neighbour_radius_m"]), obs_len, steps,
-        )  # fmt: skip
-        past = transform_points(s.world_to_cell, xy[chunk][s.member_index, :obs_len])
-        writer.write(
-            offset,
-            {
-                "world_to_cell": s.world_to_cell,
-                "past_cells": past,
-                "inertial_field": s.inertial_field,
-                "inertial_visited": pack_mask(s.inertial_visited),
-                "neighbour_field": s.neighbour_field,
-                "neighbour_visited": pack_mask(s.neighbour_visited),
-                "future_cells": s.future_cells,
-                "step_start_cells": s.step_start_cells,
-                "step_direction": s.step_direction,
-                "step_moving": s.step_moving,
-                "step_speed_cells": s.step_speed_cells,
-                "step_speed_m": s.step_speed_m,
-            },
-        )
-        offset += len(s.member_index)
-        counts.append(s.neighbour_count)
+    args = [(xy[c], present[c], window_index[c], is_target[c], geometry, dict(cfg), obs_len, pred_len, folder, first)
+            for c, first in zip(chunks, first_rows)]  # fmt: skip
+    counts = list(pool.map(label_chunk, *zip(*args)) if pool is not None and args else (label_chunk(*a) for a in args))
     writer.close()
     targets = rows.filter(rows["is_target"])
     n = targets.num_rows
@@ -129,15 +170,16 @@ def label_source(
 def label_dataset(
     windows_path: Path, cfg: Mapping[str, Any], obs_len: int, pred_len: int, out_dir: Path
 ) -> dict[str, int]:
-    """Label every source file of a dataset into ``out_dir`` (replaced atomically when complete)."""
+    """Label every source file of a dataset into ``out_dir`` (replaced atomically when complete), in
+    ``cfg["workers"]`` processes."""
     geometry = geometry_of(cfg)
     windows = pq.read_table(windows_path)
     sources = sorted(pc.unique(windows["source_file"]).to_pylist())
-    with atomic_directory(out_dir) as tmp:
+    with atomic_directory(out_dir) as tmp, labelling_pool(int(cfg["workers"])) as pool:
         indexes = []
         for source in tqdm(sources, desc=f"label {out_dir.name}", unit="file"):
             rows = windows.filter(pc.equal(windows["source_file"], source))
-            indexes.append(label_source(rows, geometry, cfg, obs_len, pred_len, tmp / source_key(source)))
+            indexes.append(label_source(rows, geometry, cfg, obs_len, pred_len, tmp / source_key(source), pool))
         index = pa.concat_tables(indexes) if indexes else INDEX_SCHEMA.empty_table()
         write_parquet(index, tmp / "index.parquet")
     return {"rows": index.num_rows, "files": len(sources)}

@@ -59,6 +59,20 @@ class ShardWriter:
         self.arrays.clear()
 
 
+def write_rows(folder: Path, start: int, values: dict[str, np.ndarray]) -> None:
+    """Store rows ``start .. start + len`` of arrays a ``ShardWriter`` allocated in ``folder``, each
+    through its own memory map: worker processes fill disjoint rows of one shard this way, and the
+    rows never travel back through the parent process. The pages are shared with the writer's maps,
+    whose ``close`` writes them to disk."""
+    for name, value in values.items():
+        array = np.load(folder / f"{name}.npy", mmap_mode="r+")
+        if value.dtype != array.dtype or value.shape[1:] != array.shape[1:] or start + len(value) > len(array):
+            raise ValueError(f"{folder / name}.npy holds {len(array)} rows of {array.shape[1:]} {array.dtype}, "
+                             f"cannot store {value.shape} {value.dtype} at row {start}")  # fmt: skip
+        array[start : start + len(value)] = value
+        del array  # unmapped; the dirty pages stay in the page cache
+
+
 def load_array(folder: Path, name: str) -> np.ndarray:
     """A stored array, memory-mapped (read-only)."""
     return np.load(folder / f"{name}.npy", mmap_mode="r")

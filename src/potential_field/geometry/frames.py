@@ -25,7 +25,9 @@ Matrices are (N, 3, 3) float64 acting on homogeneous column vectors [x, y, 1] so
 with image homographies.
 """
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -57,6 +59,15 @@ class PatchGeometry:
     def centred(cls, height_cells: int, width_cells: int, metres_per_cell: float) -> "PatchGeometry":
         """Geometry with the agent at the patch centre (W / 2, H / 2)."""
         return cls(height_cells, width_cells, metres_per_cell, (width_cells / 2, height_cells / 2))
+
+
+def geometry_of(cfg: Mapping[str, Any]) -> PatchGeometry:
+    """Patch geometry from a ``fields.<dataset>`` config (its ``geometry`` mapping)."""
+    g = cfg["geometry"]
+    return PatchGeometry(
+        int(g["height_cells"]), int(g["width_cells"]), float(g["metres_per_cell"]),
+        (float(g["agent_col"]), float(g["agent_row"])), str(g["heading"]),
+    )  # fmt: skip
 
 
 def past_heading_rad(past_xy_world: np.ndarray, min_displacement_m: float = 1e-3, heading: str = "last_step") -> np.ndarray:

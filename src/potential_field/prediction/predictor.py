@@ -86,14 +86,6 @@ class FoldNetworks:
         return Fields(fused.direction, fused.angle_var, speed.mean, speed.var, force)
 
 
-def model_inputs(batch: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-    """Stored batch -> network inputs: uint8 images to [0, 1] floats, float16 fields to float32."""
-    return {
-        key: value.float() / 255.0 if key == "image" else value.float() if value.dtype == torch.float16 else value
-        for key, value in batch.items()
-    }
-
-
 def to_world(cells: np.ndarray, world_to_cell: np.ndarray) -> np.ndarray:
     """Agent-frame cells (N, ..., 2) back to world meters with each agent's inverse transform."""
     return transform_points(cell_to_world_matrices(world_to_cell), cells)

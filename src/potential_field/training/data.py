@@ -95,6 +95,14 @@ class ShardRows(Dataset):
         raise InputError(root / shard, "no field or image array to read the patch width from")
 
 
+def model_inputs(batch: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """Stored batch -> network inputs: uint8 images to [0, 1] floats, float16 fields to float32."""
+    return {
+        key: value.float() / 255.0 if key == "image" else value.float() if value.dtype == torch.float16 else value
+        for key, value in batch.items()
+    }
+
+
 class TargetDataset(ShardRows):
     """Labelled targets: image patch (3, H, W) uint8, past, fields (1, H, W), masks, motion targets."""
 

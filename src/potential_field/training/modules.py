@@ -23,6 +23,7 @@ from potential_field.models.motion import FusedMotion  # noqa: E402
 from potential_field.models.sampling import read_at  # noqa: E402
 from potential_field.models.summary import count_parameters  # noqa: E402
 from potential_field.prediction.rollout import Fields, rollout  # noqa: E402
+from potential_field.training.data import model_inputs  # noqa: E402
 
 
 class NetworkModule(L.LightningModule):
@@ -65,16 +66,7 @@ class NetworkModule(L.LightningModule):
         return self
 
     def on_after_batch_transfer(self, batch: dict[str, torch.Tensor], dataloader_idx: int) -> dict[str, torch.Tensor]:
-        """uint8 images -> [0, 1] floats, float16 fields -> float32."""
-        out = {}
-        for key, value in batch.items():
-            if key == "image":
-                out[key] = value.float() / 255.0
-            elif value.dtype == torch.float16:
-                out[key] = value.float()
-            else:
-                out[key] = value
-        return out
+        return model_inputs(batch)
 
     def configure_optimizers(self) -> torch.optim.Optimizer:
         return torch.optim.Adam(self.net.parameters(), lr=float(self.train_cfg["lr"]), weight_decay=float(self.train_cfg["weight_decay"]))
@@ -89,13 +81,15 @@ class NetworkModule(L.LightningModule):
 
     def validation_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> None:
         size = len(next(iter(batch.values())))
-        self.log("val/loss", self.loss(batch), on_epoch=True, prog_bar=True, batch_size=size)
-        for name, value in self.validation_metrics(batch).items():
+        loss, metrics = self.loss_and_metrics(batch)
+        self.log("val/loss", loss, on_epoch=True, prog_bar=True, batch_size=size)
+        for name, value in metrics.items():
             self.log(f"val/{name}", value, on_epoch=True, batch_size=size)
 
-    def validation_metrics(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        """Validation numbers besides the loss, e.g. for ``train.<net>.monitor`` (none by default)."""
-        return {}
+    def loss_and_metrics(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """The loss and, from the same forward pass, the numbers besides it that validation logs
+        (e.g. for ``train.<net>.monitor``); none by default."""
+        return self.loss(batch), {}
 
     def augment(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         """Training-time augmentation (none by default)."""
@@ -194,19 +188,26 @@ def along_track_ade(mean_speed: torch.Tensor, true_speed: torch.Tensor) -> torch
 
 
 class MotionModule(NetworkModule):
-    """zeta_I, zeta_X and chi: direction NLL of O_I, O_X and the fused O at the true step starts."""
+    """zeta_I, zeta_X and chi: direction NLL of O_I, O_X and the fused O at the true step starts,
+    plus ``train.motion.rollout_weight`` times the fused field's rollout error at the true speeds."""
 
     net_name = "motion"
 
     def loss(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
-        args = (batch["step_start_cells"], batch["step_direction"], batch["step_moving"], float(self.train_cfg["nll_beta"]))
-        return sum(losses.direction_nll(field.direction, field.angle_var, *args) for field in motion_fields(self, self.net, batch))
+        return self.loss_and_metrics(batch)[0]
 
-    def validation_metrics(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        """rollout_ade: mean distance (cells) of the fused field's rollout at the true speeds from
-        the truth, the direction part of the single prediction's ADE."""
-        _, _, fused = motion_fields(self, self.net, batch)
-        return {"rollout_ade": direction_rollout_ade(fused.direction, batch["step_speed_cells"], batch["past_cells"][:, -1], batch["future_cells"])}
+    def loss_and_metrics(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """nll: the summed direction NLLs; rollout_ade: mean distance (cells) of the fused field's
+        rollout at the true speeds from the truth, the direction part of the single prediction's ADE
+        (computed in training only when it is weighted into the loss)."""
+        fields = motion_fields(self, self.net, batch)
+        args = (batch["step_start_cells"], batch["step_direction"], batch["step_moving"], float(self.train_cfg["nll_beta"]))
+        nll = sum(losses.direction_nll(field.direction, field.angle_var, *args) for field in fields)
+        weight = float(self.train_cfg["rollout_weight"])
+        if self.training and weight == 0.0:
+            return nll, {}
+        ade = direction_rollout_ade(fields[2].direction, batch["step_speed_cells"], batch["past_cells"][:, -1], batch["future_cells"])
+        return nll + weight * ade, {"nll": nll, "rollout_ade": ade}
 
     def figure(self, batch: dict[str, torch.Tensor]) -> Figure:
         first = {k: v[:1] for k, v in batch.items()}
@@ -217,18 +218,22 @@ class MotionModule(NetworkModule):
 
 
 class SpeedModule(NetworkModule):
-    """psi: speed mean and variance per future step from the frozen inertial estimate."""
+    """psi: speed mean and variance per future step from the frozen inertial estimate (speed NLL,
+    plus ``train.speed.rollout_weight`` times the along-track error of the mean speeds)."""
 
     net_name = "speed"
 
     def loss(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
-        speed = self.net(self.inertial_field(batch))
-        return losses.speed_nll(speed.mean, speed.var, batch["step_speed_cells"], beta=float(self.train_cfg["nll_beta"]))
+        return self.loss_and_metrics(batch)[0]
 
-    def validation_metrics(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        """rollout_ade: mean along-track distance (cells) between the mean speeds' and the true
-        speeds' cumulative travel, the speed part of the single prediction's ADE."""
-        return {"rollout_ade": along_track_ade(self.net(self.inertial_field(batch)).mean, batch["step_speed_cells"])}
+    def loss_and_metrics(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """nll: the speed NLL; rollout_ade: mean along-track distance (cells) between the mean
+        speeds' and the true speeds' cumulative travel, the speed part of the single prediction's
+        ADE. The loss is nll + ``train.speed.rollout_weight`` * rollout_ade."""
+        speed = self.net(self.inertial_field(batch))
+        nll = losses.speed_nll(speed.mean, speed.var, batch["step_speed_cells"], beta=float(self.train_cfg["nll_beta"]))
+        ade = along_track_ade(speed.mean, batch["step_speed_cells"])
+        return nll + float(self.train_cfg["rollout_weight"]) * ade, {"nll": nll, "rollout_ade": ade}
 
     def figure(self, batch: dict[str, torch.Tensor]) -> Figure:
         speed = self.net(self.inertial_field({k: v[:4] for k, v in batch.items()}))
@@ -251,20 +256,33 @@ def non_social_displacement(fused: FusedMotion, speed_mean: torch.Tensor, positi
 
 
 class SocialModule(NetworkModule):
-    """rho: force field from B, fit to the residual of the frozen non-social model (teacher forcing)."""
+    """rho: force field from B, fit to the residual of the frozen non-social model (teacher forcing),
+    plus ``train.social.rollout_weight`` times the full model's rollout error (mean speeds, cells)."""
 
     net_name = "social"
 
-    def residual(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+    def frozen_motion(self, batch: dict[str, torch.Tensor]) -> tuple[FusedMotion, torch.Tensor]:
+        """The frozen fused direction field and mean speeds (N, T) the force adds to."""
         with torch.no_grad():
             _, _, fused = motion_fields(self, self.upstream["motion"], batch)
-            speed = self.upstream["speed"](self.inertial_field(batch))
-            pushed = non_social_displacement(fused, speed.mean, batch["step_start_cells"])
-        return batch["future_cells"] - batch["step_start_cells"] - pushed
+            return fused, self.upstream["speed"](self.inertial_field(batch)).mean
 
     def loss(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+        return self.loss_and_metrics(batch)[0]
+
+    def loss_and_metrics(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """fit: the teacher-forced residual loss L_F; rollout_ade: mean distance (cells) of the
+        full single prediction (fused field, mean speeds, this force) from the truth."""
         force = self.net(batch["neighbour_field"])
-        return losses.social_loss(force, batch["step_start_cells"], self.residual(batch), float(self.train_cfg["smoothness_weight"]))
+        fused, speed = self.frozen_motion(batch)
+        residual = batch["future_cells"] - batch["step_start_cells"] - non_social_displacement(fused, speed, batch["step_start_cells"])
+        fit = losses.social_loss(force, batch["step_start_cells"], residual, float(self.train_cfg["smoothness_weight"]))
+        weight = float(self.train_cfg["rollout_weight"])
+        if self.training and weight == 0.0:
+            return fit, {}
+        fields = Fields(fused.direction, fused.angle_var, speed, torch.zeros_like(speed), force)
+        ade = (rollout(fields, batch["past_cells"][:, -1]) - batch["future_cells"]).norm(dim=-1).mean()
+        return fit + weight * ade, {"fit": fit, "rollout_ade": ade}
 
     def figure(self, batch: dict[str, torch.Tensor]) -> Figure:
         force = self.net(batch["neighbour_field"][:1])[0]

@@ -16,7 +16,7 @@ from lightning.pytorch.callbacks import Callback, EarlyStopping, ModelCheckpoint
 from lightning.pytorch.loggers import MLFlowLogger
 
 from potential_field.data.atomic import atomic_path, write_json
-from potential_field.fields.label import geometry_of
+from potential_field.geometry.frames import geometry_of
 from potential_field.models.build import UPSTREAM
 from potential_field.tracking import flatten, run_tags, tracking_uri
 from potential_field.training.data import FieldDataModule
@@ -138,7 +138,7 @@ def train_network(
         "val_samples": min(int(cfg["val_samples"]), len(data.datasets["val"])),
     }
     if mlflow_logger:
-        mlflow_logger.log_metrics({f"final/{k}": float(v) for k, v in metrics.items() if k != "monitor"})
+        mlflow_logger.log_metrics({f"final/{k}": float(v) for k, v in metrics.items() if isinstance(v, int | float)})
     write_json(metrics, metrics_path)
     shutil.rmtree(resume_dir)
     return metrics
