@@ -33,7 +33,7 @@ def rasterize_potentials(
     valid: np.ndarray,
     grid_hw: tuple[int, int],
     width_cells: float,
-    chunk_size: int = 512,
+    chunk_size: int = 1024,
     max_subsegment_cells: float = 1.5,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Dense field and visited mask of each trajectory.
@@ -52,10 +52,9 @@ def rasterize_potentials(
     for start in range(0, points.shape[0], chunk_size):
         stop = min(start + chunk_size, points.shape[0])
         flat, value = _nearest_potentials(
-            points[start:stop], pots[start:stop], val[start:stop],
+            points[start:stop], pots[start:stop], val[start:stop], torch.arange(start, stop),
             grid_hw, width_cells, max_subsegment_cells,
         )
-        flat += start * height * width
         field.index_copy_(0, flat, value)
         visited.index_fill_(0, flat, True)
     shape = (points.shape[0], height, width)
@@ -70,7 +69,7 @@ def rasterize_potentials_summed(
     n_groups: int,
     grid_hw: tuple[int, int],
     width_cells: float,
-    chunk_size: int = 512,
+    chunk_size: int = 1024,
     max_subsegment_cells: float = 1.5,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Sum of the dense fields of the trajectories in each group, and the union of their masks.
@@ -93,12 +92,11 @@ def rasterize_potentials_summed(
     for start in range(0, points.shape[0], chunk_size):
         stop = min(start + chunk_size, points.shape[0])
         flat, value = _nearest_potentials(
-            points[start:stop], pots[start:stop], val[start:stop],
+            points[start:stop], pots[start:stop], val[start:stop], groups[start:stop],
             grid_hw, width_cells, max_subsegment_cells,
         )
-        target = groups[start:stop].index_select(0, flat // cells) * cells + flat % cells
-        field.index_add_(0, target, value)
-        visited.index_fill_(0, target, True)
+        field.index_add_(0, flat, value)  # in trajectory order, so each group's sum is too
+        visited.index_fill_(0, flat, True)
     shape = (n_groups, height, width)
     return field.reshape(shape).numpy(), visited.reshape(shape).numpy()
 
@@ -123,15 +121,17 @@ def _nearest_potentials(
     points: torch.Tensor,
     pots: torch.Tensor,
     val: torch.Tensor,
+    out_grid: torch.Tensor,
     grid_hw: tuple[int, int],
     width_cells: float,
     max_subsegment_cells: float,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Visited cells of a chunk of n trajectories and their potentials.
 
-    points (n, T, 2) float32 cells (col, row), pots (n, T) float32, val (n, T) bool.
-    Returns (flat (V,) int64 index into (n, H, W) flattened, value (V,) float32), one entry per
-    visited cell.
+    points (n, T, 2) float32 cells (col, row), pots (n, T) float32, val (n, T) bool. out_grid: (n,)
+    int64, the output grid each trajectory is written into.
+    Returns (flat (V,) int64 index into the flattened (grids, H, W) output, value (V,) float32), one
+    entry per visited cell of each trajectory, in trajectory order.
     """
     height, width = grid_hw
     radius = 0.5 * width_cells
@@ -182,18 +182,20 @@ def _nearest_potentials(
     ap_x = (col.to(torch.float32) + 0.5) - a[:, 0, None, None]
     ap_y = (row.to(torch.float32) + 0.5) - a[:, 1, None, None]
     ab_sq = ab_x * ab_x + ab_y * ab_y
-    t = torch.where(ab_sq > 0, (ap_x * ab_x + ap_y * ab_y) / torch.where(ab_sq > 0, ab_sq, 1.0), 0.0)
-    t = t.clamp(0.0, 1.0)
+    # A zero-length segment (an isolated point) has ab = 0, so its dot product and t are 0.
+    t = ((ap_x * ab_x + ap_y * ab_y) / torch.where(ab_sq > 0, ab_sq, 1.0)).clamp_(0.0, 1.0)
     gap_x, gap_y = ap_x - t * ab_x, ap_y - t * ab_y
     dist_sq = gap_x * gap_x + gap_y * gap_y
-    inside = ((col >= 0) & (col < width)) & ((row >= 0) & (row < height))
-    keep_idx = torch.nonzero(((dist_sq <= radius * radius) & inside).reshape(-1)).squeeze(1)  # (sub, row, col) order
+    near_cell = dist_sq <= radius * radius
+    if origin.numel() and bool((origin.min() < 0) | (origin[:, 0].max() + side > width) | (origin[:, 1].max() + side > height)):
+        near_cell &= ((col >= 0) & (col < width)) & ((row >= 0) & (row < height))  # some windows overhang the grid
+    keep_idx = torch.nonzero(near_cell.reshape(-1)).squeeze(1)  # (sub, row, col) order
     sub_pot = pot_start.index_select(0, parent)
     sub_rise = pot_end.index_select(0, parent) - sub_pot
     sub_traj = traj.index_select(0, parent)
-    sub_flat = sub_traj * (height * width)
-    flat = (sub_flat[:, None, None] + row * width + col).reshape(-1).index_select(0, keep_idx)
-    value = (sub_pot[:, None, None] + t * sub_rise[:, None, None]).reshape(-1).index_select(0, keep_idx)
+    window_corner = out_grid.index_select(0, sub_traj) * (height * width) + origin[:, 1] * width + origin[:, 0]
+    window_cells = offsets[:, None] * width + offsets[None, :]  # (side, side) flat offsets within a window
+    flat = (window_corner[:, None, None] + window_cells).reshape(-1).index_select(0, keep_idx)
 
     # Nearest candidate per cell; non-negative float32 bits order like the floats, and the low
     # word (candidate order = trajectory, segment, sub-segment) breaks ties towards earlier. The
@@ -206,7 +208,11 @@ def _nearest_potentials(
     best = torch.full((cells,), _NO_CANDIDATE, dtype=torch.int64)
     best.scatter_reduce_(0, local, key, reduce="amin")
     wins = torch.nonzero(best.index_select(0, local) == key).squeeze(1)
-    return flat.index_select(0, wins), value.index_select(0, wins)
+    # Potentials of the winners only: the start of their segment plus t times its rise.
+    win_candidate = keep_idx.index_select(0, wins)
+    win_sub = win_candidate // (side * side)
+    value = sub_pot.index_select(0, win_sub) + t.reshape(-1).index_select(0, win_candidate) * sub_rise.index_select(0, win_sub)
+    return flat.index_select(0, wins), value
 
 
 def _box_cells(origin: torch.Tensor, sub_traj: torch.Tensor, n: int, side: int) -> tuple[torch.Tensor, int]:
