@@ -38,6 +38,7 @@ def main() -> None:
     cfg, data_cfg = params["fields"]["eth_ucy"], params["data"]["eth_ucy"]
     obs, pred = params["windows"]["eth_ucy"]["obs_len"], params["windows"]["eth_ucy"]["pred_len"]
     workers = int(cfg["workers"]) if args.workers is None else args.workers
+    cfg = cfg | {"workers": workers}
     geometry = geometry_of(cfg)
     table = pq.read_table("data/windows/eth_ucy.parquet")
     totals = np.zeros(4)  # windows, targets, label seconds, warp seconds

@@ -11,7 +11,7 @@ import pytest
 
 from pipeline import ingest, label, patches, windows
 from potential_field.config import load_params, run_stage, section
-from potential_field.fields.label import label_source, labelling_pool
+from potential_field.fields.label import _chunks, label_source, labelling_pool
 from potential_field.geometry.frames import geometry_of
 from potential_field.data.scenes import scene_view
 from potential_field.fields.store import load_array, pack_mask, unpack_mask
@@ -113,3 +113,13 @@ def test_parallel_chunked_labelling_equals_one_serial_chunk(tiny_project: Path) 
     assert names == sorted(p.name for p in Path("parallel").iterdir()) and len(names) == 12
     for name in names:
         assert (Path("parallel") / name).read_bytes() == (Path("serial") / name).read_bytes(), name
+
+
+def test_chunks_cover_whole_windows_in_a_multiple_of_the_workers() -> None:
+    window_index = np.repeat(np.arange(9), 3)  # 9 windows of 3 members, 2 targets each
+    is_target = np.tile([True, True, False], 9)
+    chunks = _chunks(window_index, is_target, chunk_targets=8, workers=2)
+    assert len(chunks) == 4  # 18 targets: at most 8 per chunk -> 3, rounded up to a multiple of 2
+    np.testing.assert_array_equal(np.concatenate(chunks), np.arange(27))
+    assert all(window_index[c[0]] != window_index[c[0] - 1] for c in chunks[1:]), "chunks start at window starts"
+    assert sorted(int(is_target[c].sum()) for c in chunks) == [4, 4, 4, 6]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import multiprocessing
 from collections.abc import Iterator, Mapping
 from concurrent.futures import Executor, ProcessPoolExecutor
@@ -57,11 +58,16 @@ def target_spec(geometry: PatchGeometry, obs_len: int, pred_len: int) -> dict[st
     }
 
 
-def _chunks(window_index: np.ndarray, is_target: np.ndarray, chunk_targets: int) -> list[np.ndarray]:
-    """Member-row slices covering whole windows, about ``chunk_targets`` targets each."""
+def _chunks(window_index: np.ndarray, is_target: np.ndarray, chunk_targets: int, workers: int = 1) -> list[np.ndarray]:
+    """Member-row slices covering whole windows, at most about ``chunk_targets`` targets each, in a
+    multiple of ``workers`` chunks of about equal size (so the labelling processes finish together):
+    a window goes to the chunk its middle target falls in."""
+    total = int(is_target.sum())
+    n_chunks = workers * max(1, math.ceil(total / (workers * chunk_targets)))
     targets_before = np.cumsum(is_target) - is_target  # targets in rows before this one
     starts = np.flatnonzero(np.r_[True, window_index[1:] != window_index[:-1]])
-    chunk_of_window = targets_before[starts] // chunk_targets
+    in_window = np.diff(np.r_[targets_before[starts], total])
+    chunk_of_window = (2 * targets_before[starts] + in_window) * n_chunks // (2 * max(total, 1))
     boundaries = starts[np.r_[True, chunk_of_window[1:] != chunk_of_window[:-1]]]
     edges = np.r_[boundaries, len(window_index)]
     return [np.arange(a, b) for a, b in zip(edges[:-1], edges[1:])]
@@ -135,15 +141,16 @@ def label_source(
 ) -> pa.Table:
     """All targets of one source file's windows -> arrays in ``folder``; returns their index rows.
 
-    Chunks of whole windows (about ``cfg["chunk_targets"]`` targets) run in ``pool``'s processes if
-    given, each writing its own rows of the shard. Every target's arrays depend on its own window
+    Chunks of whole windows (at most about ``cfg["chunk_targets"]`` targets, a multiple of
+    ``cfg["workers"]`` of them) run in ``pool``'s processes if given, each writing its own rows of
+    the shard. Every target's arrays depend on its own window
     only, so neither the split nor the processes change a bit of the output."""
     steps = obs_len + pred_len
     xy = fixed_list_to_numpy(rows["xy"], (steps, 2)).astype(np.float64)
     present = fixed_list_to_numpy(rows["present"], (steps,))
     is_target = rows["is_target"].to_numpy(zero_copy_only=False)
     _, window_index = np.unique(rows["window_id"].to_numpy(), return_inverse=True)
-    chunks = _chunks(window_index, is_target, int(cfg["chunk_targets"]))
+    chunks = _chunks(window_index, is_target, int(cfg["chunk_targets"]), int(cfg["workers"]) if pool is not None else 1)
     first_rows = np.cumsum([0] + [int(is_target[c].sum()) for c in chunks])[:-1].tolist()
     writer = ShardWriter(folder, int(is_target.sum()), target_spec(geometry, obs_len, pred_len))
     args = [(xy[c], present[c], window_index[c], is_target[c], geometry, dict(cfg), obs_len, pred_len, folder, first)
