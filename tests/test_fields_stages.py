@@ -11,10 +11,10 @@ import pytest
 
 from pipeline import ingest, label, patches, windows
 from potential_field.config import load_params, run_stage, section
-from potential_field.fields.label import _chunks, label_source, labelling_pool
-from potential_field.geometry.frames import geometry_of
 from potential_field.data.scenes import scene_view
+from potential_field.fields.label import _chunks, label_source, labelling_pool
 from potential_field.fields.store import load_array, pack_mask, unpack_mask
+from potential_field.geometry.frames import geometry_of
 from potential_field.patches.stage import cap_per_patch, padded_tracks, training_files
 from potential_field.data.schema import trajectory_table, concat_sorted
 

@@ -18,9 +18,8 @@ from potential_field.data.atomic import atomic_directory, write_parquet
 from potential_field.data.scenes import scene_view
 from potential_field.errors import InputError
 from potential_field.fields.environment import environment_samples, propose_patch_centres
-from potential_field.geometry.frames import geometry_of
 from potential_field.fields.store import ShardWriter, load_array, pack_mask, source_key
-from potential_field.geometry.frames import PatchGeometry
+from potential_field.geometry.frames import PatchGeometry, geometry_of
 from potential_field.patches.warp import warp_patches
 
 ENVIRONMENT_INDEX = pa.schema(

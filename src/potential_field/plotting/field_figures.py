@@ -11,10 +11,9 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from potential_field.errors import InputError
-from potential_field.geometry.frames import geometry_of
 from potential_field.fields.store import load_array, source_key, unpack_mask
 from potential_field.fields.targets import neighbour_pairs
-from potential_field.geometry.frames import transform_points
+from potential_field.geometry.frames import geometry_of, transform_points
 from potential_field.plotting import fields as draw
 from potential_field.windows.schema import fixed_list_to_numpy
 
