@@ -6,6 +6,11 @@ STAMP := $(VENV)/.installed
 
 .PHONY: install repro test test-slow test-all params lock clean-venv
 
+# Tests run in TEST_WORKERS pytest-xdist processes, one test file per process at a time; one torch
+# thread each (OMP_NUM_THREADS), so the processes share the cores instead of oversubscribing them.
+TEST_WORKERS ?= 2
+PYTEST := OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile
+
 $(STAMP): pyproject.toml requirements.lock
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV) || python3 -m venv $(VENV)
 	$(BIN)/pip install -q -r requirements.lock
@@ -19,13 +24,13 @@ repro: $(STAMP)
 	PATH="$(abspath $(BIN)):$$PATH" dvc repro
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(PYTEST)
 
 test-slow: $(STAMP)
-	$(BIN)/python -m pytest -q -m slow
+	$(PYTEST) -m slow
 
 test-all: $(STAMP)
-	$(BIN)/python -m pytest -q -m "slow or not slow"
+	$(PYTEST) -m "slow or not slow"
 
 # Recompose params.yaml from conf/ without running anything (`dvc exp run` does this itself).
 params: $(STAMP)

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import json
+import shutil
+from pathlib import Path
 
 import pytest
 from hydra import compose, initialize_config_dir
@@ -14,6 +14,7 @@ import synthetic
 from pipeline import ingest, label, patches, windows
 from potential_field.config import run_stage
 from potential_field.models.build import NETWORKS
+from potential_field.training.run import train_network
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -54,6 +55,7 @@ def tiny_params() -> dict:
     params["data"]["sdd_raw"]["split"]["val_fraction"] = 0.5  # 3 videos: 1 test, 1 val, 1 train
     params["train"]["budget"] = {net: dict(TINY_BUDGET) for net in NETWORKS}
     params["train"]["common"]["batch_size"] = 8
+    params["train"]["common"]["torch_threads"] = 1  # the test processes share the cores (Makefile: pytest -n)
     for dataset in ("eth_ucy", "sdd_trajnet", "sdd_raw"):  # the synthetic scenes are small: looser environment pieces
         params["patches"][dataset]["environment"] |= {"centre_grid_m": 1.0, "min_points": 1, "min_net_u_fraction": 0.05}
     return params
@@ -75,10 +77,45 @@ def _no_repo_mlflow(monkeypatch: pytest.MonkeyPatch, tmp_path_factory: pytest.Te
     monkeypatch.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{tmp_path_factory.getbasetemp() / 'mlflow.db'}")
 
 
+@pytest.fixture(scope="session")
+def tiny_tensors_tree(tmp_path_factory: pytest.TempPathFactory, tiny_params: dict) -> Path:
+    """The tiny project through `patches`, built once per session; tests work on copies of it."""
+    root = tmp_path_factory.mktemp("tiny_tensors")
+    synthetic.write_raw_tree(root / "data" / "raw")
+    OmegaConf.save(OmegaConf.create(tiny_params), root / "params.yaml")
+    with pytest.MonkeyPatch.context() as patch:
+        patch.chdir(root)
+        patch.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{root / 'mlflow.db'}")
+        for dataset in ("eth_ucy", "sdd_trajnet", "sdd_raw"):
+            for stage in (ingest, windows, label, patches):
+                run_stage(stage.main, ["--dataset", dataset])
+    return root
+
+
+@pytest.fixture(scope="session")
+def tiny_trained_tree(tmp_path_factory: pytest.TempPathFactory, tiny_tensors_tree: Path, tiny_params: dict) -> Path:
+    """A copy of the tiny tensors with the five networks of the ETH fold trained, built once per session."""
+    root = tmp_path_factory.mktemp("tiny_trained")
+    shutil.copytree(tiny_tensors_tree, root, dirs_exist_ok=True)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.chdir(root)
+        for net in NETWORKS:
+            train_network(net=net, benchmark="eth_ucy", dataset="eth_ucy", fold="eth", params=json.loads(json.dumps(tiny_params)),
+                          models_dir=Path("models/eth_ucy/eth"), metrics_path=Path(f"metrics/train/eth/{net}.json"),
+                          resume_dir=Path(".cache") / net, logger=False)  # fmt: skip
+    return root
+
+
 @pytest.fixture
-def tensors(tiny_project: Path, tiny_params: dict) -> dict:
-    """The tiny project through `patches`; returns (a copy of) its params, with a tiny training budget."""
-    for dataset in ("eth_ucy", "sdd_trajnet", "sdd_raw"):
-        for stage in (ingest, windows, label, patches):
-            run_stage(stage.main, ["--dataset", dataset])
+def tensors(tiny_project: Path, tiny_tensors_tree: Path, tiny_params: dict) -> dict:
+    """The tiny project through `patches` in this test's directory; returns (a copy of) its params,
+    with a tiny training budget."""
+    shutil.copytree(tiny_tensors_tree, tiny_project, dirs_exist_ok=True)
     return json.loads(json.dumps(tiny_params))  # a copy the test may change
+
+
+@pytest.fixture
+def trained_fold(tiny_project: Path, tiny_trained_tree: Path, tiny_params: dict) -> dict:
+    """Like ``tensors``, with the ETH fold's five networks trained in ``models/eth_ucy/eth``."""
+    shutil.copytree(tiny_trained_tree, tiny_project, dirs_exist_ok=True)
+    return json.loads(json.dumps(tiny_params))

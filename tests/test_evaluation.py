@@ -13,8 +13,6 @@ from scipy.stats import gaussian_kde
 from potential_field.evaluation.collisions import collided, neighbour_pairs_by_window
 from potential_field.evaluation.evaluate import Protocol, evaluate_stage, score, to_eval_coordinates
 from potential_field.evaluation.likelihood import kde_nll
-from potential_field.models.build import NETWORKS
-from potential_field.training.run import train_network
 
 
 def test_collision_needs_presence_and_the_radius() -> None:
@@ -66,10 +64,8 @@ def test_paper_protocol_scales_units_and_adds_horizons() -> None:
     assert Protocol.of({}, "eth_ucy", 0.4) == Protocol(1.0, (), 0.4)
 
 
-def test_every_method_on_the_same_targets_of_a_trained_fold(tensors: dict) -> None:
-    for net in NETWORKS:
-        train_network(net=net, benchmark="eth_ucy", dataset="eth_ucy", fold="eth", params=tensors, models_dir=Path("models/eth_ucy/eth"),
-                      metrics_path=Path(f"metrics/train/eth/{net}.json"), resume_dir=Path(".cache") / net, logger=False)  # fmt: skip
+def test_every_method_on_the_same_targets_of_a_trained_fold(trained_fold: dict) -> None:
+    tensors = trained_fold
     results = evaluate_stage(benchmark="eth_ucy", fold="eth", dataset="eth_ucy", params=tensors, data_root=Path("data"),
                              models_dir=Path("models/eth_ucy/eth"), out_path=Path("metrics/eth_ucy/eth.json"))  # fmt: skip
     assert list(results) == tensors["eval"]["methods"]

@@ -1,5 +1,7 @@
-"""The whole DAG (training included) with DVC on the tiny config in a temporary copy: repro, no-op
-repro, and a change to an evaluation-only param reruns only evaluate and report."""
+"""The whole DAG (training included) with DVC on the tiny config in a temporary copy, ETH/UCY fold:
+repro, no-op repro, and a change to an evaluation-only param reruns only evaluate and report.
+The SDD folds run the same way in tests/test_pipeline_e2e_sdd.py (a file of its own, so that
+`make test`'s two pytest processes run both at once)."""
 
 from __future__ import annotations
 
@@ -31,36 +33,38 @@ def ran_stages(output: str) -> set[str]:
     return {line.split("'")[1] for line in output.splitlines() if line.startswith("Running stage '")}
 
 
-def test_dvc_repro_on_tiny_config(tiny_project: Path) -> None:
+def dvc_project(project: Path, tiny_params: dict, evaluations: list[str]) -> None:
+    """The tiny project in ``project`` as a DVC repository (no git), training only ``evaluations``."""
+    params = json.loads(json.dumps(tiny_params))
+    params["evaluations"] = {key: params["evaluations"][key] for key in evaluations}
+    (project / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     for name in ("dvc.yaml", "pipeline", "src"):
         source = REPO / name
-        (shutil.copytree if source.is_dir() else shutil.copy)(source, tiny_project / name)
-    dvc(tiny_project, "init", "--no-scm", "-q")
+        (shutil.copytree if source.is_dir() else shutil.copy)(source, project / name)
+    for benchmark in ("eth_ucy", "sdd"):  # the report reads both metrics folders, with or without folds
+        (project / "metrics" / benchmark).mkdir(parents=True, exist_ok=True)
+    dvc(project, "init", "--no-scm", "-q")
+
+
+def test_dvc_repro_on_tiny_config(tiny_project: Path, tiny_params: dict) -> None:
+    dvc_project(tiny_project, tiny_params, ["eth"])
     first = dvc(tiny_project, "repro")
-    trainings = {f"train_{net}@{fold}" for net in NETWORKS for fold in ("eth", "trajnet", "paper")}
     per_dataset = {f"{stage}@{d}" for stage in ("ingest", "windows", "label", "patches") for d in ("eth_ucy", "sdd_trajnet", "sdd_raw")}
     assert ran_stages(first) == {
-        *per_dataset, "figures", "evaluate@eth", "evaluate@trajnet", "evaluate@paper", "report",
-        "prediction_figures@eth_long", *trainings,
+        *per_dataset, "figures", "evaluate@eth", "report", "prediction_figures@eth_long", *(f"train_{net}@eth" for net in NETWORKS),
     }  # fmt: skip
     report = json.loads((tiny_project / "reports/eth_ucy.json").read_text())
     assert set(report) == {"linear", "cvm", "cvm_s", "pf", "pf_no_social", "pf_inertial_env", "pf_inertial"}
     assert set(report["cvm"]) == {"eth"}  # one ETH/UCY fold in the tiny config: no five-scene mean
     assert report["cvm"]["eth"]["targets"] > 0 and report["cvm"]["eth"]["ADE"] > 0
     assert "minADE_20" in report["cvm_s"]["eth"] and "ADE" not in report["cvm_s"]["eth"]
-    assert json.loads((tiny_project / "metrics/sdd/trajnet.json").read_text())["linear"]["targets"] == 6
     assert sorted(p.name for p in (tiny_project / "docs/figures/fields").glob("*.png")) == [
         "a_environment.png", "b_inertial.png", "b_inertial_sdd.png", "c_neighbours.png",
     ]  # fmt: skip
-    assert (tiny_project / "models/sdd/trajnet/social.ckpt").is_file()
-    paper = json.loads((tiny_project / "metrics/sdd/paper.json").read_text())  # SDD under the paper's protocol
-    assert {"ADE@1s", "FDE@4s", "minADE_20@2s", "minFDE_20@3s"} <= set(paper["pf"])
-    assert paper["pf"]["FDE@4s"] == paper["pf"]["FDE"]  # 4 s is the last of the 10 predicted steps
-    assert "### Single prediction" in (tiny_project / "reports/sdd.md").read_text()
     assert (tiny_project / "docs/figures/predictions/eth_long.png").stat().st_size > 10_000
     assert "Data and pipelines are up to date" in dvc(tiny_project, "repro")
 
     params = yaml.safe_load((tiny_project / "params.yaml").read_text())
     params["eval"]["cvm_s"]["heading_sigma_deg"] = 10.0
     (tiny_project / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
-    assert ran_stages(dvc(tiny_project, "repro")) == {"evaluate@eth", "evaluate@trajnet", "evaluate@paper", "report"}
+    assert ran_stages(dvc(tiny_project, "repro")) == {"evaluate@eth", "report"}

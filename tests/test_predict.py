@@ -10,16 +10,14 @@ import pytest
 import synthetic
 from potential_field.cli import main
 from potential_field.models.build import NETWORKS
-from potential_field.training.run import train_network
 
 
 @pytest.fixture
-def trained(tensors: dict) -> dict:
+def trained(trained_fold: dict) -> dict:
+    """The tiny trained ETH fold and a tracks.csv of four walkers in the test's directory."""
     import yaml
 
-    for net in NETWORKS:
-        train_network(net=net, benchmark="eth_ucy", dataset="eth_ucy", fold="eth", params=tensors, models_dir=Path("models/eth_ucy/eth"),
-                      metrics_path=Path(f"metrics/train/eth/{net}.json"), resume_dir=Path(".cache") / net, logger=False)  # fmt: skip
+    tensors = trained_fold
     Path("params.yaml").write_text(yaml.safe_dump(tensors, sort_keys=False))
     rows = synthetic.walkers(4, 12, 0, 10, seed=7)  # 4 agents, 12 steps each, entering 2 steps apart
     pd.DataFrame(rows, columns=["frame", "agent_id", "x", "y"]).to_csv("tracks.csv", index=False)

@@ -1,0 +1,24 @@
+"""The SDD half of the whole-DAG test (tests/test_pipeline_e2e.py): the TrajNet split and the paper's
+protocol, trained and evaluated with DVC on the tiny config up to the report."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from potential_field.models.build import NETWORKS
+from test_pipeline_e2e import dvc, dvc_project, ran_stages
+
+
+def test_dvc_repro_of_the_sdd_folds_on_tiny_config(tiny_project: Path, tiny_params: dict) -> None:
+    dvc_project(tiny_project, tiny_params, ["trajnet", "paper"])
+    done = dvc(tiny_project, "repro", "report")
+    per_dataset = {f"{stage}@{d}" for stage in ("ingest", "windows", "label", "patches") for d in ("sdd_trajnet", "sdd_raw")}
+    trainings = {f"train_{net}@{fold}" for net in NETWORKS for fold in ("trajnet", "paper")}
+    assert ran_stages(done) == {*per_dataset, *trainings, "evaluate@trajnet", "evaluate@paper", "report"}
+    assert json.loads((tiny_project / "metrics/sdd/trajnet.json").read_text())["linear"]["targets"] == 6
+    assert (tiny_project / "models/sdd/trajnet/social.ckpt").is_file()
+    paper = json.loads((tiny_project / "metrics/sdd/paper.json").read_text())  # SDD under the paper's protocol
+    assert {"ADE@1s", "FDE@4s", "minADE_20@2s", "minFDE_20@3s"} <= set(paper["pf"])
+    assert paper["pf"]["FDE@4s"] == paper["pf"]["FDE"]  # 4 s is the last of the 10 predicted steps
+    assert "### Single prediction" in (tiny_project / "reports/sdd.md").read_text()

@@ -1,0 +1,136 @@
+"""The tiny project as a git + DVC repository after one uninterrupted `dvc repro report` (one ETH/UCY
+fold), and the helpers the slow reliability tests (tests/test_reliability_*.py) use on copies of it.
+Each of those files builds its own reference (a module fixture), so `make test-slow`'s pytest
+processes run them at once."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+from omegaconf import OmegaConf
+
+import synthetic
+from conftest import REPO
+from potential_field.models.build import NETWORKS
+
+# Installed through PYTHONPATH in every process DVC starts; inert unless PF_TEST_KILL is set, and only
+# in stage processes (`python -m pipeline.<stage>`). It delivers SIGKILL to the stage itself at an
+# exact point, so the test is deterministic where an outside kill would race the stage:
+# "before:<path>" just before the atomic rename that would publish <path> (all written, nothing
+# published), "after:<path>" just after a rename onto <path> (Lightning's last.ckpt of epoch 0).
+KILL_HOOK = '''
+import os, shutil, signal, sys
+
+_spec = os.environ.get("PF_TEST_KILL", "")
+if _spec and any(arg.startswith("pipeline.") for arg in sys.orig_argv):
+    _when, _suffix = _spec.split(":", 1)
+
+    def _killing(rename):
+        def wrapped(src, dst, *args, **kwargs):
+            hit = os.fspath(dst).endswith(_suffix)
+            if hit and _when == "before":
+                os.kill(os.getpid(), signal.SIGKILL)
+            result = rename(src, dst, *args, **kwargs)
+            if hit and _when == "after":
+                os.kill(os.getpid(), signal.SIGKILL)
+            return result
+        return wrapped
+
+    os.replace = _killing(os.replace)
+    shutil.move = _killing(shutil.move)
+'''
+
+GIT_IDENTITY = {"GIT_AUTHOR_NAME": "test", "GIT_AUTHOR_EMAIL": "test@example.com", "GIT_COMMITTER_NAME": "test", "GIT_COMMITTER_EMAIL": "test@example.com"}
+TIMINGS = {"wall_seconds", "samples_per_second", "seconds", "peak_rss_mb"}  # differ between runs by nature
+
+# Every stage `dvc repro report` runs on the tiny project: each kind once (ETH/UCY, fold eth), each network.
+STAGES = ["ingest@eth_ucy", "windows@eth_ucy", "label@eth_ucy", "patches@eth_ucy", *(f"train_{net}@eth" for net in NETWORKS), "evaluate@eth", "report"]
+
+
+def run(project: Path, *args: str, env: dict[str, str] | None = None, check: bool = True, timeout: int = 600) -> subprocess.CompletedProcess:
+    """A command in ``project`` with this environment's bin/ first on PATH (stage commands call `python`)."""
+    bin_dir = str(Path(sys.executable).parent)
+    full_env = {k: v for k, v in os.environ.items() if k != "MLFLOW_TRACKING_URI"}  # the project's own mlflow.db
+    full_env |= {"DVC_NO_ANALYTICS": "1", "PATH": f"{bin_dir}{os.pathsep}{os.environ['PATH']}", **GIT_IDENTITY, **(env or {})}
+    program = str(Path(sys.executable).with_name(args[0])) if args[0] == "dvc" else args[0]
+    done = subprocess.run([program, *args[1:]], cwd=project, env=full_env, capture_output=True, text=True, timeout=timeout)
+    assert not check or done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    return done
+
+
+def ran_stages(output: str) -> set[str]:
+    return {line.split("'")[1] for line in output.splitlines() if line.startswith("Running stage '")}
+
+
+def lock_outs(project: Path, timed: bool = False) -> dict[str, dict[str, str]]:
+    """Stage -> {output path: md5} from dvc.lock; without the records holding timings unless ``timed``."""
+    stages = yaml.safe_load((project / "dvc.lock").read_text())["stages"]
+    keep = lambda path: timed or not path.startswith(("metrics/stages/", "metrics/train/"))  # noqa: E731
+    return {s: {o["path"]: o["md5"] for o in e.get("outs", []) if keep(o["path"])} for s, e in stages.items()}
+
+
+def comparable(path: Path) -> object:
+    """A file's bytes, or for a JSON metrics record its content without the timing fields."""
+    if path.suffix == ".json" and "metrics" in path.parts:
+        return {k: v for k, v in json.loads(path.read_text()).items() if k not in TIMINGS}
+    return path.read_bytes()
+
+
+def assert_same_outputs(project: Path, reference: Path, stage: str) -> None:
+    """Every output of ``stage`` (files, or every file of a folder) equals the reference run's."""
+    outs = lock_outs(reference, timed=True)[stage]
+    assert outs, stage
+    for out in outs:
+        ours, theirs = project / out, reference / out
+        files = sorted(p.relative_to(theirs) for p in theirs.rglob("*") if p.is_file()) if theirs.is_dir() else [Path()]
+        if theirs.is_dir():
+            assert sorted(p.relative_to(ours) for p in ours.rglob("*") if p.is_file()) == files, out
+        for relative in files:
+            assert comparable(ours / relative) == comparable(theirs / relative), f"{stage}: {out}/{relative}"
+
+
+def copy_project(reference: Path, target: Path) -> Path:
+    """A copy of the reference project (its git history, DVC cache and MLflow database too)."""
+    shutil.copytree(reference, target, symlinks=True)
+    shutil.rmtree(target / ".dvc" / "tmp", ignore_errors=True)  # DVC's state and locks of the original
+    return target
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory: pytest.TempPathFactory, tiny_params: dict) -> Path:
+    """The tiny project as a git + DVC repository after one uninterrupted `dvc repro report`, committed."""
+    project = tmp_path_factory.mktemp("reference")
+    synthetic.write_raw_tree(project / "data" / "raw")
+    params = json.loads(json.dumps(tiny_params))
+    params["evaluations"] = {"eth": params["evaluations"]["eth"]}  # one fold: every stage kind, quickly
+    OmegaConf.save(OmegaConf.create(params), project / "params.yaml")
+    shutil.copy(REPO / "dvc.yaml", project / "dvc.yaml")
+    for name in ("pipeline", "src"):
+        shutil.copytree(REPO / name, project / name, ignore=shutil.ignore_patterns("__pycache__"))
+    (project / "metrics" / "sdd").mkdir(parents=True)  # report reads metrics/sdd too; no SDD fold here
+    (project / "metrics" / "sdd" / ".gitkeep").touch()
+    (project / ".gitignore").write_text("/mlflow.db\n/mlruns/\n/.cache/\n__pycache__/\n")
+    run(project, "git", "init", "-q")
+    run(project, "dvc", "init", "-q")
+    run(project, "git", "add", "-A")
+    run(project, "git", "commit", "-qm", "tiny project")
+    done = run(project, "dvc", "repro", "report")
+    assert ran_stages(done.stdout) == set(STAGES), done.stdout[-2000:]
+    run(project, "git", "add", "-A")
+    run(project, "git", "commit", "-qm", "reproduced")
+    return project
+
+
+@pytest.fixture(scope="module")
+def kill_hook(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A folder holding the kill hook as ``sitecustomize.py`` (for PYTHONPATH)."""
+    folder = tmp_path_factory.mktemp("kill_hook")
+    (folder / "sitecustomize.py").write_text(KILL_HOOK)
+    return folder
