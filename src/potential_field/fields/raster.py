@@ -182,10 +182,13 @@ def _nearest_potentials(
     ap_x = (col.to(torch.float32) + 0.5) - a[:, 0, None, None]
     ap_y = (row.to(torch.float32) + 0.5) - a[:, 1, None, None]
     ab_sq = ab_x * ab_x + ab_y * ab_y
-    # A zero-length segment (an isolated point) has ab = 0, so its dot product and t are 0.
-    t = ((ap_x * ab_x + ap_y * ab_y) / torch.where(ab_sq > 0, ab_sq, 1.0)).clamp_(0.0, 1.0)
-    gap_x, gap_y = ap_x - t * ab_x, ap_y - t * ab_y
-    dist_sq = gap_x * gap_x + gap_y * gap_y
+    # A zero-length segment (an isolated point) has ab = 0, so its dot product and t are 0. The
+    # (S, side, side) arrays are updated in place: three allocations instead of ten, same arithmetic.
+    t = torch.add(ap_x * ab_x, ap_y * ab_y).div_(torch.where(ab_sq > 0, ab_sq, 1.0)).clamp_(0.0, 1.0)
+    dist_sq = torch.mul(t, ab_x)
+    torch.sub(ap_x, dist_sq, out=dist_sq).square_()  # (a_x - t * ab_x)^2
+    gap_y = torch.mul(t, ab_y)
+    dist_sq.add_(torch.sub(ap_y, gap_y, out=gap_y).square_())  # + (a_y - t * ab_y)^2
     near_cell = dist_sq <= radius * radius
     if origin.numel() and bool((origin.min() < 0) | (origin[:, 0].max() + side > width) | (origin[:, 1].max() + side > height)):
         near_cell &= ((col >= 0) & (col < width)) & ((row >= 0) & (row < height))  # some windows overhang the grid
