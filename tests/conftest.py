@@ -61,11 +61,16 @@ def tiny_params() -> dict:
     return params
 
 
+def write_tiny_project(root: Path, params: dict) -> None:
+    """Synthetic ``data/raw`` and ``params.yaml`` in ``root``."""
+    synthetic.write_raw_tree(root / "data" / "raw")
+    OmegaConf.save(OmegaConf.create(params), root / "params.yaml")
+
+
 @pytest.fixture
 def tiny_project(tmp_path: Path, tiny_params: dict, monkeypatch: pytest.MonkeyPatch) -> Path:
     """A temporary working directory with synthetic ``data/raw`` and the tiny ``params.yaml``; cwd is set."""
-    synthetic.write_raw_tree(tmp_path / "data" / "raw")
-    OmegaConf.save(OmegaConf.create(tiny_params), tmp_path / "params.yaml")
+    write_tiny_project(tmp_path, tiny_params)
     monkeypatch.chdir(tmp_path)
     monkeypatch.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{tmp_path / 'mlflow.db'}")
     return tmp_path
@@ -81,8 +86,7 @@ def _no_repo_mlflow(monkeypatch: pytest.MonkeyPatch, tmp_path_factory: pytest.Te
 def tiny_tensors_tree(tmp_path_factory: pytest.TempPathFactory, tiny_params: dict) -> Path:
     """The tiny project through `patches`, built once per session; tests work on copies of it."""
     root = tmp_path_factory.mktemp("tiny_tensors")
-    synthetic.write_raw_tree(root / "data" / "raw")
-    OmegaConf.save(OmegaConf.create(tiny_params), root / "params.yaml")
+    write_tiny_project(root, tiny_params)
     with pytest.MonkeyPatch.context() as patch:
         patch.chdir(root)
         patch.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{root / 'mlflow.db'}")

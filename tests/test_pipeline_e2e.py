@@ -7,15 +7,14 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import yaml
 
-from conftest import REPO
 from potential_field.models.build import NETWORKS
+from tiny_dvc import ran_stages, write_dvc_project
 
 
 def dvc(project: Path, *args: str) -> str:
@@ -29,20 +28,9 @@ def dvc(project: Path, *args: str) -> str:
     return done.stdout + done.stderr
 
 
-def ran_stages(output: str) -> set[str]:
-    return {line.split("'")[1] for line in output.splitlines() if line.startswith("Running stage '")}
-
-
 def dvc_project(project: Path, tiny_params: dict, evaluations: list[str]) -> None:
     """The tiny project in ``project`` as a DVC repository (no git), training only ``evaluations``."""
-    params = json.loads(json.dumps(tiny_params))
-    params["evaluations"] = {key: params["evaluations"][key] for key in evaluations}
-    (project / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
-    for name in ("dvc.yaml", "pipeline", "src"):
-        source = REPO / name
-        (shutil.copytree if source.is_dir() else shutil.copy)(source, project / name)
-    for benchmark in ("eth_ucy", "sdd"):  # the report reads both metrics folders, with or without folds
-        (project / "metrics" / benchmark).mkdir(parents=True, exist_ok=True)
+    write_dvc_project(project, tiny_params, evaluations)
     dvc(project, "init", "--no-scm", "-q")
 
 

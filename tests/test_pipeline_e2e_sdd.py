@@ -7,7 +7,8 @@ import json
 from pathlib import Path
 
 from potential_field.models.build import NETWORKS
-from test_pipeline_e2e import dvc, dvc_project, ran_stages
+from test_pipeline_e2e import dvc, dvc_project
+from tiny_dvc import ran_stages
 
 
 def test_dvc_repro_of_the_sdd_folds_on_tiny_config(tiny_project: Path, tiny_params: dict) -> None:

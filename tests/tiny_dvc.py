@@ -96,6 +96,21 @@ def assert_same_outputs(project: Path, reference: Path, stage: str) -> None:
             assert comparable(ours / relative) == comparable(theirs / relative), f"{stage}: {out}/{relative}"
 
 
+def write_dvc_project(project: Path, tiny_params: dict, evaluations: list[str]) -> None:
+    """The tiny config training only ``evaluations``, ``dvc.yaml`` and the code in ``project`` (its
+    ``data/raw`` aside), and both metrics folders the report reads, with or without folds (a
+    ``.gitkeep`` keeps an empty one in git)."""
+    params = json.loads(json.dumps(tiny_params))
+    params["evaluations"] = {key: params["evaluations"][key] for key in evaluations}
+    OmegaConf.save(OmegaConf.create(params), project / "params.yaml")
+    shutil.copy(REPO / "dvc.yaml", project / "dvc.yaml")
+    for name in ("pipeline", "src"):
+        shutil.copytree(REPO / name, project / name, ignore=shutil.ignore_patterns("__pycache__"))
+    for benchmark in ("eth_ucy", "sdd"):
+        (project / "metrics" / benchmark).mkdir(parents=True, exist_ok=True)
+        (project / "metrics" / benchmark / ".gitkeep").touch()
+
+
 def copy_project(reference: Path, target: Path) -> Path:
     """A copy of the reference project (its git history, DVC cache and MLflow database too)."""
     shutil.copytree(reference, target, symlinks=True)
@@ -108,14 +123,7 @@ def reference(tmp_path_factory: pytest.TempPathFactory, tiny_params: dict) -> Pa
     """The tiny project as a git + DVC repository after one uninterrupted `dvc repro report`, committed."""
     project = tmp_path_factory.mktemp("reference")
     synthetic.write_raw_tree(project / "data" / "raw")
-    params = json.loads(json.dumps(tiny_params))
-    params["evaluations"] = {"eth": params["evaluations"]["eth"]}  # one fold: every stage kind, quickly
-    OmegaConf.save(OmegaConf.create(params), project / "params.yaml")
-    shutil.copy(REPO / "dvc.yaml", project / "dvc.yaml")
-    for name in ("pipeline", "src"):
-        shutil.copytree(REPO / name, project / name, ignore=shutil.ignore_patterns("__pycache__"))
-    (project / "metrics" / "sdd").mkdir(parents=True)  # report reads metrics/sdd too; no SDD fold here
-    (project / "metrics" / "sdd" / ".gitkeep").touch()
+    write_dvc_project(project, tiny_params, ["eth"])  # one fold: every stage kind, quickly
     (project / ".gitignore").write_text("/mlflow.db\n/mlruns/\n/.cache/\n__pycache__/\n")
     run(project, "git", "init", "-q")
     run(project, "dvc", "init", "-q")
