@@ -71,6 +71,9 @@ def test_width_bound_is_inclusive_and_projects_to_nearest_point() -> None:
     assert not visited[4, 7]  # sqrt(2) from the end point
     # Beyond the end the nearest point is the end point itself.
     assert visited[3, 7] and field[3, 7] == pytest.approx(-1.0)
+    # Exactly w/2 before the start and beyond the end: the edges of the searched box are inclusive.
+    assert visited[3, 1] and field[3, 1] == pytest.approx(1.0)
+    assert not visited[3, 0] and not visited[3, 8]
 
 
 def test_single_point_marks_a_disk() -> None:
@@ -101,7 +104,7 @@ def _random_inputs(seed: int, n: int = 40, t: int = 12):
 def test_matches_brute_force(seed: int, width: float) -> None:
     points, pots, valid = _random_inputs(seed)
     grid_hw = (20, 24)
-    field, visited = rasterize_potentials(points, pots, valid, grid_hw, width, chunk_size=7)
+    field, visited = rasterize_potentials(points, pots, valid, grid_hw, width)
     ref_field, ref_visited = _brute_force(points, pots, valid, grid_hw, width)
     assert visited.sum() > 300  # the comparison covers many cells
     np.testing.assert_array_equal(visited, ref_visited)
@@ -114,7 +117,7 @@ def test_summed_fields_and_union_mask() -> None:
     grid_hw = (20, 24)
     field, visited = rasterize_potentials(points, pots, valid, grid_hw, 3.0)
     groups = np.array([2, 0, 2, 2, 0, 0])
-    summed, union = rasterize_potentials_summed(points, pots, valid, groups, 4, grid_hw, 3.0, chunk_size=4)
+    summed, union = rasterize_potentials_summed(points, pots, valid, groups, 4, grid_hw, 3.0)
     np.testing.assert_allclose(summed[2], field[[0, 2, 3]].sum(0), atol=1e-6)
     np.testing.assert_allclose(summed[0], field[[1, 4, 5]].sum(0), atol=1e-6)
     np.testing.assert_array_equal(union[2], visited[[0, 2, 3]].any(0))

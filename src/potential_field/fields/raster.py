@@ -11,20 +11,17 @@ the mask is explicit). Ties between equidistant segments go to the earliest segm
 trajectory whose valid points are isolated (no valid neighbour point) marks the disk of radius
 w/2 around each such point with its potential.
 
-Speed: each segment is split into sub-segments of at most `max_subsegment_cells`, each sub-segment
-only visits a fixed K x K window of cells around itself (distances computed as (S, K, K) broadcasts
-of per-sub-segment values, so only the kept candidates are gathered, with `index_select`), and per
-cell the nearest candidate is chosen by one `scatter_reduce('amin')` over a packed int64 key
-(float32 squared distance bits in the high word, candidate index in the low word). Distances are
-always measured to the whole parent segment, so the split changes the work, not the result.
+Speed: one compiled kernel (numba) walks each trajectory's segments in order and, for each, only
+the cells of the segment's bounding box widened by w/2, keeping per cell the nearest segment so far
+(a strict comparison, so the earliest of equidistant segments stays). Arrays of candidate cells
+over overlapping windows, as vectorised tensor code needs them, cost several times more work
+than the cells a polyline actually visits; no library rasterises distances to a polyline with
+interpolated values. Arithmetic is float32, operation by operation as written (no fused
+multiply-adds), so the fields are the same bits on every machine.
 """
 
-import math
-
+import numba
 import numpy as np
-import torch
-
-_NO_CANDIDATE = torch.iinfo(torch.int64).max
 
 
 def rasterize_potentials(
@@ -33,32 +30,16 @@ def rasterize_potentials(
     valid: np.ndarray,
     grid_hw: tuple[int, int],
     width_cells: float,
-    chunk_size: int = 1024,
-    max_subsegment_cells: float = 1.5,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Dense field and visited mask of each trajectory.
 
     points_cr: (N, T, 2) float, continuous cell coordinates (col, row); ignored where invalid.
     potentials: (N, T) float, e.g. Eq. 7 labels. valid: (N, T) bool.
     grid_hw: (H, W) cells. width_cells: trajectory width w in cells (cells within w/2 are visited).
-    chunk_size: trajectories per vectorised chunk (bounds memory, roughly 0.1 MB per trajectory at
-        64 x 64 cells and T = 20).
     Returns (field (N, H, W) float32, visited (N, H, W) bool).
     """
-    points, pots, val = _as_tensors(points_cr, potentials, valid)
-    height, width = grid_hw
-    field = torch.zeros(points.shape[0] * height * width, dtype=torch.float32)
-    visited = torch.zeros(points.shape[0] * height * width, dtype=torch.bool)
-    for start in range(0, points.shape[0], chunk_size):
-        stop = min(start + chunk_size, points.shape[0])
-        flat, value = _nearest_potentials(
-            points[start:stop], pots[start:stop], val[start:stop], torch.arange(start, stop),
-            grid_hw, width_cells, max_subsegment_cells,
-        )
-        field.index_copy_(0, flat, value)
-        visited.index_fill_(0, flat, True)
-    shape = (points.shape[0], height, width)
-    return field.reshape(shape).numpy(), visited.reshape(shape).numpy()
+    points, pots, val = _checked_arrays(points_cr, potentials, valid)
+    return _rasterize(points, pots, val, np.arange(len(points)), len(points), grid_hw, width_cells, summed=False)
 
 
 def rasterize_potentials_summed(
@@ -69,172 +50,115 @@ def rasterize_potentials_summed(
     n_groups: int,
     grid_hw: tuple[int, int],
     width_cells: float,
-    chunk_size: int = 1024,
-    max_subsegment_cells: float = 1.5,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Sum of the dense fields of the trajectories in each group, and the union of their masks.
 
     This is the neighbours' field B = Σ_c P_{X_past^c} (paper §4.3) without materialising one
     (H, W) field per trajectory. Arguments as `rasterize_potentials`, plus
-    group_index: (N,) int in [0, n_groups), the group each trajectory is summed into.
+    group_index: (N,) int in [0, n_groups), the group each trajectory is summed into. Each group's
+    sum is taken in trajectory order (float addition is not associative).
     Returns (field_sum (G, H, W) float32, visited_any (G, H, W) bool); an empty group is all 0/False.
     """
-    points, pots, val = _as_tensors(points_cr, potentials, valid)
-    groups = torch.as_tensor(np.asarray(group_index), dtype=torch.int64)
+    points, pots, val = _checked_arrays(points_cr, potentials, valid)
+    groups = np.asarray(group_index)
     if groups.shape != points.shape[:1]:
-        raise ValueError(f"group_index must be ({points.shape[0]},), got {tuple(groups.shape)}")
-    if groups.numel() and (groups.min() < 0 or groups.max() >= n_groups):
+        raise ValueError(f"group_index must be ({points.shape[0]},), got {groups.shape}")
+    if groups.size and (groups.min() < 0 or groups.max() >= n_groups):
         raise ValueError("group_index out of range")
-    height, width = grid_hw
-    cells = height * width
-    field = torch.zeros(n_groups * cells, dtype=torch.float32)
-    visited = torch.zeros(n_groups * cells, dtype=torch.bool)
-    for start in range(0, points.shape[0], chunk_size):
-        stop = min(start + chunk_size, points.shape[0])
-        flat, value = _nearest_potentials(
-            points[start:stop], pots[start:stop], val[start:stop], groups[start:stop],
-            grid_hw, width_cells, max_subsegment_cells,
-        )
-        field.index_add_(0, flat, value)  # in trajectory order, so each group's sum is too
-        visited.index_fill_(0, flat, True)
-    shape = (n_groups, height, width)
-    return field.reshape(shape).numpy(), visited.reshape(shape).numpy()
+    return _rasterize(points, pots, val, groups.astype(np.int64), n_groups, grid_hw, width_cells, summed=True)
 
 
-def _as_tensors(
+def _checked_arrays(
     points_cr: np.ndarray, potentials: np.ndarray, valid: np.ndarray
-) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """Validate shapes and convert to float32/bool torch tensors (N, T, 2), (N, T), (N, T)."""
-    points = torch.as_tensor(np.asarray(points_cr, dtype=np.float32))
-    pots = torch.as_tensor(np.asarray(potentials, dtype=np.float32))
-    val = torch.as_tensor(np.asarray(valid, dtype=bool))
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Validate shapes and convert to C-contiguous float32/bool arrays (N, T, 2), (N, T), (N, T)."""
+    points = np.ascontiguousarray(points_cr, dtype=np.float32)
+    pots = np.ascontiguousarray(potentials, dtype=np.float32)
+    val = np.ascontiguousarray(valid, dtype=bool)
     if points.ndim != 3 or points.shape[2] != 2:
-        raise ValueError(f"points_cr must be (N, T, 2), got {tuple(points.shape)}")
+        raise ValueError(f"points_cr must be (N, T, 2), got {points.shape}")
     if pots.shape != points.shape[:2] or val.shape != points.shape[:2]:
         raise ValueError("potentials and valid must be (N, T) like points_cr")
-    if not torch.isfinite(points[val]).all() or not torch.isfinite(pots[val]).all():
+    if not np.isfinite(points[val]).all() or not np.isfinite(pots[val]).all():
         raise ValueError("valid points and their potentials must be finite")
     return points, pots, val
 
 
-def _nearest_potentials(
-    points: torch.Tensor,
-    pots: torch.Tensor,
-    val: torch.Tensor,
-    out_grid: torch.Tensor,
-    grid_hw: tuple[int, int],
-    width_cells: float,
-    max_subsegment_cells: float,
-) -> tuple[torch.Tensor, torch.Tensor]:
-    """Visited cells of a chunk of n trajectories and their potentials.
-
-    points (n, T, 2) float32 cells (col, row), pots (n, T) float32, val (n, T) bool. out_grid: (n,)
-    int64, the output grid each trajectory is written into.
-    Returns (flat (V,) int64 index into the flattened (grids, H, W) output, value (V,) float32), one
-    entry per visited cell of each trajectory, in trajectory order.
-    """
+def _rasterize(
+    points: np.ndarray, pots: np.ndarray, val: np.ndarray, out_grid: np.ndarray, n_grids: int,
+    grid_hw: tuple[int, int], width_cells: float, summed: bool,
+) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Allocate the (n_grids, H, W) outputs and run the kernel; trajectory i goes to grid out_grid[i]."""
     height, width = grid_hw
     radius = 0.5 * width_cells
-    n, n_points = val.shape
-
-    # Segment k joins point k to k + 1; an isolated valid point is a zero-length segment.
-    next_valid = torch.cat([val[:, 1:], torch.zeros_like(val[:, :1])], dim=1)
-    prev_valid = torch.cat([torch.zeros_like(val[:, :1]), val[:, :-1]], dim=1)
-    real = val & next_valid
-    active = torch.nonzero((real | (val & ~prev_valid & ~next_valid)).reshape(-1)).squeeze(1)
-    next_points = torch.cat([points[:, 1:], points[:, -1:]], dim=1)
-    next_pots = torch.cat([pots[:, 1:], pots[:, -1:]], dim=1)
-    start = points.reshape(-1, 2).index_select(0, active)
-    end = torch.where(real[..., None], next_points, points).reshape(-1, 2).index_select(0, active)
-    pot_start = pots.reshape(-1).index_select(0, active)
-    pot_end = torch.where(real, next_pots, pots).reshape(-1).index_select(0, active)
-    traj = active // n_points
-
-    # Drop segments whose w/2-neighbourhood misses every cell centre of the grid.
-    lo = torch.minimum(start, end) - radius
-    hi = torch.maximum(start, end) + radius
-    near = (hi[:, 0] >= 0.5) & (lo[:, 0] <= width - 0.5) & (hi[:, 1] >= 0.5) & (lo[:, 1] <= height - 0.5)
-    near = torch.nonzero(near).squeeze(1)
-    start, end, pot_start, pot_end, traj = (x.index_select(0, near) for x in (start, end, pot_start, pot_end, traj))
-
-    # Split into sub-segments of at most max_subsegment_cells; each owns one K x K window.
-    seg = end - start
-    length = torch.linalg.vector_norm(seg, dim=1)
-    n_sub = torch.clamp(torch.ceil(length / max_subsegment_cells), min=1).to(torch.int64)
-    parent = torch.arange(n_sub.numel()).repeat_interleave(n_sub)
-    first_sub = torch.cumsum(n_sub, 0) - n_sub
-    sub = torch.arange(parent.numel()) - first_sub.index_select(0, parent)
-    n_sub_of = n_sub.index_select(0, parent)
-    frac0 = (sub / n_sub_of).to(torch.float32)
-    frac1 = ((sub + 1) / n_sub_of).to(torch.float32)
-    a, ab = start.index_select(0, parent), seg.index_select(0, parent)
-    sub_lo = torch.minimum(a + frac0[:, None] * ab, a + frac1[:, None] * ab) - radius
-    # First cell index whose centre (index + 0.5) is >= the window's low edge.
-    origin = torch.ceil(sub_lo - 0.5).to(torch.int64)
-    side = math.floor(max_subsegment_cells + 2.0 * radius + 1e-3) + 1
-    offsets = torch.arange(side)
-    col = origin[:, 0, None, None] + offsets[None, None, :]  # (S, 1, side): candidate cell columns
-    row = origin[:, 1, None, None] + offsets[None, :, None]  # (S, side, 1): candidate cell rows
-
-    # Distance from each candidate cell centre to its whole parent segment, as (S, side, side)
-    # broadcasts of per-sub-segment values (no per-candidate gathers).
-    ab_x, ab_y = ab[:, 0, None, None], ab[:, 1, None, None]
-    ap_x = (col.to(torch.float32) + 0.5) - a[:, 0, None, None]
-    ap_y = (row.to(torch.float32) + 0.5) - a[:, 1, None, None]
-    ab_sq = ab_x * ab_x + ab_y * ab_y
-    # A zero-length segment (an isolated point) has ab = 0, so its dot product and t are 0. The
-    # (S, side, side) arrays are updated in place: three allocations instead of ten, same arithmetic.
-    t = torch.add(ap_x * ab_x, ap_y * ab_y).div_(torch.where(ab_sq > 0, ab_sq, 1.0)).clamp_(0.0, 1.0)
-    dist_sq = torch.mul(t, ab_x)
-    torch.sub(ap_x, dist_sq, out=dist_sq).square_()  # (a_x - t * ab_x)^2
-    gap_y = torch.mul(t, ab_y)
-    dist_sq.add_(torch.sub(ap_y, gap_y, out=gap_y).square_())  # + (a_y - t * ab_y)^2
-    near_cell = dist_sq <= radius * radius
-    if origin.numel() and bool((origin.min() < 0) | (origin[:, 0].max() + side > width) | (origin[:, 1].max() + side > height)):
-        near_cell &= ((col >= 0) & (col < width)) & ((row >= 0) & (row < height))  # some windows overhang the grid
-    keep_idx = torch.nonzero(near_cell.reshape(-1)).squeeze(1)  # (sub, row, col) order
-    sub_pot = pot_start.index_select(0, parent)
-    sub_rise = pot_end.index_select(0, parent) - sub_pot
-    sub_traj = traj.index_select(0, parent)
-    window_corner = out_grid.index_select(0, sub_traj) * (height * width) + origin[:, 1] * width + origin[:, 0]
-    window_cells = offsets[:, None] * width + offsets[None, :]  # (side, side) flat offsets within a window
-    flat = (window_corner[:, None, None] + window_cells).reshape(-1).index_select(0, keep_idx)
-
-    # Nearest candidate per cell; non-negative float32 bits order like the floats, and the low
-    # word (candidate order = trajectory, segment, sub-segment) breaks ties towards earlier. The
-    # per-cell minimum lives in a buffer over each trajectory's bounding box of candidate windows
-    # (tens of cells for a neighbour's track, not the whole H x W grid).
-    dist_bits = dist_sq.reshape(-1).index_select(0, keep_idx).view(torch.int32).to(torch.int64)
-    key = (dist_bits << 32) | keep_idx
-    local, cells = _box_cells(origin, sub_traj, n, side)
-    local = local.reshape(-1).index_select(0, keep_idx)
-    best = torch.full((cells,), _NO_CANDIDATE, dtype=torch.int64)
-    best.scatter_reduce_(0, local, key, reduce="amin")
-    wins = torch.nonzero(best.index_select(0, local) == key).squeeze(1)
-    # Potentials of the winners only: the start of their segment plus t times its rise.
-    win_candidate = keep_idx.index_select(0, wins)
-    win_sub = win_candidate // (side * side)
-    value = sub_pot.index_select(0, win_sub) + t.reshape(-1).index_select(0, win_candidate) * sub_rise.index_select(0, win_sub)
-    return flat.index_select(0, wins), value
+    field = np.zeros((n_grids, height, width), np.float32)
+    visited = np.zeros((n_grids, height, width), bool)
+    _rasterize_kernel(
+        points, pots, val, out_grid, height, width, np.float32(radius), np.float32(radius * radius),
+        summed, field.reshape(n_grids, height * width), visited.reshape(n_grids, height * width),
+    )  # fmt: skip
+    return field, visited
 
 
-def _box_cells(origin: torch.Tensor, sub_traj: torch.Tensor, n: int, side: int) -> tuple[torch.Tensor, int]:
-    """Index of every candidate cell in a buffer of the trajectories' bounding boxes, one after another.
+@numba.njit(cache=True, nogil=True)
+def _rasterize_kernel(points, pots, val, out_grid, height, width, radius, radius_sq, summed, field, visited):  # noqa: ANN001, ANN202
+    """Nearest-segment potentials of every trajectory, written (or added) into field[out_grid[i]].
 
-    origin (S, 2) int64 (col, row) of each sub-segment's side x side window, sub_traj (S,) its
-    trajectory in [0, n). Returns (index (S, side, side) int64, buffer size): distinct cells of the
-    same trajectory get distinct indices, different trajectories never share one.
+    Segment k joins valid point k to valid point k + 1; an isolated valid point (no valid
+    neighbour) is a zero-length segment. Per cell the nearest segment wins, the earliest on a tie.
     """
-    big = torch.iinfo(torch.int64).max
-    low = torch.full((n, 2), big, dtype=torch.int64)
-    high = torch.full((n, 2), -big, dtype=torch.int64)
-    low.scatter_reduce_(0, sub_traj[:, None].expand(-1, 2), origin, reduce="amin")
-    high.scatter_reduce_(0, sub_traj[:, None].expand(-1, 2), origin + (side - 1), reduce="amax")
-    extent = torch.where(high >= low, high - low + 1, 0)  # (n, 2) box width, height; 0 without windows
-    area = extent[:, 0] * extent[:, 1]
-    base = torch.cumsum(area, 0) - area
-    box_low, box_width = low.index_select(0, sub_traj), extent[:, 0].index_select(0, sub_traj)
-    corner = base.index_select(0, sub_traj) + (origin[:, 1] - box_low[:, 1]) * box_width + (origin[:, 0] - box_low[:, 0])
-    offsets = torch.arange(side)
-    index = corner[:, None, None] + offsets[None, :, None] * box_width[:, None, None] + offsets[None, None, :]
-    return index, int(area.sum())
+    n, n_points = val.shape
+    cells = height * width
+    best_dist = np.full(cells, np.inf, np.float32)
+    best_value = np.zeros(cells, np.float32)
+    touched = np.empty(cells, np.int64)
+    half, one, zero = np.float32(0.5), np.float32(1.0), np.float32(0.0)
+    reach = radius + half + np.float32(1e-3)  # centre c + 0.5 within [lo - radius, hi + radius]
+    for i in range(n):
+        n_touched = 0
+        for k in range(n_points):
+            if not val[i, k]:
+                continue
+            if k + 1 < n_points and val[i, k + 1]:
+                j = k + 1
+            elif k > 0 and val[i, k - 1]:
+                continue  # the end of segment k - 1, not a segment of its own
+            else:
+                j = k  # isolated point
+            a_x, a_y = points[i, k, 0], points[i, k, 1]
+            ab_x, ab_y = points[i, j, 0] - a_x, points[i, j, 1] - a_y
+            ab_sq = ab_x * ab_x + ab_y * ab_y
+            denominator = ab_sq if ab_sq > zero else one  # ab = 0: t = 0, the distance to the point
+            pot_start = pots[i, k]
+            rise = pots[i, j] - pot_start
+            # Cells whose centre (index + 0.5) lies in the segment's box widened by w/2 (and by
+            # 1e-3 cells against rounding: the distance test decides).
+            col_lo = max(int(np.ceil(min(a_x, a_x + ab_x) - reach)), 0)
+            col_hi = min(int(np.floor(max(a_x, a_x + ab_x) + reach - one)), width - 1)
+            row_lo = max(int(np.ceil(min(a_y, a_y + ab_y) - reach)), 0)
+            row_hi = min(int(np.floor(max(a_y, a_y + ab_y) + reach - one)), height - 1)
+            for row in range(row_lo, row_hi + 1):
+                ap_y = (np.float32(row) + half) - a_y
+                for col in range(col_lo, col_hi + 1):
+                    ap_x = (np.float32(col) + half) - a_x
+                    t = (ap_x * ab_x + ap_y * ab_y) / denominator
+                    t = min(max(t, zero), one)
+                    gap_x = ap_x - t * ab_x
+                    gap_y = ap_y - t * ab_y
+                    dist_sq = gap_x * gap_x + gap_y * gap_y
+                    cell = row * width + col
+                    if dist_sq <= radius_sq and dist_sq < best_dist[cell]:
+                        if best_dist[cell] == np.inf:
+                            touched[n_touched] = cell
+                            n_touched += 1
+                        best_dist[cell] = dist_sq
+                        best_value[cell] = pot_start + t * rise
+        grid = out_grid[i]
+        for q in range(n_touched):
+            cell = touched[q]
+            if summed:
+                field[grid, cell] += best_value[cell]
+            else:
+                field[grid, cell] = best_value[cell]
+            visited[grid, cell] = True
+            best_dist[cell] = np.inf
