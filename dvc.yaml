@@ -377,7 +377,7 @@ stages:
         - src/potential_field/prediction/predictor.py
         - src/potential_field/prediction/rollout.py
         - src/potential_field/tracking.py
-        - src/potential_field/training/data.py
+        - src/potential_field/training/datasets.py
         - src/potential_field/windows/schema.py
       params:
         - eval
@@ -424,7 +424,7 @@ stages:
         - src/potential_field/prediction/predictor.py
         - src/potential_field/prediction/rollout.py
         - src/potential_field/tracking.py
-        - src/potential_field/training/data.py
+        - src/potential_field/training/datasets.py
       params:
         - figures.predictions.k_samples
         - figures.predictions.seed

@@ -23,7 +23,7 @@ from potential_field.models.motion import FusedMotion  # noqa: E402
 from potential_field.models.sampling import read_at  # noqa: E402
 from potential_field.models.summary import count_parameters  # noqa: E402
 from potential_field.prediction.rollout import Fields, rollout  # noqa: E402
-from potential_field.training.data import model_inputs  # noqa: E402
+from potential_field.training.datasets import model_inputs  # noqa: E402
 
 
 class NetworkModule(L.LightningModule):
@@ -175,11 +175,16 @@ def motion_fields(module: NetworkModule, motion: nn.Module, batch: dict[str, tor
     return o_i, o_x, motion["chi"](o_x, o_i)
 
 
+def rollout_ade(fields: Fields, start_cr: torch.Tensor, future_cr: torch.Tensor) -> torch.Tensor:
+    """Mean distance (cells) from the truth (N, T, 2) of the single rollout through ``fields`` from
+    start_cr (N, 2): the ADE in cells, differentiable in the fields."""
+    return (rollout(fields, start_cr) - future_cr).norm(dim=-1).mean()
+
+
 def direction_rollout_ade(direction: torch.Tensor, true_speed: torch.Tensor, start_cr: torch.Tensor, future_cr: torch.Tensor) -> torch.Tensor:
-    """Mean distance (cells) from the truth (N, T, 2) of the rollout through a direction field
-    (N, 2, H, W) from start_cr (N, 2) at the true speeds (N, T): the direction part of the ADE."""
-    path = rollout(Fields(direction, torch.ones_like(direction[:, :1]), true_speed, torch.ones_like(true_speed)), start_cr)
-    return (path - future_cr).norm(dim=-1).mean()
+    """`rollout_ade` through a direction field (N, 2, H, W) at the true speeds (N, T): the
+    direction part of the ADE."""
+    return rollout_ade(Fields(direction, torch.ones_like(direction[:, :1]), true_speed, torch.ones_like(true_speed)), start_cr, future_cr)
 
 
 def along_track_ade(mean_speed: torch.Tensor, true_speed: torch.Tensor) -> torch.Tensor:
@@ -229,11 +234,15 @@ class SpeedModule(NetworkModule):
     def loss_and_metrics(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """nll: the speed NLL; rollout_ade: mean along-track distance (cells) between the mean
         speeds' and the true speeds' cumulative travel, the speed part of the single prediction's
-        ADE. The loss is nll + ``train.speed.rollout_weight`` * rollout_ade."""
+        ADE (computed in training only when it is weighted into the loss). The loss is
+        nll + ``train.speed.rollout_weight`` * rollout_ade."""
         speed = self.net(self.inertial_field(batch))
         nll = losses.speed_nll(speed.mean, speed.var, batch["step_speed_cells"], beta=float(self.train_cfg["nll_beta"]))
+        weight = float(self.train_cfg["rollout_weight"])
+        if self.training and weight == 0.0:
+            return nll, {}
         ade = along_track_ade(speed.mean, batch["step_speed_cells"])
-        return nll + float(self.train_cfg["rollout_weight"]) * ade, {"nll": nll, "rollout_ade": ade}
+        return nll + weight * ade, {"nll": nll, "rollout_ade": ade}
 
     def figure(self, batch: dict[str, torch.Tensor]) -> Figure:
         speed = self.net(self.inertial_field({k: v[:4] for k, v in batch.items()}))
@@ -281,7 +290,7 @@ class SocialModule(NetworkModule):
         if self.training and weight == 0.0:
             return fit, {}
         fields = Fields(fused.direction, fused.angle_var, speed, torch.zeros_like(speed), force)
-        ade = (rollout(fields, batch["past_cells"][:, -1]) - batch["future_cells"]).norm(dim=-1).mean()
+        ade = rollout_ade(fields, batch["past_cells"][:, -1], batch["future_cells"])
         return fit + weight * ade, {"fit": fit, "rollout_ade": ade}
 
     def figure(self, batch: dict[str, torch.Tensor]) -> Figure:
