@@ -17,7 +17,8 @@ the cells of the segment's bounding box widened by w/2, keeping per cell the nea
 over overlapping windows, as vectorised tensor code needs them, cost several times more work
 than the cells a polyline actually visits; no library rasterises distances to a polyline with
 interpolated values. Arithmetic is float32, operation by operation as written (no fused
-multiply-adds), so the fields are the same bits on every machine.
+multiply-adds, no fast-math), the same operations in the same order as the vectorised torch raster
+it replaced, whose stored fields it reproduces bit for bit.
 """
 
 import numba
