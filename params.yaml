@@ -83,37 +83,37 @@ windows:
 fields:
   eth_ucy:
     geometry:
-      height_cells: 64
-      width_cells: 64
-      metres_per_cell: 0.375
-      agent_col: 24.0
-      agent_row: 32.0
+      height_cells: 32
+      width_cells: 32
+      metres_per_cell: 0.75
+      agent_col: 12.0
+      agent_row: 16.0
       heading: last_step
-    width_cells: 3.0
+    width_cells: 1.5
     neighbour_radius_m: 5.0
     chunk_targets: 1024
     workers: 2
   sdd_trajnet:
     geometry:
-      height_cells: 64
-      width_cells: 64
-      metres_per_cell: 0.375
-      agent_col: 24.0
-      agent_row: 32.0
+      height_cells: 32
+      width_cells: 32
+      metres_per_cell: 0.75
+      agent_col: 12.0
+      agent_row: 16.0
       heading: last_step
-    width_cells: 3.0
+    width_cells: 1.5
     neighbour_radius_m: 5.0
     chunk_targets: 1024
     workers: 2
   sdd_raw:
     geometry:
-      height_cells: 64
-      width_cells: 64
-      metres_per_cell: 0.375
-      agent_col: 24.0
-      agent_row: 32.0
+      height_cells: 32
+      width_cells: 32
+      metres_per_cell: 0.75
+      agent_col: 12.0
+      agent_row: 16.0
       heading: last_step
-    width_cells: 3.0
+    width_cells: 1.5
     neighbour_radius_m: 5.0
     chunk_targets: 1024
     workers: 2
@@ -260,6 +260,7 @@ model:
     pooled_size: 4
     hidden:
     - 64
+    relative_to_last_speed: true
   social:
     base_width: 8
     depth: 3

@@ -1,10 +1,11 @@
 """Throughput of field rasterisation (trajectories/s) and patch warping (patches/s).
 
 Realistic batch: random-walk pedestrian samples of 20 steps (~0.4 m per step, gently turning),
-each in its own agent frame (64 x 64 cells of 0.375 m, agent centred, w = 3 cells), and
-agent-frame patches cut from a synthetic 576 x 720 scene image (ETH/UCY size).
+each in its own agent frame (a 24 m x 24 m patch, agent centred, w = 1.125 m; by default 32 x 32
+cells of 0.75 m as in conf/fields, `--cells 64` for the earlier 0.375 m grid), and agent-frame
+patches cut from a synthetic 576 x 720 scene image (ETH/UCY size).
 
-    .venv/bin/python benchmarks/bench_fields.py [--trajectories 20000] [--repeats 3]
+    .venv/bin/python benchmarks/bench_fields.py [--trajectories 20000] [--repeats 3] [--cells 32]
 """
 
 import argparse
@@ -44,10 +45,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trajectories", type=int, default=20_000)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--cells", type=int, default=32, help="cells per side of the 24 m patch")
     args = parser.parse_args()
 
     rng = np.random.default_rng(0)
-    geometry = PatchGeometry.centred(64, 64, 0.375)
+    size = (args.cells, args.cells)
+    geometry = PatchGeometry.centred(args.cells, args.cells, 24.0 / args.cells)
+    width_cells = 1.125 / geometry.metres_per_cell
     xy_world = random_walks(rng, args.trajectories, 20, 0.4)
     world_to_cell = agent_world_to_cell(xy_world[:, :8], geometry)
     points_cr = transform_points(world_to_cell, xy_world)
@@ -55,13 +59,13 @@ def main() -> None:
     valid = np.ones(potentials.shape, bool)
 
     raster_s = best_seconds(
-        lambda: rasterize_potentials(points_cr, potentials, valid, (64, 64), 3.0), args.repeats
+        lambda: rasterize_potentials(points_cr, potentials, valid, size, width_cells), args.repeats
     )
     image = rng.integers(0, 256, (576, 720, 3), dtype=np.uint8)
     image_to_world = np.array([[0.025, 0.0, 0.0], [0.0, 0.025, 0.0], [0.0, 0.0, 1.0]])
-    warp_s = best_seconds(lambda: warp_patches(image, image_to_world, world_to_cell, (64, 64)), args.repeats)
+    warp_s = best_seconds(lambda: warp_patches(image, image_to_world, world_to_cell, size), args.repeats)
 
-    print(f"threads: torch {torch.get_num_threads()}, batch {args.trajectories} x 20 steps, 64x64 cells, w=3")
+    print(f"threads: torch {torch.get_num_threads()}, batch {args.trajectories} x 20 steps, {args.cells}x{args.cells} cells, w={width_cells:g} cells")
     print(f"rasterisation: {args.trajectories / raster_s:,.0f} trajectories/s ({raster_s:.3f} s per batch)")
     print(f"patch warp:    {args.trajectories / warp_s:,.0f} patches/s ({warp_s:.3f} s per batch)")
 

@@ -80,7 +80,7 @@ def cases(n: int, size: int, pred_len: int) -> dict[str, tuple[nn.Module, LossOf
         "fusion (χ)": (FusionNet(), fused_nll),
         "speed (ψ)": (
             SpeedNet(pred_len=pred_len),
-            lambda net: speed_nll(*net(field), torch.rand(n, pred_len) * 2),
+            lambda net: speed_nll(*net(field, past), torch.rand(n, pred_len) * 2),
         ),
         "social (ρ)": (
             SocialNet(),

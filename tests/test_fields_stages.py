@@ -60,18 +60,20 @@ def test_label_and_patches_shards_align_with_index(tiny_project: Path) -> None:
     windows_table = pq.read_table("data/windows/eth_ucy.parquet", columns=["source_file", "window_id", "agent_id", "is_target"]).to_pandas()
     targets = windows_table[windows_table.is_target].reset_index(drop=True)
     assert index[["source_file", "window_id", "agent_id"]].equals(targets[["source_file", "window_id", "agent_id"]])
+    geometry = geometry_of(section(load_params(), "fields.eth_ucy"))
+    h, w = geometry.height_cells, geometry.width_cells
     for shard, rows in index.groupby("shard"):
         folder = Path("data/fields/eth_ucy") / shard
         field = load_array(folder, "inertial_field")
         assert field.dtype == np.float16 and len(field) == len(rows) == rows.offset.max() + 1
-        visited = unpack_mask(load_array(folder, "inertial_visited"), 64)
+        visited = unpack_mask(load_array(folder, "inertial_visited"), w)
         assert visited.any(axis=(1, 2)).all(), "every target's own sample is inside its patch"
         assert np.abs(field[visited]).max() <= 1.0 and (field[~visited] == 0).all()
         past = load_array(folder, "past_cells")
-        np.testing.assert_allclose(past[:, -1], np.broadcast_to([24.0, 32.0], past[:, -1].shape), atol=1e-4)  # agent cell
+        np.testing.assert_allclose(past[:, -1], np.broadcast_to(geometry.agent_col_row, past[:, -1].shape), atol=1e-4)  # agent cell
         assert (past[:, -1, 0] - past[:, 0, 0] >= 0).all(), "past motion along +u"
         image = load_array(Path("data/patches/eth_ucy/targets") / shard, "image")
-        assert image.shape == (len(rows), 64, 64, 3) and image.dtype == np.uint8
+        assert image.shape == (len(rows), h, w, 3) and image.dtype == np.uint8
     env = pq.read_table("data/patches/eth_ucy/environment.parquet").to_pandas()
     assert len(env) > 0 and set(env.source_file) <= {"biwi_eth_train.txt", "biwi_eth_val.txt", "biwi_hotel_train.txt", "biwi_hotel_val.txt"}
     assert env.groupby(["source_file", "patch"]).size().max() <= 4  # max_pieces_per_patch

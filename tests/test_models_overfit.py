@@ -162,12 +162,13 @@ def test_speed_net_overfits() -> None:
     field, _ = ramp_fields(6)
     true_speed = torch.linspace(0.3, 2.0, 6).view(6, 1) * torch.linspace(0.8, 1.2, 5).view(1, 5)
     net = SpeedNet(pred_len=5, pooled_size=2, hidden=(32,), **SMALL)
+    past = torch.cumsum(torch.full((6, 8, 2), 0.5), dim=1)  # every agent's last step: 0.71 cells
 
     def speed_error() -> float:
-        return (net(field).mean - true_speed).abs().mean().item()
+        return (net(field, past).mean - true_speed).abs().mean().item()
 
     error_before = speed_error()
-    losses = train(net, lambda: speed_nll(*net(field), true_speed), steps=100, lr=3e-3)
+    losses = train(net, lambda: speed_nll(*net(field, past), true_speed), steps=100, lr=3e-3)
     assert speed_error() < error_before / 10
     assert tail(losses) < losses[0] - 1.0
 

@@ -20,6 +20,7 @@ from potential_field.models import (
     fuse_motion,
 )
 from potential_field.models.motion import signed_angle, unit_vectors
+from potential_field.models.speed import inverse_softplus
 
 N, H, W = 3, 64, 64
 
@@ -125,12 +126,37 @@ def test_signed_angle_hand_cases() -> None:
     torch.testing.assert_close(signed_angle(from_dir, to_dir), expected)
 
 
-def test_speed_net_shapes_and_ranges() -> None:
+@pytest.mark.parametrize("relative", [True, False])
+def test_speed_net_shapes_and_ranges(relative: bool) -> None:
     torch.manual_seed(0)
-    mean, var = SpeedNet(pred_len=12)(torch.rand(N, 1, H, W) * 2 - 1)
+    mean, var = SpeedNet(pred_len=12, relative_to_last_speed=relative)(torch.rand(N, 1, H, W) * 2 - 1, random_past())
     assert mean.shape == var.shape == (N, 12)
     assert (mean >= 0).all()
     assert (var > 0).all()
+
+
+def test_speed_net_zero_output_keeps_the_last_observed_speed() -> None:
+    """raw 0 -> mean = the last step's length: 5 (3-4-5 step), 0.5, and the 1e-4 floor for a standing agent."""
+    net = SpeedNet(pred_len=4).eval()
+    last_layer = net.head[-1]
+    nn.init.zeros_(last_layer.weight)
+    nn.init.zeros_(last_layer.bias)
+    past = torch.zeros(3, 8, 2)
+    past[0, -1] = torch.tensor([3.0, 4.0])
+    past[1, -1] = torch.tensor([-0.3, 0.4])
+    mean, var = net(torch.rand(3, 1, H, W), past)
+    torch.testing.assert_close(mean, torch.tensor([5.0, 0.5, 1e-4]).view(3, 1).expand(3, 4), rtol=1e-5, atol=1e-7)
+    torch.testing.assert_close(var, torch.full((3, 4), math.log(2.0) + 1e-3))
+    absolute = SpeedNet(pred_len=4, relative_to_last_speed=False).eval()
+    nn.init.zeros_(absolute.head[-1].weight)
+    nn.init.zeros_(absolute.head[-1].bias)
+    torch.testing.assert_close(absolute(torch.rand(3, 1, H, W), past).mean, torch.full((3, 4), math.log(2.0)))
+
+
+def test_inverse_softplus_round_trip() -> None:
+    speeds = torch.tensor([1e-4, 0.01, 0.5, 1.0, 3.0, 40.0])
+    torch.testing.assert_close(nn.functional.softplus(inverse_softplus(speeds)), speeds, rtol=1e-5, atol=0.0)
+    assert inverse_softplus(torch.tensor([0.0])).item() == inverse_softplus(torch.tensor([1e-4])).item()  # the floor
 
 
 @pytest.mark.parametrize("max_force_cells", [None, 2.0])
@@ -162,7 +188,7 @@ NETWORKS: list[tuple[str, Callable[[], nn.Module], Callable[[], tuple]]] = [
     ("inertial", InertialNet, lambda: (random_past(),)),
     ("motion", MotionNet, lambda: (torch.rand(N, 1, H, W),)),
     ("fusion", FusionNet, lambda: (random_motion(), random_motion())),
-    ("speed", SpeedNet, lambda: (torch.rand(N, 1, H, W),)),
+    ("speed", SpeedNet, lambda: (torch.rand(N, 1, H, W), random_past())),
     ("social", SocialNet, lambda: (torch.rand(N, 1, H, W),)),
 ]
 

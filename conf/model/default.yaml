@@ -2,7 +2,7 @@
 env:                               # kappa: scene patch -> environment field (U-Net)
   base_width: 8
   depth: 3
-  stem_stride: 2                   # run the U-Net at 32 x 32, upsample the head to 64 x 64
+  stem_stride: 2                   # run the U-Net at 16 x 16, upsample the head to the 32 x 32 grid
 inertial:                          # phi: observed past (agent frame) -> field of the full sample
   hidden: [128]
   start_channels: 32
@@ -22,6 +22,7 @@ speed:                             # psi: inertial field -> mean and variance of
   stem_stride: 2
   pooled_size: 4
   hidden: [64]
+  relative_to_last_speed: true     # mean = softplus(raw + softplus^-1(last observed speed)): raw 0 keeps that speed
 social:                            # rho: neighbours' field B -> force field F (cells per step)
   base_width: 8
   depth: 3

@@ -26,18 +26,24 @@ from potential_field.prediction.rollout import rollout, sample_rollouts  # noqa:
 from potential_field.training.datasets import TargetDataset, model_inputs  # noqa: E402
 
 
-def _quiver(ax, direction: np.ndarray, every: int = 4, color: str = "white") -> None:
+def _extent(field: np.ndarray) -> tuple[int, int, int, int]:
+    """imshow extent of a (..., H, W) map over the patch's cell grid."""
+    return (0, field.shape[-1], field.shape[-2], 0)
+
+
+def _quiver(ax, direction: np.ndarray, color: str = "white") -> None:
     h, w = direction.shape[1:]
+    every = max(1, w // 16)  # 16 arrows across the patch
     rows, cols = np.mgrid[every // 2 : h : every, every // 2 : w : every]
     ax.quiver(cols + 0.5, rows + 0.5, direction[0, rows, cols], direction[1, rows, cols], color=color, angles="xy",
               scale_units="xy", scale=0.35, width=0.004)  # fmt: skip
 
 
-def _trajectories(ax, past: np.ndarray, truth: np.ndarray, mean: np.ndarray, samples: np.ndarray, heat: bool) -> None:
-    if heat:
-        points = samples.reshape(-1, 2)
-        density, _, _ = np.histogram2d(points[:, 0], points[:, 1], bins=32, range=((0, 64), (0, 64)))
-        ax.imshow(np.ma.masked_equal(density.T, 0), extent=(0, 64, 64, 0), cmap="magma", alpha=0.6, interpolation="bilinear")
+def _trajectories(ax, past: np.ndarray, truth: np.ndarray, mean: np.ndarray, samples: np.ndarray, shape: tuple[int, int]) -> None:
+    """Samples as a heat map (32 x 32 bins over the patch of ``shape`` cells) and lines, then history, truth, mean."""
+    points = samples.reshape(-1, 2)
+    density, _, _ = np.histogram2d(points[:, 0], points[:, 1], bins=32, range=((0, shape[1]), (0, shape[0])))
+    ax.imshow(np.ma.masked_equal(density.T, 0), extent=(0, shape[1], shape[0], 0), cmap="magma", alpha=0.6, interpolation="bilinear")
     for sample in samples:
         ax.plot(*np.vstack([past[-1:], sample]).T, "-", lw=0.6, alpha=0.7)
     ax.plot(*past.T, "k--", lw=1.6)
@@ -59,12 +65,12 @@ def agent_figure(fields: dict[str, np.ndarray], batch: dict[str, np.ndarray], ti
         _patch_axes(ax, fields[key].shape, name)
     fig.colorbar(bar, ax=axes[1], fraction=0.046, label="potential")
     draw_image(axes[2], image)
-    weight = axes[2].imshow(fields["weight"], extent=(0, 64, 64, 0), cmap="coolwarm", vmin=0, vmax=1, alpha=0.45)
+    weight = axes[2].imshow(fields["weight"], extent=_extent(fields["weight"]), cmap="coolwarm", vmin=0, vmax=1, alpha=0.45)
     _quiver(axes[2], fields["direction"])
     _patch_axes(axes[2], fields["env"].shape, "fused directions O (arrows), weight Y of O_X")
     fig.colorbar(weight, ax=axes[2], fraction=0.046, label="Y")
     draw_image(axes[3], image)
-    _trajectories(axes[3], batch["past_cells"], batch["future_cells"], fields["mean"], fields["samples"], heat=True)
+    _trajectories(axes[3], batch["past_cells"], batch["future_cells"], fields["mean"], fields["samples"], fields["env"].shape)
     _patch_axes(axes[3], fields["env"].shape, f"K = {len(fields['samples'])} samples, truth (white), mean (cyan)")
     fig.suptitle(title, fontsize=10)
     return fig
@@ -81,12 +87,12 @@ def social_figure(fields: dict[str, np.ndarray], batch: dict[str, np.ndarray], t
     draw_axes(axes[0], agent_cr)
     _patch_axes(axes[0], b.shape, "neighbours' field B")
     draw_image(axes[1], image)
-    magnitude = axes[1].imshow(np.linalg.norm(fields["force"], axis=0), extent=(0, 64, 64, 0), cmap="viridis", alpha=0.6)
+    magnitude = axes[1].imshow(np.linalg.norm(fields["force"], axis=0), extent=_extent(fields["force"]), cmap="viridis", alpha=0.6)
     _quiver(axes[1], fields["force"] / max(np.linalg.norm(fields["force"], axis=0).max(), 1e-6), color="yellow")
     _patch_axes(axes[1], b.shape, "force field F = ρ(B) (arrows: direction)")
     fig.colorbar(magnitude, ax=axes[1], fraction=0.046, label="|F| cells/step")
     draw_image(axes[2], image)
-    _trajectories(axes[2], batch["past_cells"], batch["future_cells"], fields["mean"], fields["samples"], heat=True)
+    _trajectories(axes[2], batch["past_cells"], batch["future_cells"], fields["mean"], fields["samples"], b.shape)
     axes[2].plot(*np.vstack([batch["past_cells"][-1:], fields["mean_no_social"]]).T, "-", color="orange", lw=1.4)
     _patch_axes(axes[2], b.shape, "samples; mean with F (cyan), without F (orange)")
     fig.suptitle(title, fontsize=10)
@@ -109,14 +115,14 @@ def prediction_figures(params: Mapping[str, Any], examples: Mapping[str, Any], o
         dataset = TargetDataset(rows, Path("data/fields") / dataset_name, Path("data/patches") / dataset_name, with_image=True)
         everything = model_inputs(dataset.__getitems__(list(range(len(dataset)))))
         future = everything["future_cells"].numpy()
-        path_length = np.linalg.norm(np.diff(future, axis=1), axis=2).sum(axis=1)
+        path_m = np.linalg.norm(np.diff(future, axis=1), axis=2).sum(axis=1) * geometry.metres_per_cell
         if kind == "social":
-            row = int(np.argmax((everything["neighbour_field"] != 0).flatten(1).sum(1).numpy() * (path_length > 2)))
+            row = int(np.argmax((everything["neighbour_field"] != 0).flatten(1).sum(1).numpy() * (path_m > 0.75)))
         elif kind == "turn":
             heading = np.arctan2(*(future[:, -1] - future[:, 0])[:, ::-1].T)
-            row = int(np.argmax(np.abs(np.angle(np.exp(1j * heading))) * (path_length > 4)))
+            row = int(np.argmax(np.abs(np.angle(np.exp(1j * heading))) * (path_m > 1.5)))
         else:
-            row = int(np.argmax(path_length))
+            row = int(np.argmax(path_m))
         batch = {key: value[row : row + 1] for key, value in everything.items()}
         generator = torch.Generator().manual_seed(seed)
         with torch.no_grad():

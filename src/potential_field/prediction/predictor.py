@@ -81,7 +81,7 @@ class FoldNetworks:
             fused = motion["chi"](o_x, o_i)
         else:
             fused = fuse_motion(o_x, o_x, torch.ones_like(o_x.angle_var))  # Y = 1: O = O_X
-        speed = self.nets["speed"](inertial_field)
+        speed = self.nets["speed"](inertial_field, batch["past_cells"])
         force = self.nets["social"](batch["neighbour_field"]) if social else None
         return Fields(fused.direction, fused.angle_var, speed.mean, speed.var, force)
 

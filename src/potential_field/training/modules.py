@@ -236,7 +236,7 @@ class SpeedModule(NetworkModule):
         speeds' and the true speeds' cumulative travel, the speed part of the single prediction's
         ADE (computed in training only when it is weighted into the loss). The loss is
         nll + ``train.speed.rollout_weight`` * rollout_ade."""
-        speed = self.net(self.inertial_field(batch))
+        speed = self.net(self.inertial_field(batch), batch["past_cells"])
         nll = losses.speed_nll(speed.mean, speed.var, batch["step_speed_cells"], beta=float(self.train_cfg["nll_beta"]))
         weight = float(self.train_cfg["rollout_weight"])
         if self.training and weight == 0.0:
@@ -245,7 +245,8 @@ class SpeedModule(NetworkModule):
         return nll + weight * ade, {"nll": nll, "rollout_ade": ade}
 
     def figure(self, batch: dict[str, torch.Tensor]) -> Figure:
-        speed = self.net(self.inertial_field({k: v[:4] for k, v in batch.items()}))
+        few = {k: v[:4] for k, v in batch.items()}
+        speed = self.net(self.inertial_field(few), few["past_cells"])
         fig, ax = plt.subplots(figsize=(5, 3.2), constrained_layout=True)
         steps = torch.arange(1, speed.mean.shape[1] + 1)
         for i in range(len(speed.mean)):
@@ -274,7 +275,7 @@ class SocialModule(NetworkModule):
         """The frozen fused direction field and mean speeds (N, T) the force adds to."""
         with torch.no_grad():
             _, _, fused = motion_fields(self, self.upstream["motion"], batch)
-            return fused, self.upstream["speed"](self.inertial_field(batch)).mean
+            return fused, self.upstream["speed"](self.inertial_field(batch), batch["past_cells"]).mean
 
     def loss(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
         return self.loss_and_metrics(batch)[0]
