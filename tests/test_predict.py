@@ -135,3 +135,41 @@ def test_compiled_networks_give_the_eager_fields() -> None:
     want, got = eager.fields(batch, environment=True, social=True), compiled.fields(batch, environment=True, social=True)
     for name in ("direction", "angle_var", "speed_mean", "speed_var", "force"):
         torch.testing.assert_close(getattr(got, name), getattr(want, name), rtol=1e-4, atol=1e-4)
+
+
+def test_fold_batch_norms_keeps_every_network_s_outputs() -> None:
+    """Folded conv + BN (plain and transposed) give the unfolded outputs within float rounding; no BN is left."""
+    import copy
+
+    import torch
+    from conftest import compose_params
+
+    from potential_field.models.build import build_network
+    from potential_field.prediction.predictor import fold_batch_norms
+
+    params = compose_params()
+    torch.manual_seed(0)
+    past = torch.cumsum(torch.rand(4, 8, 2), dim=1) + torch.tensor([4.0, 14.0])
+    inputs = {"env": (torch.rand(4, 3, 32, 32),), "inertial": (past,), "speed": (torch.rand(4, 1, 32, 32), past),
+              "social": (torch.randn(4, 1, 32, 32),)}  # fmt: skip
+    for name, args in inputs.items():
+        net = build_network(name, params["model"], (32, 32), 8, 12).eval()
+        norms = [m for m in net.modules() if isinstance(m, torch.nn.BatchNorm2d)]
+        assert norms, name
+        for module in norms:  # trained statistics and affine parameters, so folding them is tested
+            module.running_mean.uniform_(-0.5, 0.5)
+            module.running_var.uniform_(0.5, 2.0)
+            module.weight.data.uniform_(0.5, 1.5)
+            module.bias.data.uniform_(-0.2, 0.2)
+        if name == "social":
+            torch.nn.init.normal_(net.unet.head.weight)  # its head starts at zero
+        with torch.no_grad():
+            want = net(*args)
+            folded = fold_batch_norms(copy.deepcopy(net))
+            got = folded(*args)
+        assert not any(isinstance(m, torch.nn.BatchNorm2d) for m in folded.modules()), name
+        for w, g in zip(want if isinstance(want, tuple) else (want,), got if isinstance(got, tuple) else (got,), strict=True):
+            assert w.abs().max() > 0
+            torch.testing.assert_close(g, w, rtol=1e-4, atol=1e-5)
+    with pytest.raises(ValueError, match="eval mode"):
+        fold_batch_norms(build_network("env", params["model"], (32, 32), 8, 12).train())
