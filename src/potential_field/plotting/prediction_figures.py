@@ -32,11 +32,12 @@ def _extent(field: np.ndarray) -> tuple[int, int, int, int]:
 
 
 def _quiver(ax, direction: np.ndarray, color: str = "white") -> None:
+    """16 arrows across the patch; a unit vector is drawn 0.7 of the arrow spacing long."""
     h, w = direction.shape[1:]
-    every = max(1, w // 16)  # 16 arrows across the patch
+    every = max(1, w // 16)
     rows, cols = np.mgrid[every // 2 : h : every, every // 2 : w : every]
     ax.quiver(cols + 0.5, rows + 0.5, direction[0, rows, cols], direction[1, rows, cols], color=color, angles="xy",
-              scale_units="xy", scale=0.35, width=0.004)  # fmt: skip
+              scale_units="xy", scale=1.0 / (0.7 * every), width=0.004)  # fmt: skip
 
 
 def _trajectories(ax, past: np.ndarray, truth: np.ndarray, mean: np.ndarray, samples: np.ndarray, shape: tuple[int, int]) -> None:
