@@ -26,9 +26,9 @@ from potential_field.prediction.rollout import rollout, sample_rollouts  # noqa:
 from potential_field.training.datasets import TargetDataset, model_inputs  # noqa: E402
 
 
-def _extent(field: np.ndarray) -> tuple[int, int, int, int]:
-    """imshow extent of a (..., H, W) map over the patch's cell grid."""
-    return (0, field.shape[-1], field.shape[-2], 0)
+def _extent(shape: tuple[int, ...]) -> tuple[int, int, int, int]:
+    """imshow extent over the patch's cell grid of a map of shape (..., H, W)."""
+    return (0, shape[-1], shape[-2], 0)
 
 
 def _quiver(ax, direction: np.ndarray, color: str = "white") -> None:
@@ -44,7 +44,7 @@ def _trajectories(ax, past: np.ndarray, truth: np.ndarray, mean: np.ndarray, sam
     """Samples as a heat map (32 x 32 bins over the patch of ``shape`` cells) and lines, then history, truth, mean."""
     points = samples.reshape(-1, 2)
     density, _, _ = np.histogram2d(points[:, 0], points[:, 1], bins=32, range=((0, shape[1]), (0, shape[0])))
-    ax.imshow(np.ma.masked_equal(density.T, 0), extent=(0, shape[1], shape[0], 0), cmap="magma", alpha=0.6, interpolation="bilinear")
+    ax.imshow(np.ma.masked_equal(density.T, 0), extent=_extent(shape), cmap="magma", alpha=0.6, interpolation="bilinear")
     for sample in samples:
         ax.plot(*np.vstack([past[-1:], sample]).T, "-", lw=0.6, alpha=0.7)
     ax.plot(*past.T, "k--", lw=1.6)
@@ -66,7 +66,7 @@ def agent_figure(fields: dict[str, np.ndarray], batch: dict[str, np.ndarray], ti
         _patch_axes(ax, fields[key].shape, name)
     fig.colorbar(bar, ax=axes[1], fraction=0.046, label="potential")
     draw_image(axes[2], image)
-    weight = axes[2].imshow(fields["weight"], extent=_extent(fields["weight"]), cmap="coolwarm", vmin=0, vmax=1, alpha=0.45)
+    weight = axes[2].imshow(fields["weight"], extent=_extent(fields["weight"].shape), cmap="coolwarm", vmin=0, vmax=1, alpha=0.45)
     _quiver(axes[2], fields["direction"])
     _patch_axes(axes[2], fields["env"].shape, "fused directions O (arrows), weight Y of O_X")
     fig.colorbar(weight, ax=axes[2], fraction=0.046, label="Y")
@@ -88,7 +88,7 @@ def social_figure(fields: dict[str, np.ndarray], batch: dict[str, np.ndarray], t
     draw_axes(axes[0], agent_cr)
     _patch_axes(axes[0], b.shape, "neighbours' field B")
     draw_image(axes[1], image)
-    magnitude = axes[1].imshow(np.linalg.norm(fields["force"], axis=0), extent=_extent(fields["force"]), cmap="viridis", alpha=0.6)
+    magnitude = axes[1].imshow(np.linalg.norm(fields["force"], axis=0), extent=_extent(fields["force"].shape), cmap="viridis", alpha=0.6)
     _quiver(axes[1], fields["force"] / max(np.linalg.norm(fields["force"], axis=0).max(), 1e-6), color="yellow")
     _patch_axes(axes[1], b.shape, "force field F = ρ(B) (arrows: direction)")
     fig.colorbar(magnitude, ax=axes[1], fraction=0.046, label="|F| cells/step")
