@@ -65,7 +65,7 @@ def main() -> None:
                 image_path, image_to_world = scene_view("eth_ucy", data_cfg, source, rows["scene"][0].as_py())
                 image = read_image(image_path)
                 start = time.perf_counter()
-                warp_patches(image, image_to_world, world_to_cell, (geometry.height_cells, geometry.width_cells))
+                warp_patches(image, image_to_world, world_to_cell, geometry.hw)
                 warp_s = time.perf_counter() - start
                 n_targets = len(world_to_cell)
                 print(f"{source:22s} {n_windows:6d} windows {n_targets:6d} targets "

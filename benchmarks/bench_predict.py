@@ -52,7 +52,7 @@ def main() -> None:
     for compiled in (False, True):
         for precision in PRECISIONS:
             name = f"{precision} {'compiled' if compiled else 'eager'}"
-            networks = FoldNetworks.load(Path("models/eth_ucy") / args.fold, params["model"], (geometry.height_cells, geometry.width_cells), windows["obs_len"], windows["pred_len"],
+            networks = FoldNetworks.load(Path("models/eth_ucy") / args.fold, params["model"], geometry.hw, windows["obs_len"], windows["pred_len"],
                                          precision, compiled)  # fmt: skip
             start = time.perf_counter()
             single[name] = torch.cat([run(networks, batch, 1) for batch in batches])  # also the warm-up (and the compilation)

@@ -61,7 +61,7 @@ def test_label_and_patches_shards_align_with_index(tiny_project: Path) -> None:
     targets = windows_table[windows_table.is_target].reset_index(drop=True)
     assert index[["source_file", "window_id", "agent_id"]].equals(targets[["source_file", "window_id", "agent_id"]])
     geometry = geometry_of(section(load_params(), "fields.eth_ucy"))
-    h, w = geometry.height_cells, geometry.width_cells
+    h, w = geometry.hw
     for shard, rows in index.groupby("shard"):
         folder = Path("data/fields/eth_ucy") / shard
         field = load_array(folder, "inertial_field")

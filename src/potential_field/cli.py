@@ -71,7 +71,7 @@ def predict(args: argparse.Namespace) -> None:
     tracks = read_tracks(args.tracks)
     window = observed_window(tracks, obs_len, frames_per_step, args.tracks)  # every input checked before the networks load
     geometry = geometry_of(params["fields"]["eth_ucy"])
-    networks = FoldNetworks.load(args.models / "eth_ucy" / fold, params["model"], (geometry.height_cells, geometry.width_cells), obs_len, pred_len,
+    networks = FoldNetworks.load(args.models / "eth_ucy" / fold, params["model"], geometry.hw, obs_len, pred_len,
                                  args.precision)  # fmt: skip
     image = read_image(image_path)
     result = predict_tracks(window, image, image_to_world, networks, geometry, params["fields"]["eth_ucy"], frames_per_step, k, args.seed)

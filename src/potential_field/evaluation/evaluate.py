@@ -195,7 +195,7 @@ def model_context(
     or a sample of ``max_targets`` drawn with seed 0 and kept in file order, for diagnostics)."""
     windows = params["windows"][dataset]
     geometry = geometry_of(params["fields"][dataset])
-    networks = FoldNetworks.load(models_dir, params["model"], (geometry.height_cells, geometry.width_cells),
+    networks = FoldNetworks.load(models_dir, params["model"], geometry.hw,
                                  int(windows["obs_len"]), int(windows["pred_len"]))  # fmt: skip
     index = pq.read_table(fields_dir / "index.parquet").to_pandas()
     rows = index[index.source_file.isin(files)].reset_index(drop=True)

@@ -203,6 +203,6 @@ def _pieces(
     piece_cells = cells[row[:, None], np.minimum(steps, n_steps - 1)]
     field, visited = rasterize_potentials(
         piece_cells, potential_values_batch(piece_cells, piece_valid), piece_valid,
-        (geometry.height_cells, geometry.width_cells), width_cells,
+        geometry.hw, width_cells,
     )
     return row // n_rot, row % n_rot, first, last, field, visited

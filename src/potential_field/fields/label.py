@@ -39,7 +39,7 @@ INDEX_SCHEMA = pa.schema(
 
 def target_spec(geometry: PatchGeometry, obs_len: int, pred_len: int) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
     """Arrays stored per target (row shapes and dtypes)."""
-    h, w = geometry.height_cells, geometry.width_cells
+    h, w = geometry.hw
     packed = (h, (w + 7) // 8)
     f16, f32, u8 = np.dtype(np.float16), np.dtype(np.float32), np.dtype(np.uint8)
     return {

@@ -113,7 +113,7 @@ def neighbours_field(
     field, visited = rasterize_potentials_summed(
         transform_points(world_to_cell[pair_slot], observed_xy_world[pair_member, :obs_len]),
         observed_potentials[pair_member], observed_run[pair_member],
-        pair_slot, len(targets), (geometry.height_cells, geometry.width_cells), width_cells,
+        pair_slot, len(targets), geometry.hw, width_cells,
     )
     return field, visited, np.bincount(pair_slot, minlength=len(targets))
 
@@ -157,7 +157,7 @@ def target_samples(
     targets = np.flatnonzero(is_target)
     if not present[targets].all():
         raise ValueError("targets must be present at every step")
-    grid_hw = (geometry.height_cells, geometry.width_cells)
+    grid_hw = geometry.hw
 
     world_to_cell = agent_world_to_cell(xy_world[targets, :obs_len], geometry)
     sample_cells = transform_points(world_to_cell, xy_world[targets])

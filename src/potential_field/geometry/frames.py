@@ -55,6 +55,11 @@ class PatchGeometry:
         if self.heading not in HEADINGS:
             raise ValueError(f"heading must be one of {HEADINGS}, got {self.heading!r}")
 
+    @property
+    def hw(self) -> tuple[int, int]:
+        """The patch grid (H, W) in cells, as image shapes and the networks take it."""
+        return self.height_cells, self.width_cells
+
     @classmethod
     def centred(cls, height_cells: int, width_cells: int, metres_per_cell: float) -> "PatchGeometry":
         """Geometry with the agent at the patch centre (W / 2, H / 2)."""

@@ -64,7 +64,7 @@ def target_patches(
     cfg: Mapping[str, Any], out_dir: Path,
 ) -> int:  # fmt: skip
     """One image patch per labelled target, aligned row for row with the label shards."""
-    shape = (geometry.height_cells, geometry.width_cells)
+    shape = geometry.hw
     shards = index.group_by(["shard", "source_file", "scene"]).aggregate([]).sort_by("shard").to_pylist()
     for entry in tqdm(shards, desc=f"patches {dataset}", unit="file"):
         image_path, image_to_world = scene_view(dataset, data_cfg, entry["source_file"], entry["scene"])
@@ -93,7 +93,7 @@ def environment_set(
 ) -> pa.Table:  # fmt: skip
     """Rotated patches over each training file's walked area and the left -> right pieces crossing them."""
     env = cfg["environment"]
-    shape = (geometry.height_cells, geometry.width_cells)
+    shape = geometry.hw
     indexes = []
     for source in tqdm(files, desc=f"environment {dataset}", unit="file"):
         rows = trajectories.filter(pc.equal(trajectories["source_file"], source))

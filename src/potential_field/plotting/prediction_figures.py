@@ -109,7 +109,7 @@ def prediction_figures(params: Mapping[str, Any], examples: Mapping[str, Any], o
         dataset_name = run["dataset"]
         windows = params["windows"][dataset_name]
         geometry = geometry_of(params["fields"][dataset_name])
-        networks = FoldNetworks.load(Path("models") / run["benchmark"] / fold, params["model"], (geometry.height_cells, geometry.width_cells),
+        networks = FoldNetworks.load(Path("models") / run["benchmark"] / fold, params["model"], geometry.hw,
                                      int(windows["obs_len"]), int(windows["pred_len"]))  # fmt: skip
         index = pq.read_table(Path("data/fields") / dataset_name / "index.parquet").to_pandas()
         rows = index[index.source_file == source].reset_index(drop=True)
@@ -131,10 +131,11 @@ def prediction_figures(params: Mapping[str, Any], examples: Mapping[str, Any], o
             no_social = networks.fields(batch, **ABLATIONS["pf_no_social"])
             start = batch["past_cells"][:, -1]
             motion = networks.nets["motion"]
-            fused = motion["chi"](motion["zeta_x"](networks.nets["inertial"](batch["past_cells"])), motion["zeta_i"](networks.nets["env"](batch["image"])))
+            env_field, inertial_field = networks.nets["env"](batch["image"]), networks.nets["inertial"](batch["past_cells"])
+            fused = motion["chi"](motion["zeta_x"](inertial_field), motion["zeta_i"](env_field))
             fields = {
-                "env": networks.nets["env"](batch["image"])[0, 0].numpy(),
-                "inertial": networks.nets["inertial"](batch["past_cells"])[0, 0].numpy(),
+                "env": env_field[0, 0].numpy(),
+                "inertial": inertial_field[0, 0].numpy(),
                 "direction": full.direction[0].numpy(),
                 "weight": fused.weight[0, 0].numpy(),
                 "force": full.force[0].numpy(),

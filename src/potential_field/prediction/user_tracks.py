@@ -97,7 +97,7 @@ def predict_tracks(
     world_to_cell = agent_world_to_cell(xy[is_target], geometry)
     field, _, _ = neighbours_field(xy, present, np.zeros(len(agents), int), is_target, world_to_cell, geometry,
                                    float(fields_cfg["width_cells"]), float(fields_cfg["neighbour_radius_m"]))  # fmt: skip
-    patches = warp_patches(image, image_to_world, world_to_cell, (geometry.height_cells, geometry.width_cells))
+    patches = warp_patches(image, image_to_world, world_to_cell, geometry.hw)
     batch = {
         "image": torch.from_numpy(patches).permute(0, 3, 1, 2).float() / 255.0,
         "past_cells": torch.from_numpy(transform_points(world_to_cell, xy[is_target])).float(),

@@ -85,7 +85,7 @@ def train_network(
         held_out_val=params["train"]["held_out_val"].get(dataset, []),
     )  # fmt: skip
     module = MODULES[net](
-        params["model"], cfg, (geometry.height_cells, geometry.width_cells), geometry.agent_col_row,
+        params["model"], cfg, geometry.hw, geometry.agent_col_row,
         int(windows["obs_len"]), int(windows["pred_len"]),
         {name: str(models_dir / f"{name}.ckpt") for name in UPSTREAM[net]},
     )  # fmt: skip
