@@ -9,6 +9,7 @@ present at every step. Everything is expressed in each target's agent frame
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from potential_field.fields.potential import potential_values_batch
 from potential_field.fields.raster import rasterize_potentials, rasterize_potentials_summed
@@ -50,6 +51,55 @@ class TargetSamples:
     step_speed_m: np.ndarray
 
 
+MAX_PAIRS = 1 << 18  # (target, neighbour) pairs rasterised at once: about 0.5 kB each, so ~130 MB
+
+
+class NeighbourIndex:
+    """Spatial index of the members present at the last observed step, one KD-tree for all windows.
+
+    Each member is the point (window code x spacing, x, y) with spacing > 2 r: members of different
+    windows are farther apart than r, so one tree serves every window, and a query costs the pairs
+    within r, not every (target, member) pair of a window. The tree only proposes candidates (its
+    radius is widened by 1e-9 against rounding); the test ``‖x_t^c - x_t‖ <= r`` is applied exactly
+    as written, so the pairs are those of the all-pairs definition.
+
+    last_xy_world: (M, 2) world meters at the last observed step. present_last: (M,) bool.
+    window_index: (M,) int. radius_m: r in meters (inclusive), finite.
+    """
+
+    def __init__(self, last_xy_world: np.ndarray, present_last: np.ndarray, window_index: np.ndarray, radius_m: float):
+        if not np.isfinite(radius_m) or radius_m < 0:
+            raise ValueError(f"neighbour radius must be finite and >= 0, got {radius_m}")
+        self.xy = np.asarray(last_xy_world, dtype=np.float64)
+        self.present = np.asarray(present_last, dtype=bool)
+        self.radius = float(radius_m)
+        window = np.unique(np.asarray(window_index), return_inverse=True)[1].reshape(-1)
+        self.points = np.column_stack([window * (2.0 * self.radius + 1.0), self.xy])
+        self.members = np.flatnonzero(self.present)
+        self.tree = cKDTree(self.points[self.members])
+        self.query_radius = self.radius * (1.0 + 1e-9) + 1e-9
+
+    def counts(self, targets: np.ndarray) -> np.ndarray:
+        """(T,) upper bound of each target's pairs (candidates within the widened radius, itself included)."""
+        counts = np.zeros(len(targets), np.int64)
+        valid = self.present[targets]
+        if valid.any() and len(self.members):
+            counts[valid] = self.tree.query_ball_point(self.points[targets[valid]], self.query_radius, return_length=True)
+        return counts
+
+    def pairs(self, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(target_member (P,), neighbour_member (P,)) of the member rows ``targets``, sorted by target then member."""
+        targets = np.asarray(targets)[self.present[targets]]
+        if not len(targets) or not len(self.members):
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        found = cKDTree(self.points[targets]).sparse_distance_matrix(self.tree, self.query_radius, output_type="ndarray")
+        target_member, member = targets[found["i"]].astype(np.int64), self.members[found["j"]].astype(np.int64)
+        gap = self.xy[member] - self.xy[target_member]
+        keep = (member != target_member) & (np.linalg.norm(gap, axis=1) <= self.radius)
+        order = np.lexsort((member[keep], target_member[keep]))
+        return target_member[keep][order], member[keep][order]
+
+
 def neighbour_pairs(
     last_xy_world: np.ndarray,
     present_last: np.ndarray,
@@ -62,23 +112,23 @@ def neighbour_pairs(
     last_xy_world: (M, 2) world meters at the last observed step. present_last: (M,) bool.
     window_index: (M,) int. is_target: (M,) bool. radius_m: r in meters (inclusive).
     Returns (target_member (P,), neighbour_member (P,)) int, sorted by target then member.
+    Memory follows the pairs within r (``NeighbourIndex``), not the members of a window squared.
     """
-    window_index = np.asarray(window_index)
-    present_last = np.asarray(present_last, dtype=bool)
-    order = np.argsort(window_index, kind="stable")
-    windows, first, count = np.unique(
-        window_index[order], return_index=True, return_counts=True
-    )
-    targets = np.flatnonzero(is_target)
-    group = np.searchsorted(windows, window_index[targets])
-    n_candidates = count[group]
-    target_member = np.repeat(targets, n_candidates)
-    rank = np.arange(n_candidates.sum()) - np.repeat(np.cumsum(n_candidates) - n_candidates, n_candidates)
-    member = order[np.repeat(first[group], n_candidates) + rank]
-    valid_last = present_last[member] & present_last[target_member]
-    gap = np.where(valid_last[:, None], last_xy_world[member] - last_xy_world[target_member], np.inf)
-    keep = (member != target_member) & valid_last & (np.linalg.norm(gap, axis=1) <= radius_m)
-    return target_member[keep], member[keep]
+    index = NeighbourIndex(last_xy_world, present_last, window_index, radius_m)
+    return index.pairs(np.flatnonzero(is_target))
+
+
+def pair_chunks(counts: np.ndarray, max_pairs: int) -> list[slice]:
+    """Consecutive slices of the targets whose ``counts`` (pairs per target) sum to at most
+    ``max_pairs``, or one target per slice where that alone is more."""
+    chunks, start = [], 0
+    total = np.cumsum(counts)
+    while start < len(counts):
+        base = total[start - 1] if start else 0
+        stop = max(int(np.searchsorted(total, base + max_pairs, side="right")), start + 1)
+        chunks.append(slice(start, stop))
+        start = stop
+    return chunks
 
 
 def neighbours_field(
@@ -99,23 +149,28 @@ def neighbours_field(
     there; its track is its contiguous present run ending at that step, labelled with Eq. 7.
     Returns (field (K, H, W) float32, visited (K, H, W) bool, neighbour count (K,) int).
     """
-    obs_len = observed_xy_world.shape[1]
     targets = np.flatnonzero(is_target)
-    pair_target, pair_member = neighbour_pairs(
-        observed_xy_world[:, -1], observed_present[:, -1], window_index, is_target, neighbour_radius_m,
-    )
+    index = NeighbourIndex(observed_xy_world[:, -1], observed_present[:, -1], window_index, neighbour_radius_m)
     target_slot = np.full(len(observed_xy_world), -1)
     target_slot[targets] = np.arange(len(targets))
-    pair_slot = target_slot[pair_target]
     # Contiguous present run ending at the last observed step.
     observed_run = np.cumprod(observed_present[:, ::-1], axis=1)[:, ::-1].astype(bool)
     observed_potentials = potential_values_batch(observed_xy_world, observed_run)
-    field, visited = rasterize_potentials_summed(
-        transform_points(world_to_cell[pair_slot], observed_xy_world[pair_member, :obs_len]),
-        observed_potentials[pair_member], observed_run[pair_member],
-        pair_slot, len(targets), geometry.hw, width_cells,
-    )
-    return field, visited, np.bincount(pair_slot, minlength=len(targets))
+    field = np.zeros((len(targets), *geometry.hw), np.float32)
+    visited = np.zeros((len(targets), *geometry.hw), bool)
+    count = np.zeros(len(targets), np.int64)
+    # Targets in chunks of at most MAX_PAIRS pairs: a crowd within r of each other costs time, not memory.
+    # Each target's sum runs over its neighbours in member order whatever the chunking (same bytes).
+    for chunk in pair_chunks(index.counts(targets), MAX_PAIRS):
+        pair_target, pair_member = index.pairs(targets[chunk])
+        pair_slot = target_slot[pair_target]
+        field[chunk], visited[chunk] = rasterize_potentials_summed(
+            transform_points(world_to_cell[pair_slot], observed_xy_world[pair_member]),
+            observed_potentials[pair_member], observed_run[pair_member],
+            pair_slot - chunk.start, chunk.stop - chunk.start, geometry.hw, width_cells,
+        )
+        count += np.bincount(pair_slot, minlength=len(targets))
+    return field, visited, count
 
 
 def target_samples(

@@ -13,19 +13,54 @@ from potential_field.errors import InputError
 from potential_field.windows.schema import SORT_KEYS, window_schema, window_table
 
 
-def _file_grid(rows: pa.Table, frames_per_step: int) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Dense (F, A) layout of one file: frame-grid index and agent index of each row."""
-    frame = rows["frame"].to_numpy()
-    first = int(frame.min())
-    step_index = (frame - first) // frames_per_step
-    agents, agent_index = np.unique(rows["agent_id"].to_numpy(), return_inverse=True)
-    return first, step_index, agents, agent_index, frame
-
-
 def _positions(rows: pa.Table) -> tuple[np.ndarray, np.ndarray]:
     xy = np.stack([rows["x"].to_numpy(), rows["y"].to_numpy()], axis=1)
     uv = np.stack([rows["u"].to_numpy(), rows["v"].to_numpy()], axis=1)
     return xy, uv
+
+
+def _ranges(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(owner, value) for every integer value in each half-open range [lo[i], hi[i]); empty ranges add nothing."""
+    length = np.maximum(hi - lo, 0)
+    owner = np.repeat(np.arange(len(lo)), length)
+    offset = np.arange(len(owner)) - np.repeat(np.cumsum(length) - length, length)
+    return owner, lo[owner] + offset
+
+
+class _Tracks:
+    """One file's rows as runs of consecutive grid steps per agent (sparse: no steps x agents grid).
+
+    ``step`` is each row's index on the file's frame grid; rows are kept sorted by (agent, step), so
+    the row of (agent, step) is found by binary search and memory follows the number of rows,
+    whatever the frame span.
+    """
+
+    def __init__(self, rows: pa.Table, frames_per_step: int):
+        frame = rows["frame"].to_numpy()
+        self.first = int(frame.min())
+        step = (frame - self.first) // frames_per_step
+        self.agents, agent_index = np.unique(rows["agent_id"].to_numpy(), return_inverse=True)
+        first_row = np.unique(agent_index, return_index=True)[1]  # each agent's first row in file order
+        self.first_type = rows["agent_type"].to_numpy(zero_copy_only=False)[first_row]
+        self.order = np.lexsort((step, agent_index))
+        self.agent, self.step = agent_index[self.order], step[self.order]
+        new_run = np.ones(len(self.step), bool)
+        new_run[1:] = (self.agent[1:] != self.agent[:-1]) | (self.step[1:] != self.step[:-1] + 1)
+        starts = np.flatnonzero(new_run)
+        ends = np.append(starts[1:], len(self.step)) - 1
+        self.run_agent, self.run_first, self.run_last = self.agent[starts], self.step[starts], self.step[ends]
+        self.steps_seen = np.unique(self.step)  # compact step codes: (agent, code) keys cannot overflow
+
+    def rows_at(self, agent: np.ndarray, step: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(found, row in the input order) of each (agent index, grid step) query; row is 0 where not found."""
+        n_codes = len(self.steps_seen)
+        code = np.minimum(np.searchsorted(self.steps_seen, step), n_codes - 1)
+        found = self.steps_seen[code] == step
+        keys = self.agent * n_codes + np.searchsorted(self.steps_seen, self.step)
+        wanted = agent * n_codes + code
+        at = np.minimum(np.searchsorted(keys, wanted), len(keys) - 1)
+        found &= keys[at] == wanted
+        return found, np.where(found, self.order[at], 0)
 
 
 def scene_windows(
@@ -37,42 +72,40 @@ def scene_windows(
     other agent seen in the window is a member (neighbour) with its presence mask.
     ``target_types``: only agents of these types (their first row's ``agent_type``) can be targets;
     ``None`` allows every type. Other agents remain members.
+
+    Sparse over the frame grid: the starts an agent is fully present from are read off its runs of
+    consecutive steps, so time and memory follow the rows and the windows, not the frame span.
     """
-    first, step_index, agents, agent_index, _ = _file_grid(rows, frames_per_step)
-    n_steps, n_agents = int(step_index.max()) + 1, len(agents)
-    xy_rows, uv_rows = _positions(rows)
-    present = np.zeros((n_steps, n_agents), dtype=bool)
-    present[step_index, agent_index] = True
-    xy = np.zeros((n_steps, n_agents, 2))
-    uv = np.zeros((n_steps, n_agents, 2))
-    xy[step_index, agent_index] = xy_rows
-    uv[step_index, agent_index] = uv_rows
-    if n_steps < steps:
+    tracks = _Tracks(rows, frames_per_step)
+    eligible = np.ones(len(tracks.agents), bool) if target_types is None else np.isin(tracks.first_type, list(target_types))
+    full_run = eligible[tracks.run_agent] & (tracks.run_last - tracks.run_first + 1 >= steps)
+    first_step = tracks.run_first[full_run]
+    _, full_start = _ranges(first_step, tracks.run_last[full_run] - steps + 2)  # starts of full windows, per run
+    starts, n_full = np.unique(full_start[full_start % stride == 0], return_counts=True)
+    starts = starts[n_full >= min_agents]
+    if not len(starts):
         return window_schema(steps).empty_table()
-    counts = np.cumsum(np.vstack([np.zeros((1, n_agents), dtype=np.int64), present]), axis=0)
-    in_window = counts[steps:] - counts[:-steps]  # (W, A) steps present in window starting at w
-    full = in_window == steps
-    if target_types is not None:
-        first_row = np.unique(agent_index, return_index=True)[1]
-        eligible = np.isin(rows["agent_type"].to_numpy(zero_copy_only=False)[first_row], list(target_types))
-        full &= eligible[None, :]
-    starts = np.arange(len(in_window))
-    keep = (full.sum(axis=1) >= min_agents) & (starts % stride == 0)
-    member_w, member_a = np.nonzero(in_window[keep] > 0)
-    member_w = starts[keep][member_w]
-    grid = member_w[:, None] + np.arange(steps)  # (M, T) frame-grid indices
-    start_frame = first + member_w * frames_per_step
+    # A run [first, last] touches the windows starting in [first - steps + 1, last].
+    lo = np.searchsorted(starts, tracks.run_first - steps + 1)
+    hi = np.searchsorted(starts, tracks.run_last, side="right")
+    run, window = _ranges(lo, hi)
+    member = np.unique(window * len(tracks.agents) + tracks.run_agent[run])  # (window, agent) sorted, once
+    member_w, member_a = starts[member // len(tracks.agents)], member % len(tracks.agents)
+    grid = member_w[:, None] + np.arange(steps)  # (M, T) frame-grid steps
+    present, at = tracks.rows_at(np.broadcast_to(member_a[:, None], grid.shape), grid)
+    xy_rows, uv_rows = _positions(rows)
+    start_frame = tracks.first + member_w * frames_per_step
     return window_table(
         dataset=rows["dataset"][0].as_py(),
         scene=rows["scene"][0].as_py(),
         source_file=rows["source_file"][0].as_py(),
         window_id=start_frame,
         start_frame=start_frame,
-        agent_id=agents[member_a],
-        is_target=full[member_w, member_a],
-        present=present[grid, member_a[:, None]],
-        xy=xy[grid, member_a[:, None]],
-        uv=uv[grid, member_a[:, None]],
+        agent_id=tracks.agents[member_a],
+        is_target=present.all(axis=1) & eligible[member_a],
+        present=present,
+        xy=xy_rows[at],
+        uv=uv_rows[at],
     )
 
 
@@ -92,8 +125,16 @@ def segment_windows(rows: pa.Table, frames_per_step: int, steps: int, source: st
         raise InputError(source, f"agent {agents[bad]} skips frames; segments must be {steps} consecutive steps")
     xy_rows, uv_rows = _positions(rows)
     xy, uv = xy_rows.reshape(-1, steps, 2), uv_rows.reshape(-1, steps, 2)
-    start, end = frame[:, 0], frame[:, -1]
-    target, member = np.nonzero((start[None, :] <= end[:, None]) & (start[:, None] <= end[None, :]))
+    start = frame[:, 0]
+    # Every segment spans the same (steps - 1) * frames_per_step frames: two overlap when their starts
+    # differ by at most that. A sweep over the sorted starts lists exactly those pairs (no N x N matrix).
+    by_start = np.argsort(start, kind="stable")
+    sorted_start, span = start[by_start], (steps - 1) * frames_per_step
+    lo = np.searchsorted(sorted_start, start - span)
+    target, rank = _ranges(lo, np.searchsorted(sorted_start, start + span, side="right"))
+    member = by_start[rank]
+    pair_order = np.lexsort((member, target))  # by target, then member (the agent-id order)
+    target, member = target[pair_order], member[pair_order]
     offset = (start[member] - start[target]) // frames_per_step  # member's step 0 in target steps
     member_step = np.arange(steps)[None, :] - offset[:, None]  # (P, T) index into the member's segment
     present = (member_step >= 0) & (member_step < steps)
