@@ -155,6 +155,7 @@ stages:
         - src/potential_field/geometry/frames.py
         - src/potential_field/models
         - src/potential_field/prediction/rollout.py
+        - src/potential_field/samples
         - src/potential_field/tracking.py
         - src/potential_field/training
       params:
@@ -191,6 +192,7 @@ stages:
         - src/potential_field/geometry/frames.py
         - src/potential_field/models
         - src/potential_field/prediction/rollout.py
+        - src/potential_field/samples
         - src/potential_field/tracking.py
         - src/potential_field/training
       params:
@@ -229,6 +231,7 @@ stages:
         - src/potential_field/geometry/frames.py
         - src/potential_field/models
         - src/potential_field/prediction/rollout.py
+        - src/potential_field/samples
         - src/potential_field/tracking.py
         - src/potential_field/training
       params:
@@ -268,6 +271,7 @@ stages:
         - src/potential_field/geometry/frames.py
         - src/potential_field/models
         - src/potential_field/prediction/rollout.py
+        - src/potential_field/samples
         - src/potential_field/tracking.py
         - src/potential_field/training
       params:
@@ -309,6 +313,7 @@ stages:
         - src/potential_field/geometry/frames.py
         - src/potential_field/models
         - src/potential_field/prediction/rollout.py
+        - src/potential_field/samples
         - src/potential_field/tracking.py
         - src/potential_field/training
       params:
@@ -376,8 +381,8 @@ stages:
         - src/potential_field/prediction/baselines.py
         - src/potential_field/prediction/predictor.py
         - src/potential_field/prediction/rollout.py
+        - src/potential_field/samples/datasets.py
         - src/potential_field/tracking.py
-        - src/potential_field/training/datasets.py
         - src/potential_field/windows/schema.py
       params:
         - eval
@@ -423,8 +428,8 @@ stages:
         - src/potential_field/plotting/prediction_figures.py
         - src/potential_field/prediction/predictor.py
         - src/potential_field/prediction/rollout.py
+        - src/potential_field/samples/datasets.py
         - src/potential_field/tracking.py
-        - src/potential_field/training/datasets.py
       params:
         - figures.predictions.k_samples
         - figures.predictions.seed

@@ -22,7 +22,7 @@ from pathlib import Path
 from potential_field.geometry.frames import geometry_of
 from potential_field.prediction.predictor import ABLATIONS, PRECISIONS, FoldNetworks
 from potential_field.prediction.rollout import rollout, sample_rollouts
-from potential_field.training.datasets import TargetDataset, model_inputs
+from potential_field.samples.datasets import TargetDataset, model_inputs
 
 
 def main() -> None:

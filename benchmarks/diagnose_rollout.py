@@ -28,7 +28,8 @@ from potential_field.geometry.frames import geometry_of
 from potential_field.models.motion import signed_angle
 from potential_field.models.sampling import read_at
 from potential_field.prediction.rollout import Fields, rollout
-from potential_field.training.datasets import fold_files, model_inputs
+from potential_field.samples.datasets import model_inputs
+from potential_field.samples.folds import fold_files
 
 
 def straight(start: torch.Tensor, direction: torch.Tensor, speeds: torch.Tensor) -> torch.Tensor:

@@ -30,8 +30,8 @@ from potential_field.fields.store import load_array
 from potential_field.geometry.frames import geometry_of
 from potential_field.prediction import baselines
 from potential_field.prediction.predictor import ABLATIONS, FoldNetworks, predict_batch, to_world
+from potential_field.samples.datasets import TargetDataset, model_inputs
 from potential_field.tracking import log_run
-from potential_field.training.datasets import TargetDataset, model_inputs
 from potential_field.windows.schema import fixed_list_to_numpy
 
 Prediction = tuple[np.ndarray | None, np.ndarray | None]  # (single (N, T, 2), samples (N, K, T, 2)), meters

@@ -23,7 +23,7 @@ from potential_field.geometry.frames import geometry_of  # noqa: E402
 from potential_field.plotting.fields import _patch_axes, draw_axes, draw_field, draw_image, save  # noqa: E402
 from potential_field.prediction.predictor import ABLATIONS, FoldNetworks  # noqa: E402
 from potential_field.prediction.rollout import rollout, sample_rollouts  # noqa: E402
-from potential_field.training.datasets import TargetDataset, model_inputs  # noqa: E402
+from potential_field.samples.datasets import TargetDataset, model_inputs  # noqa: E402
 
 
 def _extent(shape: tuple[int, ...]) -> tuple[int, int, int, int]:

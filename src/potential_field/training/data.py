@@ -12,7 +12,8 @@ import torch
 from torch.utils.data import DataLoader, Dataset, Sampler
 
 from potential_field.errors import InputError
-from potential_field.training.datasets import EnvironmentDataset, TargetDataset, fold_files
+from potential_field.samples.datasets import EnvironmentDataset, TargetDataset
+from potential_field.samples.folds import fold_files
 
 
 class EpochSampler(Sampler[int]):

@@ -23,7 +23,7 @@ from potential_field.models.motion import FusedMotion  # noqa: E402
 from potential_field.models.sampling import read_at  # noqa: E402
 from potential_field.models.summary import count_parameters  # noqa: E402
 from potential_field.prediction.rollout import Fields, rollout  # noqa: E402
-from potential_field.training.datasets import model_inputs  # noqa: E402
+from potential_field.samples.datasets import model_inputs  # noqa: E402
 
 
 class NetworkModule(L.LightningModule):

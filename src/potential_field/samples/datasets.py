@@ -1,15 +1,12 @@
-"""Torch datasets over the memory-mapped label/patch shards, and the files of a fold.
+"""Torch datasets over the memory-mapped label/patch shards, and the stored batch -> network inputs.
 
 Lightning-free, so that evaluation, the prediction figures and the benchmarks read the stored
-targets without importing the training stack. A fold is a selection of source files: ETH/UCY folds
-use the Social-GAN train/val files; the SDD TrajNet split has no validation files, so a configured
-list of its training videos is held out for validation (model selection never sees a test file).
+targets without importing the training stack.
 """
 
 from __future__ import annotations
 
-import json
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -32,18 +29,6 @@ TARGET_ARRAYS = {
     "step_moving": (False, False),
     "step_speed_cells": (False, False),
 }
-
-
-def fold_files(splits_path: Path, fold: str, held_out_val: Sequence[str] = ()) -> dict[str, list[str]]:
-    """Train and val source files of a fold; ``held_out_val`` moves train files to val (SDD)."""
-    splits = json.loads(splits_path.read_text())
-    if fold not in splits:
-        raise InputError(splits_path, f"unknown fold {fold!r} (known: {', '.join(sorted(splits))})")
-    train = [f for f in splits[fold]["train"] if f not in held_out_val]
-    val = splits[fold].get("val") or [f for f in splits[fold]["train"] if f in held_out_val]
-    if not train or not val:
-        raise InputError(splits_path, f"fold {fold!r} needs train and val files, got {len(train)} and {len(val)}")
-    return {"train": sorted(train), "val": sorted(val)}
 
 
 class ShardRows(Dataset):
