@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install repro test test-slow test-all params lock clean-venv
+.PHONY: install repro dashboard test test-slow test-all params lock clean-venv
 
 # Tests run in TEST_WORKERS pytest-xdist processes, one test file per process at a time; one torch
 # thread each (OMP_NUM_THREADS), so the processes share the cores instead of oversubscribing them.
@@ -19,9 +19,16 @@ $(STAMP): pyproject.toml requirements.lock
 
 install: $(STAMP)
 
-# Stage commands call `python`, so the environment's bin/ goes first on PATH.
+# Stage commands call `python`, so the environment's bin/ goes first on PATH. DVC skips the evaluations
+# whose committed metrics are current, so these are then logged into MLflow (once; see docs/mlflow.md).
 repro: $(STAMP)
 	PATH="$(abspath $(BIN)):$$PATH" dvc repro
+	$(BIN)/python -m potential_field.evaluation.dashboard
+
+# The MLflow UI on 127.0.0.1:$(MLFLOW_PORT), after logging the committed metrics it does not hold yet.
+MLFLOW_PORT ?= 5000
+dashboard: $(STAMP)
+	$(BIN)/python -m potential_field.evaluation.dashboard --serve --port $(MLFLOW_PORT)
 
 test: $(STAMP)
 	$(PYTEST)

@@ -1,13 +1,24 @@
-"""MLflow as the dashboard: one SQLite database at the repository root, reachable from DVC queue copies."""
+"""MLflow as the dashboard: one SQLite database at the repository root, reachable from DVC queue copies.
+
+Every experiment is tagged ``mlflow.experimentKind = custom_model_development``, so the UI opens it on
+the runs table instead of the GenAI (traces) view. Evaluation runs carry a content hash of their
+metrics, so runs logged from the committed ``metrics/`` files and runs the ``evaluate`` stage logged
+agree on what is already in the dashboard.
+"""
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 DVC_TEMP_MARKER = f"{os.sep}.dvc{os.sep}tmp{os.sep}exps{os.sep}"
+KIND_TAG, MODEL_DEVELOPMENT = "mlflow.experimentKind", "custom_model_development"
+EVALUATE_EXPERIMENT = "evaluate"
+HASH_TAG = "metrics_sha256"
 
 
 def repository_root(cwd: Path | None = None) -> Path:
@@ -42,14 +53,49 @@ def run_tags(**tags: str) -> dict[str, str]:
     return {**tags, **({"dvc_exp": experiment} if experiment else {})}
 
 
+def use_experiment(name: str) -> str:
+    """Make ``name`` the active experiment (created if missing), tagged as model development; its id."""
+    import mlflow  # slow import, only for stages that log
+
+    mlflow.set_tracking_uri(tracking_uri())
+    experiment = mlflow.set_experiment(name)
+    if KIND_TAG not in experiment.tags:
+        mlflow.MlflowClient().set_experiment_tag(experiment.experiment_id, KIND_TAG, MODEL_DEVELOPMENT)
+    return experiment.experiment_id
+
+
+def tag_all_experiments() -> list[str]:
+    """Tag every experiment of the database that has no kind yet (e.g. ``train``, which Lightning's
+    logger creates); a kind someone set is kept. Returns the names tagged now."""
+    import mlflow
+
+    mlflow.set_tracking_uri(tracking_uri())
+    client = mlflow.MlflowClient()
+    untagged = [e for e in mlflow.search_experiments() if KIND_TAG not in e.tags]
+    for experiment in untagged:
+        client.set_experiment_tag(experiment.experiment_id, KIND_TAG, MODEL_DEVELOPMENT)
+    return [e.name for e in untagged]
+
+
+def evaluation_metrics(values: Mapping[str, float]) -> dict[str, float]:
+    """One method's metrics as the ``evaluate`` runs log them: ``test/<key>``, ``@`` as ``_at_`` (MLflow names)."""
+    return {f"test/{key.replace('@', '_at_')}": float(value) for key, value in values.items()}
+
+
+def metrics_hash(benchmark: str, fold: str, method: str, metrics: Mapping[str, float]) -> str:
+    """SHA-256 of one evaluation (which fold and method, and its logged ``test/...`` metrics as floats):
+    the same for the stage's values, the JSON it wrote, and the metrics an MLflow run holds."""
+    content = {"benchmark": benchmark, "fold": fold, "method": method, "metrics": {k: float(v) for k, v in metrics.items()}}
+    return hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()
+
+
 def log_run(
     experiment: str, run_name: str, tags: Mapping[str, str], params: Mapping[str, Any], metrics: Mapping[str, float]
 ) -> str:
     """Record one finished run (params, metrics, tags) and return its id."""
-    import mlflow  # slow import, only for stages that log
+    import mlflow
 
-    mlflow.set_tracking_uri(tracking_uri())
-    mlflow.set_experiment(experiment)
+    use_experiment(experiment)
     with mlflow.start_run(run_name=run_name, tags=run_tags(**tags)) as run:
         mlflow.log_params(flatten(params))
         mlflow.log_metrics(dict(metrics))
@@ -60,8 +106,7 @@ def log_artifacts(experiment: str, run_name: str, tags: Mapping[str, str], paths
     """Record one run holding the given files (e.g. figures) under ``folder``; returns its id."""
     import mlflow
 
-    mlflow.set_tracking_uri(tracking_uri())
-    mlflow.set_experiment(experiment)
+    use_experiment(experiment)
     with mlflow.start_run(run_name=run_name, tags=run_tags(**tags)) as run:
         for path in paths:
             mlflow.log_artifact(str(path), artifact_path=folder)

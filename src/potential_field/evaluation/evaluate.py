@@ -31,7 +31,7 @@ from potential_field.geometry.frames import geometry_of
 from potential_field.prediction import baselines
 from potential_field.prediction.predictor import ABLATIONS, FoldNetworks, predict_batch, to_world
 from potential_field.samples.datasets import TargetDataset, model_inputs
-from potential_field.tracking import log_run
+from potential_field.tracking import EVALUATE_EXPERIMENT, HASH_TAG, evaluation_metrics, log_run, metrics_hash
 from potential_field.windows.schema import fixed_list_to_numpy
 
 Prediction = tuple[np.ndarray | None, np.ndarray | None]  # (single (N, T, 2), samples (N, K, T, 2)), meters
@@ -241,11 +241,13 @@ def evaluate_stage(
     write_json(results, out_path)
     eval_cfg = params["eval"]
     for method, values in results.items():
+        logged = evaluation_metrics(values)  # MLflow names: test/<key>, no '@'
         log_run(
-            experiment="evaluate",
+            experiment=EVALUATE_EXPERIMENT,
             run_name=f"{benchmark}/{fold}/{method}",
-            tags={"benchmark": benchmark, "fold": fold, "method": method, "dataset": dataset},
+            tags={"benchmark": benchmark, "fold": fold, "method": method, "dataset": dataset,
+                  HASH_TAG: metrics_hash(benchmark, fold, method, logged)},  # the dashboard's runs of the same metrics carry it too
             params={"eval": eval_cfg, "windows": params["windows"][dataset], "split": eval_cfg["benchmarks"][benchmark]["split"]},
-            metrics={f"test/{key.replace('@', '_at_')}": value for key, value in values.items()},  # MLflow names: no '@'
+            metrics=logged,
         )
     return results

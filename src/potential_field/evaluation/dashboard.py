@@ -1,0 +1,182 @@
+"""The MLflow dashboard complete without rerunning the evaluations: the committed metrics as ``evaluate`` runs.
+
+On a fresh clone ``dvc repro`` skips every ``evaluate`` stage (its committed ``metrics/<benchmark>/<fold>.json``
+is current), so the database holds the training runs and no evaluation. This logs each fold's committed
+metrics, one run per method, named and tagged as the stage names them (``<benchmark>/<fold>/<method>``;
+benchmark, fold, method, dataset), plus the commit the file comes from and the metrics' content hash.
+A finished run with the same hash, logged here or by the stage itself, counts as present, so a second
+call logs nothing. Every file is read and checked before the first run is written.
+
+    python -m potential_field.evaluation.dashboard            # log what is missing
+    python -m potential_field.evaluation.dashboard --serve    # then start `mlflow ui` on 127.0.0.1
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from potential_field.config import PARAMS_FILE, load_params, run_stage
+from potential_field.errors import InputError
+from potential_field.tracking import (
+    EVALUATE_EXPERIMENT, HASH_TAG, evaluation_metrics, metrics_hash, repository_root, tag_all_experiments, tracking_uri,
+    use_experiment,
+)  # fmt: skip
+
+SOURCE = "committed_metrics"  # tags.source of the runs logged here (the stage's runs have none)
+
+
+@dataclass(frozen=True)
+class EvaluationRecord:
+    """One method's committed metrics on one fold, as an ``evaluate`` run logs them."""
+
+    benchmark: str
+    fold: str
+    method: str
+    dataset: str
+    metrics: dict[str, float]  # test/<key>
+    path: str  # the metrics file, relative to the repository
+    commit: str  # the last commit that changed it ("+dirty": the working copy differs; "unknown": no git)
+
+    @property
+    def content_hash(self) -> str:
+        return metrics_hash(self.benchmark, self.fold, self.method, self.metrics)
+
+    @property
+    def run_name(self) -> str:
+        return f"{self.benchmark}/{self.fold}/{self.method}"
+
+    @property
+    def tags(self) -> dict[str, str]:
+        return {
+            "benchmark": self.benchmark, "fold": self.fold, "method": self.method, "dataset": self.dataset,
+            "source": SOURCE, "git_commit": self.commit, "metrics_file": self.path,
+        }  # fmt: skip
+
+
+def read_metrics(root: Path, path: str) -> dict[str, dict[str, float]]:
+    """``{method: {metric: number}}`` of an ``evaluate`` output, or an InputError naming the file (as
+    ``path``, relative to the repository)."""
+    if not (root / path).is_file():
+        raise InputError(path, "missing: restore it from git or run its `evaluate` stage")
+    try:
+        data = json.loads((root / path).read_text())
+    except json.JSONDecodeError as exc:
+        raise InputError(path, f"not valid JSON: {exc.msg}", exc.lineno) from None
+    if not isinstance(data, dict) or not data:
+        raise InputError(path, "expected a non-empty object {method: {metric: number}}")
+    for method, values in data.items():
+        if not isinstance(values, dict) or not values:
+            raise InputError(path, f"{method}: expected a non-empty object {{metric: number}}")
+        for key, value in values.items():
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise InputError(path, f"{method}.{key}: expected a number, got {json.dumps(value)}")
+    return data
+
+
+def git_commit(root: Path, path: str) -> str:
+    """The last commit that changed ``path``; ``+dirty`` when the working copy differs from it, ``unknown``
+    where git or the history is missing (an export without ``.git``) or the file is not committed."""
+
+    def git(*args: str) -> str | None:
+        try:
+            done = subprocess.run(["git", *args, "--", path], cwd=root, capture_output=True, text=True, check=False)
+        except OSError:
+            return None
+        return done.stdout.strip() if done.returncode == 0 else None
+
+    commit = git("log", "-1", "--format=%H")
+    if not commit:
+        return "unknown"
+    return commit + ("+dirty" if git("status", "--porcelain") else "")
+
+
+def committed_records(root: Path, params: Mapping[str, Any]) -> list[EvaluationRecord]:
+    """Every method of every evaluation in ``params["evaluations"]`` (the ``evaluate`` stages), read from
+    ``metrics/<benchmark>/<fold>.json`` under ``root``."""
+    records = []
+    for fold, spec in params["evaluations"].items():
+        path = f"metrics/{spec['benchmark']}/{fold}.json"
+        commit = git_commit(root, path)
+        for method, values in read_metrics(root, path).items():
+            metrics = evaluation_metrics(values)
+            records.append(EvaluationRecord(spec["benchmark"], fold, method, spec["dataset"], metrics, path, commit))
+    return records
+
+
+def present_hashes(experiment_id: str) -> set[str]:
+    """Content hashes of the experiment's finished runs: the tag, or for a run logged before the tag
+    existed, the hash of its tags and ``test/`` metrics."""
+    import mlflow
+
+    hashes = set()
+    for run in mlflow.search_runs([experiment_id], filter_string="attributes.status = 'FINISHED'", output_format="list"):
+        tags = run.data.tags
+        if HASH_TAG in tags:
+            hashes.add(tags[HASH_TAG])
+        elif {"benchmark", "fold", "method"} <= tags.keys():
+            metrics = {key: value for key, value in run.data.metrics.items() if key.startswith("test/")}
+            hashes.add(metrics_hash(tags["benchmark"], tags["fold"], tags["method"], metrics))
+    return hashes
+
+
+def log_committed_metrics(root: Path, params: Mapping[str, Any]) -> list[str]:
+    """Log every committed evaluation the ``evaluate`` experiment does not hold yet, and tag every
+    experiment of the database as model development. Returns the ids of the new runs."""
+    from mlflow import MlflowClient
+    from mlflow.entities import Metric, RunTag
+
+    records = committed_records(root, params)  # all read and checked before anything is written
+    experiment_id = use_experiment(EVALUATE_EXPERIMENT)
+    tag_all_experiments()
+    client = MlflowClient(tracking_uri())
+    present = present_hashes(experiment_id)
+    logged = []
+    for record in records:
+        if record.content_hash in present:
+            continue
+        run = client.create_run(experiment_id, run_name=record.run_name, tags=record.tags)
+        now = int(time.time() * 1000)
+        # metrics and the hash in one batch: a run killed before it has no hash and does not count as present
+        client.log_batch(run.info.run_id, metrics=[Metric(key, value, now, 0) for key, value in record.metrics.items()],
+                         tags=[RunTag(HASH_TAG, record.content_hash)])  # fmt: skip
+        client.set_terminated(run.info.run_id)
+        present.add(record.content_hash)
+        logged.append(run.info.run_id)
+    return logged
+
+
+def port(text: str) -> int:
+    """A TCP port number for ``--port``."""
+    value = int(text) if text.isdigit() else -1
+    if not 1 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"expected a port number 1-65535, got {text!r}")
+    return value
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description="Log the committed metrics/ into MLflow's `evaluate` experiment "
+                                     "(what is missing only); optionally start the UI.")  # fmt: skip
+    parser.add_argument("--serve", action="store_true", help="then run `mlflow ui` on 127.0.0.1 (until Ctrl-C)")
+    parser.add_argument("--port", type=port, default=5000, help="the UI's port (default 5000)")
+    args = parser.parse_args(argv)
+    root = repository_root()
+    logged = log_committed_metrics(root, load_params(root / PARAMS_FILE))
+    uri = tracking_uri()
+    print(f"dashboard: {len(logged)} evaluate run(s) logged from metrics/ into {uri}")
+    if args.serve:
+        print(f"dashboard: http://127.0.0.1:{args.port}", flush=True)
+        command = [sys.executable, "-m", "mlflow", "ui", "--backend-store-uri", uri, "--host", "127.0.0.1", "--port", str(args.port)]
+        os.execv(sys.executable, command)
+
+
+if __name__ == "__main__":
+    run_stage(main)
