@@ -7,6 +7,7 @@ defaults:
   - patches: default
   - figures: default
   - eval: default
+  - predict: default
   - model: default
   - train: default
   - trainer: cpu

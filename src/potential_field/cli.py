@@ -4,18 +4,24 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pyarrow as pa
 
-from potential_field.config import load_params, run_stage
-from potential_field.data.atomic import write_parquet
+from potential_field.config import load_params, run_stage, section
+from potential_field.data.atomic import atomic_paths, disk_full_as_output_error
 from potential_field.data.checks import apply_homography, check_image, load_homography
+from potential_field.data.scene_checks import check_world_tracks, scene_limits
 from potential_field.errors import InputError
 from potential_field.geometry.frames import geometry_of
+from potential_field.models.build import NETWORKS
 from potential_field.patches.stage import read_image
+from potential_field.prediction.outputs import TABLE_FORMATS, check_outputs, plot_formats, save_figure, write_table
 from potential_field.prediction.predictor import PRECISIONS, FoldNetworks
-from potential_field.prediction.user_tracks import observed_window, predict_tracks, read_tracks
+from potential_field.prediction.user_tracks import observed_window, prediction_table, predict_tracks, read_tracks
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -27,8 +33,8 @@ def _parser() -> argparse.ArgumentParser:
     predict.add_argument("--image", type=Path, help="your own scene image (with --homography) instead of --scene")
     predict.add_argument("--homography", type=Path, help="3x3 image->world homography, [x, y, 1] ~ H [u, v, 1]")
     predict.add_argument("--fold", help="whose trained networks to use (default: the fold held out on --scene)")
-    predict.add_argument("--out", type=Path, required=True, help="output Parquet: agent_id, sample (-1 = mean), step, frame, x, y")
-    predict.add_argument("--plot", type=Path, help="optional PNG of the predictions over the scene image")
+    predict.add_argument("--out", type=Path, required=True, help="output table, .parquet or .csv: agent_id, sample (-1 = mean), step, frame, x, y")
+    predict.add_argument("--plot", type=Path, help="optional image of the predictions over the scene image (.png, .pdf, .svg, .jpg, ...)")
     predict.add_argument("--k", type=int, default=None, help="samples per agent (default: eval.k_samples)")
     predict.add_argument("--seed", type=int, default=0)
     predict.add_argument("--precision", choices=PRECISIONS, default="fp32",
@@ -38,26 +44,33 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def scene_source(args: argparse.Namespace, data_cfg: dict) -> tuple[Path, np.ndarray, str]:
-    """(image path, H, default fold) from --scene or --image/--homography."""
+def scene_source(args: argparse.Namespace, data_cfg: dict) -> tuple[Path, Path, np.ndarray, str]:
+    """(image path, homography path, H, default fold) from --scene or --image/--homography."""
     if args.image or args.homography:
         if not (args.image and args.homography):
             raise InputError("--image/--homography", "give both your scene image and its homography")
-        check_image(args.image)
-        return args.image, load_homography(args.homography), ""
+        check_image(args.image, scene_limits(data_cfg, "eth_ucy"))
+        return args.image, args.homography, load_homography(args.homography), ""
     views = sorted({entry["view"] for entry in data_cfg["scenes"].values()})
     if args.scene not in views:
         raise InputError("--scene", f"unknown scene {args.scene!r} (known: {', '.join(views)}; or give --image and --homography)")
     root = Path(data_cfg["root"])
-    image = root / args.scene / data_cfg["image"]
-    check_image(image)
-    return image, load_homography(root / args.scene / data_cfg["homography"]), args.scene
+    image, homography = root / args.scene / data_cfg["image"], root / args.scene / data_cfg["homography"]
+    check_image(image, scene_limits(data_cfg, "eth_ucy"))
+    return image, homography, load_homography(homography), args.scene
+
+
+def _limited(value: int, limits: dict, key: str, where: str, what: str) -> None:
+    """``value`` (of ``what``) must not exceed ``predict.<key>`` (one call's bounded memory)."""
+    if value > int(limits[key]):
+        raise InputError(where, f"{value} {what}, more than predict.{key}={limits[key]} (conf/predict/default.yaml: one call's memory bound)")
 
 
 def predict(args: argparse.Namespace) -> None:
     params = load_params(args.params)
+    limits = section(params, "predict", args.params)
     data_cfg = params["data"]["eth_ucy"]
-    image_path, image_to_world, default_fold = scene_source(args, data_cfg)
+    image_path, homography_path, image_to_world, default_fold = scene_source(args, data_cfg)
     fold = args.fold or default_fold
     if fold not in params["evaluations"] or params["evaluations"][fold]["dataset"] != "eth_ucy":
         known = [f for f, run in params["evaluations"].items() if run["dataset"] == "eth_ucy"]
@@ -65,30 +78,45 @@ def predict(args: argparse.Namespace) -> None:
     k = int(args.k if args.k is not None else params["eval"]["k_samples"])
     if k < 1:
         raise InputError("--k", f"needs at least one sample, got {k}")
+    _limited(k, limits, "max_k", "--k", "samples per agent")
+    checkpoints = [args.models / "eth_ucy" / fold / f"{name}.ckpt" for name in NETWORKS]
+    outputs = [("--out", args.out, TABLE_FORMATS), ("--plot", args.plot, plot_formats())]
+    check_outputs(outputs, [args.tracks, image_path, homography_path, args.params, *checkpoints])
     windows = params["windows"]["eth_ucy"]
     obs_len, pred_len = int(windows["obs_len"]), int(windows["pred_len"])
     frames_per_step = int(data_cfg["frames_per_step"])
-    tracks = read_tracks(args.tracks)
-    window = observed_window(tracks, obs_len, frames_per_step, args.tracks)  # every input checked before the networks load
-    geometry = geometry_of(params["fields"]["eth_ucy"])
-    networks = FoldNetworks.load(args.models / "eth_ucy" / fold, params["model"], geometry.hw, obs_len, pred_len,
-                                 args.precision)  # fmt: skip
-    image = read_image(image_path)
-    result = predict_tracks(window, image, image_to_world, networks, geometry, params["fields"]["eth_ucy"], frames_per_step, k, args.seed)
-    write_parquet(pa.Table.from_pandas(result, preserve_index=False), args.out)
-    if args.plot:
-        from potential_field.plotting.fields import save
-        from potential_field.plotting.predictions import predictions_figure
+    tracks = read_tracks(args.tracks, data_cfg)
+    _limited(tracks.agent_id.nunique(), limits, "max_agents", str(args.tracks), "agents")
+    window = observed_window(tracks, obs_len, frames_per_step, args.tracks)
+    scene = scene_limits(data_cfg, "eth_ucy")  # the tracks must fall into the image through H (data/scene_checks.py)
+    check_world_tracks(tracks[["x", "y"]].to_numpy(), image_to_world, homography_path, image_path,
+                       check_image(image_path, scene), args.tracks, scene)  # fmt: skip
+    targets = [path for _, path, _ in outputs if path is not None]
+    with atomic_paths(targets) as temporaries:  # every output writable before the networks load; all or none
+        geometry = geometry_of(params["fields"]["eth_ucy"])
+        networks = FoldNetworks.load(args.models / "eth_ucy" / fold, params["model"], geometry.hw, obs_len, pred_len,
+                                     args.precision)  # fmt: skip
+        image = read_image(image_path)
+        agent_ids, futures = predict_tracks(window, image, image_to_world, networks, geometry, params["fields"]["eth_ucy"],
+                                            k, args.seed, int(params["eval"]["batch_size"]))  # fmt: skip
+        with disk_full_as_output_error(args.out):
+            write_table(prediction_table(agent_ids, futures, window[3], frames_per_step), temporaries[0], args.out.suffix.lower())
+        if args.plot:
+            with disk_full_as_output_error(args.plot):
+                save_figure(_figure(window, image, image_to_world, futures, f"{args.tracks.name}: fold {fold}, K = {k}"),
+                            temporaries[1], args.plot.suffix.lower())  # fmt: skip
+    print(f"predict: {len(agent_ids)} agents x (mean + {k} samples) x {pred_len} steps -> {args.out}")
 
-        world_to_px = np.linalg.inv(image_to_world)
-        _, xy, present, _ = window
-        full = present.all(axis=1)
-        history = [apply_homography(world_to_px, track) for track in xy[full]]
-        to_px = lambda a: apply_homography(world_to_px, a.reshape(-1, 2)).reshape(a.shape)  # noqa: E731
-        ordered = result.sort_values(["agent_id", "sample", "step"])
-        futures = ordered[["x", "y"]].to_numpy().reshape(full.sum(), k + 1, pred_len, 2)
-        save(predictions_figure(image, history, to_px(futures[:, 0]), to_px(futures[:, 1:]), f"{args.tracks.name}: fold {fold}, K = {k}"), args.plot)
-    print(f"predict: {result.agent_id.nunique()} agents x (mean + {k} samples) x {pred_len} steps -> {args.out}")
+
+def _figure(window: tuple, image: np.ndarray, image_to_world: np.ndarray, futures: np.ndarray, title: str) -> Figure:
+    """The predictions (mean and samples) and the observed tracks of the predicted agents over the scene image."""
+    from potential_field.plotting.predictions import predictions_figure
+
+    world_to_px = np.linalg.inv(image_to_world)
+    _, xy, present, _ = window
+    history = [apply_homography(world_to_px, track) for track in xy[present.all(axis=1)]]
+    px = apply_homography(world_to_px, futures.reshape(-1, 2)).reshape(futures.shape)
+    return predictions_figure(image, history, px[:, 0], px[:, 1:], title)
 
 
 def main(argv: list[str] | None = None) -> None:

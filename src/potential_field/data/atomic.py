@@ -14,8 +14,8 @@ import json
 import os
 import shutil
 import tempfile
-from collections.abc import Iterator
-from contextlib import contextmanager
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager, suppress
 from pathlib import Path
 from typing import Any
 
@@ -73,10 +73,55 @@ def atomic_path(target: str | os.PathLike[str]) -> Iterator[Path]:
             tmp.unlink(missing_ok=True)
 
 
+@contextmanager
+def atomic_paths(targets: Sequence[str | os.PathLike[str]]) -> Iterator[list[Path]]:
+    """All or none of several outputs: a temporary file beside each target, created on entry (so an
+    unwritable place fails before any work); every one is renamed onto its target only when the block
+    succeeds. On failure the temporaries and the folders created for them are removed.
+    """
+    targets = [Path(target) for target in targets]
+    temporaries: list[Path] = []
+    created: list[Path] = []
+    try:
+        for target in targets:
+            with disk_full_as_output_error(target):
+                try:
+                    missing = [p for p in [target.parent, *target.parent.parents] if not p.exists()]
+                    for folder in reversed(missing):
+                        folder.mkdir()
+                        created.append(folder)
+                    remove_stale_temporaries(target)
+                    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+                except OSError as exc:
+                    if exc.errno in DISK_FULL:
+                        raise
+                    raise OutputError(target, f"cannot write output here: {os.strerror(exc.errno).lower() if exc.errno else exc}") from None
+                os.close(fd)
+                temporaries.append(Path(tmp_name))
+                umask = os.umask(0)
+                os.umask(umask)
+                temporaries[-1].chmod(0o666 & ~umask)  # mkstemp makes 0600; outputs get the usual permissions
+        yield list(temporaries)  # the caller writes each (inside disk_full_as_output_error(target))
+        for tmp, target in zip(temporaries, targets, strict=True):
+            os.replace(tmp, target)
+        created.clear()
+    finally:
+        for tmp in temporaries:
+            tmp.unlink(missing_ok=True)
+        for folder in reversed(created):
+            with suppress(OSError):
+                folder.rmdir()
+
+
+def write_parquet_file(table: pa.Table, path: str | os.PathLike[str]) -> None:
+    """Write ``table`` to ``path`` as it is (no rename), without timestamps or pandas metadata."""
+    pq.write_table(table.replace_schema_metadata(None), path, compression="zstd")
+
+
 def write_parquet(table: pa.Table, target: str | os.PathLike[str]) -> None:
     """Write ``table`` atomically, without timestamps or pandas metadata (same rows -> same bytes)."""
     with atomic_path(target) as tmp:
-        pq.write_table(table.replace_schema_metadata(None), tmp, compression="zstd")
+        write_parquet_file(table, tmp)
 
 
 def write_json(obj: Any, target: str | os.PathLike[str], sort_keys: bool = True) -> None:

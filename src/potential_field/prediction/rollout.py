@@ -53,10 +53,21 @@ def rollout(
     return _rollouts(fields, start_cr[:, None], *noise)[:, 0]
 
 
-def sample_rollouts(fields: Fields, start_cr: torch.Tensor, k: int, generator: torch.Generator) -> torch.Tensor:
-    """K sampled futures per agent: (N, K, T, 2) cells. Every sample reads its agent's maps (no copies)."""
+def sample_noise(n: int, k: int, generator: torch.Generator, dtype: torch.dtype = torch.float32) -> torch.Tensor:
+    """(2, N, K) standard-normal draws: heading (row 0) and speed (row 1) noise of K samples per agent."""
+    return torch.randn((2, n * k), generator=generator, dtype=dtype).reshape(2, n, k)
+
+
+def sample_rollouts(
+    fields: Fields, start_cr: torch.Tensor, k: int, generator: torch.Generator | None, noise: torch.Tensor | None = None
+) -> torch.Tensor:
+    """K sampled futures per agent: (N, K, T, 2) cells. Every sample reads its agent's maps (no copies).
+
+    ``noise``: the (2, N, K) draws of ``sample_noise`` (e.g. a slice of one drawn for more agents,
+    so that batching the agents does not change their samples); None draws them from ``generator``.
+    """
     n = start_cr.shape[0]
-    noise = torch.randn((2, n * k), generator=generator, dtype=start_cr.dtype).reshape(2, n, k)
+    noise = sample_noise(n, k, generator, start_cr.dtype) if noise is None else noise
     return _rollouts(fields, start_cr[:, None].expand(n, k, 2), noise[0], noise[1])
 
 

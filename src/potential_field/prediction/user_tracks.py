@@ -14,13 +14,18 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
 import torch
 
+from potential_field.data.limits import check_positions
+from potential_field.paths import readable_file
+from potential_field.data.text_table import exact_integers
 from potential_field.errors import InputError
 from potential_field.fields.targets import neighbours_field
 from potential_field.geometry.frames import PatchGeometry, agent_world_to_cell, transform_points
 from potential_field.patches.warp import warp_patches
-from potential_field.prediction.predictor import FoldNetworks, predict_batch, to_world
+from potential_field.prediction.predictor import ABLATIONS, FoldNetworks, to_world
+from potential_field.prediction.rollout import rollout, sample_noise, sample_rollouts
 
 REQUIRED = ("frame", "agent_id", "x", "y")
 
@@ -30,18 +35,19 @@ def _line(path: Path, row: int) -> int | None:
     return None if path.suffix == ".parquet" else row + 2
 
 
-def read_tracks(path: Path) -> pd.DataFrame:
-    """Validated tracks: the required columns, numeric and finite, no duplicate (frame, agent)."""
-    if not path.is_file():
-        raise InputError(path, "tracks file is missing")
+def read_tracks(path: Path, data_cfg: Mapping[str, Any]) -> pd.DataFrame:
+    """Validated tracks: a readable file with the required columns, frames and agent ids exact
+    integers, x and y finite, no duplicate (frame, agent), positions and speeds within
+    ``data_cfg["limits"]`` (``data_cfg``: the ``data.eth_ucy`` config, whose networks predict)."""
+    readable_file(path, "tracks file is missing")
     if path.suffix != ".parquet":
         raw = path.read_bytes()
         try:
             raw.decode("utf-8")
         except UnicodeDecodeError as exc:
             raise InputError(path, "not UTF-8 text", raw[: exc.start].count(b"\n") + 1) from None
-    try:
-        table = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
+    try:  # identifiers as text, never through float64 (exact_integers)
+        table = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path, dtype={"frame": str, "agent_id": str})
     except (ValueError, OSError, pd.errors.ParserError) as exc:
         raise InputError(path, f"cannot read tracks ({exc})") from None
     missing = [c for c in REQUIRED if c not in table.columns]
@@ -49,7 +55,9 @@ def read_tracks(path: Path) -> pd.DataFrame:
         raise InputError(path, f"missing columns {', '.join(missing)} (need {', '.join(REQUIRED)})")
     if table.empty:
         raise InputError(path, "tracks file has no data rows")
-    for column in REQUIRED:
+    lines = None if path.suffix == ".parquet" else np.arange(len(table)) + 2
+    columns = {name: exact_integers(table[name].to_numpy(), name, path, lines) for name in ("frame", "agent_id")}
+    for column in ("x", "y"):
         values = pd.to_numeric(table[column], errors="coerce")
         bad = values.isna() | ~np.isfinite(values.astype(float))
         if bad.any():
@@ -57,12 +65,16 @@ def read_tracks(path: Path) -> pd.DataFrame:
             value = table[column].iloc[row]
             shown = repr(value) if isinstance(value, str) else str(value)  # 'abc', nan, inf (not np.float64(inf))
             raise InputError(path, f"{column} {shown} is not a finite number", _line(path, row))
-        table[column] = values
-    duplicate = table.duplicated(["frame", "agent_id"])
+        columns[column] = values.to_numpy(np.float64)
+    tracks = pd.DataFrame(columns)
+    duplicate = tracks.duplicated(["frame", "agent_id"])
     if duplicate.any():
         row = int(np.flatnonzero(duplicate.to_numpy())[0])
-        raise InputError(path, f"duplicate row for frame {table.frame.iloc[row]}, agent {table.agent_id.iloc[row]}", _line(path, row))
-    return table.astype({"frame": np.int64, "agent_id": np.int64, "x": np.float64, "y": np.float64})
+        raise InputError(path, f"duplicate row for frame {tracks.frame.iloc[row]}, agent {tracks.agent_id.iloc[row]}", _line(path, row))
+    seconds_per_frame = float(data_cfg["seconds_per_step"]) / int(data_cfg["frames_per_step"])
+    check_positions(path, lines, columns["frame"], columns["agent_id"], tracks[["x", "y"]].to_numpy(), seconds_per_frame,
+                    data_cfg["limits"], "data.eth_ucy.limits")  # fmt: skip
+    return tracks
 
 
 def observed_window(tracks: pd.DataFrame, obs_len: int, frames_per_step: int, source: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
@@ -88,33 +100,51 @@ def observed_window(tracks: pd.DataFrame, obs_len: int, frames_per_step: int, so
 
 def predict_tracks(
     window: tuple[np.ndarray, np.ndarray, np.ndarray, int], image: np.ndarray, image_to_world: np.ndarray,
-    networks: FoldNetworks, geometry: PatchGeometry, fields_cfg: Mapping[str, Any], frames_per_step: int, k: int, seed: int,
-) -> pd.DataFrame:  # fmt: skip
-    """Mean (sample = -1) and K sampled futures of every fully observed agent of ``window`` (what
-    ``observed_window`` returns), world meters."""
-    agents, xy, present, last = window
-    is_target = present.all(axis=1)
-    world_to_cell = agent_world_to_cell(xy[is_target], geometry)
-    field, _, _ = neighbours_field(xy, present, np.zeros(len(agents), int), is_target, world_to_cell, geometry,
-                                   float(fields_cfg["width_cells"]), float(fields_cfg["neighbour_radius_m"]))  # fmt: skip
-    patches = warp_patches(image, image_to_world, world_to_cell, geometry.hw)
-    batch = {
-        "image": torch.from_numpy(patches).permute(0, 3, 1, 2).float() / 255.0,
-        "past_cells": torch.from_numpy(transform_points(world_to_cell, xy[is_target])).float(),
-        "neighbour_field": torch.from_numpy(field).float().unsqueeze(1),
-    }
-    single, samples = predict_batch(networks, batch, "pf", k, torch.Generator().manual_seed(seed))
-    single, samples = to_world(single, world_to_cell), to_world(samples, world_to_cell)
-    n, pred_len = single.shape[:2]
-    futures = np.concatenate([single[:, None], samples], axis=1)  # (N, 1 + K, T, 2)
-    index = np.stack(np.meshgrid(np.arange(n), np.arange(-1, k), np.arange(1, pred_len + 1), indexing="ij"), -1).reshape(-1, 3)
-    return pd.DataFrame(
+    networks: FoldNetworks, geometry: PatchGeometry, fields_cfg: Mapping[str, Any], k: int, seed: int, batch_size: int,
+) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """(agent ids (N,), futures (N, 1 + K, T, 2) world meters) of every fully observed agent of
+    ``window`` (what ``observed_window`` returns): the mean prediction, then K samples.
+
+    Agents go through the networks ``batch_size`` at a time, so memory follows the batch, not the
+    agents; the K samples' noise is drawn for all agents at once, so the batching does not change them.
+    """
+    agents, xy, present, _ = window
+    targets = np.flatnonzero(present.all(axis=1))
+    noise = sample_noise(len(targets), k, torch.Generator().manual_seed(seed))
+    futures = np.zeros(0)
+    for start in range(0, len(targets), batch_size):  # a loop over batches of agents
+        rows = targets[start : start + batch_size]
+        in_batch = np.zeros(len(agents), bool)
+        in_batch[rows] = True
+        world_to_cell = agent_world_to_cell(xy[rows], geometry)
+        field, _, _ = neighbours_field(xy, present, np.zeros(len(agents), int), in_batch, world_to_cell, geometry,
+                                       float(fields_cfg["width_cells"]), float(fields_cfg["neighbour_radius_m"]))  # fmt: skip
+        patches = warp_patches(image, image_to_world, world_to_cell, geometry.hw)
+        batch = {
+            "image": torch.from_numpy(patches).permute(0, 3, 1, 2).float() / 255.0,
+            "past_cells": torch.from_numpy(transform_points(world_to_cell, xy[rows])).float(),
+            "neighbour_field": torch.from_numpy(field).float().unsqueeze(1),
+        }
+        fields = networks.fields(batch, **ABLATIONS["pf"])
+        begin = batch["past_cells"][:, -1]
+        cells = torch.cat([rollout(fields, begin)[:, None], sample_rollouts(fields, begin, k, None, noise[:, start : start + len(rows)])], 1)
+        if not futures.size:
+            futures = np.zeros((len(targets), *cells.shape[1:]))  # (N, 1 + K, T, 2)
+        futures[start : start + len(rows)] = to_world(cells.numpy().astype(np.float64), world_to_cell)
+    return agents[targets], futures
+
+
+def prediction_table(agent_ids: np.ndarray, futures: np.ndarray, last_frame: int, frames_per_step: int) -> pa.Table:
+    """One row per (agent, sample, step): agent_id, sample (-1 = the mean, 0..K-1), step (1..T), frame, x, y."""
+    n, samples, steps = futures.shape[:3]
+    step = np.tile(np.arange(1, steps + 1, dtype=np.int32), n * samples)
+    return pa.table(
         {
-            "agent_id": agents[is_target][index[:, 0]],
-            "sample": index[:, 1].astype(np.int32),  # -1: the mean prediction; 0..K-1: samples
-            "step": index[:, 2].astype(np.int32),
-            "frame": last + index[:, 2] * frames_per_step,
-            "x": futures.reshape(-1, 2)[:, 0],
-            "y": futures.reshape(-1, 2)[:, 1],
+            "agent_id": np.repeat(np.asarray(agent_ids, np.int64), samples * steps),
+            "sample": np.tile(np.repeat(np.arange(-1, samples - 1, dtype=np.int32), steps), n),
+            "step": step,
+            "frame": last_frame + step.astype(np.int64) * frames_per_step,
+            "x": futures[..., 0].reshape(-1),
+            "y": futures[..., 1].reshape(-1),
         }
     )
