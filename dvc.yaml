@@ -60,7 +60,7 @@ stages:
         - src/potential_field/fields/store.py
         - src/potential_field/fields/targets.py
         - src/potential_field/geometry/frames.py
-        - src/potential_field/stage_metrics.py
+        - src/potential_field/stage_records.py
         - src/potential_field/windows/schema.py
       params:
         - fields.${item}
@@ -68,9 +68,8 @@ stages:
         - windows.${item}.pred_len
       outs:
         - data/fields/${item}
-      metrics:
-        - metrics/stages/label-${item}.json:
-            cache: false
+        - records/stages/label-${item}.json:
+            cache: false  # committed: the stage's cost (rows, bytes, seconds, peak memory), not a metric
   patches:
     foreach: [eth_ucy, sdd_trajnet, sdd_raw]
     do:
@@ -98,16 +97,15 @@ stages:
         - src/potential_field/fields/store.py
         - src/potential_field/geometry/frames.py
         - src/potential_field/patches
-        - src/potential_field/stage_metrics.py
+        - src/potential_field/stage_records.py
       params:
         - fields.${item}
         - patches.${item}
         - data.${item}
       outs:
         - data/patches/${item}
-      metrics:
-        - metrics/stages/patches-${item}.json:
-            cache: false
+        - records/stages/patches-${item}.json:
+            cache: false  # committed: the stage's cost (rows, bytes, seconds, peak memory), not a metric
   figures:
     desc: Figure-3-style pictures of the stored fields (docs/figures/fields/*.png), also logged to MLflow
     cmd: python -m pipeline.figures
@@ -170,6 +168,8 @@ stages:
         - model.env
       outs:
         - models/${item.benchmark}/${key}/env.ckpt
+        - records/train/${key}/env.json:
+            cache: false  # committed: wall_seconds, samples_per_second (differ on every run: not a metric)
       metrics:
         - metrics/train/${key}/env.json:
             cache: false
@@ -207,6 +207,8 @@ stages:
         - model.inertial
       outs:
         - models/${item.benchmark}/${key}/inertial.ckpt
+        - records/train/${key}/inertial.json:
+            cache: false  # committed: wall_seconds, samples_per_second (differ on every run: not a metric)
       metrics:
         - metrics/train/${key}/inertial.json:
             cache: false
@@ -248,6 +250,8 @@ stages:
         - model.inertial
       outs:
         - models/${item.benchmark}/${key}/motion.ckpt
+        - records/train/${key}/motion.json:
+            cache: false  # committed: wall_seconds, samples_per_second (differ on every run: not a metric)
       metrics:
         - metrics/train/${key}/motion.json:
             cache: false
@@ -287,6 +291,8 @@ stages:
         - model.inertial
       outs:
         - models/${item.benchmark}/${key}/speed.ckpt
+        - records/train/${key}/speed.json:
+            cache: false  # committed: wall_seconds, samples_per_second (differ on every run: not a metric)
       metrics:
         - metrics/train/${key}/speed.json:
             cache: false
@@ -332,6 +338,8 @@ stages:
         - model.speed
       outs:
         - models/${item.benchmark}/${key}/social.ckpt
+        - records/train/${key}/social.json:
+            cache: false  # committed: wall_seconds, samples_per_second (differ on every run: not a metric)
       metrics:
         - metrics/train/${key}/social.json:
             cache: false

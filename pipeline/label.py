@@ -5,7 +5,7 @@ from pathlib import Path
 
 from potential_field.config import load_params, run_stage, section
 from potential_field.fields.label import label_dataset
-from potential_field.stage_metrics import measured
+from potential_field.stage_records import measured
 
 
 def main(argv: list[str] | None = None) -> None:

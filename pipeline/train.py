@@ -1,4 +1,5 @@
-"""DVC stage ``train_<net>@<fold>``: one network on one fold -> models/<benchmark>/<fold>/<net>.ckpt."""
+"""DVC stage ``train_<net>@<fold>``: one network on one fold -> models/<benchmark>/<fold>/<net>.ckpt,
+metrics/train/<fold>/<net>.json (results) and records/train/<fold>/<net>.json (timing)."""
 
 import argparse
 from pathlib import Path
@@ -23,6 +24,7 @@ def main(argv: list[str] | None = None) -> None:
         params=params,
         models_dir=Path(f"models/{run['benchmark']}/{args.fold}"),
         metrics_path=Path(f"metrics/train/{args.fold}/{args.net}.json"),
+        record_path=Path(f"records/train/{args.fold}/{args.net}.json"),
         resume_dir=Path(f".cache/train/{run['benchmark']}/{args.fold}/{args.net}"),
     )
     print(f"train {args.net}@{args.fold}: {metrics}")

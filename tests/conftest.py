@@ -106,6 +106,7 @@ def tiny_trained_tree(tmp_path_factory: pytest.TempPathFactory, tiny_tensors_tre
         for net in NETWORKS:
             train_network(net=net, benchmark="eth_ucy", dataset="eth_ucy", fold="eth", params=json.loads(json.dumps(tiny_params)),
                           models_dir=Path("models/eth_ucy/eth"), metrics_path=Path(f"metrics/train/eth/{net}.json"),
+                          record_path=Path(f"records/train/eth/{net}.json"),
                           resume_dir=Path(".cache") / net, logger=False)  # fmt: skip
     return root
 

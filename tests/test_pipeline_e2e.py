@@ -1,5 +1,6 @@
 """The whole DAG (training included) with DVC on the tiny config in a temporary copy, ETH/UCY fold:
-repro, no-op repro, and a change to an evaluation-only param reruns only evaluate and report.
+repro, no-op repro, DVC's metrics hold results only (timings are records), and a change to an
+evaluation-only param reruns only evaluate and report.
 The SDD folds run the same way in tests/test_pipeline_e2e_sdd.py (a file of its own, so that
 `make test`'s two pytest processes run both at once)."""
 
@@ -14,10 +15,11 @@ from pathlib import Path
 import yaml
 
 from potential_field.models.build import NETWORKS
-from tiny_dvc import ran_stages, write_dvc_project
+from tiny_dvc import TIMINGS, ran_stages, write_dvc_project
 
 
-def dvc(project: Path, *args: str) -> str:
+def dvc_run(project: Path, *args: str) -> subprocess.CompletedProcess:
+    """A successful `dvc` command in ``project``."""
     bin_dir = str(Path(sys.executable).parent)  # stage commands call `python`: this environment's
     env = {**os.environ, "DVC_NO_ANALYTICS": "1", "PATH": f"{bin_dir}{os.pathsep}{os.environ['PATH']}"}
     done = subprocess.run(
@@ -25,6 +27,12 @@ def dvc(project: Path, *args: str) -> str:
         cwd=project, env=env, capture_output=True, text=True, timeout=600,
     )  # fmt: skip
     assert done.returncode == 0, done.stdout + done.stderr
+    return done
+
+
+def dvc(project: Path, *args: str) -> str:
+    """A successful `dvc` command's output (stdout and stderr)."""
+    done = dvc_run(project, *args)
     return done.stdout + done.stderr
 
 
@@ -32,6 +40,26 @@ def dvc_project(project: Path, tiny_params: dict, evaluations: list[str]) -> Non
     """The tiny project in ``project`` as a DVC repository (no git), training only ``evaluations``."""
     write_dvc_project(project, tiny_params, evaluations)
     dvc(project, "init", "--no-scm", "-q")
+
+
+def metric_keys(tree: object) -> set[str]:
+    """Every key at any depth of ``dvc metrics show --json``'s answer (files, metrics, nested groups)."""
+    if isinstance(tree, dict):
+        return set(tree) | {key for value in tree.values() for key in metric_keys(value)}
+    return set()
+
+
+def assert_metrics_are_results(project: Path) -> None:
+    """DVC's metrics (what `dvc exp show` and `dvc metrics diff` compare) hold no timing or memory; the
+    stages' cost and the trainings' timing are kept as records beside them."""
+    shown = json.loads(dvc_run(project, "metrics", "show", "--json").stdout)
+    keys = metric_keys(shown)
+    assert not keys & TIMINGS, sorted(keys & TIMINGS)
+    assert "metrics/train/eth/env.json" in keys and "best_val" in keys and "ADE" in keys
+    assert not any(key.startswith("records/") for key in keys)
+    assert {"seconds", "peak_rss_mb", "rows"} <= set(json.loads((project / "records/stages/label-eth_ucy.json").read_text()))
+    for net in NETWORKS:
+        assert set(json.loads((project / f"records/train/eth/{net}.json").read_text())) == {"wall_seconds", "samples_per_second"}
 
 
 def test_dvc_repro_on_tiny_config(tiny_project: Path, tiny_params: dict) -> None:
@@ -50,6 +78,7 @@ def test_dvc_repro_on_tiny_config(tiny_project: Path, tiny_params: dict) -> None
         "a_environment.png", "b_inertial.png", "b_inertial_sdd.png", "c_neighbours.png",
     ]  # fmt: skip
     assert (tiny_project / "docs/figures/predictions/eth_long.png").stat().st_size > 10_000
+    assert_metrics_are_results(tiny_project)
     assert "Data and pipelines are up to date" in dvc(tiny_project, "repro")
 
     params = yaml.safe_load((tiny_project / "params.yaml").read_text())

@@ -36,5 +36,5 @@ def test_data_pipeline_reproduces_committed_outputs(tmp_path: Path, monkeypatch:
     for stage, entry in theirs.items():
         if stage not in ours:  # downstream of training: not run here
             continue
-        hashes = lambda lock: {o["path"]: o["md5"] for o in lock.get("outs", []) if not o["path"].startswith("metrics/stages/")}  # noqa: E731
+        hashes = lambda lock: {o["path"]: o["md5"] for o in lock.get("outs", []) if not o["path"].startswith("records/")}  # noqa: E731
         assert hashes(ours[stage]) == hashes(entry), stage  # per-stage timing records differ by nature

@@ -15,21 +15,27 @@ from potential_field.training.data import FieldDataModule
 from potential_field.training.modules import MODULES, along_track_ade, direction_rollout_ade
 from potential_field.training.run import export_checkpoint, train_config, train_network
 
+TIMING = ("wall_seconds", "samples_per_second")  # the record's fields, apart from the results
+
+
 def train(params: dict, net: str, fold: str = "eth", root: Path = Path("models")) -> dict:
     return train_network(
         net=net, benchmark="eth_ucy", dataset="eth_ucy", fold=fold, params=params, models_dir=root / fold,
-        metrics_path=root / f"{fold}-{net}.json", resume_dir=Path(".cache") / root.name / net, logger=False,
+        metrics_path=root / f"{fold}-{net}.json", record_path=root / "records" / f"{fold}-{net}.json",
+        resume_dir=Path(".cache") / root.name / net, logger=False,
     )  # fmt: skip
 
 
 def test_every_network_trains_in_order_and_writes_metrics(tensors: dict) -> None:
     for net in NETWORKS:
         metrics = train(tensors, net)
-        assert set(metrics) >= {"monitor", "best_val", "epochs", "wall_seconds", "samples_per_second", "parameters"}
+        assert set(metrics) == {"monitor", "best_val", "epochs", "parameters", "train_samples", "val_samples", *TIMING}
         assert metrics["epochs"] == 2 and metrics["parameters"] > 1000
         assert torch.isfinite(torch.tensor(metrics["best_val"]))
         assert (Path("models/eth") / f"{net}.ckpt").is_file()
-        assert json.loads(Path(f"models/eth-{net}.json").read_text()) == metrics
+        # The results are the DVC metric; the timing, which differs on every run, is a record beside it.
+        assert json.loads(Path(f"models/eth-{net}.json").read_text()) == {k: v for k, v in metrics.items() if k not in TIMING}
+        assert json.loads(Path(f"models/records/eth-{net}.json").read_text()) == {k: metrics[k] for k in TIMING}
     assert not Path(".cache/models").exists() or not any(Path(".cache/models").iterdir()), "resume state removed"
 
 
@@ -41,8 +47,8 @@ def test_downstream_network_needs_its_upstream_checkpoints(tensors: dict) -> Non
 def test_training_is_deterministic(tensors: dict) -> None:
     first = train(tensors, "inertial", root=Path("run_a"))
     second = train(tensors, "inertial", root=Path("run_b"))
-    drop = lambda m: {k: v for k, v in m.items() if k not in ("wall_seconds", "samples_per_second")}  # noqa: E731
-    assert drop(first) == drop(second)
+    assert Path("run_a/eth-inertial.json").read_bytes() == Path("run_b/eth-inertial.json").read_bytes()
+    assert {k: v for k, v in first.items() if k not in TIMING} == {k: v for k, v in second.items() if k not in TIMING}
     assert Path("run_a/eth/inertial.ckpt").read_bytes() == Path("run_b/eth/inertial.ckpt").read_bytes()
 
 
@@ -75,7 +81,8 @@ def test_interrupted_training_resumes_and_matches_an_uninterrupted_run(tensors: 
         with pytest.raises(RuntimeError, match="interrupted"):
             train_network(
                 net=net, benchmark="eth_ucy", dataset="eth_ucy", fold="eth", params=tensors, models_dir=Path("cut/eth"),
-                metrics_path=Path("cut/m.json"), resume_dir=Path(".cache/cut") / net, logger=False, callbacks=[Interrupt()],
+                metrics_path=Path("cut/m.json"), record_path=Path("cut/r.json"), resume_dir=Path(".cache/cut") / net,
+                logger=False, callbacks=[Interrupt()],
             )  # fmt: skip
         assert (Path(".cache/cut") / net / "last.ckpt").is_file() and not Path("cut/eth/env.ckpt").exists()
         resumed = train(tensors, net, root=Path("cut"))
@@ -104,6 +111,7 @@ def test_ddp_on_cpu_with_two_processes(tensors: dict) -> None:
     assert "world_size=2" in done.stdout + done.stderr or "distributed_backend=gloo" in done.stdout + done.stderr
     metrics = json.loads(Path("metrics/train/eth/inertial.json").read_text())
     assert metrics["epochs"] == 1 and Path("models/eth_ucy/eth/inertial.ckpt").is_file()
+    assert set(json.loads(Path("records/train/eth/inertial.json").read_text())) == {"wall_seconds", "samples_per_second"}
 
 
 def test_rollout_selection_metrics_hand_case() -> None:

@@ -48,7 +48,7 @@ if _spec and any(arg.startswith("pipeline.") for arg in sys.orig_argv):
 '''
 
 GIT_IDENTITY = {"GIT_AUTHOR_NAME": "test", "GIT_AUTHOR_EMAIL": "test@example.com", "GIT_COMMITTER_NAME": "test", "GIT_COMMITTER_EMAIL": "test@example.com"}
-TIMINGS = {"wall_seconds", "samples_per_second", "seconds", "peak_rss_mb"}  # differ between runs by nature
+TIMINGS = {"wall_seconds", "samples_per_second", "seconds", "peak_rss_mb"}  # differ between runs by nature: records/ only
 
 # Every stage `dvc repro report` runs on the tiny project: each kind once (ETH/UCY, fold eth), each network.
 STAGES = ["ingest@eth_ucy", "windows@eth_ucy", "label@eth_ucy", "patches@eth_ucy", *(f"train_{net}@eth" for net in NETWORKS), "evaluate@eth", "report"]
@@ -70,15 +70,15 @@ def ran_stages(output: str) -> set[str]:
 
 
 def lock_outs(project: Path, timed: bool = False) -> dict[str, dict[str, str]]:
-    """Stage -> {output path: md5} from dvc.lock; without the records holding timings unless ``timed``."""
+    """Stage -> {output path: md5} from dvc.lock; without the records (records/, timings) unless ``timed``."""
     stages = yaml.safe_load((project / "dvc.lock").read_text())["stages"]
-    keep = lambda path: timed or not path.startswith(("metrics/stages/", "metrics/train/"))  # noqa: E731
+    keep = lambda path: timed or not path.startswith("records/")  # noqa: E731
     return {s: {o["path"]: o["md5"] for o in e.get("outs", []) if keep(o["path"])} for s, e in stages.items()}
 
 
 def comparable(path: Path) -> object:
-    """A file's bytes, or for a JSON metrics record its content without the timing fields."""
-    if path.suffix == ".json" and "metrics" in path.parts:
+    """A file's bytes, or for a JSON record its content without the timing fields."""
+    if path.suffix == ".json" and "records" in path.parts:
         return {k: v for k, v in json.loads(path.read_text()).items() if k not in TIMINGS}
     return path.read_bytes()
 
@@ -102,6 +102,8 @@ def write_dvc_project(project: Path, tiny_params: dict, evaluations: list[str]) 
     ``.gitkeep`` keeps an empty one in git)."""
     params = json.loads(json.dumps(tiny_params))
     params["evaluations"] = {key: params["evaluations"][key] for key in evaluations}
+    examples = params["figures"]["predictions"]["examples"]  # the schema: an example's fold is one of evaluations
+    params["figures"]["predictions"]["examples"] = {name: e for name, e in examples.items() if e["fold"] in evaluations}
     OmegaConf.save(OmegaConf.create(params), project / "params.yaml")
     shutil.copy(REPO / "dvc.yaml", project / "dvc.yaml")
     for name in ("pipeline", "src"):

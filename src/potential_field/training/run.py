@@ -1,4 +1,4 @@
-"""Training one network on one fold: Trainer, callbacks, MLflow logger, resume, metrics JSON."""
+"""Training one network on one fold: Trainer, callbacks, MLflow logger, resume, metrics and timing JSON."""
 
 from __future__ import annotations
 
@@ -65,15 +65,17 @@ def train_config(params: Mapping[str, Any], net: str) -> dict[str, Any]:
 
 def train_network(
     *, net: str, benchmark: str, dataset: str, fold: str, params: Mapping[str, Any],
-    models_dir: Path, metrics_path: Path, resume_dir: Path, data_root: Path = Path("data"), logger: bool = True,
+    models_dir: Path, metrics_path: Path, record_path: Path, resume_dir: Path, data_root: Path = Path("data"), logger: bool = True,
     callbacks: list[Callback] | None = None,
 ) -> dict[str, Any] | None:  # fmt: skip
-    """Train ``net`` on ``fold`` and write ``<models_dir>/<net>.ckpt`` (best val loss) and its metrics.
+    """Train ``net`` on ``fold`` and write ``<models_dir>/<net>.ckpt`` (best val loss), its results to
+    ``metrics_path`` (a DVC metric) and its timing to ``record_path`` (a record: it differs on every run,
+    so it stays out of the files ``dvc exp show`` and ``dvc metrics diff`` compare).
 
     Checkpoints of the current run live in ``resume_dir`` (outside DVC's outputs, which DVC deletes
     before a rerun): a killed run resumes from ``last.ckpt`` there when the stage is run again.
     ``callbacks`` are extra Lightning callbacks. Under DDP only the global-zero process writes the
-    outputs and returns the metrics (the others return None).
+    outputs and returns the results and the timing in one dict (the others return None).
     """
     cfg = train_config(params, net)
     windows = params["windows"][dataset]
@@ -131,14 +133,14 @@ def train_network(
         "monitor": monitor,
         "best_val": round(float(best.best_model_score), 6),  # the monitored number of the kept checkpoint
         "epochs": int(epochs),
-        "wall_seconds": round(wall, 1),
-        "samples_per_second": round(samples / wall, 1),
         "parameters": module.parameter_count,
         "train_samples": len(data.datasets["train"]),
         "val_samples": min(int(cfg["val_samples"]), len(data.datasets["val"])),
     }
-    if mlflow_logger:
-        mlflow_logger.log_metrics({f"final/{k}": float(v) for k, v in metrics.items() if isinstance(v, int | float)})
+    timing = {"wall_seconds": round(wall, 1), "samples_per_second": round(samples / wall, 1)}
+    if mlflow_logger:  # MLflow keeps both: its run pages are where a run's cost is looked up
+        mlflow_logger.log_metrics({f"final/{k}": float(v) for k, v in {**metrics, **timing}.items() if isinstance(v, int | float)})
     write_json(metrics, metrics_path)
+    write_json(timing, record_path)
     shutil.rmtree(resume_dir)
-    return metrics
+    return {**metrics, **timing}

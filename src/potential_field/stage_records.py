@@ -1,4 +1,8 @@
-"""Per-stage cost record (rows, bytes written, seconds, peak memory) -> ``metrics/stages/<stage>.json``."""
+"""Per-stage cost record (rows, bytes written, seconds, peak memory) -> ``records/stages/<stage>.json``.
+
+A record, not a DVC metric: its timings differ on every run, so ``dvc exp show`` and ``dvc metrics diff``
+would lead with them; dvc.yaml declares it as an uncached output instead (committed, hashed in dvc.lock).
+"""
 
 from __future__ import annotations
 
@@ -19,7 +23,7 @@ def path_bytes(path: Path) -> int:
 
 
 @contextmanager
-def measured(stage: str, outputs: list[Path], metrics_dir: Path = Path("metrics/stages")) -> Iterator[dict[str, int]]:
+def measured(stage: str, outputs: list[Path], records_dir: Path = Path("records/stages")) -> Iterator[dict[str, int]]:
     """Time the block; the caller puts counts (e.g. ``rows``) into the yielded dict."""
     counts: dict[str, int] = {}
     start = time.perf_counter()
@@ -30,4 +34,4 @@ def measured(stage: str, outputs: list[Path], metrics_dir: Path = Path("metrics/
         "seconds": round(time.perf_counter() - start, 2),
         "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
     }
-    write_json(record, metrics_dir / f"{stage}.json")
+    write_json(record, records_dir / f"{stage}.json")
