@@ -14,16 +14,22 @@ stages:
         - src/potential_field/data/checks.py
         - src/potential_field/data/eth_ucy.py
         - src/potential_field/data/ingest.py
+        - src/potential_field/data/limits.py
+        - src/potential_field/data/scene_checks.py
         - src/potential_field/data/schema.py
         - src/potential_field/data/sdd.py
+        - src/potential_field/data/split_guard.py
         - src/potential_field/data/text_table.py
         - src/potential_field/errors.py
+        - src/potential_field/params_schema.py
+        - src/potential_field/paths.py
       params:
         - data.${item}
       outs:
         - data/trajectories/${item}.parquet
         - data/trajectories/${item}_splits.json:
             cache: false  # committed: the fold definitions (SDD raw: the seeded video split)
+            persist: true  # kept while ingest runs: it stops if the split would change (data.<dataset>.regenerate_splits)
   windows:
     foreach: [eth_ucy, sdd_trajnet, sdd_raw]
     do:
@@ -35,6 +41,8 @@ stages:
         - src/potential_field/config.py
         - src/potential_field/data/atomic.py
         - src/potential_field/errors.py
+        - src/potential_field/params_schema.py
+        - src/potential_field/paths.py
         - src/potential_field/windows
       params:
         - windows.${item}
@@ -60,6 +68,8 @@ stages:
         - src/potential_field/fields/store.py
         - src/potential_field/fields/targets.py
         - src/potential_field/geometry/frames.py
+        - src/potential_field/params_schema.py
+        - src/potential_field/paths.py
         - src/potential_field/stage_records.py
         - src/potential_field/windows/schema.py
       params:
@@ -85,6 +95,8 @@ stages:
         - src/potential_field/data/atomic.py
         - src/potential_field/data/checks.py
         - src/potential_field/data/eth_ucy.py
+        - src/potential_field/data/limits.py
+        - src/potential_field/data/scene_checks.py
         - src/potential_field/data/scenes.py
         - src/potential_field/data/schema.py
         - src/potential_field/data/sdd.py
@@ -96,7 +108,9 @@ stages:
         - src/potential_field/fields/raster.py
         - src/potential_field/fields/store.py
         - src/potential_field/geometry/frames.py
+        - src/potential_field/params_schema.py
         - src/potential_field/patches
+        - src/potential_field/paths.py
         - src/potential_field/stage_records.py
       params:
         - fields.${item}
@@ -123,6 +137,8 @@ stages:
       - src/potential_field/fields/store.py
       - src/potential_field/fields/targets.py
       - src/potential_field/geometry/frames.py
+      - src/potential_field/params_schema.py
+      - src/potential_field/paths.py
       - src/potential_field/plotting/field_figures.py
       - src/potential_field/plotting/fields.py
       - src/potential_field/tracking.py
@@ -152,6 +168,8 @@ stages:
         - src/potential_field/fields/store.py
         - src/potential_field/geometry/frames.py
         - src/potential_field/models
+        - src/potential_field/params_schema.py
+        - src/potential_field/paths.py
         - src/potential_field/prediction/rollout.py
         - src/potential_field/samples
         - src/potential_field/tracking.py
@@ -191,6 +209,8 @@ stages:
         - src/potential_field/fields/store.py
         - src/potential_field/geometry/frames.py
         - src/potential_field/models
+        - src/potential_field/params_schema.py
+        - src/potential_field/paths.py
         - src/potential_field/prediction/rollout.py
         - src/potential_field/samples
         - src/potential_field/tracking.py
@@ -232,6 +252,8 @@ stages:
         - src/potential_field/fields/store.py
         - src/potential_field/geometry/frames.py
         - src/potential_field/models
+        - src/potential_field/params_schema.py
+        - src/potential_field/paths.py
         - src/potential_field/prediction/rollout.py
         - src/potential_field/samples
         - src/potential_field/tracking.py
@@ -274,6 +296,8 @@ stages:
         - src/potential_field/fields/store.py
         - src/potential_field/geometry/frames.py
         - src/potential_field/models
+        - src/potential_field/params_schema.py
+        - src/potential_field/paths.py
         - src/potential_field/prediction/rollout.py
         - src/potential_field/samples
         - src/potential_field/tracking.py
@@ -318,6 +342,8 @@ stages:
         - src/potential_field/fields/store.py
         - src/potential_field/geometry/frames.py
         - src/potential_field/models
+        - src/potential_field/params_schema.py
+        - src/potential_field/paths.py
         - src/potential_field/prediction/rollout.py
         - src/potential_field/samples
         - src/potential_field/tracking.py
@@ -363,6 +389,8 @@ stages:
         - src/potential_field/data/atomic.py
         - src/potential_field/data/checks.py
         - src/potential_field/data/eth_ucy.py
+        - src/potential_field/data/limits.py
+        - src/potential_field/data/scene_checks.py
         - src/potential_field/data/scenes.py
         - src/potential_field/data/schema.py
         - src/potential_field/data/sdd.py
@@ -386,6 +414,8 @@ stages:
         - src/potential_field/models/social.py
         - src/potential_field/models/speed.py
         - src/potential_field/models/summary.py
+        - src/potential_field/params_schema.py
+        - src/potential_field/paths.py
         - src/potential_field/prediction/baselines.py
         - src/potential_field/prediction/predictor.py
         - src/potential_field/prediction/rollout.py
@@ -432,6 +462,8 @@ stages:
         - src/potential_field/models/social.py
         - src/potential_field/models/speed.py
         - src/potential_field/models/summary.py
+        - src/potential_field/params_schema.py
+        - src/potential_field/paths.py
         - src/potential_field/plotting/fields.py
         - src/potential_field/plotting/prediction_figures.py
         - src/potential_field/prediction/predictor.py
@@ -460,6 +492,8 @@ stages:
       - src/potential_field/errors.py
       - src/potential_field/evaluation/paper_results.py
       - src/potential_field/evaluation/report.py
+      - src/potential_field/params_schema.py
+      - src/potential_field/paths.py
     params:
       - eval.k_samples
       - evaluations

@@ -1,7 +1,9 @@
 """Compose conf/ into params.yaml exactly as `dvc exp run` does (for `make params` and the drift test).
 
-A bad override (an unknown key, a value of the wrong type, a group option that does not exist) is one
-``error: conf: ...`` line, exit code 2, and params.yaml is left as it was.
+A bad override (an unknown key, a group option that does not exist) or a composed value the schema
+rejects (`potential_field.params_schema`: a wrong type, a value out of range) is one
+``error: conf: ...`` line (``error: conf: <key>: <why>`` for a value), exit code 2, and params.yaml
+is left as it was.
 """
 
 import argparse
@@ -12,20 +14,20 @@ from dvc.utils.hydra import compose_and_dump
 from hydra.errors import HydraException
 from omegaconf.errors import OmegaConfBaseException
 
-from potential_field.config import check_types, conf_defaults, load_params, run_stage
+from potential_field.config import read_params, run_stage, validate_params
 from potential_field.data.atomic import write_text
 from potential_field.errors import InputError
 
 
 def compose(overrides: list[str], out: Path, conf_dir: Path = Path("conf")) -> None:
-    """Compose ``conf_dir`` with ``overrides``, check the value types, then write ``out`` atomically."""
+    """Compose ``conf_dir`` with ``overrides``, validate the result against the schema, then write ``out`` atomically."""
     with tempfile.TemporaryDirectory() as tmp:
         composed = Path(tmp) / out.name  # DVC picks the format from the suffix
         try:
             compose_and_dump(composed, str(conf_dir.resolve()), None, "config", str(Path.cwd()), overrides)
         except (HydraException, OmegaConfBaseException) as exc:
             raise InputError(conf_dir, str(exc)) from None
-        check_types(load_params(composed), conf_defaults(conf_dir), conf_dir)
+        validate_params(read_params(composed), conf_dir)
         write_text(composed.read_text(), out)
 
 

@@ -51,7 +51,9 @@ def test_every_declared_param_key_exists() -> None:
     assert checked > 20
 
 
-def test_missing_key_is_named(tmp_path: Path) -> None:
-    (tmp_path / "params.yaml").write_text("eval: {}\n")
-    with pytest.raises(InputError, match="missing key 'eval.k_samples'"):
-        section(load_params(tmp_path / "params.yaml"), "eval.k_samples", tmp_path / "params.yaml")
+def test_missing_key_is_named() -> None:
+    """`section` looks up keys a command line names (a fold, an example), which the schema cannot know."""
+    params = load_params(REPO / "params.yaml")
+    assert section(params, "evaluations.zara1.dataset") == "eth_ucy"
+    with pytest.raises(InputError, match="missing key 'evaluations.mars'"):
+        section(params, "evaluations.mars", Path("params.yaml"))

@@ -180,13 +180,13 @@ CONFIG_CASES = [
     # (id, change to params.yaml or None, entry point + arguments, message, where)
     ("compose_unknown_key", None, (compose.main, ["unknown.key=1"]), "Could not override 'unknown.key'", "conf:"),
     ("compose_misspelt_nested_key", None, (compose.main, ["eval.cvm_s.heading_sigma=10"]), "Could not override 'eval.cvm_s.heading_sigma'", "conf:"),
-    ("compose_wrong_type", None, (compose.main, ["eval.k_samples=abc"]), "config value eval.k_samples must be a number, found 'abc'", "conf:"),
+    ("compose_wrong_type", None, (compose.main, ["eval.k_samples=abc"]), "eval.k_samples: must be a valid integer, found 'abc'", "conf:"),
     ("compose_unknown_group_option", None, (compose.main, ["trainer=tpu"]), "Could not find 'trainer/tpu'", "conf:"),
     ("stage_wrong_type", ("data.eth_ucy.frames_per_step", "ten"), (ingest.main, ["--dataset", "eth_ucy"]),
-     "config value data.eth_ucy.frames_per_step must be a number, found 'ten'", "params.yaml:"),
+     "data.eth_ucy.frames_per_step: must be a valid integer, found 'ten'", "params.yaml:"),
     ("stage_wrong_type_bool", ("trainer.deterministic", "yes please"), (windows.main, ["--dataset", "eth_ucy"]),
-     "config value trainer.deterministic must be a boolean", "params.yaml:"),
-    ("stage_missing_key", ("eval.k_samples", None), (report.main, []), "missing key 'eval.k_samples'", "params.yaml:"),
+     "trainer.deterministic: must be a valid boolean", "params.yaml:"),
+    ("stage_missing_key", ("eval.k_samples", None), (report.main, []), "eval.k_samples: missing key", "params.yaml:"),
     ("unknown_fold", None, (train.main, ["--net", "env", "--fold", "mars"]), "missing key 'evaluations.mars'", "params.yaml:"),
 ]  # fmt: skip
 

@@ -2,71 +2,104 @@
 
 from __future__ import annotations
 
+import re
 import sys
-from collections.abc import Callable
+import types
+import typing
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import yaml
 from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+from pydantic import BaseModel, ValidationError
 
 from potential_field.errors import InputError, PipelineError
+from potential_field.params_schema import Params
+from potential_field.paths import readable_file
 
 PARAMS_FILE = Path("params.yaml")
-CONF_DIR = "conf"  # beside params.yaml: the reference for the type of every configured value
 
 
 def load_params(path: Path = PARAMS_FILE) -> dict[str, Any]:
-    """The composed configuration as plain containers (``dvc exp run`` writes it from ``conf/``)."""
-    if not path.is_file():
-        raise InputError(path, "params file is missing (run `dvc exp run` or copy it from git)")
-    config = OmegaConf.load(path)
-    if not isinstance(config, DictConfig):
-        raise InputError(path, "params file must be a mapping")
-    params: dict[str, Any] = OmegaConf.to_container(config, resolve=True)  # type: ignore[assignment]
-    conf_dir = path.parent / CONF_DIR
-    if (conf_dir / "config.yaml").is_file():
-        check_types(params, conf_defaults(conf_dir), path)
+    """The composed configuration (``dvc exp run`` writes it from ``conf/``), checked against the schema.
+
+    A YAML error is ``<path>:<line>: <why>``; an unresolvable interpolation or a value outside the
+    schema (`potential_field.params_schema`) is ``<path>: <key>: <why>``. The values are returned as
+    the file holds them (the strict schema accepts no value it would have to convert).
+    """
+    readable_file(path, "params file is missing (run `dvc exp run` or copy it from git)")
+    params = read_params(path)
+    validate_params(params, path)
     return params
 
 
-def conf_defaults(conf_dir: Path) -> dict[str, Any]:
-    """``conf/`` composed with its default choices (what ``dvc exp run`` starts from)."""
-    from hydra import compose, initialize_config_dir  # only where a conf/ is there to check against
-
-    with initialize_config_dir(config_dir=str(conf_dir.resolve()), version_base=None):
-        return OmegaConf.to_container(compose(config_name="config"), resolve=True)  # type: ignore[return-value]
-
-
-def _kind(value: Any) -> str:
-    """The kind of a config value as a message says it; ints and floats are both "a number"."""
-    if isinstance(value, bool):
-        return "a boolean"
-    if isinstance(value, int | float):
-        return "a number"
-    if isinstance(value, str):
-        return "a string"
-    if isinstance(value, list):
-        return "a list"
-    if isinstance(value, dict):
-        return "a mapping"
-    return "null" if value is None else type(value).__name__
+def read_params(path: Path) -> dict[str, Any]:
+    """``path`` parsed as YAML, its interpolations resolved, as plain containers."""
+    try:
+        config = OmegaConf.load(path)
+        if not isinstance(config, DictConfig) or not config:
+            raise InputError(path, "params file must be a non-empty mapping")
+        return OmegaConf.to_container(config, resolve=True)  # type: ignore[return-value]
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        raise InputError(path, _yaml_reason(exc), None if mark is None else mark.line + 1) from None
+    except yaml.YAMLError as exc:
+        raise InputError(path, f"not valid YAML: {exc}") from None
+    except OmegaConfBaseException as exc:  # an interpolation: malformed, of a missing key, of an unknown resolver
+        raise InputError(path, f"{exc.full_key or '<top>'}: {str(exc).splitlines()[0]}") from None
 
 
-def check_types(params: dict[str, Any], reference: dict[str, Any], source: Path, prefix: str = "") -> None:
-    """Every value whose key ``reference`` also has is of the same kind (number, string, list, ...).
+def _yaml_reason(exc: yaml.MarkedYAMLError) -> str:
+    """PyYAML's problem in words; a tab says so (YAML indents with spaces only)."""
+    if exc.problem and "'\\t'" in exc.problem:
+        return "a tab character where YAML needs spaces (indent with spaces only)"
+    return " ".join(part for part in (exc.problem, f"({exc.context})" if exc.context else None) if part)
 
-    ``dvc exp run -S key=value`` takes any value (conf/ has no schema), so a wrong type would
-    otherwise surface as a traceback deep in a stage. Keys only one side has are not checked: group
-    options and open maps (folds, examples) add keys, and removing one fails at its use.
-    """
-    for key, value in params.items():
-        if key not in reference or reference[key] is None:
-            continue
-        expected, dotted = reference[key], f"{prefix}{key}"
-        if isinstance(expected, dict) and isinstance(value, dict):
-            check_types(value, expected, source, f"{dotted}.")
-        elif _kind(value) != _kind(expected):
-            raise InputError(source, f"config value {dotted} must be {_kind(expected)}, found {value!r} ({_kind(value)})")
+
+def validate_params(params: dict[str, Any], source: str | Path) -> None:
+    """``params`` against `params_schema.Params`: the first problem as ``<key>: <why>``."""
+    try:
+        Params.model_validate(params)
+    except ValidationError as exc:
+        errors = exc.errors(include_url=False)
+        more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
+        raise InputError(source, describe_error(errors[0]) + more) from None
+
+
+def describe_error(error: Mapping[str, Any]) -> str:
+    """One pydantic error as ``<dotted key>: <why>[, found <value>]``."""
+    loc = [f"[{part}]" if isinstance(part, int) else part for part in error["loc"] if part != "[key]"]
+    why = str(error["msg"]).removeprefix("Value error, ")
+    if blamed := re.match(r"^([\w.\[\]]+): ", why):  # a cross-field rule names the key it blames first
+        loc, why = [*loc, blamed.group(1)], why[blamed.end() :]
+    elif error["type"] == "missing":
+        why = "missing key"
+    elif error["type"] == "extra_forbidden":
+        known = known_keys(error["loc"][:-1])
+        why = "unknown key" + (f" (known: {', '.join(known)})" if known else "")
+    elif error["type"] != "value_error":
+        found = repr(error["input"])
+        why = re.sub(r"^(Input|String|List|Dictionary) should", "must", why).replace(" after validation", "")
+        why = re.sub(r", not \d+$", "", why) + f", found {found[:60]}"
+        why = f"the key {why}" if "[key]" in error["loc"] else why
+    return f"{'.'.join(loc).replace('.[', '[') or '<top>'}: {why}"
+
+
+def known_keys(loc: Sequence[str | int]) -> list[str]:
+    """The keys the schema allows at ``loc`` (a closed mapping), for an unknown key's message."""
+    node: Any = Params
+    for part in loc:
+        if isinstance(node, type) and issubclass(node, BaseModel):
+            node = node.model_fields[str(part)].annotation if str(part) in node.model_fields else None
+        elif typing.get_origin(node) in (dict, list):
+            node = typing.get_args(node)[-1]
+        else:
+            return []
+        while typing.get_origin(node) in (typing.Union, types.UnionType, typing.Annotated):
+            node = next((a for a in typing.get_args(node) if a is not type(None)), None)
+    return list(node.model_fields) if isinstance(node, type) and issubclass(node, BaseModel) else []
 
 
 def section(params: dict[str, Any], dotted: str, source: Path = PARAMS_FILE) -> Any:

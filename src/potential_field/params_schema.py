@@ -1,0 +1,563 @@
+"""The schema of ``params.yaml``: every key's type, range and meaning, in one place (pydantic v2).
+
+`potential_field.config.load_params` validates the composed configuration against `Params` at the
+start of every stage and in `make params`, so a bad value stops with one line naming the key before
+any work. Models are strict (``"10"`` is not a number, ``1`` not a boolean, ``10.0`` not an
+integer), reject ``inf``/``nan``, and reject unknown keys: a misspelt key in ``params.yaml`` or a
+``+new.key`` override is an error, not a silently ignored setting. Open maps (folds to evaluate,
+figures, scene prefixes, held-out files) are ``dict[str, Model]``. A rule that ties one key to
+another (the agent inside its patch, a horizon within the prediction) is a validator whose
+message starts with the key it blames. ``docs/configuration.md`` is generated from this module
+(`potential_field.params_docs`).
+"""
+
+from __future__ import annotations
+
+import string
+from typing import Annotated, Generic, Literal, TypeVar
+
+from pydantic import BaseModel, ConfigDict, Field, StringConstraints, model_validator
+
+DATASETS = ("eth_ucy", "sdd_trajnet", "sdd_raw")
+Dataset = Literal["eth_ucy", "sdd_trajnet", "sdd_raw"]
+# Method names of `potential_field.evaluation.evaluate.KNOWN_METHODS` (a test keeps them equal).
+Method = Literal["linear", "cvm", "cvm_s", "pf", "pf_no_social", "pf_inertial_env", "pf_inertial"]
+# A name that becomes part of a DVC stage name and of output paths (metrics/<benchmark>/<fold>.json).
+Name = Annotated[str, StringConstraints(pattern=r"^[A-Za-z0-9][A-Za-z0-9_-]*$")]
+Text = Annotated[str, StringConstraints(min_length=1)]
+Seed = Annotated[int, Field(ge=0, description="Random seed (NumPy and torch take non-negative seeds).")]
+# The folds each dataset's split file defines: ETH/UCY its configured folds, SDD one fixed name.
+SDD_FOLDS = {"sdd_trajnet": "trajnet", "sdd_raw": "paper"}
+
+
+class Section(BaseModel):
+    """A closed mapping of ``params.yaml``: strict types, finite numbers, no unknown keys."""
+
+    model_config = ConfigDict(strict=True, extra="forbid", allow_inf_nan=False)
+
+
+# --- data (stage ingest) --------------------------------------------------------------------------
+
+
+class SceneEntry(Section):
+    """One split-file name prefix of ETH/UCY."""
+
+    scene: Text = Field(description="Benchmark scene the file belongs to.")
+    view: Text = Field(description="Camera view folder under `root` (its image and homography).")
+
+
+class Limits(Section):
+    """Coordinates and step speeds beyond these stop ingest and predict."""
+
+    world_bound_m: float = Field(gt=0, description="Largest accepted |x| and |y|, meters (SDD raw: of every box corner).")
+    max_speed_mps: float = Field(gt=0, description="Largest accepted speed between two consecutive kept steps, m/s.")
+
+
+class SceneChecks(Section):
+    """Geometry that cannot be right stops ingest and predict."""
+
+    min_share_in_image: float = Field(gt=0, le=1, description="Share of each file's track points that must map into its scene image.")
+    min_image_px: int = Field(ge=1, description="Smallest accepted image side, pixels (a pixel per patch cell).")
+
+
+class DataBase(Section):
+    """Settings every dataset reader has."""
+
+    root: Text = Field(description="Folder of the raw dataset, relative to the repository root.")
+    frames_per_step: int = Field(ge=1, description="Video frames between two trajectory steps.")
+    seconds_per_step: float = Field(gt=0, description="Seconds between two trajectory steps.")
+    limits: Limits
+    scene_checks: SceneChecks
+    regenerate_splits: bool = Field(description="true: ingest may rewrite a committed `_splits.json` that would change (false: that stops ingest).")
+
+
+class EthUcyData(DataBase):
+    """The ETH/UCY reader (Social-GAN leave-one-out split files)."""
+
+    splits_dir: Text = Field(description="Social-GAN leave-one-out split files: `<fold>/{train,val,test}/*.txt`.")
+    folds: list[Name] = Field(min_length=1, description="Leave-one-out folds to ingest (folders of `splits_dir`).")
+    image: Text = Field(description="Scene image file name inside each view folder.")
+    homography: Text = Field(description="Image-to-world homography file inside each view folder ([x, y, 1] ~ H [u, v, 1]).")
+    scenes: dict[Text, SceneEntry] = Field(min_length=1, description="Split-file name prefix -> benchmark scene and camera view folder.")
+
+    @model_validator(mode="after")
+    def _unique_folds(self) -> EthUcyData:
+        """`data.eth_ucy.folds` lists each fold once."""
+        if len(set(self.folds)) != len(self.folds):
+            raise ValueError(f"folds: lists a fold twice: {self.folds}")
+        return self
+
+
+def _image_pattern(pattern: str) -> str:
+    """An SDD image path may use only the ``{scene}`` and ``{video}`` placeholders."""
+    try:
+        names = {name for _, name, _, _ in string.Formatter().parse(pattern) if name is not None}
+    except ValueError as exc:
+        raise ValueError(f"image: {exc}") from None
+    if names - {"scene", "video"}:
+        raise ValueError(f"image: unknown placeholder(s) {sorted(names - {'scene', 'video'})}; known: {{scene}}, {{video}}")
+    return pattern
+
+
+class SddTrajnetData(DataBase):
+    """The SDD TrajNet reader (one 8 + 12 step segment per track id)."""
+
+    split_dir: Text = Field(description="TrajNet split files `{train,test}/<scene>_<N>.txt`: frame id x y, meters = px * Ratio.")
+    splits: list[Name] = Field(min_length=1, description="Split folders of `split_dir` to read.")
+    ratio_file: Text = Field(description="TrajNet's table of meters per pixel of each video.")
+    ratio_version: Text = Field(description="Which Ratio column of `ratio_file` to use.")
+    image: Text = Field(description="Scene image path under `root`, with `{scene}` and `{video}` placeholders.")
+    agent_type: Text = Field(description="Agent type recorded for every TrajNet track.")
+    segment_steps: int = Field(ge=2, description="Steps of every TrajNet segment (windows' obs_len + pred_len).")
+
+    @model_validator(mode="after")
+    def _checks(self) -> SddTrajnetData:
+        """`data.sdd_trajnet.image` uses only the `{scene}` and `{video}` placeholders; `splits` lists each split once."""
+        _image_pattern(self.image)
+        if len(set(self.splits)) != len(self.splits):
+            raise ValueError(f"splits: lists a split twice: {self.splits}")
+        return self
+
+
+class VideoSplit(Section):
+    """The seeded split of whole SDD videos (the paper's 4:1 train/test protocol).
+
+    The training share, (1 - test_fraction) * (1 - val_fraction), is then always above zero.
+    """
+
+    test_fraction: float = Field(gt=0, lt=1, description="Share of the videos held out for testing.")
+    val_fraction: float = Field(gt=0, lt=1, description="Share of the remaining training videos held out for model selection.")
+    seed: Seed
+
+
+class SddRawData(DataBase):
+    """The raw SDD box annotations (the paper's protocol)."""
+
+    annotations_glob: Text = Field(description="Glob of the annotation files under `root`.")
+    scales_file: Text = Field(description="Meters per pixel of each video (equals TrajNet's Ratio A where that exists).")
+    image: Text = Field(description="Scene image path under `root`, with `{scene}` and `{video}` placeholders.")
+    split: VideoSplit
+
+    @model_validator(mode="after")
+    def _checks(self) -> SddRawData:
+        """`data.sdd_raw.image` uses only the `{scene}` and `{video}` placeholders."""
+        _image_pattern(self.image)
+        return self
+
+
+class Data(Section):
+    """Raw data readers (stage `ingest`). Paths are relative to the repository root."""
+
+    eth_ucy: EthUcyData
+    sdd_trajnet: SddTrajnetData
+    sdd_raw: SddRawData
+
+
+# --- windows, fields, patches (per dataset) -------------------------------------------------------
+
+T = TypeVar("T")
+
+
+class PerDataset(Section, Generic[T]):
+    """The same settings for each of the three datasets."""
+
+    eth_ucy: T
+    sdd_trajnet: T
+    sdd_raw: T
+
+
+class Windows(Section):
+    """Benchmark samples of one dataset (stage `windows`).
+
+    `scene` windows slide over each file's frame grid and need `stride` and `min_agents`;
+    `segment` windows (SDD TrajNet) take each track as one segment and have neither.
+    """
+
+    protocol: Literal["scene", "segment"] = Field(description="`scene`: windows slide over each file's frame grid; `segment`: every track is one window.")
+    obs_len: int = Field(ge=2, description="Observed steps (the inertial network needs two for a displacement).")
+    pred_len: int = Field(ge=1, description="Predicted steps.")
+    stride: int | None = Field(default=None, ge=1, description="Steps a scene window's start advances (scene protocol only).")
+    min_agents: int | None = Field(default=None, ge=1, description="Agents present in every step for a scene window to count (scene protocol only).")
+    target_types: list[Text] | None = Field(default=None, min_length=1, description="Agent types that can be targets; the others are neighbours only (scene protocol only; all types when absent).")
+
+    @model_validator(mode="after")
+    def _protocol_keys(self) -> Windows:
+        """`protocol: scene` needs `stride` and `min_agents` (`target_types` is optional); `protocol: segment` takes none of the three."""
+        scene_only = {"stride": self.stride, "min_agents": self.min_agents, "target_types": self.target_types}
+        if self.protocol == "scene":
+            for key in ("stride", "min_agents"):
+                if scene_only[key] is None:
+                    raise ValueError(f"{key}: missing key (the scene protocol needs it)")
+        else:
+            for key, value in scene_only.items():
+                if value is not None:
+                    raise ValueError(f"{key}: only the scene protocol takes it")
+        return self
+
+
+class Geometry(Section):
+    """The agent-frame patch: its grid, scale, and where the agent sits in it."""
+
+    height_cells: int = Field(ge=1, description="Patch height H, cells.")
+    width_cells: int = Field(ge=1, description="Patch width W, cells.")
+    metres_per_cell: float = Field(gt=0, description="Cell side, meters.")
+    agent_col: float = Field(ge=0, description="Column of the last observed position, cells; below width_cells.")
+    agent_row: float = Field(ge=0, description="Row of the last observed position, cells; below height_cells.")
+    heading: Literal["last_step", "net_past"] = Field(description="Which past motion points along +u: the last observed step, or last minus first position.")
+
+    @model_validator(mode="after")
+    def _agent_inside(self) -> Geometry:
+        """The agent sits inside its patch: `agent_col` < `width_cells`, `agent_row` < `height_cells`."""
+        if self.agent_col >= self.width_cells:
+            raise ValueError(f"agent_col: must be below width_cells ({self.width_cells}), found {self.agent_col}")
+        if self.agent_row >= self.height_cells:
+            raise ValueError(f"agent_row: must be below height_cells ({self.height_cells}), found {self.agent_row}")
+        return self
+
+
+class Fields(Section):
+    """Potential labels and dense fields of one dataset (stage `label`)."""
+
+    geometry: Geometry
+    width_cells: float = Field(gt=0, description="Trajectory width w, cells: cells within w/2 of the polyline are visited.")
+    neighbour_radius_m: float = Field(gt=0, description="Neighbours within this distance of the target at the last observed step count, meters.")
+    chunk_targets: int = Field(ge=1, description="Targets per vectorised chunk (bounds memory; the unit of parallel work).")
+    workers: int = Field(ge=1, description="Labelling processes (1: in-process); the outputs do not depend on it.")
+
+
+class Environment(Section):
+    """The environment training set: patches over the walked area and the pieces crossing them left to right."""
+
+    centre_grid_m: float = Field(gt=0, description="Candidate patch centres: squares of this side over the walked area, meters.")
+    min_points: int = Field(ge=1, description="Trajectory points a square needs to become a candidate centre.")
+    max_centres: int = Field(ge=1, description="Centres kept per source file, drawn with `seed`.")
+    rotations: int = Field(ge=1, description="Rotations of each patch, 360 / rotations degrees apart.")
+    max_angle_deg: float = Field(gt=0, le=180, description="A piece's net motion must be within this angle of +u, degrees.")
+    min_net_u_fraction: float = Field(ge=0, le=1, description="... and cover at least this share of the patch width along +u.")
+    require_entry_exit: bool = Field(description="Pieces must enter and leave the patch (false: tracks may start or end inside).")
+    min_inside_points: int = Field(ge=2, description="Track points a piece needs inside the patch.")
+    max_pieces_per_patch: int = Field(ge=1, description="Random (seeded) pieces kept per rotated patch: bounds disk use.")
+    seed: Seed
+
+
+class Patches(Section):
+    """Agent-frame image patches and the environment training set of one dataset (stage `patches`)."""
+
+    border_value: int = Field(ge=0, le=255, description="Fill (0-255, every channel) of patch cells outside the scene image.")
+    chunk_patches: int = Field(ge=1, description="Patches per warp batch (bounds memory).")
+    environment: Environment
+
+
+# --- figures ---------------------------------------------------------------------------------------
+
+
+class FieldFigure(Section):
+    """One picture of the stored fields."""
+
+    kind: Literal["environment", "inertial", "social"] = Field(description="Which field the picture shows.")
+    dataset: Dataset = Field(description="Dataset the source file belongs to.")
+    source_file: Text = Field(description="Source file (as in the dataset's split file) the example is drawn from.")
+
+
+class PredictionExample(Section):
+    """One picture of a trained fold's predictions."""
+
+    kind: Literal["long", "turn", "social"] = Field(description="Which target is drawn: the longest path, the sharpest turn, or the most neighbours.")
+    fold: Name = Field(description="Fold (a key of `evaluations`) whose networks predict.")
+    source_file: Text = Field(description="Test file the target is drawn from.")
+
+
+class Predictions(Section):
+    """Predictions of the trained networks (stage `prediction_figures`)."""
+
+    k_samples: int = Field(ge=1, description="Samples drawn per example.")
+    seed: Seed
+    examples: dict[Name, PredictionExample] = Field(description="Name -> example; one picture (and DVC stage) each. Comes with the profile.")
+
+
+class Figures(Section):
+    """Pictures of the representation and of trained predictions."""
+
+    fields: dict[Name, FieldFigure] = Field(min_length=1, description="Name -> example of the stage `figures` (docs/figures/fields/<name>.png).")
+    predictions: Predictions
+
+
+# --- evaluation ------------------------------------------------------------------------------------
+
+
+class CvmS(Section):
+    """CVM-S (Schoeller et al. 2020)."""
+
+    heading_sigma_deg: float = Field(gt=0, description="Sample headings are rotated by N(0, sigma), degrees.")
+
+
+class Benchmark(Section):
+    """How one benchmark measures errors."""
+
+    split: Name = Field(description="Split of the fold that is evaluated.")
+    coordinates: Literal["xy", "uv"] = Field(description="`xy`: world meters; `uv`: pixels of the full-resolution reference image.")
+    unit: Text = Field(description="Unit name of the reported errors.")
+
+
+class EvalDataset(Section):
+    """Per-dataset error scale and extra horizons."""
+
+    pixel_scale: float = Field(default=1.0, gt=0, description="Factor on the errors (SDD paper protocol: pixels at 1/5 resolution).")
+    horizons_s: list[Annotated[float, Field(gt=0)]] = Field(default=[], description="Horizons (seconds, within the prediction) of extra ADE/FDE columns.")
+
+
+class Eval(Section):
+    """Evaluation (stages `evaluate`, `report`): every method on the same test targets."""
+
+    methods: list[Method] = Field(min_length=1, description="Methods to evaluate, each once.")
+    k_samples: int = Field(ge=1, description="Best-of-K for minADE_K / minFDE_K, and the samples of the KDE NLL.")
+    cvm_s: CvmS
+    collision_radius_m: float = Field(gt=0, description="A predicted target collides when this close to another agent's true position, meters.")
+    batch_size: int = Field(ge=1, description="Targets per batch of the potential-field methods.")
+    seed: Seed
+    benchmarks: dict[Name, Benchmark] = Field(min_length=1, description="Benchmark name (of `evaluations.<fold>.benchmark`) -> how it measures errors.")
+    datasets: dict[Dataset, EvalDataset] = Field(description="Per dataset: error unit scale and horizons (seconds) of extra ADE/FDE columns.")
+
+    @model_validator(mode="after")
+    def _unique_methods(self) -> Eval:
+        """`eval.methods` lists each method once."""
+        if len(set(self.methods)) != len(self.methods):
+            raise ValueError(f"methods: lists a method twice: {self.methods}")
+        return self
+
+
+# --- networks and training -------------------------------------------------------------------------
+
+
+class UNetBlock(Section):
+    """A U-Net; the patch sides must be divisible by stem_stride * 2**depth."""
+
+    base_width: int = Field(ge=1, description="Channels of the first level (doubled per level).")
+    depth: int = Field(ge=0, description="Down-sampling levels.")
+    stem_stride: Literal[1, 2] = Field(description="2: run the U-Net at half resolution and upsample the head.")
+
+
+class InertialModel(Section):
+    """phi: observed past (agent frame) -> field of the full sample."""
+
+    hidden: list[Annotated[int, Field(ge=1)]] = Field(description="Hidden layer widths of the MLP.")
+    start_channels: int = Field(ge=1, description="Channels of the MLP's output grid.")
+    n_up: int = Field(ge=0, description="Doublings to the patch grid; the patch sides must be divisible by 2**n_up.")
+    min_width: int = Field(ge=1, description="Fewest channels of an up-sampling stage.")
+
+
+class Chi(Section):
+    """chi: fusion of the environment and inertial direction fields."""
+
+    hidden: int = Field(ge=1, description="Hidden width.")
+    n_hidden_layers: int = Field(ge=1, description="Hidden layers.")
+
+
+class MotionModel(Section):
+    """zeta_I, zeta_X: field -> unit direction + angle variance; chi: fusion."""
+
+    zeta: UNetBlock
+    chi: Chi
+
+
+class SpeedModel(UNetBlock):
+    """psi: inertial field -> mean and variance of the speed per future step."""
+
+    pooled_size: int = Field(ge=1, description="Side of the pooled feature layout.")
+    hidden: list[Annotated[int, Field(ge=1)]] = Field(description="Hidden layer widths of the head.")
+    relative_to_last_speed: bool = Field(description="mean = softplus(raw + softplus^-1(last observed speed)): raw 0 keeps that speed.")
+
+
+class Model(Section):
+    """Network sizes (constructor arguments of potential_field.models), one block per network."""
+
+    env: UNetBlock
+    inertial: InertialModel
+    motion: MotionModel
+    speed: SpeedModel
+    social: UNetBlock
+
+
+class TrainCommon(Section):
+    """Training settings of every network (a network's own block overrides them)."""
+
+    seed: Seed
+    batch_size: int = Field(ge=1, description="Samples per training step.")
+    num_workers: int = Field(ge=0, description="DataLoader worker processes (0: in the training process).")
+    torch_threads: int = Field(ge=1, description="torch intra-op threads.")
+    lr: float = Field(gt=0, description="Adam learning rate.")
+    weight_decay: float = Field(ge=0, description="Adam weight decay.")
+    early_stopping_patience: int = Field(ge=0, description="Epochs without a better monitored validation number before stopping.")
+    monitor: Literal["val/loss"] = Field(description="What selects the kept checkpoint (and stops early) where a network sets none.")
+    nll_beta: float = Field(ge=0, le=1, description="beta-NLL exponent of the direction and speed losses (0: plain NLL).")
+    log_every_n_steps: int = Field(ge=1, description="Training steps between logged values.")
+
+
+class FieldTraining(Section):
+    """A network trained on masked fields."""
+
+    unvisited_weight: float = Field(ge=0, description="lambda on cells no trajectory visits.")
+
+
+class EnvTraining(FieldTraining):
+    """The environment network."""
+
+    rotation_jitter_deg: float = Field(ge=0, le=180, description="Random patch rotation in training, degrees (test patches are not multiples of 45 degrees).")
+
+
+class RolloutTraining(Section):
+    """A network selected on a rolled-out ADE."""
+
+    monitor: Literal["val/loss", "val/nll", "val/rollout_ade"] = Field(description="What selects the kept checkpoint (and stops early).")
+    rollout_weight: float = Field(ge=0, description="Weight of the rollout ADE (cells) in the loss.")
+
+
+class SocialTraining(Section):
+    """The social network."""
+
+    smoothness_weight: float = Field(ge=0, description="Weight of the force field's smoothness term.")
+    monitor: Literal["val/loss", "val/fit", "val/rollout_ade"] = Field(description="What selects the kept checkpoint (and stops early).")
+    rollout_weight: float = Field(ge=0, description="Weight of the full single prediction's rollout ADE in the loss.")
+
+
+class Budget(Section):
+    """Training budget of one network."""
+
+    max_epochs: int = Field(ge=1, description="Epochs.")
+    train_samples_per_epoch: int = Field(ge=1, description="Training samples drawn per epoch (seeded).")
+    val_samples: int = Field(ge=1, description="Validation samples (a fixed subset).")
+
+
+class Budgets(Section):
+    """Per network: epochs, training samples per epoch, validation samples (from the profile)."""
+
+    env: Budget
+    inertial: Budget
+    motion: Budget
+    speed: Budget
+    social: Budget
+
+
+class Train(Section):
+    """Training (stage `train_<net>@<fold>`)."""
+
+    common: TrainCommon
+    held_out_val: dict[Dataset, list[Text]] = Field(description="Datasets without val files: training files held out for model selection.")
+    env: EnvTraining
+    inertial: FieldTraining
+    motion: RolloutTraining
+    speed: RolloutTraining
+    social: SocialTraining
+    budget: Budgets
+
+
+class Trainer(Section):
+    """Lightning Trainer arguments."""
+
+    accelerator: Literal["cpu", "gpu", "cuda", "mps", "auto"] = Field(description="Device kind.")
+    devices: int = Field(ge=1, description="Processes (devices) per node.")
+    num_nodes: int = Field(ge=1, description="Nodes.")
+    strategy: Literal["auto", "ddp", "ddp_spawn", "ddp_notebook", "ddp_find_unused_parameters_true", "fsdp", "single_device"] = Field(description="Lightning strategy.")
+    precision: Literal["64-true", "32-true", "16-true", "bf16-true", "16-mixed", "bf16-mixed"] = Field(description="Lightning precision.")
+    deterministic: bool = Field(description="Deterministic kernels (bitwise reproducible on CPU).")
+
+
+class Predict(Section):
+    """Limits of one `potential-field predict` call (its `--k` and the agents of its `--tracks` file), so that
+    one call stays within bounded memory whatever it is given."""
+
+    max_k: int = Field(ge=1, description="Largest accepted `--k`, samples per agent (the benchmarks use K = 20).")
+    max_agents: int = Field(ge=1, description="Most distinct agent ids in the `--tracks` file.")
+
+
+class Evaluation(Section):
+    """One fold to train and evaluate."""
+
+    benchmark: Name = Field(description="Benchmark (a key of `eval.benchmarks`) the fold reports under.")
+    dataset: Dataset = Field(description="Dataset whose split file defines the fold.")
+
+
+# --- the whole file --------------------------------------------------------------------------------
+
+
+class Params(Section):
+    """The composed ``params.yaml``."""
+
+    data: Data
+    windows: PerDataset[Windows]
+    fields: PerDataset[Fields]
+    patches: PerDataset[Patches]
+    figures: Figures
+    eval: Eval
+    model: Model
+    train: Train
+    trainer: Trainer
+    predict: Predict
+    profile_name: Name = Field(description="Name of the profile (conf/profile/) the sample budgets come from.")
+    evaluations: dict[Name, Evaluation] = Field(min_length=1, description="Fold -> benchmark and dataset; one `train_<net>@<fold>` per network and one `evaluate@<fold>` each.")
+
+    @model_validator(mode="after")
+    def _folds_exist(self) -> Params:
+        """Each `evaluations.<name>`: its `benchmark` is a key of `eval.benchmarks`, and the name is a fold of its
+        dataset's split file (`eth_ucy`: one of `data.eth_ucy.folds`; `sdd_trajnet`: `trajnet`; `sdd_raw`: `paper`)."""
+        for fold, run in self.evaluations.items():
+            if run.benchmark not in self.eval.benchmarks:
+                raise ValueError(f"evaluations.{fold}.benchmark: {run.benchmark!r} is not a key of eval.benchmarks ({', '.join(self.eval.benchmarks)})")
+            folds = self.data.eth_ucy.folds if run.dataset == "eth_ucy" else [SDD_FOLDS[run.dataset]]
+            if fold not in folds:
+                raise ValueError(f"evaluations.{fold}: {run.dataset}'s split file has no fold {fold!r} (it has: {', '.join(folds)})")
+        return self
+
+    @model_validator(mode="after")
+    def _predict_default_k(self) -> Params:
+        """`eval.k_samples`, the `--k` of `potential-field predict` when none is given, is at most `predict.max_k`."""
+        if self.eval.k_samples > self.predict.max_k:
+            raise ValueError(f"eval.k_samples: {self.eval.k_samples} is above predict.max_k ({self.predict.max_k}), the default --k of predict")
+        return self
+
+    @model_validator(mode="after")
+    def _examples_exist(self) -> Params:
+        """Each `figures.predictions.examples.<name>.fold` is a key of `evaluations`."""
+        for name, example in self.figures.predictions.examples.items():
+            if example.fold not in self.evaluations:
+                raise ValueError(f"figures.predictions.examples.{name}.fold: {example.fold!r} is not a key of evaluations ({', '.join(self.evaluations)})")
+        return self
+
+    @model_validator(mode="after")
+    def _segments_fit(self) -> Params:
+        """With `windows.sdd_trajnet.protocol: segment`, its `obs_len + pred_len` equals `data.sdd_trajnet.segment_steps`."""
+        segment = self.windows.sdd_trajnet
+        if segment.protocol == "segment" and segment.obs_len + segment.pred_len != self.data.sdd_trajnet.segment_steps:
+            raise ValueError(
+                f"windows.sdd_trajnet: obs_len + pred_len ({segment.obs_len + segment.pred_len}) must equal "
+                f"data.sdd_trajnet.segment_steps ({self.data.sdd_trajnet.segment_steps})"
+            )
+        return self
+
+    @model_validator(mode="after")
+    def _horizons_inside(self) -> Params:
+        """Each `eval.datasets.<dataset>.horizons_s` lies within the prediction: from one step
+        (`data.<dataset>.seconds_per_step`) to `windows.<dataset>.pred_len` steps."""
+        for dataset, cfg in self.eval.datasets.items():
+            seconds, steps = getattr(self.data, dataset).seconds_per_step, getattr(self.windows, dataset).pred_len
+            for horizon in cfg.horizons_s:
+                if not seconds - 1e-9 <= horizon <= steps * seconds + 1e-9:
+                    raise ValueError(f"eval.datasets.{dataset}.horizons_s: {horizon} s is outside the prediction ({seconds} s to {steps * seconds:g} s)")
+        return self
+
+    @model_validator(mode="after")
+    def _grids_fit_networks(self) -> Params:
+        """The patch grid (`fields.<dataset>.geometry`) of every dataset in `evaluations` is divisible by
+        `stem_stride * 2**depth` of `model.env`, `model.motion.zeta`, `model.speed` and `model.social`, and by
+        `2**n_up` of `model.inertial`."""
+        nets = {"model.env": self.model.env, "model.motion.zeta": self.model.motion.zeta, "model.speed": self.model.speed, "model.social": self.model.social}
+        factors = {key: net.stem_stride * 2**net.depth for key, net in nets.items()} | {"model.inertial": 2**self.model.inertial.n_up}
+        for dataset in sorted({run.dataset for run in self.evaluations.values()}):
+            grid = getattr(self.fields, dataset).geometry
+            for key, factor in factors.items():
+                if grid.height_cells % factor or grid.width_cells % factor:
+                    raise ValueError(
+                        f"fields.{dataset}.geometry: the {grid.height_cells} x {grid.width_cells} patch is not divisible by {factor}, "
+                        f"which {key} needs (stem_stride * 2**depth, or 2**n_up)"
+                    )
+        return self

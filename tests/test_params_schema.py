@@ -1,0 +1,436 @@
+"""The params.yaml schema: every constrained key rejects a value its constraint forbids, types are
+strict, unknown keys fail, YAML and interpolation errors are one line, and docs/configuration.md is
+what the schema generates.
+
+The bad values are generated from the schema's own constraints (bounds, choices, patterns, minimum
+lengths), walking the committed params.yaml, so a new constrained key is covered without a new test.
+"""
+
+from __future__ import annotations
+
+import copy
+import inspect
+import math
+import typing
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any, Literal
+
+import annotated_types as at
+import pytest
+import yaml
+from pydantic import BaseModel, StringConstraints
+from pydantic.fields import FieldInfo
+
+from conftest import REPO, compose_params
+from pipeline import compose, ingest, windows
+from potential_field import params_schema
+from potential_field.config import load_params, run_stage, validate_params
+from potential_field.errors import InputError
+from potential_field.params_docs import _strip, conf_defaults, render
+from potential_field.params_schema import Params
+
+COMMITTED = yaml.safe_load((REPO / "params.yaml").read_text())
+
+
+def _dotted(path: tuple[Any, ...]) -> str:
+    return ".".join(f"[{p}]" if isinstance(p, int) else str(p) for p in path).replace(".[", "[")
+
+
+def _set(params: dict[str, Any], path: tuple[Any, ...], value: Any) -> dict[str, Any]:
+    """A copy of ``params`` with ``value`` at ``path`` (a key or list index per part)."""
+    changed = copy.deepcopy(params)
+    node = changed
+    for part in path[:-1]:
+        node = node[part]
+    node[path[-1]] = value
+    return changed
+
+
+def _rejects(params: dict[str, Any]) -> str | None:
+    """The one-line reason params are rejected for, or None when they validate."""
+    try:
+        validate_params(params, "params.yaml")
+    except InputError as exc:
+        return str(exc)
+    return None
+
+
+# --- walking the schema alongside the committed values --------------------------------------------
+
+
+def _constraints(info_or_meta: FieldInfo | list[Any]) -> list[Any]:
+    metadata = info_or_meta.metadata if isinstance(info_or_meta, FieldInfo) else info_or_meta
+    flat = []
+    for item in metadata:
+        flat += _constraints(item) if isinstance(item, FieldInfo) else [item]
+    return flat
+
+
+def _bad_values(annotation: Any, metadata: list[Any], value: Any) -> Iterator[tuple[str, Any]]:
+    """(constraint, a value that breaks it) for each constraint of a scalar, string or container."""
+    step = 1 if isinstance(value, int) and not isinstance(value, bool) else 0.5
+    for item in _constraints(metadata):
+        if isinstance(item, at.Gt):
+            yield f"> {item.gt}", item.gt
+        elif isinstance(item, at.Ge):
+            yield f">= {item.ge}", item.ge - step
+        elif isinstance(item, at.Lt):
+            yield f"< {item.lt}", item.lt
+        elif isinstance(item, at.Le):
+            yield f"<= {item.le}", item.le + step
+        elif isinstance(item, at.MinLen) and item.min_length > 0:
+            yield f"min length {item.min_length}", type(value)()
+        elif isinstance(item, StringConstraints) and item.pattern:
+            yield "pattern", "../outside"
+        elif isinstance(item, StringConstraints) and item.min_length:
+            yield "non-empty", ""
+    if typing.get_origin(annotation) is Literal:
+        choices = typing.get_args(annotation)
+        yield "choices", max(choices) + 1 if all(isinstance(c, int) for c in choices) else "not-a-choice"
+
+
+Case = tuple[tuple[type, str], str, tuple[Any, ...], Any]  # (owner field, constraint, path, bad value)
+
+
+def constrained_cases(model: type[BaseModel], value: dict[str, Any], path: tuple[Any, ...] = ()) -> Iterator[Case]:
+    """Every constraint of every field present in ``value``, with a value that breaks it."""
+    for name, info in model.model_fields.items():
+        if name not in value:
+            continue
+        annotation, metadata = _strip(info.annotation)
+        yield from _field_cases((model, name), annotation, [*info.metadata, *metadata], value[name], (*path, name))
+
+
+def _field_cases(owner: tuple[type, str], annotation: Any, metadata: list[Any], value: Any, path: tuple[Any, ...]) -> Iterator[Case]:
+    for constraint, bad in _bad_values(annotation, metadata, value):
+        yield owner, constraint, path, bad
+    origin = typing.get_origin(annotation)
+    if inspect.isclass(annotation) and issubclass(annotation, BaseModel):
+        yield from constrained_cases(annotation, value, path)
+    elif origin is list and value:
+        item, item_metadata = _strip(typing.get_args(annotation)[0])
+        for constraint, bad in _bad_values(item, item_metadata, value[0]):
+            yield owner, f"item {constraint}", path, [bad, *value[1:]]
+        if inspect.isclass(item) and issubclass(item, BaseModel):
+            yield from constrained_cases(item, value[0], (*path, 0))
+    elif origin is dict and value:
+        key, key_metadata = _strip(typing.get_args(annotation)[0])
+        first = next(iter(value))
+        for constraint, bad_key in _bad_values(key, key_metadata, first):
+            yield owner, f"key {constraint}", path, {**value, bad_key: value[first]}
+        item, item_metadata = _strip(typing.get_args(annotation)[1])
+        yield from _field_cases(owner, item, item_metadata, value[first], (*path, first))
+
+
+def schema_constraints(model: type[BaseModel] = Params, seen: set[type] | None = None) -> set[tuple[type, str]]:
+    """Every (model, field) of the schema that carries a constraint or a set of choices."""
+    seen = set() if seen is None else seen
+    if model in seen:
+        return set()
+    seen.add(model)
+    found = set()
+    for name, info in model.model_fields.items():
+        annotation, metadata = _strip(info.annotation)
+        nested = [annotation, *typing.get_args(annotation)]
+        if any(True for _ in _bad_values(annotation, [*info.metadata, *metadata], 0)) or any(
+            any(True for _ in _bad_values(*_strip(arg), 0)) for arg in typing.get_args(annotation) if typing.get_origin(annotation) in (list, dict)
+        ):
+            found.add((model, name))
+        for candidate in nested:
+            candidate = _strip(candidate)[0]
+            if inspect.isclass(candidate) and issubclass(candidate, BaseModel):
+                found |= schema_constraints(candidate, seen)
+    return found
+
+
+def test_committed_params_and_every_group_option_validate(tmp_path: Path) -> None:
+    """params.yaml as committed, and conf/ composed with each option of each group (the smoke profile,
+    the DDP and GPU trainers, ...): unknown keys are rejected, yet every shipped option composes."""
+    validate_params(COMMITTED, "params.yaml")
+    groups = [next(iter(entry)) for entry in yaml.safe_load((REPO / "conf" / "config.yaml").read_text())["defaults"] if isinstance(entry, dict)]
+    options = [f"{group}={path.stem}" for group in groups for path in sorted((REPO / "conf" / group).glob("*.yaml"))]
+    assert "profile=smoke" in options and "trainer=ddp" in options
+    for option in options:
+        assert _rejects(compose_params([option])) is None, option
+
+
+def test_every_constrained_key_rejects_a_value_its_constraint_forbids() -> None:
+    cases = list(constrained_cases(Params, COMMITTED))
+    failures = []
+    for _, constraint, path, bad in cases:
+        message = _rejects(_set(COMMITTED, path, bad))
+        where = _dotted(path)
+        if message is None or not message.startswith(f"params.yaml: {where}"):
+            failures.append(f"{where} = {bad!r} ({constraint}): {message}")
+    assert not failures, "\n".join(failures)
+    missed = {f"{model.__name__}.{name}" for model, name in schema_constraints() - {owner for owner, *_ in cases}}
+    assert not missed, f"constrained fields with no value in params.yaml to test them on: {sorted(missed)}"
+    assert len(cases) > 150
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "reason"),
+    [
+        (("data", "eth_ucy", "frames_per_step"), 0, "must be greater than or equal to 1, found 0"),
+        (("windows", "eth_ucy", "stride"), 0, "must be greater than or equal to 1, found 0"),
+        (("data", "sdd_raw", "split", "test_fraction"), 1.5, "must be less than 1, found 1.5"),
+        (("data", "eth_ucy", "folds"), [], "must have at least 1 item, found []"),
+    ],
+    ids=["frames_per_step_0", "stride_0", "test_fraction_1.5", "folds_empty"],
+)
+def test_the_reported_values_stop_the_stage_before_any_work(tmp_path: Path, monkeypatch, capsys, path, value, reason) -> None:
+    """The issue's cases, through the stage entry points: one line, exit code 2, nothing written."""
+    monkeypatch.chdir(tmp_path)
+    Path("params.yaml").write_text(yaml.safe_dump(_set(COMMITTED, path, value), sort_keys=False))
+    stage = windows if path[0] == "windows" else ingest
+    with pytest.raises(SystemExit) as exit_info:
+        run_stage(stage.main, ["--dataset", path[1]])
+    assert exit_info.value.code == 2
+    assert capsys.readouterr().err.strip().splitlines() == [f"error: params.yaml: {_dotted(path)}: {reason}"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["params.yaml"], "nothing but params.yaml (no split file, no output)"
+
+
+def test_every_key_has_a_type() -> None:
+    """A value of the wrong kind is rejected at every key the committed file has."""
+    failures = []
+
+    def leaves(node: Any, path: tuple[Any, ...]) -> Iterator[tuple[tuple[Any, ...], Any]]:
+        if isinstance(node, dict) and node:
+            yield path, node
+            for key, value in node.items():
+                yield from leaves(value, (*path, key))
+        else:
+            yield path, node
+
+    checked = 0
+    for path, value in leaves(COMMITTED, ()):
+        if not path:
+            continue
+        wrong = "text" if isinstance(value, dict | list) else {"a": 1}
+        message = _rejects(_set(COMMITTED, path, wrong))
+        checked += 1
+        if message is None or not message.startswith(f"params.yaml: {_dotted(path)}"):
+            failures.append(f"{_dotted(path)} = {wrong!r}: {message}")
+    assert not failures, "\n".join(failures)
+    assert checked > 300
+
+
+@pytest.mark.parametrize(
+    ("path", "value"),
+    [
+        (("data", "eth_ucy", "frames_per_step"), "10"),
+        (("data", "eth_ucy", "frames_per_step"), 10.0),
+        (("data", "eth_ucy", "frames_per_step"), True),
+        (("trainer", "deterministic"), 1),
+        (("train", "common", "lr"), math.inf),
+        (("train", "common", "lr"), math.nan),
+        (("data", "eth_ucy", "root"), 5),
+    ],
+    ids=["string_for_int", "float_for_int", "bool_for_int", "int_for_bool", "inf", "nan", "int_for_string"],
+)
+def test_types_are_strict(path: tuple[str, ...], value: Any) -> None:
+    message = _rejects(_set(COMMITTED, path, value))
+    assert message is not None and message.startswith(f"params.yaml: {_dotted(path)}: must be"), message
+
+
+def test_required_keys_are_named_when_missing() -> None:
+    failures = []
+
+    def required(model: type[BaseModel], value: dict[str, Any], path: tuple[Any, ...]) -> Iterator[tuple[Any, ...]]:
+        for name, info in model.model_fields.items():
+            if name in value and info.is_required():
+                yield (*path, name)
+            annotation = _strip(info.annotation)[0]
+            if name in value and inspect.isclass(annotation) and issubclass(annotation, BaseModel):
+                yield from required(annotation, value[name], (*path, name))
+
+    paths = list(required(Params, COMMITTED, ()))
+    for path in paths:
+        changed = copy.deepcopy(COMMITTED)
+        node = changed
+        for part in path[:-1]:
+            node = node[part]
+        del node[path[-1]]
+        message = _rejects(changed)
+        if message is None or not message.startswith(f"params.yaml: {_dotted(path)}: missing key"):
+            failures.append(f"{_dotted(path)}: {message}")
+    assert not failures, "\n".join(failures)
+    assert len(paths) > 200
+
+
+def test_unknown_keys_are_rejected_in_every_closed_mapping() -> None:
+    """A typo (in params.yaml, or a `+key=...` override) fails, naming the keys that exist there."""
+    failures = []
+
+    def mappings(model: type[BaseModel], value: dict[str, Any], path: tuple[Any, ...]) -> Iterator[tuple[tuple[Any, ...], type[BaseModel]]]:
+        yield path, model
+        for name, info in model.model_fields.items():
+            annotation = _strip(info.annotation)[0]
+            if name in value and inspect.isclass(annotation) and issubclass(annotation, BaseModel):
+                yield from mappings(annotation, value[name], (*path, name))
+
+    for path, model in mappings(Params, COMMITTED, ()):
+        message = _rejects(_set(COMMITTED, (*path, "typo_key"), 1))
+        expected = f"params.yaml: {_dotted((*path, 'typo_key'))}: unknown key (known: {', '.join(model.model_fields)})"
+        if message != expected:
+            failures.append(f"{expected} != {message}")
+    assert not failures, "\n".join(failures)
+    assert _rejects(_set(COMMITTED, ("eval", "k_sample"), 20)) == (
+        "params.yaml: eval.k_sample: unknown key (known: methods, k_samples, cvm_s, collision_radius_m, batch_size, seed, benchmarks, datasets)"
+    )
+
+
+def test_open_maps_take_any_name_but_type_their_entries() -> None:
+    extra_fold = _set(COMMITTED, ("evaluations", "zara1b"), {"benchmark": "eth_ucy", "dataset": "eth_ucy"})
+    assert _rejects(_set(extra_fold, ("data", "eth_ucy", "folds"), [*COMMITTED["data"]["eth_ucy"]["folds"], "zara1b"])) is None
+    example = {"kind": "long", "fold": "eth", "source_file": "biwi_eth.txt"}
+    assert _rejects(_set(COMMITTED, ("figures", "predictions", "examples", "eth_again"), example)) is None
+    assert _rejects(_set(COMMITTED, ("figures", "predictions", "examples", "eth_again"), {**example, "knd": "long"})) == (
+        "params.yaml: figures.predictions.examples.eth_again.knd: unknown key (known: kind, fold, source_file)"
+    )
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "message"),
+    [
+        (("fields", "eth_ucy", "geometry", "agent_col"), 32.0, "fields.eth_ucy.geometry.agent_col: must be below width_cells (32), found 32.0"),
+        (("fields", "sdd_raw", "geometry", "agent_row"), 40.0, "fields.sdd_raw.geometry.agent_row: must be below height_cells (32), found 40.0"),
+        (("evaluations", "mars"), {"benchmark": "eth_ucy", "dataset": "eth_ucy"},
+         "evaluations.mars: eth_ucy's split file has no fold 'mars' (it has: eth, hotel, univ, zara1, zara2)"),
+        (("evaluations", "trajnet", "benchmark"), "kitti", "evaluations.trajnet.benchmark: 'kitti' is not a key of eval.benchmarks (eth_ucy, sdd)"),
+        (("evaluations", "paper", "dataset"), "sdd_trajnet", "evaluations.paper: sdd_trajnet's split file has no fold 'paper' (it has: trajnet)"),
+        (("figures", "predictions", "examples", "eth_turn", "fold"), "mars",
+         "figures.predictions.examples.eth_turn.fold: 'mars' is not a key of evaluations (eth, hotel, univ, zara1, zara2, trajnet, paper)"),
+        (("windows", "sdd_trajnet", "pred_len"), 10, "windows.sdd_trajnet: obs_len + pred_len (18) must equal data.sdd_trajnet.segment_steps (20)"),
+        (("windows", "sdd_trajnet", "stride"), 1, "windows.sdd_trajnet.stride: only the scene protocol takes it"),
+        (("windows", "eth_ucy", "protocol"), "segment", "windows.eth_ucy.stride: only the scene protocol takes it"),
+        (("eval", "datasets", "sdd_raw", "horizons_s"), [1.0, 4.4], "eval.datasets.sdd_raw.horizons_s: 4.4 s is outside the prediction (0.4 s to 4 s)"),
+        (("eval", "datasets", "sdd_raw", "horizons_s"), [0.2], "eval.datasets.sdd_raw.horizons_s: 0.2 s is outside the prediction (0.4 s to 4 s)"),
+        (("model", "env", "depth"), 5, "fields.eth_ucy.geometry: the 32 x 32 patch is not divisible by 64, which model.env needs"),
+        (("model", "inertial", "n_up"), 6, "fields.eth_ucy.geometry: the 32 x 32 patch is not divisible by 64, which model.inertial needs"),
+        (("fields", "sdd_raw", "geometry", "height_cells"), 24, "fields.sdd_raw.geometry: the 24 x 32 patch is not divisible by 16, which model.env needs"),
+        (("data", "eth_ucy", "folds"), ["eth", "hotel", "univ", "zara1", "zara2", "eth"], "data.eth_ucy.folds: lists a fold twice"),
+        (("eval", "methods"), ["linear", "linear"], "eval.methods: lists a method twice"),
+        (("data", "sdd_trajnet", "splits"), ["train", "train"], "data.sdd_trajnet.splits: lists a split twice"),
+        (("data", "sdd_raw", "image"), "raw/{scene}/{vid}.jpg", "data.sdd_raw.image: unknown placeholder(s) ['vid']; known: {scene}, {video}"),
+        (("data", "sdd_trajnet", "image"), "raw/{scene", "data.sdd_trajnet.image: expected '}' before end of string"),
+        (("eval", "k_samples"), 101, "eval.k_samples: 101 is above predict.max_k (100), the default --k of predict"),
+    ],
+    ids=lambda v: None,
+)
+def test_rules_across_keys(path: tuple[str, ...], value: Any, message: str) -> None:
+    rejected = _rejects(_set(COMMITTED, path, value))
+    assert rejected is not None and rejected.startswith(f"params.yaml: {message}"), rejected
+
+
+def test_a_scene_window_without_its_keys_is_named() -> None:
+    changed = copy.deepcopy(COMMITTED)
+    del changed["windows"]["sdd_raw"]["stride"]
+    assert _rejects(changed) == "params.yaml: windows.sdd_raw.stride: missing key (the scene protocol needs it)"
+
+
+def test_an_unused_grid_is_not_held_to_the_networks() -> None:
+    """Only datasets some fold trains on must fit the networks' resolution steps."""
+    only_eth = _set(COMMITTED, ("evaluations",), {"eth": {"benchmark": "eth_ucy", "dataset": "eth_ucy"}})
+    only_eth["figures"]["predictions"]["examples"] = {"eth_turn": COMMITTED["figures"]["predictions"]["examples"]["eth_turn"]}
+    assert _rejects(_set(only_eth, ("fields", "sdd_raw", "geometry", "height_cells"), 24)) is None
+
+
+# --- YAML and interpolation errors -----------------------------------------------------------------
+
+LINES = (REPO / "params.yaml").read_text().splitlines(keepends=True)
+FPS_LINE = next(i for i, line in enumerate(LINES) if line.strip() == "frames_per_step: 10")  # 0-based
+
+
+@pytest.mark.parametrize(
+    ("text", "error"),
+    [
+        ("".join(LINES[:FPS_LINE] + ["    bad: [1, 2\n"] + LINES[FPS_LINE:]),
+         f"params.yaml:{FPS_LINE + 2}: expected ',' or ']', but got ':' (while parsing a flow sequence)"),
+        ("".join(LINES[:FPS_LINE] + ["\t" + LINES[FPS_LINE].lstrip(" ")] + LINES[FPS_LINE + 1 :]),
+         f"params.yaml:{FPS_LINE + 1}: a tab character where YAML needs spaces (indent with spaces only)"),
+        ("".join(LINES[: FPS_LINE + 1] + LINES[FPS_LINE:]), f"params.yaml:{FPS_LINE + 2}: found duplicate key frames_per_step"),
+        ("".join(LINES).replace("root: data/raw/eth_ucy", "root: ${nope.key}"),
+         "params.yaml: data.eth_ucy.root: Interpolation key 'nope.key' not found"),
+        ("".join(LINES).replace("root: data/raw/eth_ucy", "root: ${env_var:HOME}"),
+         "params.yaml: data.eth_ucy.root: Unsupported interpolation type env_var"),
+        ("".join(LINES).replace("root: data/raw/eth_ucy", "root: ${nope"), "params.yaml: data.eth_ucy.root: no viable alternative at input '${nope'"),
+        ("- a\n- b\n", "params.yaml: params file must be a non-empty mapping"),
+        ("", "params.yaml: params file must be a non-empty mapping"),
+    ],
+    ids=["syntax", "tab", "duplicate_key", "unknown_interpolation", "unknown_resolver", "broken_interpolation", "a_list", "empty"],
+)
+def test_yaml_errors_are_one_line(tmp_path: Path, monkeypatch, capsys, text: str, error: str) -> None:
+    monkeypatch.chdir(tmp_path)
+    Path("params.yaml").write_text(text)
+    with pytest.raises(SystemExit) as exit_info:
+        run_stage(ingest.main, ["--dataset", "eth_ucy"])
+    assert exit_info.value.code == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: {error}"), lines
+
+
+def test_a_resolvable_interpolation_is_resolved(tmp_path: Path) -> None:
+    text = "".join(LINES).replace("    root: data/raw/sdd\n    split_dir", "    root: ${data.sdd_raw.root}\n    split_dir")
+    (tmp_path / "params.yaml").write_text(text)
+    assert load_params(tmp_path / "params.yaml")["data"]["sdd_trajnet"]["root"] == "data/raw/sdd"
+
+
+def test_load_params_returns_the_values_as_written() -> None:
+    """Stages get the file's own values (no conversion: the committed outputs stay byte-identical)."""
+    assert load_params(REPO / "params.yaml") == COMMITTED
+
+
+# --- make params ------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        (["eval.k_samples=0"], "conf: eval.k_samples: must be greater than or equal to 1, found 0"),
+        (["+eval.k_sample=3"], "conf: eval.k_sample: unknown key (known: "),
+        (["windows.eth_ucy.stride=0"], "conf: windows.eth_ucy.stride: must be greater than or equal to 1, found 0"),
+        (["data.eth_ucy.folds=[]"], "conf: data.eth_ucy.folds: must have at least 1 item, found []"),
+        (["fields.eth_ucy.geometry.agent_col=40.0"], "conf: fields.eth_ucy.geometry.agent_col: must be below width_cells (32), found 40.0"),
+    ],
+    ids=["out_of_range", "added_unknown_key", "stride_0", "folds_empty", "agent_outside"],
+)
+def test_make_params_rejects_bad_values_and_keeps_params_yaml(tmp_path: Path, monkeypatch, capsys, overrides: list[str], message: str) -> None:
+    monkeypatch.chdir(REPO)  # `make params` runs in the repository root, on its conf/
+    out = tmp_path / "params.yaml"
+    out.write_text("before\n")
+    with pytest.raises(SystemExit) as exit_info:
+        run_stage(compose.main, [*overrides, "--out", str(out)])
+    assert exit_info.value.code == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: {message}"), lines
+    assert out.read_text() == "before\n"
+
+
+# --- the schema's names follow the code's --------------------------------------------------------
+
+
+def test_schema_names_match_the_code() -> None:
+    from potential_field.data.ingest import DATASETS, trajnet_splits
+    from potential_field.evaluation.evaluate import KNOWN_METHODS
+    from potential_field.geometry.frames import HEADINGS
+    from potential_field.models.build import NETWORKS
+
+    assert params_schema.DATASETS == DATASETS == typing.get_args(params_schema.Dataset)
+    assert set(typing.get_args(params_schema.Method)) == set(KNOWN_METHODS)
+    assert typing.get_args(params_schema.Geometry.model_fields["heading"].annotation) == HEADINGS
+    assert tuple(params_schema.Budgets.model_fields) == tuple(params_schema.Model.model_fields) == NETWORKS
+    assert list(trajnet_splits(["train/a.txt"], ["train"])) == [params_schema.SDD_FOLDS["sdd_trajnet"]]
+
+
+# --- docs/configuration.md ------------------------------------------------------------------------
+
+
+def test_configuration_docs_are_generated_from_the_schema() -> None:
+    committed = (REPO / "docs" / "configuration.md").read_text()
+    assert committed == render(conf_defaults(REPO / "conf")), (
+        "docs/configuration.md is stale: run `python -m potential_field.params_docs > docs/configuration.md`"
+    )
+    for path in ("windows.<dataset>.stride", "data.sdd_raw.split.test_fraction", "evaluations.<name>.dataset", "predict.max_k"):
+        assert f"| `{path}` |" in committed
