@@ -10,6 +10,9 @@ data:
     - zara2
     frames_per_step: 10
     seconds_per_step: 0.4
+    limits:
+      world_bound_m: 10000.0
+      max_speed_mps: 15.0
     image: reference.png
     homography: H_img2world_uv.txt
     scenes:
@@ -37,6 +40,10 @@ data:
       uni_examples:
         scene: uni_examples
         view: univ
+    scene_checks:
+      min_share_in_image: 0.9
+      min_image_px: 32
+    regenerate_splits: false
   sdd_trajnet:
     root: data/raw/sdd
     split_dir: trajnet_split
@@ -50,6 +57,13 @@ data:
     seconds_per_step: 0.4
     agent_type: Pedestrian
     segment_steps: 20
+    limits:
+      world_bound_m: 10000.0
+      max_speed_mps: 100.0
+    scene_checks:
+      min_share_in_image: 0.95
+      min_image_px: 32
+    regenerate_splits: false
   sdd_raw:
     root: data/raw/sdd
     annotations_glob: raw/*/video*/annotations.txt
@@ -57,10 +71,17 @@ data:
     image: raw/{scene}/video{video}/reference.jpg
     frames_per_step: 12
     seconds_per_step: 0.4
+    limits:
+      world_bound_m: 10000.0
+      max_speed_mps: 50.0
     split:
       test_fraction: 0.2
       val_fraction: 0.15
       seed: 0
+    scene_checks:
+      min_share_in_image: 0.95
+      min_image_px: 32
+    regenerate_splits: false
 windows:
   eth_ucy:
     protocol: scene
@@ -234,6 +255,9 @@ eval:
       - 2.0
       - 3.0
       - 4.0
+predict:
+  max_k: 100
+  max_agents: 10000
 model:
   env:
     base_width: 8

@@ -7,12 +7,16 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from potential_field.data.limits import check_frame_span
+from potential_field.data.scene_checks import SceneLimits, check_image_size, reject_truncated
 from potential_field.data.text_table import TextTable
 from potential_field.errors import InputError
+from potential_field.paths import readable_file
 
 
 def check_tracks(table: TextTable, frame: np.ndarray, agent_id: np.ndarray, frames_per_step: int) -> None:
     """Every frame on the file's sampling grid, no duplicate (frame, agent), each track in frame order."""
+    check_frame_span(table.path, table.line, frame)
     off_grid = (frame - frame.min()) % frames_per_step != 0
     if off_grid.any():
         bad = int(np.flatnonzero(off_grid)[0])
@@ -38,8 +42,7 @@ def check_tracks(table: TextTable, frame: np.ndarray, agent_id: np.ndarray, fram
 
 def load_homography(path: Path) -> np.ndarray:
     """Load an invertible 3x3 image->world homography (``#`` comment lines allowed)."""
-    if not path.is_file():
-        raise InputError(path, "homography file is missing")
+    readable_file(path, "homography file is missing")
     try:
         matrix = np.loadtxt(path, comments="#", ndmin=2)
     except ValueError as exc:
@@ -53,13 +56,15 @@ def load_homography(path: Path) -> np.ndarray:
     return matrix
 
 
-def check_image(path: Path) -> tuple[int, int]:
-    """Check that a scene image exists and decodes; return its (height, width) in pixels."""
-    if not path.is_file():
-        raise InputError(path, "scene image is missing")
-    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+def check_image(path: Path, limits: SceneLimits) -> tuple[int, int]:
+    """Check that a scene image exists, decodes to its end and is large enough for a patch; return its
+    (height, width) in pixels as the patches stage reads it (OpenCV, EXIF orientation applied)."""
+    readable_file(path, "scene image is missing")
+    reject_truncated(path)
+    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
     if image is None or image.size == 0:
         raise InputError(path, "scene image cannot be decoded")
+    check_image_size(path, image.shape[:2], limits)
     return int(image.shape[0]), int(image.shape[1])
 
 

@@ -12,19 +12,24 @@ import numpy as np
 import pyarrow as pa
 
 from potential_field.data.checks import apply_homography, check_image, check_tracks, load_homography
+from potential_field.data.limits import check_float32, check_positions
+from potential_field.data.scene_checks import check_world_tracks, scene_limits
 from potential_field.data.schema import concat_sorted, trajectory_table
 from potential_field.data.text_table import read_text_table
 from potential_field.errors import InputError
+from potential_field.paths import readable_file
 
 SPLITS = ("train", "val", "test")
 
 
 @dataclass(frozen=True)
 class View:
-    """A camera view: its reference image and image->world homography."""
+    """A camera view: its reference image and (height, width), and its image->world homography and file."""
 
     image: Path
     homography: np.ndarray
+    height_width: tuple[int, int]
+    homography_file: Path
 
 
 def scene_of(source_file: str, scenes: Mapping[str, Any], path: Path) -> tuple[str, str]:
@@ -56,7 +61,7 @@ def collect_folds(splits_dir: Path, folds: list[str]) -> tuple[dict[str, dict[st
                 raise InputError(fold_dir / split, "no split files (*.txt) found")
             fold_files[fold][split] = [f.name for f in files]
             for file in files:
-                digest = hashlib.sha256(file.read_bytes()).hexdigest()
+                digest = hashlib.sha256(readable_file(file).read_bytes()).hexdigest()
                 if file.name in digests and digests[file.name] != digest:
                     raise InputError(file, f"differs from {paths[file.name]}, a file of the same name")
                 digests[file.name] = digest
@@ -64,23 +69,27 @@ def collect_folds(splits_dir: Path, folds: list[str]) -> tuple[dict[str, dict[st
     return fold_files, paths
 
 
-def read_split_file(path: Path, frames_per_step: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Parse ``frame agent_id x y`` rows; returns frame (R,), agent_id (R,), xy (R, 2) meters."""
+def read_split_file(path: Path, cfg: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Parse ``frame agent_id x y`` rows; returns frame (R,), agent_id (R,), xy (R, 2) meters and each
+    row's line (R,). ``cfg``: the ``data.eth_ucy`` config (sampling, ``limits`` on positions and speeds)."""
     table = read_text_table(path, ncols=4)
     frame = table.integer(0, "frame")
     agent_id = table.integer(1, "agent id")
     xy = np.stack([table.numeric(2, "x"), table.numeric(3, "y")], axis=1)
+    frames_per_step = int(cfg["frames_per_step"])
     check_tracks(table, frame, agent_id, frames_per_step)
-    return frame, agent_id, xy
+    seconds_per_frame = float(cfg["seconds_per_step"]) / frames_per_step
+    check_positions(path, table.line, frame, agent_id, xy, seconds_per_frame, cfg["limits"], "data.eth_ucy.limits")
+    return frame, agent_id, xy, table.line
 
 
 def load_views(root: Path, cfg: Mapping[str, Any], views: set[str]) -> dict[str, View]:
     """Load and validate the reference image and homography of every view in use."""
     loaded = {}
     for view in sorted(views):
-        image = root / view / cfg["image"]
-        check_image(image)
-        loaded[view] = View(image=image, homography=load_homography(root / view / cfg["homography"]))
+        image, homography_file = root / view / cfg["image"], root / view / cfg["homography"]
+        size = check_image(image, scene_limits(cfg, "eth_ucy"))
+        loaded[view] = View(image, load_homography(homography_file), size, homography_file)
     return loaded
 
 
@@ -90,11 +99,15 @@ def ingest_eth_ucy(cfg: Mapping[str, Any]) -> tuple[pa.Table, dict[str, dict[str
     fold_files, paths = collect_folds(root / cfg["splits_dir"], list(cfg["folds"]))
     scene_view = {name: scene_of(name, cfg["scenes"], path) for name, path in paths.items()}
     views = load_views(root, cfg, {view for _, view in scene_view.values()})
+    limits = scene_limits(cfg, "eth_ucy")
     tables = []
     for name, path in sorted(paths.items()):
-        frame, agent_id, xy = read_split_file(path, int(cfg["frames_per_step"]))
+        frame, agent_id, xy, line = read_split_file(path, cfg)
         scene, view = scene_view[name]
+        seen = views[view]  # a file whose points miss the image has the wrong view or homography
+        check_world_tracks(xy, seen.homography, seen.homography_file, seen.image, seen.height_width, path, limits)
         uv = apply_homography(np.linalg.inv(views[view].homography), xy)
+        check_float32(path, line, uv, ("u", "v"), "px")  # the windows store float32
         tables.append(
             trajectory_table(
                 dataset="eth_ucy",

@@ -12,9 +12,12 @@ import pyarrow as pa
 import yaml
 
 from potential_field.data.checks import check_image, check_tracks
+from potential_field.data.limits import check_float32, check_positions, check_speeds, check_world_bound
+from potential_field.data.scene_checks import SceneLimits, check_share_in_image, scene_limits
 from potential_field.data.schema import concat_sorted, trajectory_table
 from potential_field.data.text_table import TextTable, read_text_table
 from potential_field.errors import InputError
+from potential_field.paths import glob_files, readable_file
 
 RAW_COLUMNS = ("track_id", "xmin", "ymin", "xmax", "ymax", "frame", "lost", "occluded", "generated", "label")
 _VIDEO_NAME = re.compile(r"^(?P<scene>[A-Za-z]+)_(?P<video>\d+)$")
@@ -47,7 +50,7 @@ def read_estimated_scales(path: Path) -> dict[str, float]:
     (their scale is marked uncertain there).
     """
     try:
-        tree = yaml.safe_load(path.read_text(encoding="utf-8"))
+        tree = yaml.safe_load(readable_file(path).read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
         raise InputError(path, f"cannot read scales ({exc})") from None
     if not isinstance(tree, dict):
@@ -65,7 +68,7 @@ def read_estimated_scales(path: Path) -> dict[str, float]:
 def read_text_table_with_header(path: Path) -> list[tuple[int, list[str]]]:
     """Rows of a tab-separated table with a header line, as (line number, tokens)."""
     try:
-        lines = path.read_text(encoding="utf-8").splitlines()
+        lines = readable_file(path).read_text(encoding="utf-8").splitlines()
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(path, f"cannot read as UTF-8 text ({exc})") from None
     if not lines:
@@ -82,20 +85,20 @@ def read_text_table_with_header(path: Path) -> list[tuple[int, list[str]]]:
     return rows
 
 
-def video_image(root: Path, cfg: Mapping[str, Any], video_name: str, path: Path) -> Path:
-    """Reference image of a video named ``<scene>_<N>``; checked to exist and decode."""
+def video_image(root: Path, cfg: Mapping[str, Any], video_name: str, path: Path, limits: SceneLimits) -> tuple[Path, tuple[int, int]]:
+    """Reference image of a video named ``<scene>_<N>`` and its (height, width); checked (`check_image`)."""
     match = _VIDEO_NAME.match(video_name)
     if match is None:
         raise InputError(path, f"file name {video_name!r} is not <scene>_<video number>")
     image = root / cfg["image"].format(scene=match["scene"], video=match["video"])
-    check_image(image)
-    return image
+    return image, check_image(image, limits)
 
 
 def ingest_sdd_trajnet(cfg: Mapping[str, Any]) -> pa.Table:
     """TrajNet files (``frame id x y``, meters = px * Ratio) -> table with u, v = x, y / Ratio."""
     root = Path(cfg["root"])
     ratios = read_ratios(root / cfg["ratio_file"], cfg["ratio_version"])
+    limits = scene_limits(cfg, "sdd_trajnet")
     tables = []
     for split in cfg["splits"]:
         files = sorted((root / cfg["split_dir"] / split).glob("*.txt"))
@@ -103,7 +106,7 @@ def ingest_sdd_trajnet(cfg: Mapping[str, Any]) -> pa.Table:
             raise InputError(root / cfg["split_dir"] / split, "no split files (*.txt) found")
         for path in files:
             video = path.stem
-            video_image(root, cfg, video, path)
+            image, size = video_image(root, cfg, video, path, limits)
             if video not in ratios:
                 raise InputError(path, f"video {video!r} has no Ratio in {cfg['ratio_file']}")
             table = read_text_table(path, ncols=4)
@@ -112,6 +115,10 @@ def ingest_sdd_trajnet(cfg: Mapping[str, Any]) -> pa.Table:
             xy = np.stack([table.numeric(2, "x"), table.numeric(3, "y")], axis=1)
             check_tracks(table, frame, agent_id, int(cfg["frames_per_step"]))
             check_segments(table, frame, agent_id, int(cfg["frames_per_step"]), int(cfg["segment_steps"]))
+            seconds_per_frame = float(cfg["seconds_per_step"]) / int(cfg["frames_per_step"])
+            check_positions(path, table.line, frame, agent_id, xy, seconds_per_frame, cfg["limits"], "data.sdd_trajnet.limits")
+            check_float32(path, table.line, xy / ratios[video], ("u", "v"), "px")  # the windows store float32
+            check_share_in_image(xy / ratios[video], size, limits, root / cfg["ratio_file"], path, image)  # pixels = m / Ratio
             tables.append(
                 trajectory_table(
                     dataset="sdd_trajnet",
@@ -160,8 +167,13 @@ def split_by_video(videos: list[str], test_fraction: float, val_fraction: float,
     }
 
 
-def read_raw_annotations(path: Path, frames_per_step: int) -> dict[str, np.ndarray]:
-    """Box annotations at 30 fps -> box centres (px) of visible rows on every ``frames_per_step``-th frame."""
+def read_raw_annotations(path: Path, cfg: Mapping[str, Any], metres_per_px: float) -> dict[str, np.ndarray]:
+    """Box annotations at 30 fps -> box centres (px) of visible rows on every ``frames_per_step``-th frame.
+
+    ``cfg``: the ``data.sdd_raw`` config. Every box corner lies within the world bound (in meters,
+    ``metres_per_px`` the video's scale); the rows kept move at most ``max_speed_mps`` between them.
+    """
+    frames_per_step, limits = int(cfg["frames_per_step"]), cfg["limits"]
     table = read_text_table(path, ncols=len(RAW_COLUMNS))
     track = table.integer(0, "track_id")
     box = np.stack([table.numeric(i, RAW_COLUMNS[i]) for i in range(1, 5)], axis=1)
@@ -176,8 +188,14 @@ def read_raw_annotations(path: Path, frames_per_step: int) -> dict[str, np.ndarr
         bad = int(np.flatnonzero(~np.isin(lost, (0, 1)))[0])
         raise InputError(path, f"lost flag must be 0 or 1, found {lost[bad]}", int(table.line[bad]))
     check_tracks(table, frame, track, 1)
+    bound = float(limits["world_bound_m"])
+    check_world_bound(path, table.line, box, RAW_COLUMNS[1:5], bound, "data.sdd_raw.limits.world_bound_m", metres_per_px)
+    check_float32(path, table.line, box, RAW_COLUMNS[1:5], "px")  # bounded in meters, but a tiny scale
     keep = (lost == 0) & (frame % frames_per_step == 0)
     centre = np.stack([(box[:, 0] + box[:, 2]) / 2, (box[:, 1] + box[:, 3]) / 2], axis=1)
+    seconds_per_frame = float(cfg["seconds_per_step"]) / frames_per_step
+    check_speeds(path, table.line[keep], frame[keep], track[keep], centre[keep] * metres_per_px, seconds_per_frame,
+                 float(limits["max_speed_mps"]), "data.sdd_raw.limits")  # fmt: skip
     return {"frame": frame[keep], "agent_id": track[keep], "uv": centre[keep], "agent_type": label[keep]}
 
 
@@ -185,17 +203,19 @@ def ingest_sdd_raw(cfg: Mapping[str, Any]) -> pa.Table:
     """The raw annotation files present (``raw/<scene>/video<N>/annotations.txt``), meters = px * scale."""
     root = Path(cfg["root"])
     ratios = read_estimated_scales(root / cfg["scales_file"])
-    files = sorted(root.glob(cfg["annotations_glob"]))
+    files = glob_files(root, cfg["annotations_glob"])
     if not files:
         raise InputError(root, f"no annotation files match {cfg['annotations_glob']!r}")
     stride = int(cfg["frames_per_step"])
+    limits = scene_limits(cfg, "sdd_raw")
     tables = []
     for path in files:
         video = f"{path.parent.parent.name}_{path.parent.name.removeprefix('video')}"
-        video_image(root, cfg, video, path)
+        image, size = video_image(root, cfg, video, path, limits)
         if video not in ratios:
             raise InputError(path, f"video {video!r} has no scale in {cfg['scales_file']}")
-        rows = read_raw_annotations(path, stride)
+        rows = read_raw_annotations(path, cfg, ratios[video])
+        check_share_in_image(rows["uv"], size, limits, path, path, image)  # box centres are the image's pixels
         tables.append(
             trajectory_table(
                 dataset="sdd_raw",

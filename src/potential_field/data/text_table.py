@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
 
 from potential_field.errors import InputError
+from potential_field.paths import readable_file
 
 
 @dataclass(frozen=True)
@@ -33,13 +37,78 @@ class TextTable:
         return values
 
     def integer(self, index: int, name: str) -> np.ndarray:
-        """Column ``index`` as int64; values must be whole numbers (``780.0`` is accepted)."""
-        values = self.numeric(index, name)
-        whole = values == np.round(values)
-        if not whole.all():
-            bad = int(np.flatnonzero(~whole)[0])
-            raise InputError(self.path, f"{name} {self.columns[index][bad]!r} is not an integer", int(self.line[bad]))
+        """Column ``index`` as int64, parsed exactly (see `exact_integers`; ``780.0`` is accepted)."""
+        return exact_integers(self.columns[index], name, self.path, self.line)
+
+
+# An integer written in decimal, optionally with a zero fraction: 780, -3, +7, 780.0, 780.
+_INTEGER_TEXT = r"^[+-]?[0-9]+(\.0*)?$"
+_INT64_MIN, _INT64_MAX = -(2**63), 2**63 - 1
+
+
+def exact_integers(values: np.ndarray, name: str, source: Path, lines: np.ndarray | None) -> np.ndarray:
+    """Identifiers (frames, agent ids) as int64, exactly: each must be an integer within int64.
+
+    ``values``: text tokens, or a typed column (Parquet, pandas: integer, float or object).
+    Text is parsed as text, never through float64, which would round ids beyond 2**53 and merge
+    two agents; a float column's values must be whole. ``1.5``, ``1e30``, ``7a``, ``nan`` and
+    ``9223372036854775808`` are each an `InputError` naming ``source`` and the value's line
+    (``lines[row]``; no line where ``lines`` is None, as for Parquet).
+    """
+    values = np.asarray(values)
+    kind = values.dtype.kind
+    if kind == "i":
         return values.astype(np.int64)
+    if kind == "u":
+        bad = values > _INT64_MAX
+    elif kind == "f":
+        finite = np.isfinite(values)
+        bad = ~finite | (values != np.round(values)) | (values < -(2.0**63)) | (values >= 2.0**63)
+    elif kind in "USO":
+        return _parse_integer_text(values.astype(str), values, name, source, lines)
+    else:  # bool, complex, dates: not identifiers
+        bad = np.ones(len(values), bool)
+    if bad.any():
+        row = int(np.flatnonzero(bad)[0])
+        _raise_not_integer(values[row], name, source, lines, row)
+    return values.astype(np.int64)
+
+
+def _parse_integer_text(text: np.ndarray, shown: np.ndarray, name: str, source: Path, lines: np.ndarray | None) -> np.ndarray:
+    """Tokens -> int64 through Arrow's exact string-to-integer cast (vectorised, range-checked)."""
+    tokens = pa.array(text, pa.string())
+    well_formed = pc.match_substring_regex(tokens, _INTEGER_TEXT).to_numpy(zero_copy_only=False)
+    if not well_formed.all():
+        row = int(np.flatnonzero(~well_formed)[0])
+        _raise_not_integer(shown[row], name, source, lines, row)
+    digits = pc.replace_substring_regex(tokens, r"^\+|\.0*$", "")
+    try:
+        return pc.cast(digits, pa.int64()).to_numpy()
+    except pa.ArrowInvalid:  # well formed, so out of range: find the first such row (the error path only)
+        row = next(i for i, token in enumerate(digits.to_pylist()) if not _INT64_MIN <= int(token) <= _INT64_MAX)
+        _raise_not_integer(shown[row], name, source, lines, row)
+        raise  # unreachable: _raise_not_integer raises
+
+
+def _raise_not_integer(value: object, name: str, source: Path, lines: np.ndarray | None, row: int) -> None:
+    """The error for the first bad identifier: not an integer, or an integer beyond int64."""
+    shown = repr(str(value)) if isinstance(value, str) else str(value)  # '7a' (not np.str_('7a')), nan, 1e+30
+    line = None if lines is None else int(lines[row])
+    whole = _whole(str(value) if isinstance(value, str) else value)
+    if whole is None:
+        raise InputError(source, f"{name} {shown} is not an integer", line)
+    raise InputError(source, f"{name} {shown} is outside the int64 range of identifiers", line)
+
+
+def _whole(value: object) -> int | None:
+    """The exact integer ``value`` stands for (``7``, ``7.0``, ``'7.0'``), or None when it is none."""
+    if isinstance(value, str):
+        return int(re.sub(r"\.0*$", "", value)) if re.fullmatch(_INTEGER_TEXT, value) else None
+    if isinstance(value, float | np.floating):
+        return int(value) if np.isfinite(value) and float(value).is_integer() else None
+    if isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_):
+        return int(value)
+    return None
 
 
 def _is_float(text: str) -> bool:
@@ -53,7 +122,7 @@ def _is_float(text: str) -> bool:
 def read_text_table(path: Path, ncols: int) -> TextTable:
     """Read ``path`` as rows of exactly ``ncols`` whitespace-separated tokens (blank lines skipped)."""
     try:
-        raw = path.read_bytes()
+        raw = readable_file(path).read_bytes()
     except OSError as exc:
         raise InputError(path, f"cannot read file ({exc.strerror})") from None
     try:

@@ -19,10 +19,20 @@ than the cells a polyline actually visits; no library rasterises distances to a 
 interpolated values. Arithmetic is float32, operation by operation as written (no fused
 multiply-adds, no fast-math), the same operations in the same order as the vectorised torch raster
 it replaced, whose stored fields it reproduces bit for bit.
+
+Any finite input is safe: a segment with an end farther than `FAR_CELLS` from the origin (a value
+no scene gives: 10 km at 0.75 m per cell is 13,000 cells) is first clipped, in float64, to the grid
+widened by w/2 + 1 cell, with its potentials interpolated to the clipped ends. That is exact: every
+cell within w/2 of the segment has its nearest point inside that box. Float32 arithmetic then never
+overflows, and the cell range of each segment is clamped to the grid before it becomes an integer,
+so a huge coordinate can neither index out of range nor loop for long.
 """
 
 import numba
 import numpy as np
+
+# Segments with an end beyond this many cells (either axis) are clipped to the grid first (module doc).
+FAR_CELLS = 65536.0
 
 
 def rasterize_potentials(
@@ -72,17 +82,21 @@ def rasterize_potentials_summed(
 def _checked_arrays(
     points_cr: np.ndarray, potentials: np.ndarray, valid: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Validate shapes and convert to C-contiguous float32/bool arrays (N, T, 2), (N, T), (N, T)."""
-    points = np.ascontiguousarray(points_cr, dtype=np.float32)
-    pots = np.ascontiguousarray(potentials, dtype=np.float32)
+    """Validate shapes and convert to C-contiguous float64/float32/bool arrays (N, T, 2), (N, T), (N, T).
+
+    Points stay float64 (the kernel rounds each to float32 as it reads it, the same value a cast
+    gives), so a coordinate beyond float32's range is clipped, not turned into inf.
+    """
+    points = np.ascontiguousarray(points_cr, dtype=np.float64)
+    pots = np.ascontiguousarray(potentials, dtype=np.float64)
     val = np.ascontiguousarray(valid, dtype=bool)
     if points.ndim != 3 or points.shape[2] != 2:
         raise ValueError(f"points_cr must be (N, T, 2), got {points.shape}")
     if pots.shape != points.shape[:2] or val.shape != points.shape[:2]:
         raise ValueError("potentials and valid must be (N, T) like points_cr")
-    if not np.isfinite(points[val]).all() or not np.isfinite(pots[val]).all():
-        raise ValueError("valid points and their potentials must be finite")
-    return points, pots, val
+    if not np.isfinite(points[val]).all() or not (np.abs(pots[val]) <= np.finfo(np.float32).max).all():
+        raise ValueError("valid points must be finite and their potentials finite in float32")
+    return points, pots.astype(np.float32), val
 
 
 def _rasterize(
@@ -96,17 +110,40 @@ def _rasterize(
     visited = np.zeros((n_grids, height, width), bool)
     _rasterize_kernel(
         points, pots, val, out_grid, height, width, np.float32(radius), np.float32(radius * radius),
-        summed, field.reshape(n_grids, height * width), visited.reshape(n_grids, height * width),
+        summed, field.reshape(n_grids, height * width), visited.reshape(n_grids, height * width), FAR_CELLS,
     )  # fmt: skip
     return field, visited
 
 
 @numba.njit(cache=True, nogil=True)
-def _rasterize_kernel(points, pots, val, out_grid, height, width, radius, radius_sq, summed, field, visited):  # noqa: ANN001, ANN202
+def _clip_to_box(a_x, a_y, b_x, b_y, lo_x, hi_x, lo_y, hi_y):  # noqa: ANN001, ANN202
+    """Liang-Barsky in float64: (inside, t0, t1), the part [t0, t1] of segment a -> b in the box.
+
+    Works on half-coordinates so that no difference of two finite values overflows.
+    """
+    t0, t1 = 0.0, 1.0
+    for a, b, lo, hi in ((a_x, b_x, lo_x, hi_x), (a_y, b_y, lo_y, hi_y)):
+        half_delta = 0.5 * b - 0.5 * a
+        if half_delta == 0.0:
+            if a < lo or a > hi:
+                return False, t0, t1
+            continue
+        t_lo = (0.5 * lo - 0.5 * a) / half_delta
+        t_hi = (0.5 * hi - 0.5 * a) / half_delta
+        if t_lo > t_hi:
+            t_lo, t_hi = t_hi, t_lo
+        t0, t1 = max(t0, t_lo), min(t1, t_hi)
+    return t0 <= t1, t0, t1
+
+
+@numba.njit(cache=True, nogil=True)
+def _rasterize_kernel(points, pots, val, out_grid, height, width, radius, radius_sq, summed, field, visited, far):  # noqa: ANN001, ANN202
     """Nearest-segment potentials of every trajectory, written (or added) into field[out_grid[i]].
 
     Segment k joins valid point k to valid point k + 1; an isolated valid point (no valid
     neighbour) is a zero-length segment. Per cell the nearest segment wins, the earliest on a tie.
+    points is float64, rounded to float32 per value; a segment with an end beyond ``far`` cells is
+    clipped to the grid widened by radius + 1 cell first (module doc).
     """
     n, n_points = val.shape
     cells = height * width
@@ -114,6 +151,7 @@ def _rasterize_kernel(points, pots, val, out_grid, height, width, radius, radius
     best_value = np.zeros(cells, np.float32)
     touched = np.empty(cells, np.int64)
     half, one, zero = np.float32(0.5), np.float32(1.0), np.float32(0.0)
+    f_width, f_height = np.float32(width), np.float32(height)
     reach = radius + half + np.float32(1e-3)  # centre c + 0.5 within [lo - radius, hi + radius]
     for i in range(n):
         n_touched = 0
@@ -126,18 +164,34 @@ def _rasterize_kernel(points, pots, val, out_grid, height, width, radius, radius
                 continue  # the end of segment k - 1, not a segment of its own
             else:
                 j = k  # isolated point
-            a_x, a_y = points[i, k, 0], points[i, k, 1]
-            ab_x, ab_y = points[i, j, 0] - a_x, points[i, j, 1] - a_y
+            a64_x, a64_y, b64_x, b64_y = points[i, k, 0], points[i, k, 1], points[i, j, 0], points[i, j, 1]
+            pot_a, pot_b = pots[i, k], pots[i, j]
+            if max(abs(a64_x), abs(a64_y), abs(b64_x), abs(b64_y)) > far:
+                margin = np.float64(radius) + 1.0
+                inside, t0, t1 = _clip_to_box(a64_x, a64_y, b64_x, b64_y, -margin, width + margin, -margin, height + margin)
+                if not inside:
+                    continue
+                a64_x, a64_y, b64_x, b64_y = (
+                    (1.0 - t0) * a64_x + t0 * b64_x, (1.0 - t0) * a64_y + t0 * b64_y,
+                    (1.0 - t1) * a64_x + t1 * b64_x, (1.0 - t1) * a64_y + t1 * b64_y,
+                )  # fmt: skip
+                pot_a, pot_b = (
+                    np.float32((1.0 - t0) * np.float64(pot_a) + t0 * np.float64(pot_b)),
+                    np.float32((1.0 - t1) * np.float64(pot_a) + t1 * np.float64(pot_b)),
+                )  # fmt: skip
+            a_x, a_y = np.float32(a64_x), np.float32(a64_y)
+            ab_x, ab_y = np.float32(b64_x) - a_x, np.float32(b64_y) - a_y
             ab_sq = ab_x * ab_x + ab_y * ab_y
             denominator = ab_sq if ab_sq > zero else one  # ab = 0: t = 0, the distance to the point
-            pot_start = pots[i, k]
-            rise = pots[i, j] - pot_start
+            pot_start = pot_a
+            rise = pot_b - pot_start
             # Cells whose centre (index + 0.5) lies in the segment's box widened by w/2 (and by
-            # 1e-3 cells against rounding: the distance test decides).
-            col_lo = max(int(np.ceil(min(a_x, a_x + ab_x) - reach)), 0)
-            col_hi = min(int(np.floor(max(a_x, a_x + ab_x) + reach - one)), width - 1)
-            row_lo = max(int(np.ceil(min(a_y, a_y + ab_y) - reach)), 0)
-            row_hi = min(int(np.floor(max(a_y, a_y + ab_y) + reach - one)), height - 1)
+            # 1e-3 cells against rounding: the distance test decides), clamped to the grid before
+            # the integer conversion (an empty range when the box misses the grid).
+            col_lo = int(np.ceil(min(max(min(a_x, a_x + ab_x) - reach, zero), f_width)))
+            col_hi = int(np.floor(max(min(max(a_x, a_x + ab_x) + reach - one, f_width - one), -one)))
+            row_lo = int(np.ceil(min(max(min(a_y, a_y + ab_y) - reach, zero), f_height)))
+            row_hi = int(np.floor(max(min(max(a_y, a_y + ab_y) + reach - one, f_height - one), -one)))
             for row in range(row_lo, row_hi + 1):
                 ap_y = (np.float32(row) + half) - a_y
                 for col in range(col_lo, col_hi + 1):

@@ -15,6 +15,7 @@ from potential_field.models.inertial import InertialNet
 from potential_field.models.motion import FusionNet, MotionNet
 from potential_field.models.social import SocialNet
 from potential_field.models.speed import SpeedNet
+from potential_field.paths import readable_file
 
 NETWORKS = ("env", "inertial", "motion", "speed", "social")
 # Each network is trained on the outputs of these frozen, already trained networks (DESIGN §4).
@@ -57,8 +58,7 @@ def load_network(
     path: Path, name: str, model_cfg: Mapping[str, Any], geometry_hw: tuple[int, int], obs_len: int, pred_len: int
 ) -> nn.Module:
     """The trained network ``name`` from a Lightning checkpoint (its ``net.*`` weights), in eval mode."""
-    if not path.is_file():
-        raise InputError(path, f"checkpoint of the {name} network is missing (train it first)")
+    readable_file(path, f"checkpoint of the {name} network is missing (train it first)")
     state = torch.load(path, map_location="cpu", weights_only=True)["state_dict"]
     network = build_network(name, model_cfg, geometry_hw, obs_len, pred_len)
     network.load_state_dict({k.removeprefix("net."): v for k, v in state.items() if k.startswith("net.")})

@@ -17,13 +17,13 @@ import pandas as pd
 import pyarrow as pa
 import torch
 
-from potential_field.data.limits import check_positions
-from potential_field.paths import readable_file
+from potential_field.data.limits import check_frame_span, check_positions
 from potential_field.data.text_table import exact_integers
 from potential_field.errors import InputError
 from potential_field.fields.targets import neighbours_field
 from potential_field.geometry.frames import PatchGeometry, agent_world_to_cell, transform_points
 from potential_field.patches.warp import warp_patches
+from potential_field.paths import readable_file
 from potential_field.prediction.predictor import ABLATIONS, FoldNetworks, to_world
 from potential_field.prediction.rollout import rollout, sample_noise, sample_rollouts
 
@@ -66,6 +66,7 @@ def read_tracks(path: Path, data_cfg: Mapping[str, Any]) -> pd.DataFrame:
             shown = repr(value) if isinstance(value, str) else str(value)  # 'abc', nan, inf (not np.float64(inf))
             raise InputError(path, f"{column} {shown} is not a finite number", _line(path, row))
         columns[column] = values.to_numpy(np.float64)
+    check_frame_span(path, lines, columns["frame"])
     tracks = pd.DataFrame(columns)
     duplicate = tracks.duplicated(["frame", "agent_id"])
     if duplicate.any():
