@@ -7,15 +7,21 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-# 0.1 m per pixel, image centre (32, 32) at the world origin: [x, y, 1] ~ H [u, v, 1].
-H_IMG2WORLD = np.array([[0.1, 0.0, -3.2], [0.0, 0.1, -3.2], [0.0, 0.0, 1.0]])
+# Scene images hold their tracks, as real ones do (ingest checks it: data.*.scene_checks): ETH/UCY's
+# 512 px at 0.1 m per pixel span +-25.6 m around the world origin at the image centre (256, 256), the
+# walkers' whole range; SDD's 1024 px hold the TrajNet pixels (meters / Ratio) and the raw boxes.
+IMAGE_PX = 512
+SDD_IMAGE_PX = 1024
+ORIGIN_PX = 256.0
+H_IMG2WORLD = np.array([[0.1, 0.0, -0.1 * ORIGIN_PX], [0.0, 0.1, -0.1 * ORIGIN_PX], [0.0, 0.0, 1.0]])
 
 
-def write_image(path: Path, size: int = 64) -> None:
-    """A small textured image (PNG or JPEG by suffix)."""
+def write_image(path: Path, size: int = IMAGE_PX) -> None:
+    """A textured image (PNG or JPEG by suffix): 64 x 64 random blocks scaled up (small files)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(0)
-    cv2.imwrite(str(path), rng.integers(0, 255, (size, size, 3), dtype=np.uint8))
+    blocks = rng.integers(0, 255, (64, 64, 3), dtype=np.uint8)
+    cv2.imwrite(str(path), cv2.resize(blocks, (size, size), interpolation=cv2.INTER_NEAREST))
 
 
 def write_homography(path: Path, matrix: np.ndarray = H_IMG2WORLD) -> None:
@@ -87,7 +93,7 @@ def write_sdd(root: Path) -> None:
         scene, number = video.split("_")
         for version in "AB":
             lines.append(f"{video}.jpg\t{scene}\t{number}\t{version}\t28\t1\t8.5\t1\t2\t3\t4\t5\t{ratio}\n")
-        write_image(root / "raw" / scene / f"video{number}" / "reference.jpg")
+        write_image(root / "raw" / scene / f"video{number}" / "reference.jpg", SDD_IMAGE_PX)
     (root / "H_SDD.txt").write_text("".join(lines))
     scales = {}
     for video, ratio in RATIOS.items():
@@ -113,7 +119,7 @@ def write_sdd_annotations(path: Path, seed: int = 0) -> None:
             rows.append(f'{track} {x0} {y0} {x0 + 20} {y0 + 40} {frame} {lost} 0 0 "{label}"\n')
     rng = np.random.default_rng(seed)
     for track in range(3, 8):
-        start, heading = rng.uniform(10, 50, 2), rng.uniform(0, 2 * np.pi)
+        start, heading = rng.uniform(400, 440, 2), rng.uniform(0, 2 * np.pi)  # 300 px from here stays in the image
         velocity = np.array([np.cos(heading), np.sin(heading)])
         label = "Biker" if track == 7 else "Pedestrian"
         for frame in range(24 * (track - 3), 24 * (track - 3) + 300):

@@ -38,9 +38,9 @@ def test_eth_ucy_rows_units_and_folds(tiny_project: Path) -> None:
     assert set(rows.scene) == {"eth", "hotel"}
     first = rows[(rows.source_file == "biwi_eth.txt")].iloc[0]
     assert first.frame == 780 and first.t == pytest.approx(780 / 10 * 0.4)
-    # World (x, y) back to pixels through inv(H): 0.1 m per pixel, origin at pixel (32, 32).
-    np.testing.assert_allclose(rows.u, rows.x / 0.1 + 32, atol=1e-9)
-    np.testing.assert_allclose(rows.v, rows.y / 0.1 + 32, atol=1e-9)
+    # World (x, y) back to pixels through inv(H): 0.1 m per pixel, origin at pixel (256, 256).
+    np.testing.assert_allclose(rows.u, rows.x / 0.1 + synthetic.ORIGIN_PX, atol=1e-9)
+    np.testing.assert_allclose(rows.v, rows.y / 0.1 + synthetic.ORIGIN_PX, atol=1e-9)
     keys = list(zip(rows.source_file, rows.frame, rows.agent_id))
     assert keys == sorted(keys), "rows are sorted (deterministic bytes)"
     folds = json.loads(Path("data/trajectories/eth_ucy_splits.json").read_text())

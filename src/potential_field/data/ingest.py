@@ -11,6 +11,7 @@ import pyarrow.compute as pc
 from potential_field.data.atomic import write_json, write_parquet
 from potential_field.data.eth_ucy import ingest_eth_ucy
 from potential_field.data.sdd import ingest_sdd_raw, ingest_sdd_trajnet, split_by_video
+from potential_field.data.split_guard import guard_split_file
 from potential_field.errors import InputError
 
 DATASETS = ("eth_ucy", "sdd_trajnet", "sdd_raw")
@@ -22,7 +23,8 @@ def trajnet_splits(source_files: list[str], splits: list[str]) -> dict[str, dict
 
 
 def ingest(dataset: str, cfg: Mapping[str, Any], out_dir: Path) -> dict[str, int]:
-    """Read, validate and write one dataset; nothing is written unless every file is valid."""
+    """Read, validate and write one dataset; nothing is written unless every file is valid and the
+    committed split file stays as it is (or ``regenerate_splits`` is set: `guard_split_file`)."""
     if dataset == "eth_ucy":
         table, splits = ingest_eth_ucy(cfg)
     elif dataset == "sdd_trajnet":
@@ -35,6 +37,8 @@ def ingest(dataset: str, cfg: Mapping[str, Any], out_dir: Path) -> dict[str, int
         splits = {"paper": split_by_video(files, float(split["test_fraction"]), float(split["val_fraction"]), int(split["seed"]))}
     else:
         raise InputError("--dataset", f"unknown dataset {dataset!r} (known: {', '.join(DATASETS)})")
+    splits_file = out_dir / f"{dataset}_splits.json"
+    guard_split_file(splits_file, splits, bool(cfg["regenerate_splits"]), f"data.{dataset}.regenerate_splits")
     write_parquet(table, out_dir / f"{dataset}.parquet")
-    write_json(splits, out_dir / f"{dataset}_splits.json")
+    write_json(splits, splits_file)
     return {"rows": table.num_rows, "files": len(pc.unique(table["source_file"]))}
