@@ -94,6 +94,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--agents", type=int, default=10_000)
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/hostile_memory.json"))
+    parser.add_argument("--models", type=Path, default=Path("models"), help="trained networks: <models>/eth_ucy/zara1/*.ckpt")
     parser.add_argument("--case", choices=["windows", "predict"], action="append", help="run only these (default both)")
     parser.add_argument("--child-windows", nargs=3, metavar=("TRAJECTORIES", "OUT", "GAP"), help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -121,7 +122,7 @@ def main() -> None:
             for k in sorted({int(params["eval"]["k_samples"]), int(params["predict"]["max_k"])}):
                 name = f"predict, {args.agents:,} agents x 8 steps in zara1, K = {k}"
                 results[name] = measured([command, "predict", "--tracks", str(tracks), "--scene", "zara1", "--k", str(k),
-                                          "--out", str(tmp / "pred.parquet")])  # fmt: skip
+                                          "--out", str(tmp / "pred.parquet"), "--models", str(args.models)])  # fmt: skip
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(results, indent=2) + "\n")
     print("| case | peak RSS (MB) | wall (s) |\n| --- | ---: | ---: |")

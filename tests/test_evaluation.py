@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy.stats import gaussian_kde
 
-from potential_field.evaluation.collisions import collided, neighbour_pairs_by_window
+from potential_field.evaluation.collisions import WindowMembers, collided
 from potential_field.evaluation.evaluate import Protocol, evaluate_stage, score, to_eval_coordinates
 from potential_field.evaluation.likelihood import kde_nll
 
@@ -18,8 +18,7 @@ from potential_field.evaluation.likelihood import kde_nll
 def test_collision_needs_presence_and_the_radius() -> None:
     # Window 0: members 0 (target), 1, 2; window 1: member 3 (target) alone.
     member_window = np.array([0, 0, 0, 1])
-    pairs = neighbour_pairs_by_window(np.array([0, 1]), np.array([0, 3]), member_window)
-    assert sorted(zip(*pairs)) == [(0, 1), (0, 2)]
+    pairs = WindowMembers(np.array([0, 3]), member_window)
     member_xy = np.zeros((4, 2, 2))
     member_xy[1] = [[5.0, 5.0], [1.0, 0.15]]  # within 0.2 m of the target's step-1 prediction (1, 0)
     member_xy[2] = [[0.0, 0.1], [9.0, 9.0]]

@@ -54,6 +54,8 @@ BAD_OUTPUTS = [
     ("plot_is_out", ["--out", "p.csv", "--plot", "./p.csv"], "--plot:", "unknown format ('.csv')"),
     ("plot_under_a_file", ["--out", "p.parquet", "--plot", "tracks.csv/p.png"], "tracks.csv/p.png:", "cannot write output here: not a directory"),
     ("k_beyond_max_k", ["--out", "p.parquet", "--k", "101"], "--k:", "101 samples per agent, more than predict.max_k=100"),
+    ("seed_beyond_64_bits", ["--out", "p.parquet", "--seed", str(2**64)], "--seed:", "must be in [0, 2^64)"),
+    ("seed_negative", ["--out", "p.parquet", "--seed", "-1"], "--seed:", "must be in [0, 2^64)"),
 ]
 
 

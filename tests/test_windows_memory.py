@@ -127,3 +127,24 @@ def test_a_crowd_within_r_is_rasterised_in_bounded_chunks(monkeypatch: pytest.Mo
         np.testing.assert_array_equal(a, b)
     assert (whole[2] == n - 1).all()
     assert peak_chunked < peak_whole / 4, (peak_whole, peak_chunked)  # memory follows the chunk, not the crowd
+
+
+def test_collisions_equal_the_all_pairs_definition_and_a_big_window_stays_small() -> None:
+    from potential_field.evaluation.collisions import WindowMembers, collided
+
+    rng = np.random.default_rng(5)
+    m, steps = 200, 3
+    member_window, member_xy = rng.integers(0, 4, m), np.round(rng.uniform(0, 3, (m, steps, 2)), 1)
+    present = rng.random((m, steps)) < 0.8
+    target_member = np.flatnonzero(rng.random(m) < 0.5)
+    predicted = np.round(rng.uniform(0, 3, (len(target_member), 2, steps, 2)), 1)
+    want = np.array([[any(j != own and member_window[j] == member_window[own] and present[j, t]
+                          and np.linalg.norm(predicted[i, k, t] - member_xy[j, t]) < 0.3 for j in range(m) for t in range(steps))
+                      for k in range(2)] for i, own in enumerate(target_member)])  # fmt: skip
+    got = collided(predicted, WindowMembers(target_member, member_window), member_xy, present, 0.3)
+    assert got.any() and np.array_equal(got, want)
+    # One window of 5,000 agents, all targets: 25 M listed pairs and their (P, T, 2) gathers needed ~10 GB.
+    n = 5000
+    xy = rng.uniform(0, 100, (n, 12, 2))
+    hit, peak = peak_mb(lambda: collided(xy + 0.05, WindowMembers(np.arange(n), np.zeros(n, int)), xy, np.ones((n, 12), bool), 0.2))
+    assert hit.shape == (n,) and peak < 50, f"{peak:.1f} MB"

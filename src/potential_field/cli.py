@@ -79,6 +79,8 @@ def predict(args: argparse.Namespace) -> None:
     if k < 1:
         raise InputError("--k", f"needs at least one sample, got {k}")
     _limited(k, limits, "max_k", "--k", "samples per agent")
+    if not 0 <= args.seed < 2**64:
+        raise InputError("--seed", f"must be in [0, 2^64) (a torch generator seed), got {args.seed}")
     checkpoints = [args.models / "eth_ucy" / fold / f"{name}.ckpt" for name in NETWORKS]
     outputs = [("--out", args.out, TABLE_FORMATS), ("--plot", args.plot, plot_formats())]
     check_outputs(outputs, [args.tracks, image_path, homography_path, args.params, *checkpoints])

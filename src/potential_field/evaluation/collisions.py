@@ -3,44 +3,58 @@ ground-truth position at the same future step (positions in meters)."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
+from scipy.spatial import cKDTree
 
 
-def neighbour_pairs_by_window(target_window: np.ndarray, target_member: np.ndarray, member_window: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(target index, member index) for every other member of each target's window.
+@dataclass(frozen=True)
+class WindowMembers:
+    """Who can collide with whom: every other member of a target's window.
 
-    target_window: (N,) window key of each target; target_member: (N,) the target's own member row;
-    member_window: (M,) window key of each member. Keys are integers (e.g. a file-and-window code).
+    target_member: (N,) each target's own member row; member_window: (M,) integer window key of each
+    member (e.g. a file-and-window code). The (target, member) pairs are never listed: a window of
+    10,000 agents would make 10^8 of them; ``collided`` finds the close ones with a spatial index.
     """
-    order = np.argsort(member_window, kind="stable")
-    keys, first, count = np.unique(member_window[order], return_index=True, return_counts=True)
-    slot = np.searchsorted(keys, target_window)
-    n_candidates = count[slot]
-    target = np.repeat(np.arange(len(target_window)), n_candidates)
-    rank = np.arange(n_candidates.sum()) - np.repeat(np.cumsum(n_candidates) - n_candidates, n_candidates)
-    member = order[np.repeat(first[slot], n_candidates) + rank]
-    keep = member != target_member[target]
-    return target[keep], member[keep]
+
+    target_member: np.ndarray
+    member_window: np.ndarray
 
 
-def collided(
-    predicted: np.ndarray, pairs: tuple[np.ndarray, np.ndarray], member_xy: np.ndarray, member_present: np.ndarray, radius: float
-) -> np.ndarray:
+def collided(predicted: np.ndarray, members: WindowMembers, member_xy: np.ndarray, member_present: np.ndarray, radius: float) -> np.ndarray:
     """Per target (and sample), whether it comes within ``radius`` of another agent's true position.
 
     predicted: (N, T, 2) or (N, K, T, 2) meters; member_xy: (M, T, 2) true future positions of every
     window member, member_present: (M, T). Returns (N,) or (N, K) bool.
+
+    Per step, one KD-tree holds the present members as points (window code x spacing, x, y), spacing
+    > 2 radius, so members of other windows are never within reach; it proposes candidates (radius
+    widened by 1e-9 against rounding) and the test ``‖prediction - member‖ < radius`` is applied as
+    written. Memory follows the agents and the close pairs, not the members of a window squared.
     """
-    target, member = pairs
     samples = predicted if predicted.ndim == 4 else predicted[:, None]
     hit = np.zeros(samples.shape[:2], dtype=bool)
-    for k in range(samples.shape[1]):  # one sample at a time bounds memory: (pairs, T)
-        gap = np.linalg.norm(samples[target, k] - member_xy[member], axis=-1)
-        close = ((gap < radius) & member_present[member]).any(axis=1)
-        np.logical_or.at(hit[:, k], target[close], True)
+    spacing = 2.0 * radius + 1.0
+    window = np.unique(members.member_window, return_inverse=True)[1].reshape(-1) * spacing
+    target_window = window[members.target_member]
+    reach = radius * (1.0 + 1e-9) + 1e-9
+    for step in range(samples.shape[2]):  # a loop over the predicted steps and the samples, not the agents
+        present = np.flatnonzero(member_present[:, step])
+        if not len(present):
+            continue
+        tree = cKDTree(np.column_stack([window[present], member_xy[present, step]]))
+        for k in range(samples.shape[1]):
+            position = samples[:, k, step]
+            finite = np.flatnonzero(np.isfinite(position).all(axis=1))  # a non-finite prediction collides with nothing
+            query = cKDTree(np.column_stack([target_window[finite], position[finite]]))
+            found = query.sparse_distance_matrix(tree, reach, output_type="ndarray")
+            target, member = finite[found["i"]], present[found["j"]]
+            gap = np.linalg.norm(position[target] - member_xy[member, step], axis=-1)
+            hit[target[(member != members.target_member[target]) & (gap < radius)], k] = True
     return hit if predicted.ndim == 4 else hit[:, 0]
 
 
-def collision_rate(predicted: np.ndarray, pairs: tuple[np.ndarray, np.ndarray], member_xy: np.ndarray, member_present: np.ndarray, radius: float) -> float:
+def collision_rate(predicted: np.ndarray, members: WindowMembers, member_xy: np.ndarray, member_present: np.ndarray, radius: float) -> float:
     """Share of targets colliding (for K samples: averaged over the samples)."""
-    return float(collided(predicted, pairs, member_xy, member_present, radius).mean())
+    return float(collided(predicted, members, member_xy, member_present, radius).mean())

@@ -24,7 +24,7 @@ from potential_field.data.checks import apply_homography
 from potential_field.data.scenes import scene_view
 from potential_field.errors import InputError
 from potential_field.evaluation import metrics
-from potential_field.evaluation.collisions import collision_rate, neighbour_pairs_by_window
+from potential_field.evaluation.collisions import WindowMembers, collision_rate
 from potential_field.evaluation.likelihood import kde_nll
 from potential_field.fields.store import load_array
 from potential_field.geometry.frames import geometry_of
@@ -54,7 +54,7 @@ class FoldTargets:
 
     xy: np.ndarray  # (N, T, 2) meters, the targets' whole windows
     scene: np.ndarray  # (N,) str
-    pairs: tuple[np.ndarray, np.ndarray]  # (target, member) of the same window
+    members: WindowMembers  # each target's own member row and every member's window
     member_future_xy: np.ndarray  # (M, T_pred, 2)
     member_future_present: np.ndarray  # (M, T_pred)
 
@@ -70,9 +70,8 @@ def load_fold_targets(windows_path: Path, source_files: list[str], obs_len: int,
     is_target = table["is_target"].to_numpy(zero_copy_only=False)
     window_key = pd.factorize(pd.Series(table["source_file"].to_numpy(zero_copy_only=False)) + ":" + pd.Series(table["window_id"].to_numpy()).astype(str))[0]
     target_rows = np.flatnonzero(is_target)
-    pairs = neighbour_pairs_by_window(window_key[target_rows], target_rows, window_key)
     return FoldTargets(
-        xy=xy[target_rows], scene=table["scene"].to_numpy(zero_copy_only=False)[target_rows], pairs=pairs,
+        xy=xy[target_rows], scene=table["scene"].to_numpy(zero_copy_only=False)[target_rows], members=WindowMembers(target_rows, window_key),
         member_future_xy=xy[:, obs_len:], member_future_present=present[:, obs_len:],
     )  # fmt: skip
 
@@ -179,7 +178,7 @@ def evaluate_fold(
         else:
             raise InputError("eval.methods", f"unknown method {name!r} (known: {', '.join(KNOWN_METHODS)})")
         judged = single if single is not None else samples
-        collisions = collision_rate(judged, targets.pairs, targets.member_future_xy, targets.member_future_present, radius)
+        collisions = collision_rate(judged, targets.members, targets.member_future_xy, targets.member_future_present, radius)
         eval_single = None if single is None else to_eval_coordinates(single, targets.scene, image_from_world, protocol.scale)
         eval_samples = None if samples is None else to_eval_coordinates(samples, targets.scene, image_from_world, protocol.scale)
         kde = None if eval_samples is None else kde_nll(eval_samples, truth)
