@@ -175,3 +175,23 @@ def test_the_command_reports_a_bad_file_in_one_line(project: Path) -> None:
     assert done.returncode == 2
     last = done.stderr.strip().splitlines()[-1]
     assert last == "error: metrics/eth_ucy/eth.json: missing: restore it from git or run its `evaluate` stage"
+
+
+def test_serve_logs_the_committed_metrics_then_starts_the_ui(project: Path, monkeypatch: pytest.MonkeyPatch,
+                                                             capsys: pytest.CaptureFixture[str]) -> None:  # fmt: skip
+    """``make dashboard``: the repository's committed metrics (7 folds x 7 methods) are logged, then
+    ``mlflow ui`` replaces the process on 127.0.0.1 and the given port, on this database; the printed
+    link opens the evaluate runs table on the model-training side."""
+    from conftest import REPO
+
+    shutil.rmtree(project / "metrics")
+    shutil.copytree(REPO / "metrics", project / "metrics")
+    OmegaConf.save(OmegaConf.create(compose_params()), project / "params.yaml")
+    started: list[list[str]] = []
+    monkeypatch.setattr(dashboard.os, "execv", lambda path, argv: started.append(argv))
+    dashboard.main(["--serve", "--port", "5123"])
+    assert len(evaluate_runs()) == 49
+    uri = f"sqlite:///{project / 'mlflow.db'}"
+    assert started == [[sys.executable, "-m", "mlflow", "ui", "--backend-store-uri", uri, "--host", "127.0.0.1", "--port", "5123"]]
+    experiment_id = mlflow.get_experiment_by_name("evaluate").experiment_id
+    assert f"open http://127.0.0.1:5123/#/experiments/{experiment_id}/runs?workflowType=machine_learning" in capsys.readouterr().out

@@ -1,7 +1,9 @@
 """MLflow as the dashboard: one SQLite database at the repository root, reachable from DVC queue copies.
 
-Every experiment is tagged ``mlflow.experimentKind = custom_model_development``, so the UI opens it on
-the runs table instead of the GenAI (traces) view. Evaluation runs carry a content hash of their
+Every experiment is tagged ``mlflow.experimentKind = custom_model_development`` (model training, not a
+GenAI app: the kind MLflow's experiment-type selector records). MLflow 3.18's UI itself picks its view
+from the sidebar's GenAI / Model training switch, so the links the dashboard prints also select the
+model-training side (see evaluation/dashboard.py). Evaluation runs carry a content hash of their
 metrics, so runs logged from the committed ``metrics/`` files and runs the ``evaluate`` stage logged
 agree on what is already in the dashboard.
 """

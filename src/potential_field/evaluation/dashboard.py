@@ -154,6 +154,13 @@ def log_committed_metrics(root: Path, params: Mapping[str, Any]) -> list[str]:
     return logged
 
 
+def runs_table_url(port: int, experiment_id: str) -> str:
+    """The experiment's runs table. MLflow 3.18's UI picks its view from the sidebar's GenAI / Model
+    training switch (GenAI until a user flips it), not from the experiment's kind tag; the
+    ``workflowType`` parameter selects the model-training side for this link."""
+    return f"http://127.0.0.1:{port}/#/experiments/{experiment_id}/runs?workflowType=machine_learning"
+
+
 def port(text: str) -> int:
     """A TCP port number for ``--port``."""
     value = int(text) if text.isdigit() else -1
@@ -173,7 +180,7 @@ def main(argv: list[str] | None = None) -> None:
     uri = tracking_uri()
     print(f"dashboard: {len(logged)} evaluate run(s) logged from metrics/ into {uri}")
     if args.serve:
-        print(f"dashboard: http://127.0.0.1:{args.port}", flush=True)
+        print(f"dashboard: open {runs_table_url(args.port, use_experiment(EVALUATE_EXPERIMENT))}", flush=True)
         command = [sys.executable, "-m", "mlflow", "ui", "--backend-store-uri", uri, "--host", "127.0.0.1", "--port", str(args.port)]
         os.execv(sys.executable, command)
 
