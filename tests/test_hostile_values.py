@@ -150,7 +150,7 @@ def test_speed_names_the_later_row_of_the_first_fast_step_in_file_order() -> Non
     frame = np.array([0, 10, 0, 10, 20])
     agent = np.array([1, 1, 2, 2, 1])
     xy = np.array([[0.0, 0.0], [6.0, 0.0], [0.0, 0.0], [6.1, 0.0], [6.0, 7.0]])  # agent 1: 6 m and 7 m in 0.4 s
-    with pytest.raises(InputError, match=r"^f.txt:2: agent 1 moves 6.0 m in 0.4 s \(15.0 m/s\), faster than k.max_speed_mps = 14.9$"):
+    with pytest.raises(InputError, match=r"^f.txt:2: agent 1 moves 6.0 m in 0.4 s since line 1 \(15.0 m/s\), faster than k.max_speed_mps = 14.9$"):
         check_speeds(Path("f.txt"), np.arange(1, 6), frame, agent, xy, 0.04, 14.9, "k")
     check_speeds(Path("f.txt"), np.arange(1, 6), frame, agent, xy, 0.04, 17.6, "k")  # 17.5 m/s is the fastest
 

@@ -51,7 +51,8 @@ def check_speeds(
     """Each step between an agent's consecutive rows (by frame) at most ``max_speed_mps``.
 
     frame, agent_id: (R,) int; xy: (R, 2) meters, already within the world bound (so no step
-    overflows); no (frame, agent) twice. The later row of the first too fast step (in file order) is named.
+    overflows); no (frame, agent) twice. The later row of the first too fast step (in file order) is named,
+    and the line of the row before it.
     """
     order = np.lexsort((frame, agent_id))
     same_agent = np.diff(agent_id[order]) == 0
@@ -62,10 +63,11 @@ def check_speeds(
     too_fast = np.flatnonzero(speed > max_speed_mps)
     if len(too_fast):
         step = too_fast[np.argmin(order[1:][too_fast])]
-        row = int(order[1:][step])
+        row, before = int(order[1:][step]), int(order[step])
+        since = "" if lines is None else f" since line {lines[before]}"
         raise InputError(
             source,
-            f"agent {agent_id[row]} moves {metres[step]:.1f} m in {seconds[step]:.3g} s ({speed[step]:.1f} m/s), "
+            f"agent {agent_id[row]} moves {metres[step]:.1f} m in {seconds[step]:.3g} s{since} ({speed[step]:.1f} m/s), "
             f"faster than {key}.max_speed_mps = {max_speed_mps:g}",
             _line(lines, row),
         )
