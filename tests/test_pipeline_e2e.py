@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import sqlite3
 import subprocess
 import sys
 from pathlib import Path
@@ -79,6 +80,11 @@ def test_dvc_repro_on_tiny_config(tiny_project: Path, tiny_params: dict) -> None
     ]  # fmt: skip
     assert (tiny_project / "docs/figures/predictions/eth_long.png").stat().st_size > 10_000
     assert_metrics_are_results(tiny_project)
+    with sqlite3.connect(tiny_project / "mlflow.db") as db:  # every experiment the stages created opens as model training
+        kinds = dict(db.execute("SELECT e.name, t.value FROM experiments e LEFT JOIN experiment_tags t "
+                                "ON t.experiment_id = e.experiment_id AND t.key = 'mlflow.experimentKind'").fetchall())  # fmt: skip
+    assert {"train", "evaluate", "figures"} <= set(kinds)
+    assert {kinds[name] for name in ("train", "evaluate", "figures")} == {"custom_model_development"}
     assert "Data and pipelines are up to date" in dvc(tiny_project, "repro")
 
     params = yaml.safe_load((tiny_project / "params.yaml").read_text())

@@ -14,11 +14,12 @@ import matplotlib.pyplot as plt
 import torch
 from lightning.pytorch.callbacks import Callback, EarlyStopping, ModelCheckpoint
 from lightning.pytorch.loggers import MLFlowLogger
+from lightning.pytorch.utilities import rank_zero_only
 
 from potential_field.data.atomic import atomic_path, write_json
 from potential_field.geometry.frames import geometry_of
 from potential_field.models.build import UPSTREAM
-from potential_field.tracking import flatten, run_tags, tracking_uri
+from potential_field.tracking import flatten, run_tags, tracking_uri, use_experiment
 from potential_field.training.data import FieldDataModule
 from potential_field.training.modules import MODULES
 
@@ -95,6 +96,8 @@ def train_network(
     monitor = str(cfg["monitor"])  # the validation number that selects the checkpoint
     best = ModelCheckpoint(dirpath=resume_dir, filename="best", monitor=monitor, mode="min", save_top_k=1, enable_version_counter=False)
     last = ModelCheckpoint(dirpath=resume_dir, filename="last", save_top_k=1, enable_version_counter=False)
+    if logger:
+        rank_zero_only(use_experiment)("train")  # created tagged as model development (docs/mlflow.md)
     mlflow_logger = (
         MLFlowLogger(
             experiment_name="train", run_name=f"{benchmark}/{fold}/{net}", tracking_uri=tracking_uri(),
