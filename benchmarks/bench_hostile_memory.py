@@ -12,7 +12,7 @@
 
     .venv/bin/python benchmarks/bench_hostile_memory.py [--agents 10000] [--out benchmarks/results/hostile_memory.json]
 
-Prints a Markdown table (peak resident set in MB, wall seconds) and writes the JSON record.
+Prints a Markdown table (peak resident set in MB, wall and CPU seconds) and writes the JSON record.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ GAP_FRAME = 20_000_000
 
 
 def measured(command: list[str]) -> dict[str, float]:
-    """Run ``command``; its peak resident set (MB, ``ru_maxrss`` from wait4) and wall seconds."""
+    """Run ``command``; its peak resident set (MB, ``ru_maxrss`` from wait4), wall and CPU seconds."""
     started = time.monotonic()
     child = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     output = child.stdout.read().decode(errors="replace")
@@ -44,7 +44,8 @@ def measured(command: list[str]) -> dict[str, float]:
     child.returncode = os.waitstatus_to_exitcode(status)
     if child.returncode != 0:
         raise SystemExit(f"{' '.join(command)} failed ({child.returncode}):\n{output[-3000:]}")
-    return {"peak_rss_mb": round(usage.ru_maxrss / 1024, 1), "seconds": round(time.monotonic() - started, 1), "output": output.strip().splitlines()[-1:]}
+    return {"peak_rss_mb": round(usage.ru_maxrss / 1024, 1), "seconds": round(time.monotonic() - started, 1),
+            "cpu_seconds": round(usage.ru_utime + usage.ru_stime, 1), "output": output.strip().splitlines()[-1:]}  # fmt: skip
 
 
 def windows_case(trajectories: Path, out: Path, gap: bool) -> None:
@@ -95,6 +96,7 @@ def main() -> None:
     parser.add_argument("--agents", type=int, default=10_000)
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/hostile_memory.json"))
     parser.add_argument("--models", type=Path, default=Path("models"), help="trained networks: <models>/eth_ucy/zara1/*.ckpt")
+    parser.add_argument("--k", type=int, action="append", help="K of the predict case (default: eval.k_samples and predict.max_k)")
     parser.add_argument("--case", choices=["windows", "predict"], action="append", help="run only these (default both)")
     parser.add_argument("--child-windows", nargs=3, metavar=("TRAJECTORIES", "OUT", "GAP"), help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -119,15 +121,15 @@ def main() -> None:
             tracks = tmp / "crowd.csv"
             crowd_tracks(tracks, args.agents)
             command = str(Path(sys.executable).with_name("potential-field"))
-            for k in sorted({int(params["eval"]["k_samples"]), int(params["predict"]["max_k"])}):
+            for k in args.k or sorted({int(params["eval"]["k_samples"]), int(params["predict"]["max_k"])}):
                 name = f"predict, {args.agents:,} agents x 8 steps in zara1, K = {k}"
                 results[name] = measured([command, "predict", "--tracks", str(tracks), "--scene", "zara1", "--k", str(k),
                                           "--out", str(tmp / "pred.parquet"), "--models", str(args.models)])  # fmt: skip
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(results, indent=2) + "\n")
-    print("| case | peak RSS (MB) | wall (s) |\n| --- | ---: | ---: |")
+    print("| case | peak RSS (MB) | wall (s) | CPU (s) |\n| --- | ---: | ---: | ---: |")
     for name, record in results.items():
-        print(f"| {name} | {record['peak_rss_mb']:,.0f} | {record['seconds']:.1f} |")
+        print(f"| {name} | {record['peak_rss_mb']:,.0f} | {record['seconds']:.1f} | {record['cpu_seconds']:.1f} |")
 
 
 if __name__ == "__main__":

@@ -53,6 +53,8 @@ BAD_OUTPUTS = [
     ("plot_is_the_scene_image", ["--out", "p.parquet", "--plot", "data/raw/eth_ucy/eth/reference.png"], "--plot:", "is the input file data/raw/eth_ucy/eth/reference.png"),
     ("plot_is_out", ["--out", "p.csv", "--plot", "./p.csv"], "--plot:", "unknown format ('.csv')"),
     ("plot_under_a_file", ["--out", "p.parquet", "--plot", "tracks.csv/p.png"], "tracks.csv/p.png:", "cannot write output here: not a directory"),
+    ("out_under_a_file", ["--out", "tracks.csv/p.parquet"], "tracks.csv/p.parquet:", "cannot write output here: not a directory"),
+    ("out_unwritable_even_for_root", ["--out", "/sys/p.parquet"], "/sys/p.parquet:", "cannot write output here"),  # sysfs: EACCES/EROFS
     ("k_beyond_max_k", ["--out", "p.parquet", "--k", "101"], "--k:", "101 samples per agent, more than predict.max_k=100"),
     ("seed_beyond_64_bits", ["--out", "p.parquet", "--seed", str(2**64)], "--seed:", "must be in [0, 2^64)"),
     ("seed_negative", ["--out", "p.parquet", "--seed", "-1"], "--seed:", "must be in [0, 2^64)"),
