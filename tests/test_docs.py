@@ -22,7 +22,7 @@ FENCE = re.compile(r"^```(\w*)\s*$")
 LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
 DVC_SUBCOMMANDS = {("exp", "run"), ("exp", "show"), ("metrics", "diff"), ("metrics", "show"), ("queue", "start"),
                    ("repro",), ("status",), ("plots", "show")}  # fmt: skip
-NON_RESULT_NUMBERS = {"3.11", "3.0"}  # Python 3.11; the SDD license CC BY-NC-SA 3.0
+NON_RESULT_NUMBERS = {"3.11", "3.18", "3.0"}  # Python 3.11, MLflow 3.18, the SDD license CC BY-NC-SA 3.0
 
 
 def bash_commands(path: Path) -> Iterator[str]:
