@@ -256,7 +256,7 @@ eval:
       - 3.0
       - 4.0
 predict:
-  max_k: 100
+  max_k: 50
   max_agents: 10000
 model:
   env:

@@ -315,7 +315,7 @@ def test_open_maps_take_any_name_but_type_their_entries() -> None:
         (("data", "sdd_trajnet", "splits"), ["train", "train"], "data.sdd_trajnet.splits: lists a split twice"),
         (("data", "sdd_raw", "image"), "raw/{scene}/{vid}.jpg", "data.sdd_raw.image: unknown placeholder(s) ['vid']; known: {scene}, {video}"),
         (("data", "sdd_trajnet", "image"), "raw/{scene", "data.sdd_trajnet.image: expected '}' before end of string"),
-        (("eval", "k_samples"), 101, "eval.k_samples: 101 is above predict.max_k (100), the default --k of predict"),
+        (("eval", "k_samples"), 51, "eval.k_samples: 51 is above predict.max_k (50), the default --k of predict"),
     ],
     ids=lambda v: None,
 )

@@ -55,7 +55,7 @@ BAD_OUTPUTS = [
     ("plot_under_a_file", ["--out", "p.parquet", "--plot", "tracks.csv/p.png"], "tracks.csv/p.png:", "cannot write output here: not a directory"),
     ("out_under_a_file", ["--out", "tracks.csv/p.parquet"], "tracks.csv/p.parquet:", "cannot write output here: not a directory"),
     ("out_unwritable_even_for_root", ["--out", "/sys/p.parquet"], "/sys/p.parquet:", "cannot write output here"),  # sysfs: EACCES/EROFS
-    ("k_beyond_max_k", ["--out", "p.parquet", "--k", "101"], "--k:", "101 samples per agent, more than predict.max_k=100"),
+    ("k_beyond_max_k", ["--out", "p.parquet", "--k", "51"], "--k:", "51 samples per agent, more than predict.max_k=50"),
     ("seed_beyond_64_bits", ["--out", "p.parquet", "--seed", str(2**64)], "--seed:", "must be in [0, 2^64)"),
     ("seed_negative", ["--out", "p.parquet", "--seed", "-1"], "--seed:", "must be in [0, 2^64)"),
 ]
