@@ -44,20 +44,20 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def scene_source(args: argparse.Namespace, data_cfg: dict) -> tuple[Path, Path, np.ndarray, str]:
-    """(image path, homography path, H, default fold) from --scene or --image/--homography."""
+def scene_source(args: argparse.Namespace, data_cfg: dict) -> tuple[Path, tuple[int, int], Path, np.ndarray, str]:
+    """(image path, its checked (height, width), homography path, H, default fold) from --scene or --image/--homography."""
     if args.image or args.homography:
         if not (args.image and args.homography):
             raise InputError("--image/--homography", "give both your scene image and its homography")
-        check_image(args.image, scene_limits(data_cfg, "eth_ucy"))
-        return args.image, args.homography, load_homography(args.homography), ""
+        image_hw = check_image(args.image, scene_limits(data_cfg, "eth_ucy"))
+        return args.image, image_hw, args.homography, load_homography(args.homography), ""
     views = sorted({entry["view"] for entry in data_cfg["scenes"].values()})
     if args.scene not in views:
         raise InputError("--scene", f"unknown scene {args.scene!r} (known: {', '.join(views)}; or give --image and --homography)")
     root = Path(data_cfg["root"])
     image, homography = root / args.scene / data_cfg["image"], root / args.scene / data_cfg["homography"]
-    check_image(image, scene_limits(data_cfg, "eth_ucy"))
-    return image, homography, load_homography(homography), args.scene
+    image_hw = check_image(image, scene_limits(data_cfg, "eth_ucy"))
+    return image, image_hw, homography, load_homography(homography), args.scene
 
 
 def _limited(value: int, limits: dict, key: str, where: str, what: str) -> None:
@@ -70,7 +70,7 @@ def predict(args: argparse.Namespace) -> None:
     params = load_params(args.params)
     limits = section(params, "predict", args.params)
     data_cfg = params["data"]["eth_ucy"]
-    image_path, homography_path, image_to_world, default_fold = scene_source(args, data_cfg)
+    image_path, image_hw, homography_path, image_to_world, default_fold = scene_source(args, data_cfg)
     fold = args.fold or default_fold
     if fold not in params["evaluations"] or params["evaluations"][fold]["dataset"] != "eth_ucy":
         known = [f for f, run in params["evaluations"].items() if run["dataset"] == "eth_ucy"]
@@ -90,9 +90,8 @@ def predict(args: argparse.Namespace) -> None:
     tracks = read_tracks(args.tracks, data_cfg)
     _limited(tracks.agent_id.nunique(), limits, "max_agents", str(args.tracks), "agents")
     window = observed_window(tracks, obs_len, frames_per_step, args.tracks)
-    scene = scene_limits(data_cfg, "eth_ucy")  # the tracks must fall into the image through H (data/scene_checks.py)
-    check_world_tracks(tracks[["x", "y"]].to_numpy(), image_to_world, homography_path, image_path,
-                       check_image(image_path, scene), args.tracks, scene)  # fmt: skip
+    check_world_tracks(tracks[["x", "y"]].to_numpy(), image_to_world, homography_path, image_path, image_hw, args.tracks,
+                       scene_limits(data_cfg, "eth_ucy"))  # the tracks must fall into the image through H  # fmt: skip
     targets = [path for _, path, _ in outputs if path is not None]
     with atomic_paths(targets) as temporaries:  # every output writable before the networks load; all or none
         geometry = geometry_of(params["fields"]["eth_ucy"])
