@@ -9,7 +9,6 @@ from potential_field.models.losses import (
     beta_weighted,
     direction_nll,
     force_smoothness,
-    grouped_masked_field_loss,
     masked_field_loss,
     social_loss,
     speed_nll,
@@ -52,39 +51,12 @@ def test_masked_field_loss_accepts_float16_targets() -> None:
     assert loss.item() == pytest.approx(0.25 + 0.01)
 
 
-def test_grouped_masked_field_loss_hand_case() -> None:
-    # Two patches; trajectories 0, 1 on patch 0 and 2 on patch 1. Sum of the three / 2 patches.
-    pred = torch.cat([field([0.0, 0.0], [0.0, 0.0]), field([1.0, 1.0], [1.0, 1.0])])
-    target = torch.cat(
-        [field([1.0, 0.0], [0.0, 0.0]), field([0.0, -1.0], [0.0, 0.0]), field([0.0, 1.0], [1.0, 1.0])]
-    )
-    visited = torch.cat(
-        [
-            mask([True, False], [False, False]),
-            mask([False, True], [True, False]),
-            mask([True, True], [True, True]),
-        ]
-    )
-    # traj 0: 1 (visited); traj 1: 1 (visited) + 0 (visited) + 0; traj 2: 1 (visited).
-    expected = (1.0 + 1.0 + 1.0) / 2
-    group_index = torch.tensor([0, 0, 1])
-    loss = grouped_masked_field_loss(pred, target, visited, group_index, unvisited_weight=0.01)
-    assert loss.item() == pytest.approx(expected)
-    # The unvisited weight enters the same way as in the ungrouped loss.
-    target_off = target.clone()
-    target_off[0, 0, 1, 1] = 2.0  # unvisited cell of traj 0: adds 0.01·4 / 2
-    loss_off = grouped_masked_field_loss(pred, target_off, visited, group_index, unvisited_weight=0.01)
-    assert loss_off.item() == pytest.approx(expected + 0.02)
-
-
 def test_field_loss_bad_inputs_raise() -> None:
     pred = torch.zeros(1, 1, 2, 2)
     with pytest.raises(TypeError, match="bool"):
         masked_field_loss(pred, pred, torch.ones(1, 1, 2, 2))
     with pytest.raises(ValueError, match="same shape"):
         masked_field_loss(pred, torch.zeros(1, 1, 2, 3), torch.ones(1, 1, 2, 2, dtype=torch.bool))
-    with pytest.raises(ValueError, match="group_index"):
-        grouped_masked_field_loss(pred, pred, pred.bool(), torch.tensor([0, 0]))
 
 
 def test_direction_nll_exact_direction_is_nll_of_angle_zero() -> None:

@@ -1,4 +1,4 @@
-"""The bundled data through ingest and windows: counts match data/raw/README.md and the SGAN loader."""
+"""The bundled data through ingest and windows: counts match data/raw/README.md, docs/protocols.md and the SGAN loader."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 import pytest
@@ -57,11 +58,26 @@ def test_fold_row_counts_match_the_data_readme(real: dict) -> None:
         assert got == expected, fold
 
 
-@pytest.mark.parametrize(("fold", "test_file"), [("eth", "biwi_eth.txt"), ("hotel", "biwi_hotel.txt"), ("zara1", "crowds_zara01.txt")])
-def test_target_counts_match_the_sgan_loader(real: dict, fold: str, test_file: str) -> None:
+# docs/protocols.md, "Target agents" (their sum is README.md's "33,654 targets").
+TEST_TARGETS = {"eth": 181, "hotel": 1053, "univ": 24334, "zara1": 2253, "zara2": 5833}
+
+
+@pytest.mark.parametrize("fold", sorted(TEST_TARGETS))
+def test_target_counts_match_the_sgan_loader_and_the_docs(real: dict, fold: str) -> None:
+    """A fold's test targets (over all its test files: univ has two) = the Social-GAN loader's = the stated count."""
     windows = pq.read_table(real["out"] / "windows_eth_ucy.parquet", columns=["source_file", "is_target"])
-    ours = int(pc.sum(windows.filter(pc.equal(windows["source_file"], test_file))["is_target"]).as_py())
-    assert ours == sgan_target_count(REPO / "data/raw/eth_ucy/sgan_splits" / fold / "test" / test_file)
+    test_files = json.loads((real["out"] / "eth_ucy_splits.json").read_text())[fold]["test"]
+    ours = int(pc.sum(windows.filter(pc.is_in(windows["source_file"], pa.array(test_files)))["is_target"]).as_py())
+    sgan_files = sorted((REPO / "data/raw/eth_ucy/sgan_splits" / fold / "test").glob("*.txt"))
+    assert [f.name for f in sgan_files] == sorted(test_files)
+    assert ours == sum(map(sgan_target_count, sgan_files)) == TEST_TARGETS[fold]
+
+
+def test_the_docs_state_these_target_counts() -> None:
+    protocols = " ".join((REPO / "docs/protocols.md").read_text().split())
+    stated = ", ".join(f"{fold} {count:,}" for fold, count in TEST_TARGETS.items())
+    assert f"Target agents**: {stated}," in protocols
+    assert f"the same {sum(TEST_TARGETS.values()):,} targets" in " ".join((REPO / "README.md").read_text().split())
 
 
 def test_trajnet_segment_counts(real: dict) -> None:

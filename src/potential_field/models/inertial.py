@@ -11,7 +11,8 @@ class InertialNet(nn.Module):
 
     Input features per step: the position relative to the patch centre divided by half the patch
     size (so the grid spans [-1, 1]; the net does not assume where the agent sits), and the step
-    displacements divided by step_scale_cells (about 1 cell per step at 0.375 m per cell).
+    displacements divided by step_scale_cells (a walking step of about 0.5 m is about 0.7 cell on the
+    default 32 x 32 grid of 0.75 m cells, conf/fields/default.yaml).
     The MLP output is reshaped to (start_channels, H / 2**n_up, W / 2**n_up) and doubled n_up
     times by UpConvNormAct, halving the channels down to min_width, then a 3x3 conv to one channel.
 

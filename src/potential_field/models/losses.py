@@ -56,28 +56,6 @@ def masked_field_loss(
     return _weighted_squared_error(pred, target, visited, unvisited_weight).mean()
 
 
-def grouped_masked_field_loss(
-    pred: torch.Tensor,
-    target: torch.Tensor,
-    visited: torch.Tensor,
-    group_index: torch.Tensor,
-    unvisited_weight: float = 0.01,
-) -> torch.Tensor:
-    """L_I: per patch Σ_s Σ_cells w_s·(P̂ − P_s)² over its trajectories s, averaged over patches.
-
-    pred: (G, 1, H, W), one field per image patch. target, visited: (S, 1, H, W), one per
-    trajectory; group_index: (S,) long, the patch of each trajectory. Normalised by G (the
-    number of patches in the batch), so a patch with many trajectories weighs more, as the
-    paper's sum over s does; equals S/G · masked_field_loss(pred[group_index], target, visited).
-    """
-    if group_index.ndim != 1 or group_index.shape[0] != target.shape[0]:
-        raise ValueError(
-            f"group_index must be (S,) with S = {target.shape[0]}, got {tuple(group_index.shape)}"
-        )
-    per_trajectory = _weighted_squared_error(pred[group_index], target, visited, unvisited_weight)
-    return per_trajectory.sum() / pred.shape[0]
-
-
 def beta_weighted(nll: torch.Tensor, var: torch.Tensor, beta: float) -> torch.Tensor:
     """β-NLL (Seitzer et al., ICLR 2022): each term times σ^(2β), the variance detached.
 
