@@ -155,6 +155,30 @@ def test_committed_params_and_every_group_option_validate(tmp_path: Path) -> Non
         assert _rejects(compose_params([option])) is None, option
 
 
+def test_the_large_profile_composes_to_the_gpu_run_it_is_for(tmp_path: Path) -> None:
+    """`dvc exp run -S profile=large`: a params.yaml the schema accepts, with the 64 x 64 grid of 0.375 m cells
+    (the same patch, the agent at the same place in meters) on every dataset, the GPU trainer from the
+    profile's defaults list (a `trainer=` override still wins), and every sample in each epoch."""
+    out = tmp_path / "params.yaml"
+    compose.compose(["profile=large"], out)
+    large, default = load_params(out), compose_params()
+    assert large["profile_name"] == "large"
+    for dataset in ("eth_ucy", "sdd_trajnet", "sdd_raw"):
+        grid, base = large["fields"][dataset]["geometry"], default["fields"][dataset]["geometry"]
+        assert (grid["height_cells"], grid["width_cells"], grid["metres_per_cell"]) == (64, 64, 0.375)
+        for key, side in (("height_cells", "agent_row"), ("width_cells", "agent_col")):
+            assert grid[key] * grid["metres_per_cell"] == base[key] * base["metres_per_cell"] == 24.0
+            assert grid[side] * grid["metres_per_cell"] == base[side] * base["metres_per_cell"]
+        assert grid["heading"] == base["heading"]
+    assert large["trainer"] == yaml.safe_load((REPO / "conf/trainer/gpu.yaml").read_text())
+    assert large["evaluations"] == default["evaluations"]
+    for net, budget in large["train"]["budget"].items():
+        assert budget["max_epochs"] == 4 * default["train"]["budget"][net]["max_epochs"], net
+        assert budget["train_samples_per_epoch"] >= 10**9, net
+    compose.compose(["profile=large", "trainer=ddp"], out)
+    assert load_params(out)["trainer"]["strategy"] == "ddp"
+
+
 def test_every_constrained_key_rejects_a_value_its_constraint_forbids() -> None:
     cases = list(constrained_cases(Params, COMMITTED))
     failures = []
