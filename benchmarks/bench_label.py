@@ -49,7 +49,8 @@ def main() -> None:
     rates = []  # (targets/s, windows/s, patches/s) per pass
     with labelling_pool(workers) as pool, tempfile.TemporaryDirectory() as tmp:
         warm = table.filter(pc.equal(table["source_file"], args.files[0])).slice(0, 256)
-        label_source(warm, geometry, cfg | {"chunk_targets": 16}, obs, pred, Path(tmp) / "warm", pool)  # imports, first calls
+        seconds = float(data_cfg["seconds_per_step"])
+        label_source(warm, geometry, cfg | {"chunk_targets": 16}, obs, pred, Path(tmp) / "warm", pool, seconds_per_step=seconds)  # imports, first calls
         for repeat in range(args.repeats):
             totals = np.zeros(4)  # windows, targets, label seconds, warp seconds
             for source in args.files:
@@ -57,7 +58,7 @@ def main() -> None:
                 n_windows = len(pc.unique(rows["window_id"]))
                 start = time.perf_counter()
                 shard = Path(tmp) / source
-                index = label_source(rows, geometry, cfg, obs, pred, shard, pool)
+                index = label_source(rows, geometry, cfg, obs, pred, shard, pool, seconds_per_step=seconds)
                 label_s = time.perf_counter() - start
                 world_to_cell = np.array(load_array(shard, "world_to_cell"))
                 shutil.rmtree(shard)  # the next pass writes it again

@@ -21,6 +21,7 @@ def main(argv: list[str] | None = None) -> None:
             int(section(params, f"windows.{args.dataset}.obs_len")),
             int(section(params, f"windows.{args.dataset}.pred_len")),
             out,
+            float(section(params, f"data.{args.dataset}.seconds_per_step")),
         )
     print(f"label {args.dataset}: {counts['rows']} targets from {counts['files']} files")
 

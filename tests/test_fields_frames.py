@@ -1,4 +1,4 @@
-"""Agent frame: round trips, heading along +u, agent placement, handedness, fallbacks."""
+"""Agent frame: round trips, heading along +u, agent placement, handedness, fallbacks, least squares."""
 
 import numpy as np
 import pytest
@@ -7,6 +7,9 @@ from potential_field.geometry.frames import (
     PatchGeometry,
     agent_world_to_cell,
     cell_to_world_matrices,
+    geometry_of,
+    least_squares_velocity,
+    least_squares_weights,
     past_heading_rad,
     transform_points,
     world_to_cell_matrices,
@@ -87,6 +90,37 @@ def test_heading_last_step_vs_net_past() -> None:
         past_heading_rad(turning, heading="first_step")
     with pytest.raises(ValueError, match="heading"):
         PatchGeometry(8, 8, 0.5, (4.0, 4.0), "sideways")
+
+
+def test_least_squares_velocity_hand_values() -> None:
+    np.testing.assert_array_equal(least_squares_weights(2), [-1.0, 1.0])  # exactly the last step
+    np.testing.assert_allclose(least_squares_weights(3), [-0.5, 0.0, 0.5])
+    np.testing.assert_allclose(least_squares_weights(4), [-0.3, -0.1, 0.1, 0.3])  # (i - 1.5) / 5
+    turning = np.array([[[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [2.0, 1.0]]])  # +x twice, then +y
+    np.testing.assert_array_equal(least_squares_velocity(turning, 2), [[0.0, 1.0]])
+    np.testing.assert_allclose(least_squares_velocity(turning, 3), [[0.5, 0.5]])  # (p3 - p1) / 2
+    np.testing.assert_allclose(least_squares_velocity(turning, 4), [[0.7, 0.3]])  # -0.1 + 0.2 + 0.6, 0.3
+    np.testing.assert_allclose(past_heading_rad(turning, heading="least_squares", heading_steps=3), [np.pi / 4])
+    np.testing.assert_allclose(past_heading_rad(turning, heading="least_squares", heading_steps=4), [np.arctan2(0.3, 0.7)])
+    with pytest.raises(ValueError, match="heading_steps"):
+        past_heading_rad(turning, heading="least_squares", heading_steps=5)
+    with pytest.raises(ValueError, match=">= 2 positions"):
+        least_squares_weights(1)
+
+
+def test_least_squares_heading_with_two_steps_is_the_last_step() -> None:
+    """k = 2 gives today's frames bit for bit; a least-squares velocity too short falls back to the last long step."""
+    pasts = _pasts(np.random.default_rng(3), 50)
+    np.testing.assert_array_equal(past_heading_rad(pasts, heading="least_squares", heading_steps=2), past_heading_rad(pasts))
+    geometry = PatchGeometry(64, 48, 0.375, (16.0, 32.5), "least_squares", 2)
+    np.testing.assert_array_equal(agent_world_to_cell(pasts, geometry), agent_world_to_cell(pasts, GEOMETRY))
+    back_and_forth = np.array([[[0.0, 0.0], [0.0, 1.0], [0.0, 0.0]]])  # k = 3: velocity 0 -> the last step, -y
+    np.testing.assert_allclose(past_heading_rad(back_and_forth, heading="least_squares", heading_steps=3), [-np.pi / 2])
+    config = {"height_cells": 8, "width_cells": 8, "metres_per_cell": 0.5, "agent_col": 4.0, "agent_row": 4.0,
+              "heading": "least_squares", "heading_steps": 3}  # fmt: skip
+    assert geometry_of({"geometry": config}).heading_steps == 3
+    with pytest.raises(ValueError, match="heading_steps"):
+        PatchGeometry(8, 8, 0.5, (4.0, 4.0), "least_squares", 1)
 
 
 def test_bad_inputs() -> None:

@@ -13,6 +13,7 @@ from pipeline import ingest, label, patches, windows
 from potential_field.config import load_params, run_stage, section
 from potential_field.data.scenes import scene_view
 from potential_field.fields.label import _chunks, label_source, labelling_pool
+from potential_field.fields.observed import column_names
 from potential_field.fields.store import load_array, pack_mask, unpack_mask
 from potential_field.geometry.frames import geometry_of
 from potential_field.patches.stage import cap_per_patch, padded_tracks, training_files
@@ -72,6 +73,9 @@ def test_label_and_patches_shards_align_with_index(tiny_project: Path) -> None:
         past = load_array(folder, "past_cells")
         np.testing.assert_allclose(past[:, -1], np.broadcast_to(geometry.agent_col_row, past[:, -1].shape), atol=1e-4)  # agent cell
         assert (past[:, -1, 0] - past[:, 0, 0] >= 0).all(), "past motion along +u"
+        observed = dict(zip(column_names(8), load_array(folder, "observed_features").T, strict=True))  # every target's
+        np.testing.assert_array_equal(observed["neighbour_count"], rows.sort_values("offset").neighbour_count)
+        np.testing.assert_allclose(observed["step_speed_7"], np.linalg.norm(past[:, -1] - past[:, -2], axis=1), atol=1e-4)
         image = load_array(Path("data/patches/eth_ucy/targets") / shard, "image")
         assert image.shape == (len(rows), h, w, 3) and image.dtype == np.uint8
     env = pq.read_table("data/patches/eth_ucy/environment.parquet").to_pandas()
@@ -107,12 +111,13 @@ def test_parallel_chunked_labelling_equals_one_serial_chunk(tiny_project: Path) 
     table = pq.read_table("data/windows/eth_ucy.parquet")
     rows = table.filter(pc.equal(table["source_file"], table["source_file"][0]))
     geometry = geometry_of(cfg)
-    serial = label_source(rows, geometry, cfg | {"chunk_targets": 10**9}, obs, pred, Path("serial"), None)
+    seconds = float(section(params, "data.eth_ucy.seconds_per_step"))
+    serial = label_source(rows, geometry, cfg | {"chunk_targets": 10**9}, obs, pred, Path("serial"), None, seconds_per_step=seconds)
     with labelling_pool(2) as pool:
-        parallel = label_source(rows, geometry, cfg | {"chunk_targets": 5}, obs, pred, Path("parallel"), pool)
+        parallel = label_source(rows, geometry, cfg | {"chunk_targets": 5}, obs, pred, Path("parallel"), pool, seconds_per_step=seconds)
     assert serial.num_rows > 15 and parallel.drop_columns("shard").equals(serial.drop_columns("shard"))
     names = sorted(p.name for p in Path("serial").iterdir())
-    assert names == sorted(p.name for p in Path("parallel").iterdir()) and len(names) == 12
+    assert names == sorted(p.name for p in Path("parallel").iterdir()) and len(names) == 13
     for name in names:
         assert (Path("parallel") / name).read_bytes() == (Path("serial") / name).read_bytes(), name
 

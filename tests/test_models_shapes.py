@@ -8,6 +8,8 @@ import pytest
 import torch
 from torch import nn
 
+from potential_field.fields.observed import column_names
+from potential_field.geometry.frames import least_squares_weights
 from potential_field.models import (
     EnvironmentNet,
     FusionNet,
@@ -19,8 +21,9 @@ from potential_field.models import (
     count_parameters,
     fuse_motion,
 )
+from potential_field.models.blocks import MLP, UNetEncoder
 from potential_field.models.motion import signed_angle, unit_vectors
-from potential_field.models.speed import inverse_softplus
+from potential_field.models.speed import base_speed, inverse_softplus, last_step_speed
 
 N, H, W = 3, 64, 64
 
@@ -151,6 +154,71 @@ def test_speed_net_zero_output_keeps_the_last_observed_speed() -> None:
     nn.init.zeros_(absolute.head[-1].weight)
     nn.init.zeros_(absolute.head[-1].bias)
     torch.testing.assert_close(absolute(torch.rand(3, 1, H, W), past).mean, torch.full((3, 4), math.log(2.0)))
+
+
+def test_speed_net_without_features_is_the_field_only_architecture() -> None:
+    """features () is the old network: encoder, 2 x 2 pool, MLP(64 * 2 * 2 -> 64 -> 2 T); the observed
+    array, if given, is ignored."""
+    net = SpeedNet(pred_len=12, pooled_size=2, features=())
+    encoder = UNetEncoder(1, 8, 3, None, 2, "batch")
+    assert count_parameters(net) == count_parameters(encoder) + count_parameters(MLP(64 * 4, (64,), 24))
+    assert count_parameters(MLP(64 * 4, (64,), 24)) == (256 + 1) * 64 + (64 + 1) * 24
+    net.eval()
+    field, past = torch.rand(2, 1, 32, 32), random_past(2)
+    torch.testing.assert_close(net(field, past).mean, net(field, past, torch.rand(2, 19)).mean, rtol=0, atol=0)
+
+
+def test_speed_net_reads_its_configured_observed_columns() -> None:
+    """stopped and nearest_ahead: stored columns 13 and 15..17 of 19 (obs_len 8), ahead_distance as log1p."""
+    torch.manual_seed(0)
+    net = SpeedNet(pred_len=4, features=("nearest_ahead", "stopped"), obs_len=8, grid_hw=(32, 32)).eval()
+    assert net.columns.tolist() == [13, 15, 16, 17]
+    assert net.head[0].in_features == 64 * 2 * 2 + 4
+    assert count_parameters(net) == count_parameters(SpeedNet(pred_len=4)) + 4 * 64
+    observed = torch.rand(3, len(column_names(8))) * 5
+    torch.testing.assert_close(net.observed_inputs(observed), torch.stack(
+        [observed[:, 13], observed[:, 15].log1p(), observed[:, 16], observed[:, 17]], dim=1))  # fmt: skip
+    field, past = torch.rand(3, 1, 32, 32), random_past()
+    mean = net(field, past, observed).mean
+    unused = observed.clone()
+    unused[:, [0, 7, 14, 18]] += 1.0  # a step speed, a speed change, the neighbour count, the scene speed
+    torch.testing.assert_close(net(field, past, unused).mean, mean, rtol=0, atol=0)
+    used = observed.clone()
+    used[:, 16] += 1.0  # the closing speed
+    assert not torch.allclose(net(field, past, used).mean, mean)
+    with pytest.raises(ValueError, match="observed_features"):
+        net(field, past)
+    with pytest.raises(ValueError, match=r"\(N, 19\)"):
+        net(field, past, observed[:, :18])
+
+
+def test_speed_net_pool_must_fit_the_deepest_map() -> None:
+    """32 x 32 at stem_stride 2, depth 3: the deepest map is 2 x 2; a 4 x 4 pool would only copy it."""
+    with pytest.raises(ValueError, match="pooled_size 4 exceeds the deepest map's side 2"):
+        SpeedNet(pooled_size=4, grid_hw=(32, 32))
+    SpeedNet(pooled_size=2, grid_hw=(32, 32))
+    with pytest.raises(ValueError, match="pooled_size 4 exceeds"):
+        SpeedNet(pooled_size=4)(torch.rand(1, 1, 32, 32), random_past(1))
+
+
+def test_speed_net_base_speed_is_the_least_squares_velocity() -> None:
+    """Last three positions (0, 0), (1, 0), (3, 0): k = 2 -> 2 cells/step (the last step, bit for bit);
+    k = 3 -> (p2 - p0) / 2 = 1.5. A zero head keeps the base speed."""
+    past = torch.zeros(2, 8, 2)
+    past[:, -2, 0], past[:, -1, 0] = 1.0, 3.0
+    past[1] = past[1] * 0.7 + torch.tensor([0.3, -0.2])
+    past[1, :, 1] += torch.linspace(0, 1, 8)
+    weights = lambda k: torch.from_numpy(least_squares_weights(k)).float()  # noqa: E731
+    assert torch.equal(base_speed(past, weights(2)), last_step_speed(past))
+    torch.testing.assert_close(base_speed(past[:1], weights(3)), torch.tensor([1.5]))
+    net = SpeedNet(pred_len=3, base_speed_steps=3).eval()
+    nn.init.zeros_(net.head[-1].weight)
+    nn.init.zeros_(net.head[-1].bias)
+    torch.testing.assert_close(net(torch.rand(1, 1, H, W), past[:1]).mean, torch.full((1, 3), 1.5))
+    with pytest.raises(ValueError, match="base_speed_steps"):
+        SpeedNet(base_speed_steps=9, obs_len=8)
+    with pytest.raises(ValueError, match="base_speed_steps"):
+        SpeedNet(base_speed_steps=1)
 
 
 def test_inverse_softplus_round_trip() -> None:

@@ -340,12 +340,28 @@ def test_open_maps_take_any_name_but_type_their_entries() -> None:
         (("data", "sdd_raw", "image"), "raw/{scene}/{vid}.jpg", "data.sdd_raw.image: unknown placeholder(s) ['vid']; known: {scene}, {video}"),
         (("data", "sdd_trajnet", "image"), "raw/{scene", "data.sdd_trajnet.image: expected '}' before end of string"),
         (("eval", "k_samples"), 51, "eval.k_samples: 51 is above predict.max_k (50), the default --k of predict"),
+        (("model", "speed", "features"), ["step_speeds", "walking"], "model.speed.features[1]: must be 'step_speeds', 'speed_changes', "
+         "'stopped', 'neighbours', 'nearest_ahead' or 'scene_speed', found 'walking'"),
+        (("model", "speed", "features"), ["stopped", "stopped"], "model.speed.features: lists a family twice"),
+        (("model", "speed", "base_speed_steps"), -1, "model.speed.base_speed_steps: must be greater than or equal to 2, found -1"),
+        (("model", "speed", "base_speed_steps"), 9, "model.speed.base_speed_steps: 9 is above windows.eth_ucy.obs_len (8)"),
+        (("model", "speed", "pooled_size"), 4, "model.speed.pooled_size: 4 is above the side of psi's deepest map (2 for the 32 x 32 patch"),
+        (("fields", "eth_ucy", "geometry", "heading_steps"), 1, "fields.eth_ucy.geometry.heading_steps: must be greater than or equal to 2"),
+        (("fields", "eth_ucy", "geometry", "heading_steps"), 3, "fields.eth_ucy.geometry.heading_steps: only the least_squares heading uses it"),
     ],
     ids=lambda v: None,
 )
 def test_rules_across_keys(path: tuple[str, ...], value: Any, message: str) -> None:
     rejected = _rejects(_set(COMMITTED, path, value))
     assert rejected is not None and rejected.startswith(f"params.yaml: {message}"), rejected
+
+
+def test_heading_steps_fit_the_observed_past() -> None:
+    least_squares = _set(COMMITTED, ("fields", "sdd_raw", "geometry", "heading"), "least_squares")
+    assert _rejects(_set(least_squares, ("fields", "sdd_raw", "geometry", "heading_steps"), 8)) is None  # obs_len
+    assert _rejects(_set(least_squares, ("fields", "sdd_raw", "geometry", "heading_steps"), 9)) == (
+        "params.yaml: fields.sdd_raw.geometry.heading_steps: 9 is above windows.sdd_raw.obs_len (8)"
+    )
 
 
 def test_a_scene_window_without_its_keys_is_named() -> None:
@@ -438,12 +454,14 @@ def test_make_params_rejects_bad_values_and_keeps_params_yaml(tmp_path: Path, mo
 def test_schema_names_match_the_code() -> None:
     from potential_field.data.ingest import DATASETS, trajnet_splits
     from potential_field.evaluation.evaluate import KNOWN_METHODS
+    from potential_field.fields.observed import OBSERVED_FAMILIES, observed_columns
     from potential_field.geometry.frames import HEADINGS
     from potential_field.models.build import NETWORKS
 
     assert params_schema.DATASETS == DATASETS == typing.get_args(params_schema.Dataset)
     assert set(typing.get_args(params_schema.Method)) == set(KNOWN_METHODS)
     assert typing.get_args(params_schema.Geometry.model_fields["heading"].annotation) == HEADINGS
+    assert typing.get_args(params_schema.ObservedFamily) == OBSERVED_FAMILIES == tuple(observed_columns(8))
     assert tuple(params_schema.Budgets.model_fields) == tuple(params_schema.Model.model_fields) == NETWORKS
     assert list(trajnet_splits(["train/a.txt"], ["train"])) == [params_schema.SDD_FOLDS["sdd_trajnet"]]
 

@@ -7,9 +7,11 @@ eth_ucy:
     metres_per_cell: 0.75
     agent_col: 12.0                # last observed position 9 m from the left edge: 15 m ahead, 9 m behind
     agent_row: 16.0
-    heading: last_step             # +u = the last observed step (net_past: last minus first position)
+    heading: last_step             # +u = the last observed step (net_past: last minus first position; least_squares: see heading_steps)
+    heading_steps: 2               # k: least_squares fits the last k observed positions (k = 2 is the last step)
   width_cells: 1.5                 # trajectory width w (1.125 m): cells within w/2 of the polyline are visited
   neighbour_radius_m: 5.0          # r: neighbours within r of the target at the last observed step
+  stopped_speed_mps: 0.2           # observed feature `stopped`: the last observed step slower than this
   chunk_targets: 1024              # targets per vectorised chunk (bounds memory; the unit of parallel work)
   workers: 2                       # labelling processes (one torch thread each); the outputs do not depend on it
 sdd_trajnet:
@@ -20,8 +22,10 @@ sdd_trajnet:
     agent_col: 12.0
     agent_row: 16.0
     heading: last_step
+    heading_steps: 2
   width_cells: 1.5
   neighbour_radius_m: 5.0
+  stopped_speed_mps: 0.2
   chunk_targets: 1024
   workers: 2
 sdd_raw:                           # the paper's SDD protocol: meters = pixels x the video's estimated scale
@@ -32,7 +36,9 @@ sdd_raw:                           # the paper's SDD protocol: meters = pixels x
     agent_col: 12.0
     agent_row: 16.0
     heading: last_step
+    heading_steps: 2
   width_cells: 1.5
   neighbour_radius_m: 5.0
+  stopped_speed_mps: 0.2
   chunk_targets: 1024
   workers: 2

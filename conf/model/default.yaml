@@ -20,9 +20,11 @@ speed:                             # psi: inertial field -> mean and variance of
   base_width: 8
   depth: 3
   stem_stride: 2
-  pooled_size: 4
+  pooled_size: 2                   # the deepest map's side: 32 / (stem_stride 2 * 2**depth 3) = 2 (a larger pool only copies)
   hidden: [64]
-  relative_to_last_speed: true     # mean = softplus(raw + softplus^-1(last observed speed)): raw 0 keeps that speed
+  relative_to_last_speed: true     # mean = softplus(raw + softplus^-1(base speed)): raw 0 keeps that speed
+  base_speed_steps: 2              # base speed: length of the least-squares velocity over the last k positions (2 = the last step)
+  features: [step_speeds, speed_changes, stopped, neighbours, nearest_ahead, scene_speed]  # observed features into the head (fields.observed; [] = none)
 social:                            # rho: neighbours' field B -> force field F (cells per step)
   base_width: 8
   depth: 3

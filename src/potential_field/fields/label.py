@@ -18,8 +18,9 @@ import torch
 from tqdm import tqdm
 
 from potential_field.data.atomic import atomic_directory, write_parquet
+from potential_field.fields.observed import column_names
 from potential_field.fields.store import ShardWriter, pack_mask, source_key, write_rows
-from potential_field.fields.targets import target_samples
+from potential_field.fields.targets import observed_features, target_samples
 from potential_field.geometry.frames import PatchGeometry, geometry_of, transform_points
 from potential_field.windows.schema import fixed_list_to_numpy
 
@@ -55,6 +56,7 @@ def target_spec(geometry: PatchGeometry, obs_len: int, pred_len: int) -> dict[st
         "step_moving": ((pred_len,), np.dtype(bool)),
         "step_speed_cells": ((pred_len,), f32),  # cells per step
         "step_speed_m": ((pred_len,), f32),  # meters per step
+        "observed_features": ((len(column_names(obs_len)),), f32),  # fields.observed: cells, cells per step
     }
 
 
@@ -75,10 +77,11 @@ def _chunks(window_index: np.ndarray, is_target: np.ndarray, chunk_targets: int,
 
 def chunk_arrays(
     xy: np.ndarray, present: np.ndarray, window_index: np.ndarray, is_target: np.ndarray,
-    geometry: PatchGeometry, cfg: Mapping[str, Any], obs_len: int, pred_len: int,
+    geometry: PatchGeometry, cfg: Mapping[str, Any], obs_len: int, pred_len: int, seconds_per_step: float,
 ) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """The stored arrays (``target_spec`` dtypes) of the targets of whole windows, in member order,
-    and each target's neighbour count."""
+    and each target's neighbour count. ``seconds_per_step`` turns ``cfg["stopped_speed_mps"]``
+    into the stopped feature's meters per step."""
     s = target_samples(
         xy, present, window_index, is_target, geometry,
         float(cfg["width_cells"]), float(cfg["neighbour_radius_m"]), obs_len, obs_len + pred_len,
@@ -96,6 +99,10 @@ def chunk_arrays(
         "step_moving": s.step_moving,
         "step_speed_cells": s.step_speed_cells,
         "step_speed_m": s.step_speed_m,
+        "observed_features": observed_features(
+            xy[:, :obs_len], present[:, :obs_len], window_index, is_target, s.world_to_cell,
+            float(cfg["neighbour_radius_m"]), float(cfg["stopped_speed_mps"]) * seconds_per_step,
+        ),
     }
     spec = target_spec(geometry, obs_len, pred_len)
     return {name: _cast(value, spec[name][1]) for name, value in arrays.items()}, s.neighbour_count
@@ -111,11 +118,12 @@ def _cast(value: np.ndarray, dtype: np.dtype) -> np.ndarray:
 
 def label_chunk(
     xy: np.ndarray, present: np.ndarray, window_index: np.ndarray, is_target: np.ndarray,
-    geometry: PatchGeometry, cfg: Mapping[str, Any], obs_len: int, pred_len: int, folder: Path, first_row: int,
+    geometry: PatchGeometry, cfg: Mapping[str, Any], obs_len: int, pred_len: int, seconds_per_step: float,
+    folder: Path, first_row: int,
 ) -> np.ndarray:
     """Label whole windows into rows ``first_row ..`` of the shard in ``folder`` (runs in a worker
     process); returns the targets' neighbour counts."""
-    arrays, neighbour_count = chunk_arrays(xy, present, window_index, is_target, geometry, cfg, obs_len, pred_len)
+    arrays, neighbour_count = chunk_arrays(xy, present, window_index, is_target, geometry, cfg, obs_len, pred_len, seconds_per_step)
     write_rows(folder, first_row, arrays)
     return neighbour_count
 
@@ -137,9 +145,10 @@ def labelling_pool(workers: int) -> Iterator[Executor | None]:
 
 def label_source(
     rows: pa.Table, geometry: PatchGeometry, cfg: Mapping[str, Any], obs_len: int, pred_len: int, folder: Path,
-    pool: Executor | None = None,
+    pool: Executor | None = None, *, seconds_per_step: float,
 ) -> pa.Table:
     """All targets of one source file's windows -> arrays in ``folder``; returns their index rows.
+    ``seconds_per_step``: the step duration (``data.<dataset>.seconds_per_step``).
 
     Chunks of whole windows (at most about ``cfg["chunk_targets"]`` targets, a multiple of
     ``cfg["workers"]`` of them) run in ``pool``'s processes if given, each writing its own rows of
@@ -153,7 +162,7 @@ def label_source(
     chunks = _chunks(window_index, is_target, int(cfg["chunk_targets"]), int(cfg["workers"]) if pool is not None else 1)
     first_rows = np.cumsum([0] + [int(is_target[c].sum()) for c in chunks])[:-1].tolist()
     writer = ShardWriter(folder, int(is_target.sum()), target_spec(geometry, obs_len, pred_len))
-    args = [(xy[c], present[c], window_index[c], is_target[c], geometry, dict(cfg), obs_len, pred_len, folder, first)
+    args = [(xy[c], present[c], window_index[c], is_target[c], geometry, dict(cfg), obs_len, pred_len, seconds_per_step, folder, first)
             for c, first in zip(chunks, first_rows)]  # fmt: skip
     counts = list(pool.map(label_chunk, *zip(*args)) if pool is not None and args else (label_chunk(*a) for a in args))
     writer.close()
@@ -175,10 +184,10 @@ def label_source(
 
 
 def label_dataset(
-    windows_path: Path, cfg: Mapping[str, Any], obs_len: int, pred_len: int, out_dir: Path
+    windows_path: Path, cfg: Mapping[str, Any], obs_len: int, pred_len: int, out_dir: Path, seconds_per_step: float
 ) -> dict[str, int]:
     """Label every source file of a dataset into ``out_dir`` (replaced atomically when complete), in
-    ``cfg["workers"]`` processes."""
+    ``cfg["workers"]`` processes; ``seconds_per_step``: the dataset's step duration."""
     geometry = geometry_of(cfg)
     windows = pq.read_table(windows_path)
     sources = sorted(pc.unique(windows["source_file"]).to_pylist())
@@ -186,7 +195,8 @@ def label_dataset(
         indexes = []
         for source in tqdm(sources, desc=f"label {out_dir.name}", unit="file"):
             rows = windows.filter(pc.equal(windows["source_file"], source))
-            indexes.append(label_source(rows, geometry, cfg, obs_len, pred_len, tmp / source_key(source), pool))
+            indexes.append(label_source(rows, geometry, cfg, obs_len, pred_len, tmp / source_key(source), pool,
+                                        seconds_per_step=seconds_per_step))  # fmt: skip
         index = pa.concat_tables(indexes) if indexes else INDEX_SCHEMA.empty_table()
         write_parquet(index, tmp / "index.parquet")
     return {"rows": index.num_rows, "files": len(sources)}

@@ -1,4 +1,4 @@
-"""Per-target training arrays from windows: inertial field, neighbours' field, future motion.
+"""Per-target training arrays from windows: inertial field, neighbours' field, future motion, observed features.
 
 A batch of windows is given member-wise: member m of window `window_index[m]` has positions
 xy_world[m] (total_len steps, world meters) present where present[m]. Targets (is_target) must be
@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from potential_field.fields.observed import observed_columns
 from potential_field.fields.potential import potential_values_batch
 from potential_field.fields.raster import rasterize_potentials, rasterize_potentials_summed
 from potential_field.geometry.frames import PatchGeometry, agent_world_to_cell, transform_points
@@ -171,6 +172,91 @@ def neighbours_field(
         )
         count += np.bincount(pair_slot, minlength=len(targets))
     return field, visited, count
+
+
+def _window_medians(values: np.ndarray, window: np.ndarray, n_windows: int) -> np.ndarray:
+    """(n_windows,) median of ``values`` per window (the mean of the two middle ones for an even
+    count; NaN for a window without values), by one sort."""
+    order = np.lexsort((values, window))
+    counts = np.bincount(window, minlength=n_windows)
+    starts = np.cumsum(counts) - counts
+    sorted_values = np.r_[values[order], np.nan]  # the sentinel answers empty windows
+    low = np.where(counts > 0, starts + (counts - 1) // 2, len(values))
+    high = np.where(counts > 0, starts + counts // 2, len(values))
+    return 0.5 * (sorted_values[low] + sorted_values[high])
+
+
+def observed_features(
+    observed_xy_world: np.ndarray,
+    observed_present: np.ndarray,
+    window_index: np.ndarray,
+    is_target: np.ndarray,
+    world_to_cell: np.ndarray,
+    neighbour_radius_m: float,
+    stopped_step_m: float,
+) -> np.ndarray:
+    """The observed features (`potential_field.fields.observed`) of every target, in member order.
+
+    observed_xy_world: (M, t_obs, 2) world meters (any value where absent), observed_present:
+    (M, t_obs) bool; window_index, is_target: (M,), targets present at every observed step.
+    world_to_cell: (K, 3, 3) the K targets' agent frames. neighbour_radius_m: r, meters.
+    stopped_step_m: the stopped threshold, meters per step.
+    Returns (K, F) float32, the columns of `observed_columns(t_obs)` in order.
+    """
+    xy = np.asarray(observed_xy_world, dtype=np.float64)
+    present = np.asarray(observed_present, dtype=bool)
+    targets = np.flatnonzero(is_target)
+    if xy.ndim != 3 or xy.shape[1] < 2 or present.shape != xy.shape[:2]:
+        raise ValueError(f"need observed_xy_world (M, t_obs >= 2, 2) and observed_present (M, t_obs), got {xy.shape}, {present.shape}")
+    if np.shape(world_to_cell) != (len(targets), 3, 3):
+        raise ValueError(f"need world_to_cell ({len(targets)}, 3, 3) for the targets, got {np.shape(world_to_cell)}")
+    if not present[targets].all():
+        raise ValueError("targets must be present at every observed step")
+    linear = np.asarray(world_to_cell, dtype=np.float64)[:, :2, :2]  # meters -> cells (rotation x scale)
+    cells_per_m = np.linalg.norm(linear[:, 0], axis=1)
+
+    steps_m = np.diff(xy[targets], axis=1)  # (K, t_obs - 1, 2)
+    step_speeds = np.linalg.norm(np.einsum("kij,ktj->kti", linear, steps_m), axis=2)
+    stopped = np.linalg.norm(steps_m[:, -1], axis=1) < stopped_step_m
+
+    # Last-step velocities (meters per step) of every member seen at both last observed steps; 0 otherwise.
+    moving_known = present[:, -1] & present[:, -2]
+    last_velocity = np.where(moving_known[:, None], xy[:, -1] - xy[:, -2], 0.0)
+
+    index = NeighbourIndex(xy[:, -1], present[:, -1], window_index, neighbour_radius_m)
+    pair_target, pair_member = index.pairs(targets)
+    slot = np.full(len(xy), -1)
+    slot[targets] = np.arange(len(targets))
+    pair_slot = slot[pair_target]
+    count = np.bincount(pair_slot, minlength=len(targets))
+    gap = np.einsum("pij,pj->pi", linear[pair_slot], xy[pair_member, -1] - xy[pair_target, -1])  # cells
+    distance = np.linalg.norm(gap, axis=1)
+    relative = np.einsum("pij,pj->pi", linear[pair_slot], last_velocity[pair_target] - last_velocity[pair_member])
+    closing = np.where(distance > 0, np.sum(relative * gap, axis=1) / np.where(distance > 0, distance, 1.0), 0.0)
+    ahead = np.flatnonzero(gap[:, 0] > 0)
+    nearest = ahead[np.lexsort((distance[ahead], pair_slot[ahead]))]  # pairs stay in member order within a tie
+    first = nearest[np.unique(pair_slot[nearest], return_index=True)[1]]
+    ahead_distance = neighbour_radius_m * cells_per_m
+    ahead_closing = np.zeros(len(targets))
+    ahead_present = np.zeros(len(targets))
+    ahead_distance[pair_slot[first]] = distance[first]
+    ahead_closing[pair_slot[first]] = closing[first]
+    ahead_present[pair_slot[first]] = 1.0
+
+    window = np.unique(np.asarray(window_index), return_inverse=True)[1].reshape(-1)
+    known = np.flatnonzero(moving_known)
+    median_m = _window_medians(np.linalg.norm(last_velocity[known], axis=1), window[known], int(window.max(initial=-1)) + 1)
+    scene_speed = median_m[window[targets]] * cells_per_m
+
+    families = {
+        "step_speeds": step_speeds,
+        "speed_changes": np.diff(step_speeds, axis=1),
+        "stopped": stopped[:, None],
+        "neighbours": count[:, None],
+        "nearest_ahead": np.stack([ahead_distance, ahead_closing, ahead_present], axis=1),
+        "scene_speed": scene_speed[:, None],
+    }
+    return np.concatenate([families[family] for family in observed_columns(xy.shape[1])], axis=1, dtype=np.float32)
 
 
 def target_samples(

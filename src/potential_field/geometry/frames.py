@@ -20,6 +20,11 @@ deviations from it. ``net_past`` (last minus first observed position, this proje
 stays available for comparison: with it the five ETH/UCY test scenes' mean single ADE/FDE was
 0.73/1.48 m, with ``last_step`` 0.67/1.34 m (retrained together with the rollout-based checkpoint
 selection of motion and speed; README "The representation").
+``least_squares`` takes the least-squares velocity over the last ``heading_steps`` = k observed
+positions (`least_squares_velocity`; k = 2 is exactly the last step), a smoothed constant-velocity
+direction; constant velocity with that velocity was best at k = 2 on every ETH/UCY fold's
+validation files (zara1: ADE 0.457 m at k = 2, 0.479 m at k = 3, 0.579 m at k = 8), so it stays an
+option to measure.
 
 Matrices are (N, 3, 3) float64 acting on homogeneous column vectors [x, y, 1] so they compose
 with image homographies.
@@ -32,7 +37,7 @@ from typing import Any
 import numpy as np
 
 # How the agent frame's heading (+u) is taken from the observed past (see `past_heading_rad`).
-HEADINGS = ("last_step", "net_past")
+HEADINGS = ("last_step", "net_past", "least_squares")
 
 
 @dataclass(frozen=True)
@@ -43,6 +48,7 @@ class PatchGeometry:
     agent_col_row: continuous cell coordinates (col, row) of the agent's last observed position,
     e.g. (W / 2, H / 2) for the patch centre (see `centred`), or a smaller col to leave room ahead.
     heading: which past motion points along +u, one of `HEADINGS` (see `past_heading_rad`).
+    heading_steps: k, the observed positions the ``least_squares`` heading fits (>= 2; 2 = the last step).
     """
 
     height_cells: int
@@ -50,10 +56,13 @@ class PatchGeometry:
     metres_per_cell: float
     agent_col_row: tuple[float, float]
     heading: str = "last_step"
+    heading_steps: int = 2
 
     def __post_init__(self) -> None:
         if self.heading not in HEADINGS:
             raise ValueError(f"heading must be one of {HEADINGS}, got {self.heading!r}")
+        if self.heading_steps < 2:
+            raise ValueError(f"heading_steps must be >= 2, got {self.heading_steps}")
 
     @property
     def hw(self) -> tuple[int, int]:
@@ -71,19 +80,41 @@ def geometry_of(cfg: Mapping[str, Any]) -> PatchGeometry:
     g = cfg["geometry"]
     return PatchGeometry(
         int(g["height_cells"]), int(g["width_cells"]), float(g["metres_per_cell"]),
-        (float(g["agent_col"]), float(g["agent_row"])), str(g["heading"]),
+        (float(g["agent_col"]), float(g["agent_row"])), str(g["heading"]), int(g["heading_steps"]),
     )  # fmt: skip
 
 
-def past_heading_rad(past_xy_world: np.ndarray, min_displacement_m: float = 1e-3, heading: str = "last_step") -> np.ndarray:
+def least_squares_weights(steps: int) -> np.ndarray:
+    """(steps,) float64 w with Σ_i w_i p_i the least-squares slope (per step) of the positions
+    p_0 .. p_{k-1} at steps 0 .. k-1: w_i = (i - ī) / Σ_j (j - ī)². k = 2: [-1, 1], exactly the last
+    step; k = 3: [-1/2, 0, 1/2]."""
+    if steps < 2:
+        raise ValueError(f"a least-squares velocity needs >= 2 positions, got {steps}")
+    centred = np.arange(steps) - (steps - 1) / 2
+    return centred / np.sum(centred**2)
+
+
+def least_squares_velocity(past: np.ndarray, steps: int) -> np.ndarray:
+    """Least-squares velocity over the last ``steps`` positions of each track, per step:
+    (N, T, 2) -> (N, 2) (any length unit), needs T >= steps."""
+    past = np.asarray(past, dtype=np.float64)
+    if past.ndim != 3 or past.shape[1] < steps:
+        raise ValueError(f"need (N, T >= {steps}, 2) positions, got {past.shape}")
+    return (least_squares_weights(steps)[:, None] * past[:, -steps:]).sum(axis=1)
+
+
+def past_heading_rad(
+    past_xy_world: np.ndarray, min_displacement_m: float = 1e-3, heading: str = "last_step", heading_steps: int = 2
+) -> np.ndarray:
     """Heading of each agent's past motion, world radians.
 
     past_xy_world: (N, t_obs, 2) float, world meters, all steps present.
     ``last_step``: the direction of the latest observed step at least min_displacement_m long
     (an agent that stopped keeps the heading it had when it last moved). ``net_past``: the
-    direction of last minus first observed position, falling back to ``last_step`` when that is
-    shorter than min_displacement_m (an agent standing still or returning). Either way an agent
-    that never moved gets 0 (world +x).
+    direction of last minus first observed position; ``least_squares``: of the least-squares
+    velocity over the last ``heading_steps`` positions (k = 2: the last step). Both fall back to
+    ``last_step`` when shorter than min_displacement_m (an agent standing still or returning).
+    In every case an agent that never moved gets 0 (world +x).
     Returns (N,) float64 in (-π, π].
     """
     if heading not in HEADINGS:
@@ -91,12 +122,17 @@ def past_heading_rad(past_xy_world: np.ndarray, min_displacement_m: float = 1e-3
     past_xy_world = np.asarray(past_xy_world, dtype=np.float64)
     if past_xy_world.ndim != 3 or past_xy_world.shape[2] != 2 or past_xy_world.shape[1] < 1:
         raise ValueError(f"past_xy_world must be (N, t_obs >= 1, 2), got {past_xy_world.shape}")
+    if heading == "least_squares" and not 2 <= heading_steps <= past_xy_world.shape[1]:
+        raise ValueError(f"heading_steps must be in [2, t_obs = {past_xy_world.shape[1]}], got {heading_steps}")
     n_agents = past_xy_world.shape[0]
-    net = past_xy_world[:, -1:] - past_xy_world[:, :1]
     latest_first_steps = np.diff(past_xy_world, axis=1)[:, ::-1]
     plus_x = np.broadcast_to([[[1.0, 0.0]]], (n_agents, 1, 2))
     # Candidates in order of preference; the first one long enough wins (+x always does).
-    preferred = [net] if heading == "net_past" else []
+    preferred: list[np.ndarray] = []
+    if heading == "net_past":
+        preferred = [past_xy_world[:, -1:] - past_xy_world[:, :1]]
+    elif heading == "least_squares":
+        preferred = [least_squares_velocity(past_xy_world, heading_steps)[:, None]]
     candidates = np.concatenate([*preferred, latest_first_steps, plus_x], axis=1)
     long_enough = np.linalg.norm(candidates, axis=2) >= min_displacement_m
     long_enough[:, -1] = True
@@ -136,13 +172,13 @@ def agent_world_to_cell(
     past_xy_world: np.ndarray, geometry: PatchGeometry, min_displacement_m: float = 1e-3
 ) -> np.ndarray:
     """Agent frames from observed pasts: origin at the last observed position, past motion
-    (``geometry.heading``) along +u.
+    (``geometry.heading``, ``geometry.heading_steps``) along +u.
 
     past_xy_world: (N, t_obs, 2) world meters, all steps present.
     Returns (N, 3, 3) float64 world meters -> patch cells (col, row).
     """
     past_xy_world = np.asarray(past_xy_world, dtype=np.float64)
-    heading = past_heading_rad(past_xy_world, min_displacement_m, geometry.heading)
+    heading = past_heading_rad(past_xy_world, min_displacement_m, geometry.heading, geometry.heading_steps)
     return world_to_cell_matrices(past_xy_world[:, -1], heading, geometry)
 
 

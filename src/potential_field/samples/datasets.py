@@ -28,6 +28,7 @@ TARGET_ARRAYS = {
     "step_direction": (False, False),
     "step_moving": (False, False),
     "step_speed_cells": (False, False),
+    "observed_features": (False, False),  # (F,) float32, potential_field.fields.observed
 }
 
 
