@@ -62,6 +62,7 @@ stages:
         - src/potential_field/data/atomic.py
         - src/potential_field/errors.py
         - src/potential_field/fields/__init__.py
+        - src/potential_field/fields/observed.py
         - src/potential_field/fields/label.py
         - src/potential_field/fields/potential.py
         - src/potential_field/fields/raster.py
@@ -76,6 +77,7 @@ stages:
         - fields.${item}
         - windows.${item}.obs_len
         - windows.${item}.pred_len
+        - data.${item}.seconds_per_step
       outs:
         - data/fields/${item}
         - records/stages/label-${item}.json:
@@ -132,6 +134,7 @@ stages:
       - src/potential_field/config.py
       - src/potential_field/errors.py
       - src/potential_field/fields/__init__.py
+      - src/potential_field/fields/observed.py
       - src/potential_field/fields/potential.py
       - src/potential_field/fields/raster.py
       - src/potential_field/fields/store.py
@@ -164,6 +167,7 @@ stages:
         - src/potential_field/data/atomic.py
         - src/potential_field/errors.py
         - src/potential_field/fields/__init__.py
+        - src/potential_field/fields/observed.py
         - src/potential_field/fields/potential.py
         - src/potential_field/fields/store.py
         - src/potential_field/geometry/frames.py
@@ -205,6 +209,7 @@ stages:
         - src/potential_field/data/atomic.py
         - src/potential_field/errors.py
         - src/potential_field/fields/__init__.py
+        - src/potential_field/fields/observed.py
         - src/potential_field/fields/potential.py
         - src/potential_field/fields/store.py
         - src/potential_field/geometry/frames.py
@@ -248,6 +253,7 @@ stages:
         - src/potential_field/data/atomic.py
         - src/potential_field/errors.py
         - src/potential_field/fields/__init__.py
+        - src/potential_field/fields/observed.py
         - src/potential_field/fields/potential.py
         - src/potential_field/fields/store.py
         - src/potential_field/geometry/frames.py
@@ -292,6 +298,7 @@ stages:
         - src/potential_field/data/atomic.py
         - src/potential_field/errors.py
         - src/potential_field/fields/__init__.py
+        - src/potential_field/fields/observed.py
         - src/potential_field/fields/potential.py
         - src/potential_field/fields/store.py
         - src/potential_field/geometry/frames.py
@@ -338,6 +345,7 @@ stages:
         - src/potential_field/data/atomic.py
         - src/potential_field/errors.py
         - src/potential_field/fields/__init__.py
+        - src/potential_field/fields/observed.py
         - src/potential_field/fields/potential.py
         - src/potential_field/fields/store.py
         - src/potential_field/geometry/frames.py
@@ -369,6 +377,72 @@ stages:
       metrics:
         - metrics/train/${key}/social.json:
             cache: false
+  finetune:
+    foreach: ${evaluations}
+    do:
+      desc: tune zeta_I, zeta_X, chi, psi (and rho) end to end through the rollout from the stage-wise networks, one model per variant of ablation.variants (model selection on the fold's val files)
+      cmd: python -m pipeline.finetune --fold ${key}
+      deps:
+        - data/fields/${item.dataset}
+        - data/patches/${item.dataset}
+        - data/trajectories/${item.dataset}_splits.json
+        - models/${item.benchmark}/${key}/env.ckpt
+        - models/${item.benchmark}/${key}/inertial.ckpt
+        - models/${item.benchmark}/${key}/motion.ckpt
+        - models/${item.benchmark}/${key}/speed.ckpt
+        - models/${item.benchmark}/${key}/social.ckpt
+        - pipeline/finetune.py
+        - src/potential_field/config.py
+        - src/potential_field/data/atomic.py
+        - src/potential_field/errors.py
+        - src/potential_field/fields/__init__.py
+        - src/potential_field/fields/observed.py
+        - src/potential_field/fields/potential.py
+        - src/potential_field/fields/store.py
+        - src/potential_field/geometry/frames.py
+        - src/potential_field/models
+        - src/potential_field/params_schema.py
+        - src/potential_field/paths.py
+        - src/potential_field/prediction/rollout.py
+        - src/potential_field/samples
+        - src/potential_field/tracking.py
+        - src/potential_field/training
+      params:
+        - ablation
+        - train.common
+        - train.held_out_val
+        - train.finetune
+        - train.budget.finetune
+        - trainer
+        - fields.${item.dataset}.geometry
+        - windows.${item.dataset}.obs_len
+        - windows.${item.dataset}.pred_len
+        - model
+      outs:
+        - models/${item.benchmark}/${key}/finetuned
+        - records/train/${key}/finetune.json:
+            cache: false  # committed: wall_seconds, samples_per_second per variant (differ on every run: not a metric)
+      metrics:
+        - metrics/train/${key}/finetune.json:
+            cache: false
+  training_curves:
+    desc: each fold's learning curves from its training histories (docs/figures/training/<fold>.png), also logged to MLflow
+    cmd: python -m pipeline.training_curves
+    deps:
+      - metrics/train
+      - pipeline/training_curves.py
+      - src/potential_field/config.py
+      - src/potential_field/errors.py
+      - src/potential_field/params_schema.py
+      - src/potential_field/paths.py
+      - src/potential_field/plotting/fields.py
+      - src/potential_field/plotting/training_curves.py
+      - src/potential_field/tracking.py
+    params:
+      - evaluations
+    outs:
+      - docs/figures/training:
+          cache: false
   evaluate:
     foreach: ${evaluations}
     do:
@@ -384,6 +458,7 @@ stages:
         - models/${item.benchmark}/${key}/motion.ckpt
         - models/${item.benchmark}/${key}/speed.ckpt
         - models/${item.benchmark}/${key}/social.ckpt
+        - models/${item.benchmark}/${key}/finetuned
         - pipeline/evaluate.py
         - src/potential_field/config.py
         - src/potential_field/data/atomic.py
@@ -401,6 +476,7 @@ stages:
         - src/potential_field/evaluation/likelihood.py
         - src/potential_field/evaluation/metrics.py
         - src/potential_field/fields/__init__.py
+        - src/potential_field/fields/observed.py
         - src/potential_field/fields/potential.py
         - src/potential_field/fields/store.py
         - src/potential_field/geometry/frames.py
@@ -423,6 +499,7 @@ stages:
         - src/potential_field/tracking.py
         - src/potential_field/windows/schema.py
       params:
+        - ablation.variants
         - eval
         - windows.${item.dataset}.obs_len
         - windows.${item.dataset}.pred_len
@@ -445,10 +522,12 @@ stages:
         - models/eth_ucy/${item.fold}/motion.ckpt
         - models/eth_ucy/${item.fold}/speed.ckpt
         - models/eth_ucy/${item.fold}/social.ckpt
+        - models/eth_ucy/${item.fold}/finetuned
         - pipeline/prediction_figures.py
         - src/potential_field/config.py
         - src/potential_field/errors.py
         - src/potential_field/fields/__init__.py
+        - src/potential_field/fields/observed.py
         - src/potential_field/fields/potential.py
         - src/potential_field/fields/store.py
         - src/potential_field/geometry/frames.py

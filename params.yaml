@@ -110,8 +110,10 @@ fields:
       agent_col: 12.0
       agent_row: 16.0
       heading: last_step
+      heading_steps: 2
     width_cells: 1.5
     neighbour_radius_m: 5.0
+    stopped_speed_mps: 0.2
     chunk_targets: 1024
     workers: 2
   sdd_trajnet:
@@ -122,8 +124,10 @@ fields:
       agent_col: 12.0
       agent_row: 16.0
       heading: last_step
+      heading_steps: 2
     width_cells: 1.5
     neighbour_radius_m: 5.0
+    stopped_speed_mps: 0.2
     chunk_targets: 1024
     workers: 2
   sdd_raw:
@@ -134,8 +138,10 @@ fields:
       agent_col: 12.0
       agent_row: 16.0
       heading: last_step
+      heading_steps: 2
     width_cells: 1.5
     neighbour_radius_m: 5.0
+    stopped_speed_mps: 0.2
     chunk_targets: 1024
     workers: 2
 patches:
@@ -229,9 +235,11 @@ eval:
   - cvm
   - cvm_s
   - pf
-  - pf_no_social
-  - pf_inertial_env
+  - pf_stagewise
   - pf_inertial
+  - pf_no_social
+  - pf_switch_inertial
+  - pf_switch_no_social
   k_samples: 20
   cvm_s:
     heading_sigma_deg: 25.0
@@ -281,10 +289,18 @@ model:
     base_width: 8
     depth: 3
     stem_stride: 2
-    pooled_size: 4
+    pooled_size: 2
     hidden:
     - 64
     relative_to_last_speed: true
+    base_speed_steps: 2
+    features:
+    - step_speeds
+    - speed_changes
+    - stopped
+    - neighbours
+    - nearest_ahead
+    - scene_speed
   social:
     base_width: 8
     depth: 3
@@ -323,6 +339,13 @@ train:
     smoothness_weight: 0.1
     monitor: val/rollout_ade
     rollout_weight: 1.0
+  finetune:
+    lr: 0.0003
+    monitor: val/ade_fde_m
+    k_samples: 20
+    k_sample_weight: 0.5
+    stagewise_weight: 0.1
+    smoothness_weight: 0.1
   budget:
     env:
       max_epochs: 6
@@ -344,6 +367,10 @@ train:
       max_epochs: 4
       train_samples_per_epoch: 4096
       val_samples: 1024
+    finetune:
+      max_epochs: 6
+      train_samples_per_epoch: 4096
+      val_samples: 8000
 trainer:
   accelerator: cpu
   devices: 1
@@ -351,6 +378,12 @@ trainer:
   strategy: auto
   precision: 32-true
   deterministic: true
+ablation:
+  name: all
+  variants:
+  - full
+  - inertial
+  - no_social
 profile_name: default
 evaluations:
   eth:

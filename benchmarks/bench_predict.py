@@ -20,7 +20,7 @@ from omegaconf import OmegaConf
 from pathlib import Path
 
 from potential_field.geometry.frames import geometry_of
-from potential_field.prediction.predictor import ABLATIONS, PRECISIONS, FoldNetworks
+from potential_field.prediction.predictor import FULL, PRECISIONS, FoldNetworks
 from potential_field.prediction.rollout import rollout, sample_rollouts
 from potential_field.samples.datasets import TargetDataset, model_inputs
 
@@ -43,7 +43,7 @@ def main() -> None:
     generator = torch.Generator().manual_seed(0)
 
     def run(networks: FoldNetworks, batch: dict, k: int) -> torch.Tensor:
-        fields = networks.fields(batch, **ABLATIONS["pf"])
+        fields = networks.fields(batch, **FULL)
         start = batch["past_cells"][:, -1]
         return rollout(fields, start) if k == 1 else sample_rollouts(fields, start, k, generator)
 

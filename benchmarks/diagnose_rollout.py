@@ -41,6 +41,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--fold", default="zara1")
     parser.add_argument("--targets", type=int, default=2048)
+    parser.add_argument("--model", default="full", help="stagewise, or a fine-tuned variant (full, inertial, no_social)")
     args = parser.parse_args()
     params = OmegaConf.to_container(OmegaConf.load("params.yaml"), resolve=True)
     run = params["evaluations"][args.fold]
@@ -50,8 +51,8 @@ def main() -> None:
     held_out = params["train"]["held_out_val"].get(dataset, [])
     val_files = fold_files(Path(f"data/trajectories/{dataset}_splits.json"), args.fold, held_out)["val"]
     context = model_context(Path(f"models/{benchmark}/{args.fold}"), Path(f"data/fields/{dataset}"), Path(f"data/patches/{dataset}"),
-                            val_files, params, dataset, max_targets=args.targets)  # fmt: skip
-    networks, data = context.networks, context.dataset
+                            val_files, params, dataset, max_targets=args.targets, models=(args.model,))  # fmt: skip
+    networks, data = context.networks[args.model], context.dataset
 
     errors: dict[str, list[torch.Tensor]] = {}
     angles: dict[str, list[torch.Tensor]] = {}

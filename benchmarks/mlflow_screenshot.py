@@ -24,7 +24,7 @@ from pathlib import Path
 from urllib.parse import quote
 
 REPO = Path(__file__).resolve().parents[1]
-ABLATIONS = ["pf", "pf_no_social", "pf_inertial_env", "pf_inertial", "cvm"]  # the rows docs/mlflow.md selects
+ABLATIONS = ["pf", "pf_stagewise", "pf_no_social", "pf_inertial", "cvm"]  # the rows docs/mlflow.md selects
 CHROMIUM_FLAGS = [
     "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
     "--disable-component-update", "--disable-sync", "--hide-scrollbars",

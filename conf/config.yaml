@@ -11,6 +11,7 @@ defaults:
   - model: default
   - train: default
   - trainer: cpu
+  - ablation: all
   - profile: default
   - _self_
 

@@ -53,7 +53,7 @@ def tiny_params() -> dict:
     params["figures"]["predictions"]["examples"] = {"eth_long": {"kind": "long", "fold": "eth", "source_file": "biwi_eth.txt"}}
     params["train"]["held_out_val"] = {"sdd_trajnet": ["train/gates_4.txt"]}
     params["data"]["sdd_raw"]["split"]["val_fraction"] = 0.5  # 3 videos: 1 test, 1 val, 1 train
-    params["train"]["budget"] = {net: dict(TINY_BUDGET) for net in NETWORKS}
+    params["train"]["budget"] = {net: dict(TINY_BUDGET) for net in (*NETWORKS, "finetune")}
     params["train"]["common"]["batch_size"] = 8
     params["train"]["common"]["torch_threads"] = 1  # the test processes share the cores (Makefile: pytest -n)
     for dataset in ("eth_ucy", "sdd_trajnet", "sdd_raw"):  # the synthetic scenes are small: looser environment pieces
@@ -98,7 +98,8 @@ def tiny_tensors_tree(tmp_path_factory: pytest.TempPathFactory, tiny_params: dic
 
 @pytest.fixture(scope="session")
 def tiny_trained_tree(tmp_path_factory: pytest.TempPathFactory, tiny_tensors_tree: Path, tiny_params: dict) -> Path:
-    """A copy of the tiny tensors with the five networks of the ETH fold trained, built once per session."""
+    """A copy of the tiny tensors with the five networks of the ETH fold trained and every variant
+    fine-tuned, built once per session."""
     root = tmp_path_factory.mktemp("tiny_trained")
     shutil.copytree(tiny_tensors_tree, root, dirs_exist_ok=True)
     with pytest.MonkeyPatch.context() as patch:
@@ -108,6 +109,10 @@ def tiny_trained_tree(tmp_path_factory: pytest.TempPathFactory, tiny_tensors_tre
                           models_dir=Path("models/eth_ucy/eth"), metrics_path=Path(f"metrics/train/eth/{net}.json"),
                           record_path=Path(f"records/train/eth/{net}.json"),
                           resume_dir=Path(".cache") / net, logger=False)  # fmt: skip
+        for variant in tiny_params["ablation"]["variants"]:
+            train_network(net="finetune", variant=variant, benchmark="eth_ucy", dataset="eth_ucy", fold="eth",
+                          params=json.loads(json.dumps(tiny_params)), models_dir=Path("models/eth_ucy/eth"), metrics_path=None,
+                          record_path=None, resume_dir=Path(".cache") / f"finetune-{variant}", logger=False)  # fmt: skip
     return root
 
 

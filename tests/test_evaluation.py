@@ -69,10 +69,11 @@ def test_every_method_on_the_same_targets_of_a_trained_fold(trained_fold: dict) 
                              models_dir=Path("models/eth_ucy/eth"), out_path=Path("metrics/eth_ucy/eth.json"))  # fmt: skip
     assert list(results) == tensors["eval"]["methods"]
     assert len({r["targets"] for r in results.values()}) == 1
-    for method in ("pf", "pf_no_social", "pf_inertial", "pf_inertial_env"):
+    for method in ("pf", "pf_stagewise", "pf_no_social", "pf_inertial", "pf_switch_no_social", "pf_switch_inertial"):
         assert {"ADE", "FDE", "minADE_20", "minFDE_20", "collision_rate", "kde_nll"} <= set(results[method])
         assert 0.0 <= results[method]["collision_rate"] <= 1.0
-    assert results["pf_inertial_env"] == results["pf_no_social"]  # the same switches
-    assert results["pf"]["ADE"] != results["pf_no_social"]["ADE"]  # the social force moves the rollout
+    assert results["pf"]["ADE"] != results["pf_switch_no_social"]["ADE"]  # the social force moves the rollout
+    assert results["pf"]["ADE"] != results["pf_stagewise"]["ADE"]  # fine-tuning changed the networks
+    assert results["pf_no_social"]["ADE"] != results["pf_switch_no_social"]["ADE"]  # a model of its own, not a switch
     assert "kde_nll" not in results["cvm"] and "kde_nll" in results["cvm_s"]
     assert json.loads(Path("metrics/eth_ucy/eth.json").read_text()) == results

@@ -457,12 +457,14 @@ def test_schema_names_match_the_code() -> None:
     from potential_field.fields.observed import OBSERVED_FAMILIES, observed_columns
     from potential_field.geometry.frames import HEADINGS
     from potential_field.models.build import NETWORKS
+    from potential_field.training.finetune import VARIANTS
 
     assert params_schema.DATASETS == DATASETS == typing.get_args(params_schema.Dataset)
     assert set(typing.get_args(params_schema.Method)) == set(KNOWN_METHODS)
     assert typing.get_args(params_schema.Geometry.model_fields["heading"].annotation) == HEADINGS
     assert typing.get_args(params_schema.ObservedFamily) == OBSERVED_FAMILIES == tuple(observed_columns(8))
-    assert tuple(params_schema.Budgets.model_fields) == tuple(params_schema.Model.model_fields) == NETWORKS
+    assert tuple(params_schema.Budgets.model_fields) == (*params_schema.Model.model_fields, "finetune") == (*NETWORKS, "finetune")
+    assert typing.get_args(params_schema.Variant) == tuple(VARIANTS)
     assert list(trajnet_splits(["train/a.txt"], ["train"])) == [params_schema.SDD_FOLDS["sdd_trajnet"]]
 
 

@@ -69,9 +69,10 @@ def test_dvc_repro_on_tiny_config(tiny_project: Path, tiny_params: dict) -> None
     per_dataset = {f"{stage}@{d}" for stage in ("ingest", "windows", "label", "patches") for d in ("eth_ucy", "sdd_trajnet", "sdd_raw")}
     assert ran_stages(first) == {
         *per_dataset, "figures", "evaluate@eth", "report", "prediction_figures@eth_long", *(f"train_{net}@eth" for net in NETWORKS),
+        "finetune@eth", "training_curves",
     }  # fmt: skip
     report = json.loads((tiny_project / "reports/eth_ucy.json").read_text())
-    assert set(report) == {"linear", "cvm", "cvm_s", "pf", "pf_no_social", "pf_inertial_env", "pf_inertial"}
+    assert set(report) == {"linear", "cvm", "cvm_s", "pf", "pf_stagewise", "pf_inertial", "pf_no_social", "pf_switch_inertial", "pf_switch_no_social"}
     assert set(report["cvm"]) == {"eth"}  # one ETH/UCY fold in the tiny config: no five-scene mean
     assert report["cvm"]["eth"]["targets"] > 0 and report["cvm"]["eth"]["ADE"] > 0
     assert "minADE_20" in report["cvm_s"]["eth"] and "ADE" not in report["cvm_s"]["eth"]

@@ -94,7 +94,7 @@ def test_hydra_multirun_ablations_with_joblib_log_parent_and_children(trained: d
     db = Path.cwd() / "sweep_mlflow.db"
     env = {**os.environ, "MLFLOW_TRACKING_URI": f"sqlite:///{db}", "PYTHONPATH": str(REPO)}
     done = subprocess.run(
-        [sys.executable, str(REPO / "pipeline" / "sweep.py"), "--multirun", "ablation=full,no_social", "fold=eth",
+        [sys.executable, str(REPO / "pipeline" / "sweep.py"), "--multirun", "switch=full,no_social", "fold=eth",
          "hydra/launcher=joblib", "hydra.launcher.n_jobs=2"],
         capture_output=True, text=True, timeout=900, env=env,
     )  # fmt: skip
@@ -107,7 +107,7 @@ def test_hydra_multirun_ablations_with_joblib_log_parent_and_children(trained: d
     children = runs[runs["tags.mlflow.parentRunId"].notna()]
     assert len(parents) == 1 and len(children) == 2
     assert set(children["tags.mlflow.parentRunId"]) == set(parents.run_id)
-    assert set(children["tags.ablation"]) == {"full", "no_social"} and children["metrics.test/ADE"].notna().all()
+    assert set(children["tags.switch"]) == {"full", "no_social"} and children["metrics.test/ADE"].notna().all()
     with sqlite3.connect(db) as connection:
         assert connection.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
 
@@ -130,7 +130,7 @@ def test_compiled_networks_give_the_eager_fields() -> None:
         module.running_mean.uniform_(-0.5, 0.5)  # trained statistics, so folding them is tested
         module.running_var.uniform_(0.5, 2.0)
     batch = {"past_cells": torch.cumsum(torch.rand(5, 8, 2), dim=1) + torch.tensor([16.0, 30.0]),
-             "image": torch.rand(5, 3, 64, 64), "neighbour_field": torch.randn(5, 1, 64, 64)}  # fmt: skip
+             "image": torch.rand(5, 3, 64, 64), "neighbour_field": torch.randn(5, 1, 64, 64), "observed_features": torch.rand(5, 19)}  # fmt: skip
     eager, compiled = FoldNetworks(nets), FoldNetworks(nets, compiled=True)
     want, got = eager.fields(batch, environment=True, social=True), compiled.fields(batch, environment=True, social=True)
     for name in ("direction", "angle_var", "speed_mean", "speed_var", "force"):
@@ -150,7 +150,7 @@ def test_fold_batch_norms_keeps_every_network_s_outputs() -> None:
     params = compose_params()
     torch.manual_seed(0)
     past = torch.cumsum(torch.rand(4, 8, 2), dim=1) + torch.tensor([4.0, 14.0])
-    inputs = {"env": (torch.rand(4, 3, 32, 32),), "inertial": (past,), "speed": (torch.rand(4, 1, 32, 32), past),
+    inputs = {"env": (torch.rand(4, 3, 32, 32),), "inertial": (past,), "speed": (torch.rand(4, 1, 32, 32), past, torch.rand(4, 19)),
               "social": (torch.randn(4, 1, 32, 32),)}  # fmt: skip
     for name, args in inputs.items():
         net = build_network(name, params["model"], (32, 32), 8, 12).eval()

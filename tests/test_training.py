@@ -12,8 +12,9 @@ import torch
 
 from potential_field.models.build import NETWORKS, UPSTREAM, load_network
 from potential_field.training.data import FieldDataModule
-from potential_field.training.modules import MODULES, along_track_ade, direction_rollout_ade
-from potential_field.training.run import export_checkpoint, train_config, train_network
+from potential_field.training.data import stride_subset
+from potential_field.training.modules import MODULES, along_track_ade, direction_rollout_ade, displacement_errors_m, straight_ahead
+from potential_field.training.run import best_epoch, export_checkpoint, train_config, train_network
 
 TIMING = ("wall_seconds", "samples_per_second")  # the record's fields, apart from the results
 
@@ -29,8 +30,13 @@ def train(params: dict, net: str, fold: str = "eth", root: Path = Path("models")
 def test_every_network_trains_in_order_and_writes_metrics(tensors: dict) -> None:
     for net in NETWORKS:
         metrics = train(tensors, net)
-        assert set(metrics) == {"monitor", "best_val", "epochs", "parameters", "train_samples", "val_samples", *TIMING}
+        assert set(metrics) == {"monitor", "best_val", "best_epoch", "epochs", "parameters", "train_samples", "val_samples", "history", *TIMING}
         assert metrics["epochs"] == 2 and metrics["parameters"] > 1000
+        history = metrics["history"]
+        assert [entry["epoch"] for entry in history] == [0, 1] and all("train/loss" in e and "val/loss" in e for e in history)
+        assert history[metrics["best_epoch"]][metrics["monitor"]] == metrics["best_val"]
+        if net in ("motion", "speed", "social"):  # a single prediction rolled out: meters on the val files
+            assert all(0 < e["val/ade_m"] < e["val/fde_m"] for e in history)
         assert torch.isfinite(torch.tensor(metrics["best_val"]))
         assert (Path("models/eth") / f"{net}.ckpt").is_file()
         # The results are the DVC metric; the timing, which differs on every run, is a record beside it.
@@ -88,6 +94,7 @@ def test_interrupted_training_resumes_and_matches_an_uninterrupted_run(tensors: 
         resumed = train(tensors, net, root=Path("cut"))
         assert "resuming eth_ucy/eth/env from" in capsys.readouterr().out
         assert resumed["best_val"] == whole["best_val"] and resumed["epochs"] == whole["epochs"]
+        assert resumed["history"] == whole["history"]  # epoch 0's entry came back from the checkpoint
         assert Path("cut/eth/env.ckpt").read_bytes() == Path("whole/eth/env.ckpt").read_bytes()
 
 
@@ -141,3 +148,24 @@ def test_rollout_ade_trains_the_direction_field_towards_the_truth() -> None:
     with torch.no_grad():
         stepped = direction - 0.5 * direction.grad
     assert direction_rollout_ade(stepped, speeds, start, truth) < ade
+
+
+def test_validation_subset_strides_over_every_file() -> None:
+    assert stride_subset(10, 3) == [0, 3, 6, 9]  # stride 10 // 3 = 3: at least 3 samples
+    assert stride_subset(5, 8000) == [0, 1, 2, 3, 4]  # fewer than asked: all of them
+    assert len(stride_subset(20_001, 8000)) == 10_001  # stride 2
+
+
+def test_best_epoch_is_the_first_lowest_monitored_value() -> None:
+    history = [{"epoch": 0, "val/ade_m": 0.5}, {"epoch": 1, "val/ade_m": 0.4}, {"epoch": 2, "val/ade_m": 0.4}, {"epoch": 3}]
+    assert best_epoch(history, "val/ade_m") == 1
+    with pytest.raises(ValueError, match="val/fde_m"):
+        best_epoch(history, "val/fde_m")
+
+
+def test_displacement_errors_in_meters_hand_case() -> None:
+    predicted = straight_ahead(torch.tensor([[12.0, 16.0]]), torch.tensor([[1.0, 2.0]]))  # (13, 16), (15, 16)
+    assert predicted.tolist() == [[[13.0, 16.0], [15.0, 16.0]]]
+    truth = torch.tensor([[[13.0, 17.0], [15.0, 20.0]]])  # 1 and 4 cells off
+    errors = displacement_errors_m(predicted, truth, metres_per_cell=0.75)
+    assert errors["ade_m"].item() == pytest.approx(2.5 * 0.75) and errors["fde_m"].item() == pytest.approx(3.0)

@@ -1,5 +1,5 @@
 # Evaluation (stages `evaluate`, `report`). Every method runs on the same targets of the fold's test files.
-methods: [linear, cvm, cvm_s, pf, pf_no_social, pf_inertial_env, pf_inertial]
+methods: [linear, cvm, cvm_s, pf, pf_stagewise, pf_inertial, pf_no_social, pf_switch_inertial, pf_switch_no_social]
 k_samples: 20                      # best-of-K for minADE_K / minFDE_K, and the samples of the KDE NLL
 cvm_s:
   heading_sigma_deg: 25.0          # CVM-S (Schoeller et al. 2020): heading rotated by N(0, sigma) per sample

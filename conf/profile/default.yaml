@@ -26,3 +26,4 @@ train:
     motion: {max_epochs: 6, train_samples_per_epoch: 4096, val_samples: 1024}   # early-stopped on val/rollout_ade
     speed: {max_epochs: 8, train_samples_per_epoch: 8192, val_samples: 1024}
     social: {max_epochs: 4, train_samples_per_epoch: 4096, val_samples: 1024}
+    finetune: {max_epochs: 6, train_samples_per_epoch: 4096, val_samples: 8000}

@@ -55,3 +55,4 @@ train:
     motion: {max_epochs: 24, train_samples_per_epoch: 1000000000, val_samples: 1000000000}
     speed: {max_epochs: 32, train_samples_per_epoch: 1000000000, val_samples: 1000000000}
     social: {max_epochs: 16, train_samples_per_epoch: 1000000000, val_samples: 1000000000}
+    finetune: {max_epochs: 24, train_samples_per_epoch: 1000000000, val_samples: 1000000000}

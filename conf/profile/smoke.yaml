@@ -14,3 +14,4 @@ train:
     motion: {max_epochs: 1, train_samples_per_epoch: 128, val_samples: 64}
     speed: {max_epochs: 1, train_samples_per_epoch: 128, val_samples: 64}
     social: {max_epochs: 1, train_samples_per_epoch: 128, val_samples: 64}
+    finetune: {max_epochs: 1, train_samples_per_epoch: 128, val_samples: 64}

@@ -1,3 +1,3 @@
-# Evaluation-time switch on the trained networks (no retraining): method pf.
+# Evaluation-time switch on the evaluated (fine-tuned full) model, no retraining: method pf.
 name: full
 method: pf

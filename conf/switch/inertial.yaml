@@ -1,3 +1,3 @@
-# Evaluation-time switch on the trained networks (no retraining): method pf_inertial.
+# Evaluation-time switch on the evaluated (fine-tuned full) model, no retraining: O = O_X, F = 0.
 name: inertial
-method: pf_inertial
+method: pf_switch_inertial

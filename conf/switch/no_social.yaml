@@ -1,3 +1,3 @@
-# Evaluation-time switch on the trained networks (no retraining): method pf_no_social.
+# Evaluation-time switch on the evaluated (fine-tuned full) model, no retraining: F = 0.
 name: no_social
-method: pf_no_social
+method: pf_switch_no_social

@@ -30,3 +30,10 @@ social:
   monitor: val/rollout_ade         # the full single prediction (fused field, mean speeds, force) rolled out: ADE in cells
   rollout_weight: 1.0              # weight of that rollout ADE in the loss, next to the teacher-forced fit
                                    # (zara1 val, pf vs pf_no_social ADE: 0 -> 0.487 vs 0.454 m, 1 -> 0.451 vs 0.454 m)
+finetune:                          # stage finetune@<fold>: ζ_I, ζ_X, χ, ψ (and ρ) tuned together through the rollout
+  lr: 3.0e-4                       # from the stage-wise weights: a smaller step than theirs
+  monitor: val/ade_fde_m           # single prediction's ADE + FDE on the val files, meters
+  k_samples: 20                    # samples of the best-of-K term
+  k_sample_weight: 0.5             # weight of minADE_K (m) next to ADE + FDE (m)
+  stagewise_weight: 0.1            # weight of the stage-wise losses (direction NLLs, speed NLL, force fit): keeps the fields interpretable
+  smoothness_weight: 0.1           # the force fit's smoothness term (as train.social)

@@ -21,7 +21,10 @@ from pydantic import BaseModel, ConfigDict, Field, StringConstraints, model_vali
 DATASETS = ("eth_ucy", "sdd_trajnet", "sdd_raw")
 Dataset = Literal["eth_ucy", "sdd_trajnet", "sdd_raw"]
 # Method names of `potential_field.evaluation.evaluate.KNOWN_METHODS` (a test keeps them equal).
-Method = Literal["linear", "cvm", "cvm_s", "pf", "pf_no_social", "pf_inertial_env", "pf_inertial"]
+Method = Literal["linear", "cvm", "cvm_s", "pf", "pf_stagewise", "pf_inertial", "pf_no_social", "pf_switch_inertial", "pf_switch_no_social"]
+Variant = Literal["full", "inertial", "no_social"]
+# Observed feature families of `potential_field.fields.observed.OBSERVED_FAMILIES` (a test keeps them equal).
+ObservedFamily = Literal["step_speeds", "speed_changes", "stopped", "neighbours", "nearest_ahead", "scene_speed"]
 # A name that becomes part of a DVC stage name and of output paths (metrics/<benchmark>/<fold>.json).
 Name = Annotated[str, StringConstraints(pattern=r"^[A-Za-z0-9][A-Za-z0-9_-]*$")]
 Text = Annotated[str, StringConstraints(min_length=1)]
@@ -203,7 +206,10 @@ class Geometry(Section):
     metres_per_cell: float = Field(gt=0, description="Cell side, meters.")
     agent_col: float = Field(ge=0, description="Column of the last observed position, cells; below width_cells.")
     agent_row: float = Field(ge=0, description="Row of the last observed position, cells; below height_cells.")
-    heading: Literal["last_step", "net_past"] = Field(description="Which past motion points along +u: the last observed step, or last minus first position.")
+    heading: Literal["last_step", "net_past", "least_squares"] = Field(
+        description="Which past motion points along +u: the last observed step, last minus first position, or the least-squares velocity over the last heading_steps positions."
+    )
+    heading_steps: int = Field(ge=2, description="k: the observed positions the least_squares heading fits (2 = the last step; at most windows.<dataset>.obs_len).")
 
     @model_validator(mode="after")
     def _agent_inside(self) -> Geometry:
@@ -212,6 +218,8 @@ class Geometry(Section):
             raise ValueError(f"agent_col: must be below width_cells ({self.width_cells}), found {self.agent_col}")
         if self.agent_row >= self.height_cells:
             raise ValueError(f"agent_row: must be below height_cells ({self.height_cells}), found {self.agent_row}")
+        if self.heading_steps != 2 and self.heading != "least_squares":
+            raise ValueError(f"heading_steps: only the least_squares heading uses it (heading is {self.heading}), found {self.heading_steps}")
         return self
 
 
@@ -221,6 +229,7 @@ class Fields(Section):
     geometry: Geometry
     width_cells: float = Field(gt=0, description="Trajectory width w, cells: cells within w/2 of the polyline are visited.")
     neighbour_radius_m: float = Field(gt=0, description="Neighbours within this distance of the target at the last observed step count, meters.")
+    stopped_speed_mps: float = Field(gt=0, description="Observed feature `stopped`: the last observed step slower than this, m/s (x data.<dataset>.seconds_per_step).")
     chunk_targets: int = Field(ge=1, description="Targets per vectorised chunk (bounds memory; the unit of parallel work).")
     workers: int = Field(ge=1, description="Labelling processes (1: in-process); the outputs do not depend on it.")
 
@@ -363,9 +372,18 @@ class MotionModel(Section):
 class SpeedModel(UNetBlock):
     """psi: inertial field -> mean and variance of the speed per future step."""
 
-    pooled_size: int = Field(ge=1, description="Side of the pooled feature layout.")
+    pooled_size: int = Field(ge=1, description="Side of the pooled feature layout; at most the deepest map's side (patch / (stem_stride * 2**depth)).")
     hidden: list[Annotated[int, Field(ge=1)]] = Field(description="Hidden layer widths of the head.")
-    relative_to_last_speed: bool = Field(description="mean = softplus(raw + softplus^-1(last observed speed)): raw 0 keeps that speed.")
+    relative_to_last_speed: bool = Field(description="mean = softplus(raw + softplus^-1(base speed)): raw 0 keeps that speed.")
+    base_speed_steps: int = Field(ge=2, description="k: the base speed is the length of the least-squares velocity over the last k observed positions (2 = the last step).")
+    features: list[ObservedFamily] = Field(description="Observed feature families (fields.observed) concatenated with the pooled features into the head; [] = none.")
+
+    @model_validator(mode="after")
+    def _unique_features(self) -> SpeedModel:
+        """`model.speed.features` lists each family once."""
+        if len(set(self.features)) != len(self.features):
+            raise ValueError(f"features: lists a family twice: {self.features}")
+        return self
 
 
 class Model(Section):
@@ -420,12 +438,37 @@ class SocialTraining(Section):
     rollout_weight: float = Field(ge=0, description="Weight of the full single prediction's rollout ADE in the loss.")
 
 
+class FinetuneTraining(Section):
+    """End-to-end fine-tuning (stage `finetune@<fold>`) of zeta_I, zeta_X, chi, psi and rho through the rollout."""
+
+    lr: float = Field(gt=0, description="Adam learning rate (from the stage-wise weights).")
+    monitor: Literal["val/loss", "val/ade_m", "val/fde_m", "val/ade_fde_m"] = Field(description="What selects the kept checkpoint (and stops early).")
+    k_samples: int = Field(ge=1, description="Samples of the best-of-K term.")
+    k_sample_weight: float = Field(ge=0, description="Weight of minADE_K (m) next to the single prediction's ADE + FDE (m).")
+    stagewise_weight: float = Field(ge=0, description="Weight of the stage-wise losses (direction NLLs, speed NLL, force fit) kept as regularisers.")
+    smoothness_weight: float = Field(ge=0, description="Weight of the force field's smoothness term in the force fit.")
+
+
+class Ablation(Section):
+    """The fine-tuned models to train (`dvc exp run -S ablation=inertial`): each variant a model of its own."""
+
+    name: Name = Field(description="Name of the option (conf/ablation/).")
+    variants: list[Variant] = Field(min_length=1, description="Variants: full (every network), inertial (zeta_X and psi: O = O_X, F = 0), no_social (all but rho).")
+
+    @model_validator(mode="after")
+    def _unique_variants(self) -> Ablation:
+        """`ablation.variants` lists each variant once."""
+        if len(set(self.variants)) != len(self.variants):
+            raise ValueError(f"variants: lists a variant twice: {self.variants}")
+        return self
+
+
 class Budget(Section):
     """Training budget of one network."""
 
     max_epochs: int = Field(ge=1, description="Epochs.")
     train_samples_per_epoch: int = Field(ge=1, description="Training samples drawn per epoch (seeded).")
-    val_samples: int = Field(ge=1, description="Validation samples (a fixed subset).")
+    val_samples: int = Field(ge=1, description="Validation samples, at least (or all): every s-th val target in stored order, s = max(1, n // val_samples).")
 
 
 class Budgets(Section):
@@ -436,6 +479,7 @@ class Budgets(Section):
     motion: Budget
     speed: Budget
     social: Budget
+    finetune: Budget
 
 
 class Train(Section):
@@ -448,6 +492,7 @@ class Train(Section):
     motion: RolloutTraining
     speed: RolloutTraining
     social: SocialTraining
+    finetune: FinetuneTraining
     budget: Budgets
 
 
@@ -493,6 +538,7 @@ class Params(Section):
     train: Train
     trainer: Trainer
     predict: Predict
+    ablation: Ablation
     profile_name: Name = Field(description="Name of the profile (conf/profile/) the sample budgets come from.")
     evaluations: dict[Name, Evaluation] = Field(min_length=1, description="Fold -> benchmark and dataset; one `train_<net>@<fold>` per network and one `evaluate@<fold>` each.")
 
@@ -546,10 +592,25 @@ class Params(Section):
         return self
 
     @model_validator(mode="after")
+    def _steps_fit_the_past(self) -> Params:
+        """`fields.<dataset>.geometry.heading_steps` is at most `windows.<dataset>.obs_len`, and so is
+        `model.speed.base_speed_steps` for every dataset in `evaluations`."""
+        for dataset in DATASETS:
+            steps, obs_len = getattr(self.fields, dataset).geometry.heading_steps, getattr(self.windows, dataset).obs_len
+            if steps > obs_len:
+                raise ValueError(f"fields.{dataset}.geometry.heading_steps: {steps} is above windows.{dataset}.obs_len ({obs_len})")
+        for dataset in sorted({run.dataset for run in self.evaluations.values()}):
+            steps, obs_len = self.model.speed.base_speed_steps, getattr(self.windows, dataset).obs_len
+            if steps > obs_len:
+                raise ValueError(f"model.speed.base_speed_steps: {steps} is above windows.{dataset}.obs_len ({obs_len})")
+        return self
+
+    @model_validator(mode="after")
     def _grids_fit_networks(self) -> Params:
         """The patch grid (`fields.<dataset>.geometry`) of every dataset in `evaluations` is divisible by
         `stem_stride * 2**depth` of `model.env`, `model.motion.zeta`, `model.speed` and `model.social`, and by
-        `2**n_up` of `model.inertial`."""
+        `2**n_up` of `model.inertial`; `model.speed.pooled_size` is at most the side of psi's deepest map
+        there (the smaller patch side / (stem_stride * 2**depth)): a larger pool only copies its cells."""
         nets = {"model.env": self.model.env, "model.motion.zeta": self.model.motion.zeta, "model.speed": self.model.speed, "model.social": self.model.social}
         factors = {key: net.stem_stride * 2**net.depth for key, net in nets.items()} | {"model.inertial": 2**self.model.inertial.n_up}
         for dataset in sorted({run.dataset for run in self.evaluations.values()}):
@@ -560,4 +621,10 @@ class Params(Section):
                         f"fields.{dataset}.geometry: the {grid.height_cells} x {grid.width_cells} patch is not divisible by {factor}, "
                         f"which {key} needs (stem_stride * 2**depth, or 2**n_up)"
                     )
+            deepest = min(grid.height_cells, grid.width_cells) // factors["model.speed"]
+            if self.model.speed.pooled_size > deepest:
+                raise ValueError(
+                    f"model.speed.pooled_size: {self.model.speed.pooled_size} is above the side of psi's deepest map ({deepest} for the "
+                    f"{grid.height_cells} x {grid.width_cells} patch of fields.{dataset}.geometry: patch / (stem_stride * 2**depth))"
+                )
         return self

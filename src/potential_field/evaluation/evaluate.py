@@ -28,8 +28,9 @@ from potential_field.evaluation.collisions import WindowMembers, collision_rate
 from potential_field.evaluation.likelihood import kde_nll
 from potential_field.fields.store import load_array
 from potential_field.geometry.frames import geometry_of
+from potential_field.paths import readable_file
 from potential_field.prediction import baselines
-from potential_field.prediction.predictor import ABLATIONS, FoldNetworks, predict_batch, to_world
+from potential_field.prediction.predictor import METHODS, STAGEWISE, FoldNetworks, finetuned_path, predict_batch, to_world
 from potential_field.samples.datasets import TargetDataset, model_inputs
 from potential_field.tracking import EVALUATE_EXPERIMENT, HASH_TAG, evaluation_metrics, log_run, metrics_hash
 from potential_field.windows.schema import fixed_list_to_numpy
@@ -45,7 +46,7 @@ BASELINES: dict[str, Baseline] = {
         baselines.cvm_s(obs, pred_len, int(cfg["k_samples"]), float(cfg["cvm_s"]["heading_sigma_deg"]), rng),
     ),
 }
-KNOWN_METHODS = (*BASELINES, *ABLATIONS)
+KNOWN_METHODS = (*BASELINES, *METHODS)
 
 
 @dataclass(frozen=True)
@@ -135,9 +136,10 @@ def score(
 
 @dataclass(frozen=True)
 class ModelContext:
-    """What the potential-field methods need: the fold's networks and its labelled test targets."""
+    """What the potential-field methods need: the fold's trained models (``stagewise`` and each
+    fine-tuned variant, by ``METHODS[method].model``) and its labelled test targets."""
 
-    networks: FoldNetworks
+    networks: Mapping[str, FoldNetworks]
     dataset: TargetDataset
     world_to_cell: np.ndarray  # (N, 3, 3)
     batch_size: int
@@ -147,9 +149,10 @@ def potential_field_predictions(context: ModelContext, method: str, k: int, seed
     """Single and K-sample futures of every target in world meters, batched over agents and samples."""
     generator = torch.Generator().manual_seed(seed)
     loader = DataLoader(context.dataset, batch_size=context.batch_size, shuffle=False, collate_fn=lambda b: b)
+    networks = context.networks[METHODS[method].model]
     singles, sampled = [], []
     for batch in loader:
-        single, samples = predict_batch(context.networks, model_inputs(batch), method, k, generator)
+        single, samples = predict_batch(networks, model_inputs(batch), method, k, generator)
         singles.append(single)
         sampled.append(samples)
     single_cells, sample_cells = np.concatenate(singles), np.concatenate(sampled)
@@ -171,7 +174,7 @@ def evaluate_fold(
     for name in cfg["methods"]:
         if name in BASELINES:
             single, samples = BASELINES[name](observed, truth.shape[1], cfg, np.random.default_rng(seed))
-        elif name in ABLATIONS:
+        elif name in METHODS:
             if context is None:
                 raise InputError("eval.methods", f"method {name!r} needs the fold's trained networks")
             single, samples = potential_field_predictions(context, name, int(cfg["k_samples"]), seed)
@@ -186,16 +189,23 @@ def evaluate_fold(
     return results
 
 
+def evaluated_methods(methods: list[str], variants: list[str]) -> list[str]:
+    """``eval.methods`` without the potential-field methods of fine-tuned variants this run did not
+    train (``ablation.variants``: e.g. only ``pf_inertial`` under ``-S ablation=inertial``)."""
+    return [m for m in methods if m not in METHODS or METHODS[m].model in (STAGEWISE, *variants)]
+
+
 def model_context(
     models_dir: Path, fields_dir: Path, patches_dir: Path, files: list[str], params: Mapping[str, Any], dataset: str,
-    max_targets: int | None = None,
+    max_targets: int | None = None, models: tuple[str, ...] = (STAGEWISE, "full"),
 ) -> ModelContext:
-    """Load the fold's networks and the labelled targets of ``files`` (its test files; all of them,
-    or a sample of ``max_targets`` drawn with seed 0 and kept in file order, for diagnostics)."""
+    """Load the fold's ``models`` (``stagewise`` and fine-tuned variants) and the labelled targets of
+    ``files`` (its test files; all of them, or a sample of ``max_targets`` drawn with seed 0 and kept
+    in file order, for diagnostics)."""
     windows = params["windows"][dataset]
     geometry = geometry_of(params["fields"][dataset])
-    networks = FoldNetworks.load(models_dir, params["model"], geometry.hw,
-                                 int(windows["obs_len"]), int(windows["pred_len"]))  # fmt: skip
+    networks = {model: FoldNetworks.load(models_dir, params["model"], geometry.hw, int(windows["obs_len"]), int(windows["pred_len"]), model=model)
+                for model in models}  # fmt: skip
     index = pq.read_table(fields_dir / "index.parquet").to_pandas()
     rows = index[index.source_file.isin(files)].reset_index(drop=True)
     if max_targets is not None and max_targets < len(rows):
@@ -223,13 +233,18 @@ def evaluate_split(
     if bench_cfg["coordinates"] == "uv":
         data_cfg = params["data"][dataset]
         image_from_world = {scene: np.linalg.inv(scene_view(dataset, data_cfg, files[0], scene)[1]) for scene in np.unique(targets.scene)}
+    methods = evaluated_methods(list(eval_cfg["methods"]), list(params["ablation"]["variants"]))
     context = None
-    if any(m in ABLATIONS for m in eval_cfg["methods"]):
-        context = model_context(models_dir, data_root / "fields" / dataset, data_root / "patches" / dataset, files, params, dataset)
+    if any(m in METHODS for m in methods):
+        models = tuple(dict.fromkeys(METHODS[m].model for m in methods if m in METHODS))
+        for model in models:
+            if model != STAGEWISE:
+                readable_file(finetuned_path(models_dir, model), f"the fine-tuned {model!r} model is missing (run stage finetune)")
+        context = model_context(models_dir, data_root / "fields" / dataset, data_root / "patches" / dataset, files, params, dataset, models=models)
         if len(context.dataset) != len(targets.xy):
             raise InputError(data_root / "fields" / dataset, "labelled targets do not match the windows' targets")
     protocol = Protocol.of(eval_cfg, dataset, float(params["data"][dataset]["seconds_per_step"]))
-    return evaluate_fold(targets, obs_len, eval_cfg, int(eval_cfg["seed"]), image_from_world, context, protocol)
+    return evaluate_fold(targets, obs_len, {**eval_cfg, "methods": methods}, int(eval_cfg["seed"]), image_from_world, context, protocol)
 
 
 def evaluate_stage(

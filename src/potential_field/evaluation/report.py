@@ -81,8 +81,10 @@ def markdown_table(
 
 METHOD_LEGEND = (
     "Methods: `linear` least-squares line, `cvm` constant velocity, `cvm_s` CVM with sampled heading; "
-    "`pf` the full potential-field model (ours), `pf_no_social` and `pf_inertial_env` without the social "
-    "force (inertial + environment), `pf_inertial` the inertial field alone (no environment, no social)."
+    "`pf` the full potential-field model (ours, fine-tuned end to end), `pf_stagewise` the same networks "
+    "before fine-tuning; `pf_no_social` (no social force) and `pf_inertial` (the inertial field alone: no "
+    "environment, no social force) are fine-tuned models of their own; `pf_switch_no_social` and "
+    "`pf_switch_inertial` switch those parts off in the fine-tuned `pf` without retraining."
 )
 
 

@@ -59,9 +59,9 @@ def run_ablation_job(params: Mapping[str, Any], fold: str, method: str, output_d
     )[method]  # fmt: skip
     write_json(results, output_dir / "metrics.json")
     parent = (sweep_dir / PARENT_FILE).read_text().strip() if sweep_dir and (sweep_dir / PARENT_FILE).is_file() else None
-    tags = {"benchmark": run["benchmark"], "fold": fold, "method": method, "ablation": str(params["ablation"]["name"])}
+    tags = {"benchmark": run["benchmark"], "fold": fold, "method": method, "switch": str(params["switch"]["name"])}
     if parent:
         tags |= {"mlflow.parentRunId": parent, "sweep": sweep_dir.name}
     with mlflow_write_lock():
-        log_run(EXPERIMENT, f"{fold}/{params['ablation']['name']}", tags, flatten({"eval": eval_params["eval"]}), {f"test/{k}": v for k, v in results.items()})
+        log_run(EXPERIMENT, f"{fold}/{params['switch']['name']}", tags, flatten({"eval": eval_params["eval"]}), {f"test/{k}": v for k, v in results.items()})
     return results

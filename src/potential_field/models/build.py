@@ -48,18 +48,24 @@ def build_network(name: str, model_cfg: Mapping[str, Any], geometry_hw: tuple[in
             }
         )
     if name == "speed":
-        return SpeedNet(pred_len=pred_len, **_kwargs(cfg))
+        return SpeedNet(pred_len=pred_len, obs_len=obs_len, grid_hw=geometry_hw, **_kwargs(cfg))
     if name == "social":
         return SocialNet(**_kwargs(cfg))
     raise InputError("--net", f"unknown network {name!r} (known: {', '.join(NETWORKS)})")
 
 
 def load_network(
-    path: Path, name: str, model_cfg: Mapping[str, Any], geometry_hw: tuple[int, int], obs_len: int, pred_len: int
-) -> nn.Module:
-    """The trained network ``name`` from a Lightning checkpoint (its ``net.*`` weights), in eval mode."""
+    path: Path, name: str, model_cfg: Mapping[str, Any], geometry_hw: tuple[int, int], obs_len: int, pred_len: int,
+    prefix: str = "net.", required: bool = True,
+) -> nn.Module | None:  # fmt: skip
+    """The trained network ``name`` from a Lightning checkpoint (its weights named ``<prefix>*``), in
+    eval mode. ``required=False``: None when the checkpoint holds no such weights (a fine-tuned
+    variant that did not tune ``name``)."""
     readable_file(path, f"checkpoint of the {name} network is missing (train it first)")
     state = torch.load(path, map_location="cpu", weights_only=True)["state_dict"]
+    weights = {k.removeprefix(prefix): v for k, v in state.items() if k.startswith(prefix)}
+    if not weights and not required:
+        return None
     network = build_network(name, model_cfg, geometry_hw, obs_len, pred_len)
-    network.load_state_dict({k.removeprefix("net."): v for k, v in state.items() if k.startswith("net.")})
+    network.load_state_dict(weights)
     return network.eval()

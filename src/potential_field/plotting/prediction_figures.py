@@ -21,7 +21,7 @@ from matplotlib.figure import Figure  # noqa: E402
 
 from potential_field.geometry.frames import geometry_of  # noqa: E402
 from potential_field.plotting.fields import _patch_axes, draw_axes, draw_field, draw_image, save  # noqa: E402
-from potential_field.prediction.predictor import ABLATIONS, FoldNetworks  # noqa: E402
+from potential_field.prediction.predictor import FULL, FoldNetworks  # noqa: E402
 from potential_field.prediction.rollout import rollout, sample_rollouts  # noqa: E402
 from potential_field.samples.datasets import TargetDataset, model_inputs  # noqa: E402
 
@@ -127,8 +127,8 @@ def prediction_figures(params: Mapping[str, Any], examples: Mapping[str, Any], o
         batch = {key: value[row : row + 1] for key, value in everything.items()}
         generator = torch.Generator().manual_seed(seed)
         with torch.no_grad():
-            full = networks.fields(batch, **ABLATIONS["pf"])
-            no_social = networks.fields(batch, **ABLATIONS["pf_no_social"])
+            full = networks.fields(batch, **FULL)
+            no_social = networks.fields(batch, **(FULL | {"social": False}))
             start = batch["past_cells"][:, -1]
             motion = networks.nets["motion"]
             env_field, inertial_field = networks.nets["env"](batch["image"]), networks.nets["inertial"](batch["past_cells"])

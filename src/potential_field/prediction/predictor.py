@@ -1,8 +1,9 @@
 """The trained networks of a fold, turned into fields and rolled out into world-coordinate futures.
 
-Ablations are evaluation-time switches on the same trained networks (no retraining):
-``pf`` (fused motion + social force), ``pf_no_social`` and ``pf_inertial_env`` (fused motion,
-F = 0), ``pf_inertial`` (inertial motion only: Y = 1, F = 0).
+Methods (``METHODS``): ``pf`` is the fine-tuned full model (stage ``finetune``); ``pf_inertial`` and
+``pf_no_social`` are fine-tuned models of their own (O = O_X and F = 0; F = 0); ``pf_stagewise`` is
+the stage-wise trained model before fine-tuning; ``pf_switch_inertial`` and ``pf_switch_no_social``
+are evaluation-time switches on the fine-tuned full model (no retraining).
 """
 
 from __future__ import annotations
@@ -22,12 +23,34 @@ from potential_field.models.build import NETWORKS, load_network
 from potential_field.models.motion import fuse_motion
 from potential_field.prediction.rollout import Fields, rollout, sample_rollouts
 
-ABLATIONS: dict[str, dict[str, bool]] = {
-    "pf": {"environment": True, "social": True},
-    "pf_no_social": {"environment": True, "social": False},
-    "pf_inertial_env": {"environment": True, "social": False},
-    "pf_inertial": {"environment": False, "social": False},
+STAGEWISE = "stagewise"
+TUNED = ("motion", "speed", "social")  # the networks a fine-tuned checkpoint may hold (net.<name>.*)
+
+
+@dataclass(frozen=True)
+class Method:
+    """A potential-field method: which trained model (``stagewise`` or a fine-tuned variant), and
+    whether O fuses the environment field and the social force is added."""
+
+    model: str
+    environment: bool
+    social: bool
+
+
+METHODS: dict[str, Method] = {
+    "pf": Method("full", environment=True, social=True),
+    "pf_inertial": Method("inertial", environment=False, social=False),
+    "pf_no_social": Method("no_social", environment=True, social=False),
+    "pf_stagewise": Method(STAGEWISE, environment=True, social=True),
+    "pf_switch_inertial": Method("full", environment=False, social=False),
+    "pf_switch_no_social": Method("full", environment=True, social=False),
 }
+FULL = {"environment": True, "social": True}  # the switches of the full model, for callers that want its fields
+
+
+def finetuned_path(models_dir: Path, variant: str) -> Path:
+    """Where stage ``finetune`` writes a fold's fine-tuned ``variant``."""
+    return models_dir / "finetuned" / f"{variant}.ckpt"
 
 
 PRECISIONS = ("fp32", "bf16")
@@ -81,9 +104,17 @@ class FoldNetworks:
     @classmethod
     def load(
         cls, models_dir: Path, model_cfg: Mapping[str, Any], geometry_hw: tuple[int, int], obs_len: int, pred_len: int,
-        precision: str = "fp32", compiled: bool = False,
+        precision: str = "fp32", compiled: bool = False, model: str = "full",
     ) -> FoldNetworks:  # fmt: skip
+        """The fold's stage-wise networks, with the tuned ones of ``model`` (a fine-tuned variant) in
+        place of theirs unless ``model`` is ``stagewise``."""
         nets = {name: load_network(models_dir / f"{name}.ckpt", name, model_cfg, geometry_hw, obs_len, pred_len) for name in NETWORKS}
+        if model != STAGEWISE:
+            path = finetuned_path(models_dir, model)
+            for name in TUNED:
+                tuned = load_network(path, name, model_cfg, geometry_hw, obs_len, pred_len, prefix=f"net.{name}.", required=False)
+                if tuned is not None:
+                    nets[name] = tuned
         return cls(nets, precision, compiled)
 
     @torch.inference_mode()
@@ -103,7 +134,7 @@ class FoldNetworks:
             fused = motion["chi"](o_x, o_i)
         else:
             fused = fuse_motion(o_x, o_x, torch.ones_like(o_x.angle_var))  # Y = 1: O = O_X
-        speed = self.nets["speed"](inertial_field, batch["past_cells"])
+        speed = self.nets["speed"](inertial_field, batch["past_cells"], batch.get("observed_features"))
         force = self.nets["social"](batch["neighbour_field"]) if social else None
         return Fields(fused.direction, fused.angle_var, speed.mean, speed.var, force)
 
@@ -116,8 +147,10 @@ def to_world(cells: np.ndarray, world_to_cell: np.ndarray) -> np.ndarray:
 def predict_batch(
     networks: FoldNetworks, batch: Mapping[str, torch.Tensor], method: str, k: int, generator: torch.Generator
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Single (N, T, 2) and K-sample (N, K, T, 2) futures in agent-frame cells."""
-    fields = networks.fields(batch, **ABLATIONS[method])
+    """Single (N, T, 2) and K-sample (N, K, T, 2) futures in agent-frame cells; ``networks`` must be
+    the model of ``METHODS[method].model``."""
+    spec = METHODS[method]
+    fields = networks.fields(batch, spec.environment, spec.social)
     start = batch["past_cells"][:, -1]
     single = rollout(fields, start)
     samples = sample_rollouts(fields, start, k, generator)

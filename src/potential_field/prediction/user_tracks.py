@@ -20,11 +20,11 @@ import torch
 from potential_field.data.limits import check_frame_span, check_positions
 from potential_field.data.text_table import exact_integers
 from potential_field.errors import InputError
-from potential_field.fields.targets import neighbours_field
+from potential_field.fields.targets import neighbours_field, observed_features
 from potential_field.geometry.frames import PatchGeometry, agent_world_to_cell, transform_points
 from potential_field.patches.warp import warp_patches
 from potential_field.paths import readable_file
-from potential_field.prediction.predictor import ABLATIONS, FoldNetworks, to_world
+from potential_field.prediction.predictor import FULL, FoldNetworks, to_world
 from potential_field.prediction.rollout import rollout, sample_noise, sample_rollouts
 
 REQUIRED = ("frame", "agent_id", "x", "y")
@@ -102,9 +102,12 @@ def observed_window(tracks: pd.DataFrame, obs_len: int, frames_per_step: int, so
 def predict_tracks(
     window: tuple[np.ndarray, np.ndarray, np.ndarray, int], image: np.ndarray, image_to_world: np.ndarray,
     networks: FoldNetworks, geometry: PatchGeometry, fields_cfg: Mapping[str, Any], k: int, seed: int, batch_size: int,
+    seconds_per_step: float,
 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """(agent ids (N,), futures (N, 1 + K, T, 2) world meters) of every fully observed agent of
-    ``window`` (what ``observed_window`` returns): the mean prediction, then K samples.
+    ``window`` (what ``observed_window`` returns): the mean prediction, then K samples. The
+    networks' inputs are the label stage's (``fields_cfg``: the ``fields.eth_ucy`` config;
+    ``seconds_per_step``: ``data.eth_ucy.seconds_per_step``), the observed features included.
 
     Agents go through the networks ``batch_size`` at a time, so memory follows the batch, not the
     agents; the K samples' noise is drawn for all agents at once, so the batching does not change them.
@@ -120,13 +123,16 @@ def predict_tracks(
         world_to_cell = agent_world_to_cell(xy[rows], geometry)
         field, _, _ = neighbours_field(xy, present, np.zeros(len(agents), int), in_batch, world_to_cell, geometry,
                                        float(fields_cfg["width_cells"]), float(fields_cfg["neighbour_radius_m"]))  # fmt: skip
+        observed = observed_features(xy, present, np.zeros(len(agents), int), in_batch, world_to_cell, float(fields_cfg["neighbour_radius_m"]),
+                                     float(fields_cfg["stopped_speed_mps"]) * seconds_per_step)  # fmt: skip
         patches = warp_patches(image, image_to_world, world_to_cell, geometry.hw)
         batch = {
             "image": torch.from_numpy(patches).permute(0, 3, 1, 2).float() / 255.0,
             "past_cells": torch.from_numpy(transform_points(world_to_cell, xy[rows])).float(),
             "neighbour_field": torch.from_numpy(field).float().unsqueeze(1),
+            "observed_features": torch.from_numpy(observed),
         }
-        fields = networks.fields(batch, **ABLATIONS["pf"])
+        fields = networks.fields(batch, **FULL)
         begin = batch["past_cells"][:, -1]
         cells = torch.cat([rollout(fields, begin)[:, None], sample_rollouts(fields, begin, k, None, noise[:, start : start + len(rows)])], 1)
         if not futures.size:

@@ -61,7 +61,7 @@ class FieldDataModule(L.LightningDataModule):
             make = lambda rows: EnvironmentDataset(rows, self.patches_dir)  # noqa: E731
         else:
             index = pq.read_table(self.fields_dir / "index.parquet").to_pandas()
-            with_image = self.net in ("motion", "social")
+            with_image = self.net in ("motion", "social", "finetune")
             make = lambda rows: TargetDataset(rows, self.fields_dir, self.patches_dir, with_image)  # noqa: E731
         for split, files in self.files.items():
             rows = index[index.source_file.isin(files)].reset_index(drop=True)
@@ -69,19 +69,24 @@ class FieldDataModule(L.LightningDataModule):
                 raise InputError(self.fields_dir, f"no {self.net} samples in the {split} files {files}")
             self.datasets[split] = make(rows)
 
-    def _loader(self, split: str, samples: int, shuffle: bool) -> DataLoader:
-        dataset = self.datasets[split]
-        sampler = EpochSampler(len(dataset), samples, int(self.cfg["seed"]) + (split == "val"))
-        if not shuffle:  # the same subset every epoch
-            sampler = sorted(sampler)
+    def _loader(self, dataset: Dataset, sampler: Sampler[int] | list[int]) -> DataLoader:
         return DataLoader(
             dataset, batch_size=int(self.cfg["batch_size"]), sampler=sampler, shuffle=False,
             num_workers=int(self.cfg["num_workers"]), collate_fn=_identity,
         )  # fmt: skip
 
     def train_dataloader(self) -> DataLoader:
-        return self._loader("train", int(self.cfg["train_samples_per_epoch"]), shuffle=True)
+        train = self.datasets["train"]
+        return self._loader(train, EpochSampler(len(train), int(self.cfg["train_samples_per_epoch"]), int(self.cfg["seed"])))
 
     def val_dataloader(self) -> DataLoader:
-        # A fixed, seeded subset of the val files, the same every epoch (comparable val losses).
-        return self._loader("val", int(self.cfg["val_samples"]), shuffle=False)
+        val = self.datasets["val"]
+        return self._loader(val, stride_subset(len(val), int(self.cfg["val_samples"])))
+
+
+def stride_subset(size: int, at_least: int) -> list[int]:
+    """Every s-th of ``size`` samples in stored order (files, then windows), s = max(1, size // at_least):
+    at least ``at_least`` samples (or all), spread evenly over every file and the whole recording, the
+    same every epoch. Neighbouring windows of one agent are near copies (stride-1 windows), so an even
+    stride ranks models better than as many random draws."""
+    return list(range(0, size, max(1, size // at_least)))

@@ -21,6 +21,7 @@ from potential_field.models import losses  # noqa: E402
 from potential_field.models.build import UPSTREAM, build_network, load_network  # noqa: E402
 from potential_field.models.motion import FusedMotion  # noqa: E402
 from potential_field.models.sampling import read_at  # noqa: E402
+from potential_field.models.speed import last_step_speed  # noqa: E402
 from potential_field.models.summary import count_parameters  # noqa: E402
 from potential_field.prediction.rollout import Fields, rollout  # noqa: E402
 from potential_field.samples.datasets import model_inputs  # noqa: E402
@@ -44,6 +45,7 @@ class NetworkModule(L.LightningModule):
         obs_len: int,
         pred_len: int,
         upstream_paths: Mapping[str, str] | None = None,
+        metres_per_cell: float = 1.0,
     ) -> None:
         super().__init__()
         self.save_hyperparameters(ignore=["upstream_paths"])
@@ -106,7 +108,7 @@ class NetworkModule(L.LightningModule):
         return self.upstream["inertial"](batch["past_cells"])
 
 
-def _field_panels(pairs: list[tuple[str, torch.Tensor, tuple[float, float]]], title: str) -> Figure:
+def field_panels(pairs: list[tuple[str, torch.Tensor, tuple[float, float]]], title: str) -> Figure:
     fig, axes = plt.subplots(1, len(pairs), figsize=(3.2 * len(pairs), 3.2), constrained_layout=True)
     for ax, (name, image, (vmin, vmax)) in zip(axes, pairs):
         shown = ax.imshow(image.detach().cpu().float().numpy(), cmap="viridis", vmin=vmin, vmax=vmax)
@@ -151,7 +153,7 @@ class EnvironmentModule(NetworkModule):
     def figure(self, batch: dict[str, torch.Tensor]) -> Figure:
         pred = self.net(batch["image"][:1])[0, 0]
         target = torch.where(batch["visited"][0, 0], batch["field"][0, 0], torch.nan)
-        return _field_panels([("image (gray)", batch["image"][0].mean(0), (0, 1)), ("target P_s", target, (-1, 1)), ("predicted", pred, (-1, 1))], "environment field")
+        return field_panels([("image (gray)", batch["image"][0].mean(0), (0, 1)), ("target P_s", target, (-1, 1)), ("predicted", pred, (-1, 1))], "environment field")
 
 
 class InertialModule(NetworkModule):
@@ -165,7 +167,7 @@ class InertialModule(NetworkModule):
     def figure(self, batch: dict[str, torch.Tensor]) -> Figure:
         pred = self.net(batch["past_cells"][:1])[0, 0]
         target = torch.where(batch["inertial_visited"][0, 0], batch["inertial_field"][0, 0], torch.nan)
-        return _field_panels([("target P_X", target, (-1, 1)), ("predicted", pred, (-1, 1))], "inertial field")
+        return field_panels([("target P_X", target, (-1, 1)), ("predicted", pred, (-1, 1))], "inertial field")
 
 
 def motion_fields(module: NetworkModule, motion: nn.Module, batch: dict[str, torch.Tensor]) -> tuple:
@@ -173,6 +175,19 @@ def motion_fields(module: NetworkModule, motion: nn.Module, batch: dict[str, tor
     o_i = motion["zeta_i"](module.environment_field(batch))
     o_x = motion["zeta_x"](module.inertial_field(batch))
     return o_i, o_x, motion["chi"](o_x, o_i)
+
+
+def displacement_errors_m(predicted_cr: torch.Tensor, future_cr: torch.Tensor, metres_per_cell: float) -> dict[str, torch.Tensor]:
+    """ADE and FDE in meters of predictions (N, T, 2) against the truth (N, T, 2), both agent-frame cells
+    (the agent frame is a similarity: one cell is ``metres_per_cell`` meters in every direction)."""
+    distance = (predicted_cr - future_cr).norm(dim=-1) * metres_per_cell
+    return {"ade_m": distance.mean(), "fde_m": distance[:, -1].mean()}
+
+
+def straight_ahead(start_cr: torch.Tensor, speed: torch.Tensor) -> torch.Tensor:
+    """Positions (N, T, 2) along +u (the agent frame's heading) from start_cr (N, 2) at speeds (N, T)."""
+    travel = speed.cumsum(dim=1)
+    return start_cr[:, None] + torch.stack([travel, torch.zeros_like(travel)], dim=-1)
 
 
 def rollout_ade(fields: Fields, start_cr: torch.Tensor, future_cr: torch.Tensor) -> torch.Tensor:
@@ -211,14 +226,20 @@ class MotionModule(NetworkModule):
         weight = float(self.train_cfg["rollout_weight"])
         if self.training and weight == 0.0:
             return nll, {}
-        ade = direction_rollout_ade(fields[2].direction, batch["step_speed_cells"], batch["past_cells"][:, -1], batch["future_cells"])
-        return nll + weight * ade, {"nll": nll, "rollout_ade": ade}
+        start = batch["past_cells"][:, -1]
+        ade = direction_rollout_ade(fields[2].direction, batch["step_speed_cells"], start, batch["future_cells"])
+        metrics = {"nll": nll, "rollout_ade": ade}
+        if not self.training:  # the fused field at the constant observed speed: a single prediction, meters
+            speed = last_step_speed(batch["past_cells"])[:, None].expand_as(batch["step_speed_cells"])
+            fields = Fields(fields[2].direction, fields[2].angle_var, speed, torch.zeros_like(speed))
+            metrics |= displacement_errors_m(rollout(fields, start), batch["future_cells"], self.hparams.metres_per_cell)
+        return nll + weight * ade, metrics
 
     def figure(self, batch: dict[str, torch.Tensor]) -> Figure:
         first = {k: v[:1] for k, v in batch.items()}
         o_i, o_x, fused = motion_fields(self, self.net, first)
         angle = lambda d: torch.atan2(d[0, 1], d[0, 0])  # noqa: E731
-        return _field_panels([("angle O_I", angle(o_i.direction), (-math.pi, math.pi)), ("angle O_X", angle(o_x.direction), (-math.pi, math.pi)),
+        return field_panels([("angle O_I", angle(o_i.direction), (-math.pi, math.pi)), ("angle O_X", angle(o_x.direction), (-math.pi, math.pi)),
                               ("weight Y of O_X", fused.weight[0, 0], (0, 1)), ("fused sigma (rad)", fused.angle_var[0, 0].sqrt(), (0, 1.5))], "motion fields")  # fmt: skip
 
 
@@ -236,17 +257,21 @@ class SpeedModule(NetworkModule):
         speeds' and the true speeds' cumulative travel, the speed part of the single prediction's
         ADE (computed in training only when it is weighted into the loss). The loss is
         nll + ``train.speed.rollout_weight`` * rollout_ade."""
-        speed = self.net(self.inertial_field(batch), batch["past_cells"])
+        speed = self.net(self.inertial_field(batch), batch["past_cells"], batch.get("observed_features"))
         nll = losses.speed_nll(speed.mean, speed.var, batch["step_speed_cells"], beta=float(self.train_cfg["nll_beta"]))
         weight = float(self.train_cfg["rollout_weight"])
         if self.training and weight == 0.0:
             return nll, {}
         ade = along_track_ade(speed.mean, batch["step_speed_cells"])
-        return nll + weight * ade, {"nll": nll, "rollout_ade": ade}
+        metrics = {"nll": nll, "rollout_ade": ade}
+        if not self.training:  # straight along the observed heading at the mean speeds: a single prediction, meters
+            straight = straight_ahead(batch["past_cells"][:, -1], speed.mean)
+            metrics |= displacement_errors_m(straight, batch["future_cells"], self.hparams.metres_per_cell)
+        return nll + weight * ade, metrics
 
     def figure(self, batch: dict[str, torch.Tensor]) -> Figure:
         few = {k: v[:4] for k, v in batch.items()}
-        speed = self.net(self.inertial_field(few), few["past_cells"])
+        speed = self.net(self.inertial_field(few), few["past_cells"], few.get("observed_features"))
         fig, ax = plt.subplots(figsize=(5, 3.2), constrained_layout=True)
         steps = torch.arange(1, speed.mean.shape[1] + 1)
         for i in range(len(speed.mean)):
@@ -275,7 +300,7 @@ class SocialModule(NetworkModule):
         """The frozen fused direction field and mean speeds (N, T) the force adds to."""
         with torch.no_grad():
             _, _, fused = motion_fields(self, self.upstream["motion"], batch)
-            return fused, self.upstream["speed"](self.inertial_field(batch), batch["past_cells"]).mean
+            return fused, self.upstream["speed"](self.inertial_field(batch), batch["past_cells"], batch.get("observed_features")).mean
 
     def loss(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
         return self.loss_and_metrics(batch)[0]
@@ -291,12 +316,13 @@ class SocialModule(NetworkModule):
         if self.training and weight == 0.0:
             return fit, {}
         fields = Fields(fused.direction, fused.angle_var, speed, torch.zeros_like(speed), force)
-        ade = rollout_ade(fields, batch["past_cells"][:, -1], batch["future_cells"])
-        return fit + weight * ade, {"fit": fit, "rollout_ade": ade}
+        predicted = rollout(fields, batch["past_cells"][:, -1])
+        ade = (predicted - batch["future_cells"]).norm(dim=-1).mean()
+        return fit + weight * ade, {"fit": fit, "rollout_ade": ade, **displacement_errors_m(predicted, batch["future_cells"], self.hparams.metres_per_cell)}
 
     def figure(self, batch: dict[str, torch.Tensor]) -> Figure:
         force = self.net(batch["neighbour_field"][:1])[0]
-        return _field_panels([("neighbours' field B", batch["neighbour_field"][0, 0], (-2, 2)), ("|F| (cells/step)", force.norm(dim=0), (0, 1))], "social force field")
+        return field_panels([("neighbours' field B", batch["neighbour_field"][0, 0], (-2, 2)), ("|F| (cells/step)", force.norm(dim=0), (0, 1))], "social force field")
 
 
 MODULES: dict[str, type[NetworkModule]] = {

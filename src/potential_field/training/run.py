@@ -18,9 +18,10 @@ from lightning.pytorch.utilities import rank_zero_only
 
 from potential_field.data.atomic import atomic_path, write_json
 from potential_field.geometry.frames import geometry_of
-from potential_field.models.build import UPSTREAM
+from potential_field.models.build import NETWORKS, UPSTREAM
 from potential_field.tracking import flatten, run_tags, tracking_uri, use_experiment
 from potential_field.training.data import FieldDataModule
+from potential_field.training.finetune import FinetuneModule
 from potential_field.training.modules import MODULES
 
 
@@ -43,11 +44,44 @@ class FieldPictures(Callback):
         plt.close(fig)
 
 
-def export_checkpoint(source: Path, target: Path) -> None:
-    """The best checkpoint without trainer state (no optimizer, loops or machine paths), written atomically."""
+class EpochHistory(Callback):
+    """One entry per finished epoch: the epoch's mean training loss and every validation number.
+
+    Kept in the checkpoints (``state_dict``), so a resumed run's history is the uninterrupted one's.
+    """
+
+    def __init__(self) -> None:
+        self.history: list[dict[str, float | int]] = []
+
+    def on_train_epoch_end(self, trainer: L.Trainer, module) -> None:
+        logged = trainer.callback_metrics
+        entry: dict[str, float | int] = {"epoch": int(trainer.current_epoch)}
+        if "train/loss_epoch" in logged:
+            entry["train/loss"] = round(float(logged["train/loss_epoch"]), 6)
+        entry |= {name: round(float(value), 6) for name, value in sorted(logged.items()) if name.startswith("val/")}
+        self.history = [e for e in self.history if e["epoch"] != entry["epoch"]] + [entry]
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"history": self.history}
+
+    def load_state_dict(self, state_dict: dict[str, Any]) -> None:
+        self.history = list(state_dict["history"])
+
+
+def best_epoch(history: list[dict[str, float | int]], monitor: str) -> int:
+    """The first epoch with the lowest monitored value (ModelCheckpoint keeps the first of ties)."""
+    scored = [(float(e[monitor]), int(e["epoch"])) for e in history if monitor in e]
+    if not scored:
+        raise ValueError(f"no epoch logged {monitor!r}")
+    return min(scored)[1]
+
+
+def export_checkpoint(source: Path, target: Path, keep_prefix: str = "") -> None:
+    """The best checkpoint without trainer state (no optimizer, loops or machine paths), written atomically;
+    only the weights whose names start with ``keep_prefix`` (fine-tuning drops its frozen copies)."""
     checkpoint = torch.load(source, map_location="cpu", weights_only=False)
     slim = {
-        "state_dict": checkpoint["state_dict"],
+        "state_dict": {k: v for k, v in checkpoint["state_dict"].items() if k.startswith(keep_prefix)},
         "hyper_parameters": dict(checkpoint["hyper_parameters"]),
         "epoch": checkpoint["epoch"],
         "global_step": checkpoint["global_step"],
@@ -59,19 +93,28 @@ def export_checkpoint(source: Path, target: Path) -> None:
 
 
 def train_config(params: Mapping[str, Any], net: str) -> dict[str, Any]:
-    """The flat training settings of one network: common, its own, and its profile budget."""
+    """The flat training settings of one network (or of ``finetune``): common, its own, and its profile budget."""
     train = params["train"]
     return {**train["common"], **train[net], **train["budget"][net]}
 
 
+def upstream_of(net: str) -> tuple[str, ...]:
+    """The trained networks a training run loads: its frozen inputs, or (fine-tuning) all five."""
+    return NETWORKS if net == "finetune" else UPSTREAM[net]
+
+
 def train_network(
     *, net: str, benchmark: str, dataset: str, fold: str, params: Mapping[str, Any],
-    models_dir: Path, metrics_path: Path, record_path: Path, resume_dir: Path, data_root: Path = Path("data"), logger: bool = True,
-    callbacks: list[Callback] | None = None,
+    models_dir: Path, metrics_path: Path | None, record_path: Path | None, resume_dir: Path, data_root: Path = Path("data"),
+    logger: bool = True, callbacks: list[Callback] | None = None, variant: str | None = None,
 ) -> dict[str, Any] | None:  # fmt: skip
-    """Train ``net`` on ``fold`` and write ``<models_dir>/<net>.ckpt`` (best val loss), its results to
-    ``metrics_path`` (a DVC metric) and its timing to ``record_path`` (a record: it differs on every run,
-    so it stays out of the files ``dvc exp show`` and ``dvc metrics diff`` compare).
+    """Train ``net`` on ``fold`` and write ``<models_dir>/<net>.ckpt`` (the best monitored validation
+    number), its results to ``metrics_path`` (a DVC metric: the per-epoch ``history`` and the
+    ``best_epoch`` among them) and its timing to ``record_path`` (a record: it differs on every run,
+    so it stays out of the files ``dvc exp show`` and ``dvc metrics diff`` compare). Either path may
+    be None (the caller writes the returned dict). ``net="finetune"`` tunes ``variant`` (a key of
+    ``training.finetune.VARIANTS``) end to end from the stage-wise networks in ``models_dir`` and
+    writes ``<models_dir>/finetuned/<variant>.ckpt``.
 
     Checkpoints of the current run live in ``resume_dir`` (outside DVC's outputs, which DVC deletes
     before a rerun): a killed run resumes from ``last.ckpt`` there when the stage is run again.
@@ -87,12 +130,17 @@ def train_network(
         dataset=dataset, fold=fold, net=net, data_root=data_root, cfg=cfg,
         held_out_val=params["train"]["held_out_val"].get(dataset, []),
     )  # fmt: skip
-    module = MODULES[net](
-        params["model"], cfg, geometry.hw, geometry.agent_col_row,
-        int(windows["obs_len"]), int(windows["pred_len"]),
-        {name: str(models_dir / f"{name}.ckpt") for name in UPSTREAM[net]},
+    module_args = (
+        params["model"], cfg, geometry.hw, geometry.agent_col_row, int(windows["obs_len"]), int(windows["pred_len"]),
+        {name: str(models_dir / f"{name}.ckpt") for name in upstream_of(net)}, geometry.metres_per_cell,
     )  # fmt: skip
+    if net == "finetune":
+        module: L.LightningModule = FinetuneModule(*module_args, variant=str(variant))
+        target, keep = models_dir / "finetuned" / f"{variant}.ckpt", "net."
+    else:
+        module, target, keep = MODULES[net](*module_args), models_dir / f"{net}.ckpt", ""
     resume_dir.mkdir(parents=True, exist_ok=True)
+    history = EpochHistory()
     monitor = str(cfg["monitor"])  # the validation number that selects the checkpoint
     best = ModelCheckpoint(dirpath=resume_dir, filename="best", monitor=monitor, mode="min", save_top_k=1, enable_version_counter=False)
     last = ModelCheckpoint(dirpath=resume_dir, filename="last", save_top_k=1, enable_version_counter=False)
@@ -100,8 +148,9 @@ def train_network(
         rank_zero_only(use_experiment)("train")  # created tagged as model development (docs/mlflow.md)
     mlflow_logger = (
         MLFlowLogger(
-            experiment_name="train", run_name=f"{benchmark}/{fold}/{net}", tracking_uri=tracking_uri(),
-            tags=run_tags(benchmark=benchmark, fold=fold, net=net, dataset=dataset), log_model=False,
+            experiment_name="train", run_name=f"{benchmark}/{fold}/{net}" + (f"/{variant}" if variant else ""),
+            tracking_uri=tracking_uri(), tags=run_tags(benchmark=benchmark, fold=fold, net=net, dataset=dataset, variant=variant or ""),
+            log_model=False,
         )  # fmt: skip
         if logger
         else False
@@ -111,7 +160,7 @@ def train_network(
         max_epochs=int(cfg["max_epochs"]),
         callbacks=[
             best, last, EarlyStopping(monitor=monitor, mode="min", patience=int(cfg["early_stopping_patience"])),
-            FieldPictures(), *(callbacks or []),
+            history, FieldPictures(), *(callbacks or []),
         ],  # fmt: skip
         logger=mlflow_logger,
         default_root_dir=resume_dir,
@@ -120,7 +169,8 @@ def train_network(
         enable_model_summary=False,
     )
     if mlflow_logger:
-        mlflow_logger.log_hyperparams(flatten({"train": cfg, "model": params["model"][net], "trainer": params["trainer"]}))
+        model_cfg = params["model"] if net == "finetune" else params["model"][net]
+        mlflow_logger.log_hyperparams(flatten({"train": cfg, "model": model_cfg, "trainer": params["trainer"]}))
     resume = resume_dir / "last.ckpt"
     if resume.is_file():
         print(f"resuming {benchmark}/{fold}/{net} from {resume}")
@@ -129,21 +179,25 @@ def train_network(
     wall = time.perf_counter() - start
     if not trainer.is_global_zero:
         return None
-    export_checkpoint(Path(best.best_model_path), models_dir / f"{net}.ckpt")
+    export_checkpoint(Path(best.best_model_path), target, keep)
     epochs = trainer.current_epoch
     samples = epochs * min(int(cfg["train_samples_per_epoch"]), len(data.datasets["train"]))
     metrics = {
         "monitor": monitor,
         "best_val": round(float(best.best_model_score), 6),  # the monitored number of the kept checkpoint
+        "best_epoch": best_epoch(history.history, monitor),
         "epochs": int(epochs),
         "parameters": module.parameter_count,
         "train_samples": len(data.datasets["train"]),
-        "val_samples": min(int(cfg["val_samples"]), len(data.datasets["val"])),
+        "val_samples": len(data.val_dataloader().sampler),
+        "history": history.history,
     }
     timing = {"wall_seconds": round(wall, 1), "samples_per_second": round(samples / wall, 1)}
     if mlflow_logger:  # MLflow keeps both: its run pages are where a run's cost is looked up
         mlflow_logger.log_metrics({f"final/{k}": float(v) for k, v in {**metrics, **timing}.items() if isinstance(v, int | float)})
-    write_json(metrics, metrics_path)
-    write_json(timing, record_path)
+    if metrics_path is not None:
+        write_json(metrics, metrics_path)
+    if record_path is not None:
+        write_json(timing, record_path)
     shutil.rmtree(resume_dir)
     return {**metrics, **timing}

@@ -1,0 +1,3 @@
+# Only the fine-tuned 'full' model (stage finetune@<fold>; see all.yaml).
+name: full
+variants: [full]

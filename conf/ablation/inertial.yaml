@@ -1,0 +1,3 @@
+# Only the fine-tuned 'inertial' model (stage finetune@<fold>; see all.yaml).
+name: inertial
+variants: [inertial]

@@ -1,0 +1,158 @@
+"""End-to-end fine-tuning (stage ``finetune@<fold>``): ζ_I, ζ_X, χ, ψ and ρ tuned together through
+the differentiable rollout, from their stage-wise weights, on the single prediction's ADE + FDE in
+meters plus a best-of-K term, with the stage-wise losses kept as regularisers.
+
+The environment and inertial networks κ and φ stay frozen: their fields are the interpretable
+potentials the others read, and their own stage-wise losses need targets (the environment set's
+pieces) that the rollout batches do not carry. The stage-wise direction, speed and force losses
+stay in the loss (``train.finetune.stagewise_weight``), so the tuned fields keep their meaning.
+
+Variants (``ablation.variants``), each a model of its own, trained by the same rules:
+``full`` (every tuned network), ``no_social`` (everything but ρ: F = 0) and ``inertial`` (ζ_X and
+ψ only: O = O_X, no environment, F = 0).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import lightning as L
+import torch
+from matplotlib.figure import Figure
+from torch import nn
+
+from potential_field.models import losses
+from potential_field.models.build import load_network
+from potential_field.models.motion import fuse_motion
+from potential_field.prediction.rollout import Fields, rollout, sample_noise, sample_rollouts
+from potential_field.samples.datasets import model_inputs
+from potential_field.training.modules import displacement_errors_m, field_panels, non_social_displacement
+
+
+@dataclass(frozen=True)
+class Variant:
+    """What a fine-tuned model uses: the tuned networks, and whether O fuses O_I and F is added."""
+
+    tuned: tuple[str, ...]
+    environment: bool
+    social: bool
+
+
+VARIANTS: dict[str, Variant] = {
+    "full": Variant(("motion", "speed", "social"), environment=True, social=True),
+    "inertial": Variant(("motion", "speed"), environment=False, social=False),  # of motion, only ζ_X is read
+    "no_social": Variant(("motion", "speed"), environment=True, social=False),
+}
+FROZEN = ("env", "inertial")
+
+
+class FinetuneModule(L.LightningModule):
+    """One variant's tuned networks (``self.net``) over the frozen κ and φ (``self.frozen``)."""
+
+    def __init__(
+        self,
+        model_cfg: Mapping[str, Any],
+        train_cfg: Mapping[str, Any],
+        geometry_hw: tuple[int, int],
+        agent_cr: tuple[float, float],
+        obs_len: int,
+        pred_len: int,
+        upstream_paths: Mapping[str, str] | None = None,
+        metres_per_cell: float = 1.0,
+        variant: str = "full",
+    ) -> None:
+        super().__init__()
+        self.save_hyperparameters(ignore=["upstream_paths"])
+        if variant not in VARIANTS:
+            raise ValueError(f"unknown variant {variant!r} (known: {', '.join(VARIANTS)})")
+        self.variant = VARIANTS[variant]
+        self.train_cfg = dict(train_cfg)
+        load = lambda name: load_network(Path(upstream_paths[name]), name, model_cfg, geometry_hw, obs_len, pred_len)  # noqa: E731
+        self.frozen = nn.ModuleDict({name: load(name) for name in FROZEN}).requires_grad_(False)
+        self.net = nn.ModuleDict({name: load(name) for name in self.variant.tuned})
+
+    @property
+    def parameter_count(self) -> int:
+        return sum(p.numel() for p in self.net.parameters() if p.requires_grad)
+
+    def train(self, mode: bool = True) -> FinetuneModule:
+        """Every network stays in eval mode: batch norms keep the stage-wise running statistics, so
+        a tuned network computes in training what it computes at test time (no batch statistics of
+        64 samples shifting the fields the other networks were trained on)."""
+        super().train(False)
+        self.training = mode  # what the loss reads: the step-seeded sampling noise in training
+        return self
+
+    def on_after_batch_transfer(self, batch: dict[str, torch.Tensor], dataloader_idx: int) -> dict[str, torch.Tensor]:
+        return model_inputs(batch)
+
+    def configure_optimizers(self) -> torch.optim.Optimizer:
+        return torch.optim.Adam(self.net.parameters(), lr=float(self.train_cfg["lr"]), weight_decay=float(self.train_cfg["weight_decay"]))
+
+    def fields(self, batch: dict[str, torch.Tensor]) -> tuple[Fields, tuple]:
+        """The variant's rollout fields and the motion fields its direction NLLs are taken on."""
+        with torch.no_grad():
+            inertial_field = self.frozen["inertial"](batch["past_cells"])
+            env_field = self.frozen["env"](batch["image"]) if self.variant.environment else None
+        motion = self.net["motion"]
+        o_x = motion["zeta_x"](inertial_field)
+        if self.variant.environment:
+            o_i = motion["zeta_i"](env_field)
+            fused = motion["chi"](o_x, o_i)
+            directions = (o_i, o_x, fused)
+        else:
+            fused = fuse_motion(o_x, o_x, torch.ones_like(o_x.angle_var))  # Y = 1: O = O_X
+            directions = (o_x,)
+        speed = self.net["speed"](inertial_field, batch["past_cells"], batch.get("observed_features"))
+        force = self.net["social"](batch["neighbour_field"]) if self.variant.social else None
+        return Fields(fused.direction, fused.angle_var, speed.mean, speed.var, force), (directions, fused, speed, force)
+
+    def loss_and_metrics(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """ADE + FDE (m) of the single prediction, + k_sample_weight · minADE_K (m) of K samples,
+        + stagewise_weight · (direction NLLs + speed NLL [+ the force's teacher-forced fit])."""
+        cfg = self.train_cfg
+        fields, (directions, fused, speed, force) = self.fields(batch)
+        start, future, mpc = batch["past_cells"][:, -1], batch["future_cells"], float(self.hparams.metres_per_cell)
+        single = displacement_errors_m(rollout(fields, start), future, mpc)
+        k = int(cfg["k_samples"])
+        # Seeded by the step (and fixed in validation), not the global RNG: a resumed run draws the same noise.
+        step = 0 if not self.training else self.global_step + 1
+        generator = torch.Generator().manual_seed(int(cfg["seed"]) * 100_003 + step)
+        noise = sample_noise(len(start), k, generator).to(start.device)
+        samples = sample_rollouts(fields, start, k, None, noise)  # (N, K, T, 2)
+        distance = (samples - future[:, None]).norm(dim=-1) * mpc
+        min_ade, min_fde = distance.mean(dim=2).min(dim=1).values.mean(), distance[..., -1].min(dim=1).values.mean()
+        nll_args = (batch["step_start_cells"], batch["step_direction"], batch["step_moving"], float(cfg["nll_beta"]))
+        stagewise = sum(losses.direction_nll(d.direction, d.angle_var, *nll_args) for d in directions)
+        stagewise = stagewise + losses.speed_nll(speed.mean, speed.var, batch["step_speed_cells"], beta=float(cfg["nll_beta"]))
+        if force is not None:
+            residual = future - batch["step_start_cells"] - non_social_displacement(fused, speed.mean, batch["step_start_cells"])
+            stagewise = stagewise + losses.social_loss(force, batch["step_start_cells"], residual.detach(), float(cfg["smoothness_weight"]))
+        ade_fde = single["ade_m"] + single["fde_m"]
+        loss = ade_fde + float(cfg["k_sample_weight"]) * min_ade + float(cfg["stagewise_weight"]) * stagewise
+        return loss, {**single, "ade_fde_m": ade_fde, f"min_ade_{k}_m": min_ade, f"min_fde_{k}_m": min_fde, "stagewise": stagewise}
+
+    def training_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> torch.Tensor:
+        loss, _ = self.loss_and_metrics(batch)
+        self.log("train/loss", loss, on_step=True, on_epoch=True, prog_bar=True, batch_size=len(batch["past_cells"]))
+        return loss
+
+    def validation_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> None:
+        size = len(batch["past_cells"])
+        loss, metrics = self.loss_and_metrics(batch)
+        self.log("val/loss", loss, on_epoch=True, prog_bar=True, batch_size=size)
+        for name, value in metrics.items():
+            self.log(f"val/{name}", value, on_epoch=True, batch_size=size)
+
+    def figure(self, batch: dict[str, torch.Tensor]) -> Figure:
+        """The first validation agent's tuned direction angle, its spread and, if any, the force."""
+        fields, _ = self.fields({k: v[:1] for k, v in batch.items()})
+        panels = [("angle O", torch.atan2(fields.direction[0, 1], fields.direction[0, 0]), (-math.pi, math.pi)),
+                  ("sigma O (rad)", fields.angle_var[0, 0].sqrt(), (0, 1.5))]  # fmt: skip
+        if fields.force is not None:
+            panels.append(("|F| (cells/step)", fields.force[0].norm(dim=0), (0, 1)))
+        return field_panels(panels, f"fine-tuned fields ({self.hparams.variant})")

@@ -1,0 +1,55 @@
+"""End-to-end fine-tuning on the tiny trained fold: what each variant tunes and stores, that it
+reloads in place of the stage-wise networks, and that it is deterministic."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import torch
+
+from potential_field.geometry.frames import geometry_of
+from potential_field.prediction.predictor import METHODS, STAGEWISE, FoldNetworks, finetuned_path
+from potential_field.training.finetune import VARIANTS
+from potential_field.training.run import train_network
+
+MODELS = Path("models/eth_ucy/eth")
+
+
+def load(params: dict, model: str) -> FoldNetworks:
+    return FoldNetworks.load(MODELS, params["model"], geometry_of(params["fields"]["eth_ucy"]).hw, 8, 12, model=model)
+
+
+def test_each_variant_stores_only_what_it_tunes(trained_fold: dict) -> None:
+    for variant, spec in VARIANTS.items():
+        state = torch.load(finetuned_path(MODELS, variant), weights_only=True)["state_dict"]
+        assert {key.split(".")[1] for key in state} == set(spec.tuned), variant
+    assert {m.model for m in METHODS.values()} == {STAGEWISE, *VARIANTS}
+
+
+def test_finetuned_networks_replace_the_stagewise_ones(trained_fold: dict) -> None:
+    stagewise, full, inertial = (load(trained_fold, m) for m in (STAGEWISE, "full", "inertial"))
+    same = lambda a, b: all(torch.equal(x, y) for x, y in zip(a.state_dict().values(), b.state_dict().values()))  # noqa: E731
+    assert same(full.nets["env"], stagewise.nets["env"]) and same(full.nets["inertial"], stagewise.nets["inertial"])  # frozen
+    assert not same(full.nets["speed"], stagewise.nets["speed"]) and not same(full.nets["social"], stagewise.nets["social"])
+    assert same(inertial.nets["social"], stagewise.nets["social"])  # the inertial variant has no force of its own
+    assert not same(inertial.nets["motion"]["zeta_x"], stagewise.nets["motion"]["zeta_x"])
+    assert same(inertial.nets["motion"]["zeta_i"], stagewise.nets["motion"]["zeta_i"])  # never read: no gradient
+
+
+def test_finetuning_is_deterministic_and_keeps_a_history(trained_fold: dict) -> None:
+    runs = []
+    for name in ("a", "b"):
+        target = Path(name)
+        target.mkdir()
+        for ckpt in MODELS.glob("*.ckpt"):
+            (target / ckpt.name).write_bytes(ckpt.read_bytes())
+        runs.append(train_network(net="finetune", variant="no_social", benchmark="eth_ucy", dataset="eth_ucy", fold="eth",
+                                  params=json.loads(json.dumps(trained_fold)), models_dir=target, metrics_path=None, record_path=None,
+                                  resume_dir=Path(".cache") / name, logger=False))  # fmt: skip
+    assert finetuned_path(Path("a"), "no_social").read_bytes() == finetuned_path(Path("b"), "no_social").read_bytes()
+    first, second = ({k: v for k, v in r.items() if k not in ("wall_seconds", "samples_per_second")} for r in runs)
+    assert first == second and first["monitor"] == "val/ade_fde_m"
+    for entry in first["history"]:
+        assert entry["val/ade_fde_m"] == round(entry["val/ade_m"] + entry["val/fde_m"], 6) or abs(entry["val/ade_fde_m"] - entry["val/ade_m"] - entry["val/fde_m"]) < 1e-5
+        assert entry["val/min_ade_20_m"] <= entry["val/ade_m"] + 1e-6
