@@ -512,7 +512,7 @@ stages:
   prediction_figures:
     foreach: ${figures.predictions.examples}
     do:
-      desc: a Figure-4/5-style picture of a trained fold's predictions (docs/figures/predictions/<example>.png, also in MLflow)
+      desc: a Figure-4/5-style picture of a trained fold's predictions (docs/figures/predictions/<example>.png) and the same agent before and after fine-tuning (<example>_finetuning.png), also in MLflow
       cmd: python -m pipeline.prediction_figures --example ${key}
       deps:
         - data/fields/eth_ucy
@@ -526,6 +526,7 @@ stages:
         - pipeline/prediction_figures.py
         - src/potential_field/config.py
         - src/potential_field/errors.py
+        - src/potential_field/evaluation/metrics.py
         - src/potential_field/fields/__init__.py
         - src/potential_field/fields/observed.py
         - src/potential_field/fields/potential.py
@@ -558,6 +559,8 @@ stages:
         - model
       outs:
         - docs/figures/predictions/${key}.png:
+            cache: false
+        - docs/figures/predictions/${key}_finetuning.png:
             cache: false
   report:
     desc: per-fold metrics -> paper-style tables (reports/eth_ucy.md, reports/sdd.md) and their JSON

@@ -1,4 +1,5 @@
-"""DVC stage ``prediction_figures@<example>``: a Figure-4/5-style picture of trained predictions -> docs/figures/predictions/ (and MLflow)."""
+"""DVC stage ``prediction_figures@<example>``: a Figure-4/5-style picture of the fine-tuned model's predictions
+and the same agent before and after fine-tuning -> docs/figures/predictions/<example>{,_finetuning}.png (and MLflow)."""
 
 import argparse
 from pathlib import Path

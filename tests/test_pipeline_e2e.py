@@ -79,7 +79,8 @@ def test_dvc_repro_on_tiny_config(tiny_project: Path, tiny_params: dict) -> None
     assert sorted(p.name for p in (tiny_project / "docs/figures/fields").glob("*.png")) == [
         "a_environment.png", "b_inertial.png", "b_inertial_sdd.png", "c_neighbours.png",
     ]  # fmt: skip
-    assert (tiny_project / "docs/figures/predictions/eth_long.png").stat().st_size > 10_000
+    for picture in ("eth_long.png", "eth_long_finetuning.png"):  # pf, and the same agent before/after fine-tuning
+        assert (tiny_project / "docs/figures/predictions" / picture).stat().st_size > 10_000
     assert_metrics_are_results(tiny_project)
     with sqlite3.connect(tiny_project / "mlflow.db") as db:  # every experiment the stages created opens as model training
         kinds = dict(db.execute("SELECT e.name, t.value FROM experiments e LEFT JOIN experiment_tags t "

@@ -1,11 +1,18 @@
 """Counterparts of the paper's Figures 4 and 5 (stage ``prediction_figures``): for a few test agents,
 the environment field, the inertial field, the fused direction field as arrows, and the K sampled
 futures as a heat map with history, ground truth and mean prediction; one social case with the
-neighbours' field and the force field. Everything in the agent frame over the warped scene patch."""
+neighbours' field and the force field. Everything in the agent frame over the warped scene patch.
+These pictures show the evaluated model ``pf``, the fine-tuned full model.
+
+Beside each, ``<example>_finetuning.png`` shows the same agent before and after fine-tuning (top:
+the stage-wise model ``pf_stagewise``; bottom: ``pf``): the fused directions O, the fused angle
+standard deviation sigma_O, the speed profile S(tau) +- sigma_S against the true step speeds, and
+the K samples, each row titled with its single prediction's ADE/FDE in meters. Both rows share the
+colour scale of sigma_O, the speed axis and the K noise draws, so what differs is the fields only."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -19,9 +26,10 @@ import pyarrow.parquet as pq  # noqa: E402
 import torch  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
+from potential_field.evaluation.metrics import ade, fde  # noqa: E402
 from potential_field.geometry.frames import geometry_of  # noqa: E402
 from potential_field.plotting.fields import _patch_axes, draw_axes, draw_field, draw_image, save  # noqa: E402
-from potential_field.prediction.predictor import FULL, FoldNetworks  # noqa: E402
+from potential_field.prediction.predictor import FULL, STAGEWISE, FoldNetworks  # noqa: E402
 from potential_field.prediction.rollout import rollout, sample_rollouts  # noqa: E402
 from potential_field.samples.datasets import TargetDataset, model_inputs  # noqa: E402
 
@@ -100,8 +108,102 @@ def social_figure(fields: dict[str, np.ndarray], batch: dict[str, np.ndarray], t
     return fig
 
 
+def errors_m(mean_cells: np.ndarray, truth_cells: np.ndarray, metres_per_cell: float) -> tuple[float, float]:
+    """ADE and FDE in meters of one agent's single prediction (T, 2) against its truth (T, 2), both in cells."""
+    pred, truth = mean_cells[None] * metres_per_cell, truth_cells[None] * metres_per_cell
+    return ade(pred, truth), fde(pred, truth)
+
+
+def step_speeds_m(past_cells: np.ndarray, future_cells: np.ndarray, metres_per_cell: float) -> np.ndarray:
+    """(T,) true speeds in meters per step: the lengths of the steps from the last observed position
+    (``past_cells`` (T_obs, 2)) through the future (``future_cells`` (T, 2))."""
+    return np.linalg.norm(np.diff(np.vstack([past_cells[-1:], future_cells]), axis=0), axis=1) * metres_per_cell
+
+
+def finetuning_figure(
+    rows: Sequence[tuple[str, dict[str, np.ndarray]]], batch: dict[str, np.ndarray], title: str, metres_per_cell: float
+) -> Figure:  # fmt: skip
+    """One row per model (label, its fields from ``model_fields``) of the same agent: fused directions O,
+    sigma_O (rad), speed profile S(tau) +- sigma_S against the true step speeds (m per step), and the
+    K samples; the colour scale of sigma_O and the speed axis are shared by the rows."""
+    fig = plt.figure(figsize=(14, 3.9 * len(rows)), constrained_layout=True)
+    image = (batch["image"].transpose(1, 2, 0) * 255).astype(np.uint8)
+    past, future = batch["past_cells"], batch["future_cells"]
+    shape = rows[0][1]["direction"].shape[1:]
+    truth_speed = step_speeds_m(past, future, metres_per_cell)
+    steps = np.arange(1, len(truth_speed) + 1)
+    sigma_max = max(float(fields["sigma_o"].max()) for _, fields in rows)
+    speed_top = 1.1 * max(float(truth_speed.max()), *(float((f["speed_mean"] + f["speed_sd"]).max()) * metres_per_cell for _, f in rows))
+    for sub, (label, fields) in zip(np.atleast_1d(fig.subfigures(len(rows), 1)), rows, strict=True):
+        axes = sub.subplots(1, 4)
+        draw_image(axes[0], image)
+        _quiver(axes[0], fields["direction"])
+        axes[0].plot(*past.T, "k--", lw=1.4)
+        _patch_axes(axes[0], shape, "fused directions O")
+        draw_image(axes[1], image)
+        sigma = axes[1].imshow(fields["sigma_o"], extent=_extent(shape), cmap="plasma", vmin=0.0, vmax=sigma_max, alpha=0.75)
+        axes[1].plot(*past.T, "k--", lw=1.4)
+        _patch_axes(axes[1], shape, "fused angle std σ_O")
+        sub.colorbar(sigma, ax=axes[1], fraction=0.046, label="σ_O (rad)")
+        mean, sd = fields["speed_mean"] * metres_per_cell, fields["speed_sd"] * metres_per_cell
+        axes[2].fill_between(steps, np.maximum(mean - sd, 0.0), mean + sd, color="C0", alpha=0.3, label="± σ_S (samples cut at 0)")
+        axes[2].plot(steps, mean, "o-", color="C0", ms=3, label="predicted S(τ)")
+        axes[2].plot(steps, truth_speed, "s--", color="black", ms=3, label="truth")
+        axes[2].set(xlim=(0.5, steps[-1] + 0.5), ylim=(0.0, speed_top), xlabel="future step τ", ylabel="speed (m per step)")
+        axes[2].set_title("speed profile", fontsize=9)
+        axes[2].legend(loc="lower right", fontsize=7)
+        draw_image(axes[3], image)
+        _trajectories(axes[3], past, future, fields["mean"], fields["samples"], shape)
+        _patch_axes(axes[3], shape, f"K = {len(fields['samples'])} samples, truth (white), mean (cyan)")
+        error_ade, error_fde = errors_m(fields["mean"], future, metres_per_cell)
+        sub.suptitle(f"{label}: single prediction ADE {error_ade:.2f} m, FDE {error_fde:.2f} m", fontsize=10)
+    fig.suptitle(title, fontsize=11)
+    return fig
+
+
+def choose_row(everything: Mapping[str, torch.Tensor], kind: str, metres_per_cell: float) -> int:
+    """The example's agent among a file's targets: the most neighbours (``social``, moving over 0.75 m),
+    the largest turn (``turn``, moving over 1.5 m), else the longest future path."""
+    future = everything["future_cells"].numpy()
+    path_m = np.linalg.norm(np.diff(future, axis=1), axis=2).sum(axis=1) * metres_per_cell
+    if kind == "social":
+        return int(np.argmax((everything["neighbour_field"] != 0).flatten(1).sum(1).numpy() * (path_m > 0.75)))
+    if kind == "turn":
+        heading = np.arctan2(*(future[:, -1] - future[:, 0])[:, ::-1].T)
+        return int(np.argmax(np.abs(np.angle(np.exp(1j * heading))) * (path_m > 1.5)))
+    return int(np.argmax(path_m))
+
+
+def model_fields(networks: FoldNetworks, batch: Mapping[str, torch.Tensor], k: int, seed: int) -> dict[str, np.ndarray]:
+    """What the figures draw of one model for a one-agent ``batch``: the environment, inertial and fused
+    fields, sigma_O, the speed profile (cells per step), the force, the single predictions with and
+    without F and K samples (cells); the samples' noise comes from ``seed``, the same for every model."""
+    generator = torch.Generator().manual_seed(seed)
+    with torch.no_grad():
+        full = networks.fields(batch, **FULL)
+        no_social = networks.fields(batch, **(FULL | {"social": False}))
+        start = batch["past_cells"][:, -1]
+        motion = networks.nets["motion"]
+        env_field, inertial_field = networks.nets["env"](batch["image"]), networks.nets["inertial"](batch["past_cells"])
+        fused = motion["chi"](motion["zeta_x"](inertial_field), motion["zeta_i"](env_field))
+        return {
+            "env": env_field[0, 0].numpy(),
+            "inertial": inertial_field[0, 0].numpy(),
+            "direction": full.direction[0].numpy(),
+            "weight": fused.weight[0, 0].numpy(),
+            "sigma_o": full.angle_var[0, 0].sqrt().numpy(),
+            "speed_mean": full.speed_mean[0].numpy(),
+            "speed_sd": full.speed_var[0].sqrt().numpy(),
+            "force": full.force[0].numpy(),
+            "mean": rollout(full, start)[0].numpy(),
+            "mean_no_social": rollout(no_social, start)[0].numpy(),
+            "samples": sample_rollouts(full, start, k, generator)[0].numpy(),
+        }
+
+
 def prediction_figures(params: Mapping[str, Any], examples: Mapping[str, Any], out_dir: Path, k: int, seed: int) -> list[Path]:
-    """Draw every configured example; returns the PNG paths written."""
+    """Draw every configured example (``<name>.png`` of ``pf`` and ``<name>_finetuning.png``, stage-wise
+    above fine-tuned); returns the PNG paths written."""
     written = []
     for name, example in examples.items():
         fold, source, kind = example["fold"], example["source_file"], example["kind"]
@@ -109,44 +211,23 @@ def prediction_figures(params: Mapping[str, Any], examples: Mapping[str, Any], o
         dataset_name = run["dataset"]
         windows = params["windows"][dataset_name]
         geometry = geometry_of(params["fields"][dataset_name])
-        networks = FoldNetworks.load(Path("models") / run["benchmark"] / fold, params["model"], geometry.hw,
-                                     int(windows["obs_len"]), int(windows["pred_len"]))  # fmt: skip
+        load = {"models_dir": Path("models") / run["benchmark"] / fold, "model_cfg": params["model"], "geometry_hw": geometry.hw,
+                "obs_len": int(windows["obs_len"]), "pred_len": int(windows["pred_len"])}  # fmt: skip
         index = pq.read_table(Path("data/fields") / dataset_name / "index.parquet").to_pandas()
         rows = index[index.source_file == source].reset_index(drop=True)
         dataset = TargetDataset(rows, Path("data/fields") / dataset_name, Path("data/patches") / dataset_name, with_image=True)
         everything = model_inputs(dataset.__getitems__(list(range(len(dataset)))))
-        future = everything["future_cells"].numpy()
-        path_m = np.linalg.norm(np.diff(future, axis=1), axis=2).sum(axis=1) * geometry.metres_per_cell
-        if kind == "social":
-            row = int(np.argmax((everything["neighbour_field"] != 0).flatten(1).sum(1).numpy() * (path_m > 0.75)))
-        elif kind == "turn":
-            heading = np.arctan2(*(future[:, -1] - future[:, 0])[:, ::-1].T)
-            row = int(np.argmax(np.abs(np.angle(np.exp(1j * heading))) * (path_m > 1.5)))
-        else:
-            row = int(np.argmax(path_m))
+        row = choose_row(everything, kind, geometry.metres_per_cell)
         batch = {key: value[row : row + 1] for key, value in everything.items()}
-        generator = torch.Generator().manual_seed(seed)
-        with torch.no_grad():
-            full = networks.fields(batch, **FULL)
-            no_social = networks.fields(batch, **(FULL | {"social": False}))
-            start = batch["past_cells"][:, -1]
-            motion = networks.nets["motion"]
-            env_field, inertial_field = networks.nets["env"](batch["image"]), networks.nets["inertial"](batch["past_cells"])
-            fused = motion["chi"](motion["zeta_x"](inertial_field), motion["zeta_i"](env_field))
-            fields = {
-                "env": env_field[0, 0].numpy(),
-                "inertial": inertial_field[0, 0].numpy(),
-                "direction": full.direction[0].numpy(),
-                "weight": fused.weight[0, 0].numpy(),
-                "force": full.force[0].numpy(),
-                "mean": rollout(full, start)[0].numpy(),
-                "mean_no_social": rollout(no_social, start)[0].numpy(),
-                "samples": sample_rollouts(full, start, k, generator)[0].numpy(),
-            }
+        tuned = model_fields(FoldNetworks.load(**load), batch, k, seed)
+        stagewise = model_fields(FoldNetworks.load(**load, model=STAGEWISE), batch, k, seed)
         plain = {key: value[0].numpy() for key, value in batch.items()}
         title = f"{fold} · {source}, agent {rows.agent_id[row]}, frame {rows.window_id[row]}"
         figure = social_figure if kind == "social" else agent_figure
         path = out_dir / f"{name}.png"
-        save(figure(fields, plain, title, geometry.agent_col_row), path)
-        written.append(path)
+        save(figure(tuned, plain, f"{title} · pf (fine-tuned)", geometry.agent_col_row), path)
+        before_after = out_dir / f"{name}_finetuning.png"
+        pictures = [("stage-wise (pf_stagewise)", stagewise), ("fine-tuned (pf)", tuned)]
+        save(finetuning_figure(pictures, plain, f"{title}: before and after fine-tuning", geometry.metres_per_cell), before_after)
+        written += [path, before_after]
     return written
