@@ -340,36 +340,40 @@ train:
     monitor: val/rollout_ade
     rollout_weight: 1.0
   finetune:
-    lr: 0.0003
+    lr: 0.001
     monitor: val/ade_fde_m
     k_samples: 20
     k_sample_weight: 0.5
-    stagewise_weight: 0.1
+    stagewise_weight: 0.01
     smoothness_weight: 0.1
   budget:
     env:
-      max_epochs: 6
+      max_epochs: 10
       train_samples_per_epoch: 6144
-      val_samples: 1024
+      val_samples: 8000
+      early_stopping_patience: 3
     inertial:
-      max_epochs: 6
+      max_epochs: 10
       train_samples_per_epoch: 8192
-      val_samples: 1024
+      val_samples: 8000
+      early_stopping_patience: 3
     motion:
       max_epochs: 6
       train_samples_per_epoch: 4096
-      val_samples: 1024
+      val_samples: 8000
+      early_stopping_patience: 3
     speed:
       max_epochs: 8
       train_samples_per_epoch: 8192
-      val_samples: 1024
+      val_samples: 8000
+      early_stopping_patience: 3
     social:
       max_epochs: 4
       train_samples_per_epoch: 4096
-      val_samples: 1024
+      val_samples: 8000
     finetune:
-      max_epochs: 6
-      train_samples_per_epoch: 4096
+      max_epochs: 3
+      train_samples_per_epoch: 2048
       val_samples: 8000
 trainer:
   accelerator: cpu

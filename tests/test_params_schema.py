@@ -433,8 +433,13 @@ def test_load_params_returns_the_values_as_written() -> None:
         (["windows.eth_ucy.stride=0"], "conf: windows.eth_ucy.stride: must be greater than or equal to 1, found 0"),
         (["data.eth_ucy.folds=[]"], "conf: data.eth_ucy.folds: must have at least 1 item, found []"),
         (["fields.eth_ucy.geometry.agent_col=40.0"], "conf: fields.eth_ucy.geometry.agent_col: must be below width_cells (32), found 40.0"),
+        (["model.speed.base_speed_steps=-1"], "conf: model.speed.base_speed_steps: must be greater than or equal to 2, found -1"),
+        (["model.speed.features=[step_speeds,gait]"], "conf: model.speed.features[1]: must be 'step_speeds', 'speed_changes', 'stopped', 'neighbours', 'nearest_ahead' or 'scene_speed', found 'gait'"),
+        (["ablation.variants=[full,social_only]"], "conf: ablation.variants[1]: must be 'full', 'inertial' or 'no_social', found 'social_only'"),
+        (["ablation=social_only"], "conf: In 'config': Could not find 'ablation/social_only'"),
     ],
-    ids=["out_of_range", "added_unknown_key", "stride_0", "folds_empty", "agent_outside"],
+    ids=["out_of_range", "added_unknown_key", "stride_0", "folds_empty", "agent_outside", "negative_k", "unknown_feature",
+         "unknown_variant", "unknown_ablation"],
 )
 def test_make_params_rejects_bad_values_and_keeps_params_yaml(tmp_path: Path, monkeypatch, capsys, overrides: list[str], message: str) -> None:
     monkeypatch.chdir(REPO)  # `make params` runs in the repository root, on its conf/

@@ -19,11 +19,19 @@ figures:
       eth_turn: {kind: turn, fold: eth, source_file: biwi_eth.txt}
       hotel_long: {kind: long, fold: hotel, source_file: biwi_hotel.txt}
       univ_social: {kind: social, fold: univ, source_file: students003.txt}
+# Where the training time goes (a forced `dvc repro -f` within 60 minutes on 2 cores), from what validation
+# files showed (docs/experiments.md, 2026-12-16): on zara1's val files, 4x the samples and 12 epochs
+# lowered the environment and inertial val losses from 3.22 to 3.08 and 1.51 to 1.32, still falling at
+# epoch 12, and the single prediction from 0.454/0.975 to 0.446/0.956 m; psi's val along-track error is
+# best after its first or second epoch (more epochs overfit), and fine-tuning gains 0.001-0.01 m ADE in
+# 4 epochs. So kappa and phi get the most epochs; motion, psi and rho keep theirs with a longer patience,
+# and fine-tuning a short budget. Every network validates on all its val targets (at least 8,000: every
+# s-th in stored order, which for ETH/UCY is all of them).
 train:
   budget:
-    env: {max_epochs: 6, train_samples_per_epoch: 6144, val_samples: 1024}
-    inertial: {max_epochs: 6, train_samples_per_epoch: 8192, val_samples: 1024}
-    motion: {max_epochs: 6, train_samples_per_epoch: 4096, val_samples: 1024}   # early-stopped on val/rollout_ade
-    speed: {max_epochs: 8, train_samples_per_epoch: 8192, val_samples: 1024}
-    social: {max_epochs: 4, train_samples_per_epoch: 4096, val_samples: 1024}
-    finetune: {max_epochs: 6, train_samples_per_epoch: 4096, val_samples: 8000}
+    env: {max_epochs: 10, train_samples_per_epoch: 6144, val_samples: 8000, early_stopping_patience: 3}
+    inertial: {max_epochs: 10, train_samples_per_epoch: 8192, val_samples: 8000, early_stopping_patience: 3}
+    motion: {max_epochs: 6, train_samples_per_epoch: 4096, val_samples: 8000, early_stopping_patience: 3}   # early-stopped on val/rollout_ade
+    speed: {max_epochs: 8, train_samples_per_epoch: 8192, val_samples: 8000, early_stopping_patience: 3}
+    social: {max_epochs: 4, train_samples_per_epoch: 4096, val_samples: 8000}
+    finetune: {max_epochs: 3, train_samples_per_epoch: 2048, val_samples: 8000}   # three variants per fold

@@ -50,9 +50,9 @@ train:
   motion: {rollout_weight: 8.0}    # the default weight per metre: the rollout ADE in cells doubles at 0.375 m cells
   speed: {rollout_weight: 8.0}
   budget:                          # 1000000000 samples: every sample of the fold's files (the sampler clips it)
-    env: {max_epochs: 24, train_samples_per_epoch: 1000000000, val_samples: 1000000000}
-    inertial: {max_epochs: 24, train_samples_per_epoch: 1000000000, val_samples: 1000000000}
+    env: {max_epochs: 40, train_samples_per_epoch: 1000000000, val_samples: 1000000000}
+    inertial: {max_epochs: 40, train_samples_per_epoch: 1000000000, val_samples: 1000000000}
     motion: {max_epochs: 24, train_samples_per_epoch: 1000000000, val_samples: 1000000000}
     speed: {max_epochs: 32, train_samples_per_epoch: 1000000000, val_samples: 1000000000}
     social: {max_epochs: 16, train_samples_per_epoch: 1000000000, val_samples: 1000000000}
-    finetune: {max_epochs: 24, train_samples_per_epoch: 1000000000, val_samples: 1000000000}
+    finetune: {max_epochs: 12, train_samples_per_epoch: 1000000000, val_samples: 1000000000}

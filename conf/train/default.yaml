@@ -31,9 +31,10 @@ social:
   rollout_weight: 1.0              # weight of that rollout ADE in the loss, next to the teacher-forced fit
                                    # (zara1 val, pf vs pf_no_social ADE: 0 -> 0.487 vs 0.454 m, 1 -> 0.451 vs 0.454 m)
 finetune:                          # stage finetune@<fold>: ζ_I, ζ_X, χ, ψ (and ρ) tuned together through the rollout
-  lr: 3.0e-4                       # from the stage-wise weights: a smaller step than theirs
+  lr: 1.0e-3                       # zara1 val, ADE/FDE m after 4 epochs (stage-wise 0.438/0.949): 3e-4 0.439/0.949 (3 ep), 1e-3 0.439/0.946
   monitor: val/ade_fde_m           # single prediction's ADE + FDE on the val files, meters
   k_samples: 20                    # samples of the best-of-K term
-  k_sample_weight: 0.5             # weight of minADE_K (m) next to ADE + FDE (m)
-  stagewise_weight: 0.1            # weight of the stage-wise losses (direction NLLs, speed NLL, force fit): keeps the fields interpretable
+  k_sample_weight: 0.5             # weight of minADE_K (m) next to ADE + FDE (m); zara1 val, 0 -> 0.436/0.939 but minADE/FDE_20 0.270/0.512 (0.5: 0.246/0.457)
+  stagewise_weight: 0.01           # weight of the stage-wise losses (direction NLLs, speed NLL, force fit): keeps the fields interpretable
+                                   # (zara1 val: 0.1 -> 0.439/0.946, 0.01 -> 0.437/0.940; the stage-wise sum moves from 2.23 to 2.76)
   smoothness_weight: 0.1           # the force fit's smoothness term (as train.social)

@@ -469,6 +469,7 @@ class Budget(Section):
     max_epochs: int = Field(ge=1, description="Epochs.")
     train_samples_per_epoch: int = Field(ge=1, description="Training samples drawn per epoch (seeded).")
     val_samples: int = Field(ge=1, description="Validation samples, at least (or all): every s-th val target in stored order, s = max(1, n // val_samples).")
+    early_stopping_patience: int | None = Field(default=None, ge=0, description="Epochs without a better monitored validation number before stopping (default: train.common's).")
 
 
 class Budgets(Section):

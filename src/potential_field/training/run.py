@@ -95,7 +95,8 @@ def export_checkpoint(source: Path, target: Path, keep_prefix: str = "") -> None
 def train_config(params: Mapping[str, Any], net: str) -> dict[str, Any]:
     """The flat training settings of one network (or of ``finetune``): common, its own, and its profile budget."""
     train = params["train"]
-    return {**train["common"], **train[net], **train["budget"][net]}
+    budget = {key: value for key, value in train["budget"][net].items() if value is not None}  # a budget's patience overrides common's
+    return {**train["common"], **train[net], **budget}
 
 
 def upstream_of(net: str) -> tuple[str, ...]:
