@@ -294,13 +294,7 @@ model:
     - 64
     relative_to_last_speed: true
     base_speed_steps: 2
-    features:
-    - step_speeds
-    - speed_changes
-    - stopped
-    - neighbours
-    - nearest_ahead
-    - scene_speed
+    features: []
   social:
     base_width: 8
     depth: 3
@@ -348,12 +342,12 @@ train:
     smoothness_weight: 0.1
   budget:
     env:
-      max_epochs: 10
+      max_epochs: 8
       train_samples_per_epoch: 6144
       val_samples: 8000
       early_stopping_patience: 3
     inertial:
-      max_epochs: 10
+      max_epochs: 8
       train_samples_per_epoch: 8192
       val_samples: 8000
       early_stopping_patience: 3
@@ -372,8 +366,8 @@ train:
       train_samples_per_epoch: 4096
       val_samples: 8000
     finetune:
-      max_epochs: 3
-      train_samples_per_epoch: 2048
+      max_epochs: 5
+      train_samples_per_epoch: 3072
       val_samples: 8000
 trainer:
   accelerator: cpu

@@ -24,7 +24,10 @@ speed:                             # psi: inertial field -> mean and variance of
   hidden: [64]
   relative_to_last_speed: true     # mean = softplus(raw + softplus^-1(base speed)): raw 0 keeps that speed
   base_speed_steps: 2              # base speed: length of the least-squares velocity over the last k positions (2 = the last step)
-  features: [step_speeds, speed_changes, stopped, neighbours, nearest_ahead, scene_speed]  # observed features into the head (fields.observed; [] = none)
+  features: []                     # observed feature families into the head (fields.observed: step_speeds, speed_changes, stopped,
+                                   # neighbours, nearest_ahead, scene_speed). Not adopted: on the val files all six gave a worse
+                                   # no-social single prediction (zara1 0.441/0.958 -> 0.446/0.978 m, eth 0.433/0.939 -> 0.434/0.938),
+                                   # step_speeds alone 0.445/0.971 on zara1, and a tie after fine-tuning (zara1 0.431/0.924 either way)
 social:                            # rho: neighbours' field B -> force field F (cells per step)
   base_width: 8
   depth: 3

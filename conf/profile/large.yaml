@@ -1,7 +1,7 @@
 # @package _global_
 # The large profile (`dvc exp run -S profile=large`): NEEDS A GPU. The paper's 64 x 64 grid of 0.375 m
 # cells (the same 24 m x 24 m patch as the default 32 x 32 of 0.75 m), wider networks, every training
-# and validation sample in each of 4x the default profile's epochs, all folds. It selects the one-GPU
+# and validation sample in each of 2x to 5x the default profile's epochs, all folds. It selects the one-GPU
 # trainer (conf/trainer/gpu.yaml) itself; `-S trainer=ddp` still overrides that. Every stage from
 # `label` on reruns, since the grid changes the labels, patches and networks.
 defaults:
