@@ -1,11 +1,13 @@
 """End-to-end fine-tuning on the tiny trained fold: what each variant tunes and stores, that it
-reloads in place of the stage-wise networks, and that it is deterministic."""
+reloads in place of the stage-wise networks, that it is deterministic and that it resumes."""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
 
+import lightning as L
+import pytest
 import torch
 
 from potential_field.geometry.frames import geometry_of
@@ -53,3 +55,31 @@ def test_finetuning_is_deterministic_and_keeps_a_history(trained_fold: dict) -> 
     for entry in first["history"]:
         assert entry["val/ade_fde_m"] == round(entry["val/ade_m"] + entry["val/fde_m"], 6) or abs(entry["val/ade_fde_m"] - entry["val/ade_m"] - entry["val/fde_m"]) < 1e-5
         assert entry["val/min_ade_20_m"] <= entry["val/ade_m"] + 1e-6
+
+
+class Interrupt(L.Callback):
+    """Stops a run as the second epoch starts, as a kill would (epoch 0's last.ckpt is written)."""
+
+    def on_train_epoch_start(self, trainer: L.Trainer, module: L.LightningModule) -> None:
+        if trainer.current_epoch == 1:
+            raise RuntimeError("interrupted")
+
+
+def test_interrupted_finetuning_resumes_to_the_uninterrupted_model(trained_fold: dict) -> None:
+    """The step-seeded sampling noise and the epoch history survive a resume: same checkpoint, same history."""
+    def finetune(name: str, callbacks: list | None = None) -> dict:
+        return train_network(net="finetune", variant="full", benchmark="eth_ucy", dataset="eth_ucy", fold="eth",
+                             params=json.loads(json.dumps(trained_fold)), models_dir=Path(name), metrics_path=None, record_path=None,
+                             resume_dir=Path(".cache") / f"resume-{name}", logger=False, callbacks=callbacks)  # fmt: skip
+
+    for name in ("whole", "cut"):
+        Path(name).mkdir()
+        for ckpt in MODELS.glob("*.ckpt"):
+            (Path(name) / ckpt.name).write_bytes(ckpt.read_bytes())
+    whole = finetune("whole")
+    with pytest.raises(RuntimeError, match="interrupted"):
+        finetune("cut", [Interrupt()])
+    assert not finetuned_path(Path("cut"), "full").exists()
+    resumed = finetune("cut")
+    assert resumed["history"] == whole["history"]
+    assert finetuned_path(Path("cut"), "full").read_bytes() == finetuned_path(Path("whole"), "full").read_bytes()
