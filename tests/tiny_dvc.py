@@ -51,7 +51,8 @@ GIT_IDENTITY = {"GIT_AUTHOR_NAME": "test", "GIT_AUTHOR_EMAIL": "test@example.com
 TIMINGS = {"wall_seconds", "samples_per_second", "seconds", "peak_rss_mb"}  # differ between runs by nature: records/ only
 
 # Every stage `dvc repro report` runs on the tiny project: each kind once (ETH/UCY, fold eth), each network.
-STAGES = ["ingest@eth_ucy", "windows@eth_ucy", "label@eth_ucy", "patches@eth_ucy", *(f"train_{net}@eth" for net in NETWORKS), "evaluate@eth", "report"]
+STAGES = ["ingest@eth_ucy", "windows@eth_ucy", "label@eth_ucy", "patches@eth_ucy", *(f"train_{net}@eth" for net in NETWORKS), "finetune@eth",
+          "evaluate@eth", "report"]
 
 
 def run(project: Path, *args: str, env: dict[str, str] | None = None, check: bool = True, timeout: int = 600) -> subprocess.CompletedProcess:
