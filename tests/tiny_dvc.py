@@ -77,10 +77,17 @@ def lock_outs(project: Path, timed: bool = False) -> dict[str, dict[str, str]]:
     return {s: {o["path"]: o["md5"] for o in e.get("outs", []) if keep(o["path"])} for s, e in stages.items()}
 
 
+def without_timings(record: object) -> object:
+    """A JSON record without its timing fields, at any depth (fine-tuning records one per variant)."""
+    if isinstance(record, dict):
+        return {k: without_timings(v) for k, v in record.items() if k not in TIMINGS}
+    return record
+
+
 def comparable(path: Path) -> object:
     """A file's bytes, or for a JSON record its content without the timing fields."""
     if path.suffix == ".json" and "records" in path.parts:
-        return {k: v for k, v in json.loads(path.read_text()).items() if k not in TIMINGS}
+        return without_timings(json.loads(path.read_text()))
     return path.read_bytes()
 
 
