@@ -23,7 +23,8 @@ from potential_field.tracking import HASH_TAG, KIND_TAG, MODEL_DEVELOPMENT, log_
 EVALUATIONS = {"zara1": {"benchmark": "eth_ucy", "dataset": "eth_ucy"}, "paper": {"benchmark": "sdd", "dataset": "sdd_raw"}}
 ZARA1 = {
     "cvm": {"ADE": 0.431317, "FDE": 0.960418, "collision_rate": 0.075899, "targets": 2253},
-    "pf": {"ADE": 0.425218, "FDE": 0.94481, "minADE_20": 0.349408, "targets": 2253},
+    "pf": {"ADE": 0.425218, "FDE": 0.94481, "minADE_20": 0.349408, "targets": 2253,
+           "subsets": {"near_2m": {"ADE": 0.43, "targets": 1867}, "approaching": {"targets": 0}}},
 }
 PAPER = {"pf": {"ADE": 2.744957, "ADE@1s": 0.796424, "kde_nll": 4.280635, "targets": 1417}}
 
@@ -75,6 +76,10 @@ def test_committed_metrics_become_runs_once(project: Path) -> None:
         "git_commit": commit, "metrics_file": "metrics/eth_ucy/zara1.json",
     }  # fmt: skip
     assert cvm.data.tags[HASH_TAG] == metrics_hash("eth_ucy", "zara1", "cvm", cvm.data.metrics)
+    assert runs["eth_ucy/zara1/pf"].data.metrics == {
+        "test/ADE": 0.425218, "test/FDE": 0.94481, "test/minADE_20": 0.349408, "test/targets": 2253.0,
+        "test/near_2m/ADE": 0.43, "test/near_2m/targets": 1867.0, "test/approaching/targets": 0.0,
+    }  # fmt: skip
     paper = runs["sdd/paper/pf"]
     assert paper.data.metrics["test/ADE_at_1s"] == 0.796424 and paper.data.tags["git_commit"] == f"{commit}+dirty"
 
@@ -145,6 +150,9 @@ def test_every_experiment_opens_on_the_runs_table(project: Path) -> None:
         ('{"pf": {"ADE": "1.0"}}', 'metrics/sdd/paper.json: pf.ADE: expected a number, got "1.0"'),
         ('{"pf": {"ADE": true}}', "metrics/sdd/paper.json: pf.ADE: expected a number, got true"),
         ('{"pf": []}', "metrics/sdd/paper.json: pf: expected a non-empty object {metric: number}"),
+        ('{"pf": {"ADE": 1.0, "subsets": {"near_2m": {"ADE": null}}}}', "metrics/sdd/paper.json: pf.subsets.near_2m.ADE: expected a number, got null"),
+        ('{"pf": {"ADE": 1.0, "subsets": [1]}}', "metrics/sdd/paper.json: pf.subsets: expected an object {subset: {metric: number}}"),
+        ('{"pf": {"ADE": 1.0, "subsets": {"near_2m": {}}}}', "metrics/sdd/paper.json: pf.subsets.near_2m: expected a non-empty object {metric: number}"),
         ("{}", "metrics/sdd/paper.json: expected a non-empty object {method: {metric: number}}"),
     ],
 )  # fmt: skip

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from scipy.stats import gaussian_kde
 
-from potential_field.evaluation.collisions import WindowMembers, collided
-from potential_field.evaluation.evaluate import Protocol, evaluate_stage, score, to_eval_coordinates
+from potential_field.evaluation.collisions import WindowMembers, collided, collided_within
+from potential_field.evaluation.evaluate import FoldTargets, Protocol, evaluate_fold, evaluate_stage, score, to_eval_coordinates
 from potential_field.evaluation.likelihood import kde_nll
 
 
@@ -28,6 +28,28 @@ def test_collision_needs_presence_and_the_radius() -> None:
     present[1, 1] = False  # member 1 is not there at that step; member 2 at step 0 is 0.5 m away
     assert collided(predicted, pairs, member_xy, present, 0.2).tolist() == [False, False]
     assert collided(predicted, pairs, member_xy, present, 0.6).tolist() == [True, False]
+    assert collided_within(predicted, pairs, member_xy, present, [0.2, 0.6]).tolist() == [[False, False], [True, False]]  # one search
+
+
+def test_the_group_radius_counts_what_the_collision_radius_misses() -> None:
+    """Two targets walking +x at 1 m/s (CVM exact), 1 m apart in one window, and a neighbour standing
+    0.3 m beside the first one's path: the first collides at 0.5 m, not at 0.2 m; the second (passing the
+    neighbour 0.67 m off at most) is the one approaching it (1.83 m ahead, closing at 0.99 m/s, 0.3 m off)."""
+    xy = np.zeros((3, 5, 2))
+    xy[0, :, 0] = [-0.4, 0.0, 0.4, 0.8, 1.2]  # target 0
+    xy[1] = [0.8, 0.3]  # the standing neighbour
+    xy[2, :, 0] = xy[0, :, 0] - 1.0  # target 1
+    targets = FoldTargets(
+        xy=xy[[0, 2]], scene=np.array(["a", "a"]), members=WindowMembers(np.array([0, 2]), np.zeros(3, int)),
+        member_future_xy=xy[:, 2:], member_future_present=np.ones((3, 3), bool),
+        member_observed_xy=xy[:, :2], member_observed_present=np.ones((3, 2), bool), seconds_per_step=0.4,
+    )  # fmt: skip
+    cfg = {"methods": ["cvm"], "collision_radius_m": 0.2, "group_collision_radius_m": 0.5,
+           "subsets": {"near_radius_m": 2.0, "approach_min_distance_m": 1.0, "closing_speed_mps": 0.2, "approach_radius_m": 1.0}}  # fmt: skip
+    cvm = evaluate_fold(targets, 2, cfg, 0)["cvm"]
+    assert (cvm["targets"], cvm["collision_rate"], cvm["collision_rate_group"]) == (2, 0.0, 0.5)
+    assert cvm["subsets"]["near_2m"] == {key: value for key, value in cvm.items() if key != "subsets"}  # both targets, 1 m apart
+    assert cvm["subsets"]["approaching"] == {"targets": 1, "collision_rate": 0.0, "collision_rate_group": 0.0, "ADE": 0.0, "FDE": 0.0}
 
 
 def test_kde_nll_matches_scipy() -> None:
@@ -55,7 +77,7 @@ def test_paper_protocol_scales_units_and_adds_horizons() -> None:
     single = truth.copy()
     single[0, :, 1] = np.arange(1, 11)  # 1 px off per step
     samples = np.stack([single, truth], axis=1)  # one exact sample
-    scores = score(truth, single, samples, 0.0, None, Protocol(horizons_s=(1.0, 4.0), seconds_per_step=0.4))
+    scores = score(truth, single, samples, {"collision_rate": 0.0}, None, Protocol(horizons_s=(1.0, 4.0), seconds_per_step=0.4))
     assert scores["ADE@1s"] == pytest.approx((1 + 2 + 2.5) / 3) and scores["FDE@1s"] == pytest.approx(2.5)
     assert scores["FDE@4s"] == scores["FDE"] == pytest.approx(10.0)
     assert scores["minFDE_2@1s"] == 0.0 and scores["minADE_2@4s"] == 0.0
@@ -70,8 +92,11 @@ def test_every_method_on_the_same_targets_of_a_trained_fold(trained_fold: dict) 
     assert list(results) == tensors["eval"]["methods"]
     assert len({r["targets"] for r in results.values()}) == 1
     for method in ("pf", "pf_stagewise", "pf_no_social", "pf_inertial", "pf_switch_no_social", "pf_switch_inertial"):
-        assert {"ADE", "FDE", "minADE_20", "minFDE_20", "collision_rate", "kde_nll"} <= set(results[method])
-        assert 0.0 <= results[method]["collision_rate"] <= 1.0
+        assert {"ADE", "FDE", "minADE_20", "minFDE_20", "collision_rate", "collision_rate_group", "kde_nll"} <= set(results[method])
+        assert 0.0 <= results[method]["collision_rate"] <= results[method]["collision_rate_group"] <= 1.0
+        assert set(results[method]["subsets"]) == {"near_2m", "approaching"}
+        for subset in results[method]["subsets"].values():
+            assert subset == {"targets": 0} or set(subset) == set(results[method]) - {"subsets"}
     assert results["pf"]["ADE"] != results["pf_switch_no_social"]["ADE"]  # the social force moves the rollout
     assert results["pf"]["ADE"] != results["pf_stagewise"]["ADE"]  # fine-tuning changed the networks
     assert results["pf_no_social"]["ADE"] != results["pf_switch_no_social"]["ADE"]  # a model of its own, not a switch

@@ -1,4 +1,5 @@
-"""Report: the reports/eth_ucy.json shape, the five-scene mean, and the paper-style table."""
+"""Report: the reports/eth_ucy.json shape, the five-scene mean (also per interaction subset), the
+paper-style tables and the subset sections."""
 
 import json
 from pathlib import Path
@@ -32,12 +33,61 @@ def test_report_json_shape_and_mean(tmp_path: Path) -> None:
     assert report["cvm"]["mean"]["targets"] == 150
     assert set(report["cvm_s"]["eth"]) == {"minADE_20", "minFDE_20", "targets"}  # no ADE for a sampler
     markdown = (tmp_path / "reports" / "eth_ucy.md").read_text()
-    assert "| cvm | **0.0%**/– | **1.0%**/– | **2.0%**/– | **3.0%**/– | **4.0%**/– | **2.0%**/– |" in markdown
+    assert "| cvm | **0.0%**/–/– | **1.0%**/–/– | **2.0%**/–/– | **3.0%**/–/– | **4.0%**/–/– | **2.0%**/–/– |" in markdown
     assert "| Potential Field (paper) | 0.85/1.66 |" in markdown
     assert "| cvm | **0.10**/**0.20** |" in markdown  # best eth column
     sdd = json.loads((tmp_path / "reports" / "sdd.json").read_text())
     assert sdd == {"cvm": {"trajnet": {"ADE": 19.7, "FDE": 40.0, "collision_rate": 0.0125, "targets": 5}}}
-    assert "| cvm | **19.70** | **40.00** | – | – | **1.2%** | – | 5 |" in (tmp_path / "reports" / "sdd.md").read_text()
+    assert "| cvm | **19.70** | **40.00** | – | – | **1.2%** | – | – | 5 |" in (tmp_path / "reports" / "sdd.md").read_text()
+
+
+def subset(i: int, targets: int) -> dict:
+    return {"ADE": 0.1 * (i + 1), "FDE": 0.2, "minADE_20": 0.3, "minFDE_20": 0.4, "collision_rate": 0.01 * i,
+            "collision_rate_group": 0.02 * i, "targets": targets}  # fmt: skip
+
+
+def test_the_mean_of_the_subsets() -> None:
+    """Per subset, each metric every scene has is averaged and the targets summed; a subset empty in one
+    scene ({"targets": 0}) keeps only its count, one missing in a scene is left out."""
+    scores = {"m": {s: {"ADE": 1.0, "targets": 10, "subsets": {"near_2m": subset(i, i + 1), "approaching": subset(i, 2)}}
+                    for i, s in enumerate(SCENES)}}  # fmt: skip
+    scores["m"]["hotel"]["subsets"]["approaching"] = {"targets": 0}
+    scores["m"]["eth"]["subsets"]["only_here"] = {"ADE": 1.0, "targets": 1}
+    mean = add_mean(scores, SCENES)["m"]["mean"]
+    assert mean["subsets"]["near_2m"] == {"ADE": 0.3, "FDE": 0.2, "minADE_20": 0.3, "minFDE_20": 0.4, "collision_rate": 0.02,
+                                          "collision_rate_group": 0.04, "targets": 15}  # fmt: skip
+    assert mean["subsets"]["approaching"] == {"targets": 8}
+    assert set(mean["subsets"]) == {"near_2m", "approaching"} and mean["ADE"] == 1.0 and mean["targets"] == 50
+
+
+def test_the_interaction_subset_sections(tmp_path: Path) -> None:
+    """ETH/UCY: per subset its target count and share per scene, and tables of ADE/FDE, minADE/minFDE and
+    both collision rates; SDD: per fold and subset one small table."""
+    write_metrics(tmp_path / "metrics")
+    for i, scene in enumerate(SCENES):
+        path = tmp_path / "metrics" / "eth_ucy" / f"{scene}.json"
+        values = json.loads(path.read_text())
+        values["cvm"]["subsets"] = {"near_2m": subset(i, 8 * (i + 1)), "approaching": subset(i, i + 1) if i else {"targets": 0}}
+        path.write_text(json.dumps(values))
+    sdd = {"cvm": {"ADE": 19.7, "targets": 5, "subsets": {"near_2m": {**subset(2, 4), "ADE": 21.0}, "approaching": {"targets": 0}}}}
+    (tmp_path / "metrics" / "sdd" / "trajnet.json").write_text(json.dumps(sdd))
+    report_stage(tmp_path / "metrics", tmp_path / "reports", {"eth_ucy": list(SCENES), "sdd": ["trajnet"]}, 20)
+    markdown = (tmp_path / "reports" / "eth_ucy.md").read_text()
+    section = markdown.split("## Interaction subsets", 1)[1]
+    near, approaching = section.split("### `near_2m`", 1)[1].split("### `approaching`")
+    assert "Targets: eth 8 (80 %), hotel 16 (80 %), univ 24 (80 %), zara1 32 (80 %), zara2 40 (80 %), all scenes 120 (80 %)." in near
+    assert "| cvm | **0.10**/**0.20** | **0.20**/**0.20** | **0.30**/**0.20** | **0.40**/**0.20** | **0.50**/**0.20** | **0.30**/**0.20** |" in near
+    assert "| method (minADE_20/minFDE_20, m) |" in near and "| cvm | **0.30**/**0.40** |" in near
+    assert "| cvm | **0.0%**/**0.0%** | **1.0%**/**2.0%** | **2.0%**/**4.0%** | **3.0%**/**6.0%** | **4.0%**/**8.0%** | **2.0%**/**4.0%** |" in near
+    assert "Targets: eth 0 (0 %), hotel 2 (10 %), univ 3 (10 %), zara1 4 (10 %), zara2 5 (10 %), all scenes 14 (9 %)." in approaching
+    assert "| cvm | – | **0.20**/**0.20** |" in approaching  # no errors where the subset is empty; no mean either
+    assert "0.2 m, `eval.collision_radius_m`, and 0.5 m, `eval.group_collision_radius_m`" in markdown
+    sdd_markdown = (tmp_path / "reports" / "sdd.md").read_text()
+    subsets = sdd_markdown.split("## Interaction subsets", 1)[1]
+    assert "| method | ADE | FDE | minADE_20 | minFDE_20 | collision 0.2 m | collision 0.5 m | targets |" in subsets
+    trajnet = subsets.split("### TrajNet split", 1)[1].split("### Paper protocol")[0]
+    assert "| cvm | **21.00** | **0.20** | **0.30** | **0.40** | **2.0%** | **4.0%** | 4 |" in trajnet
+    assert "| cvm | – | – | – | – | – | – | 0 |" in trajnet
 
 
 def test_mean_needs_every_scene() -> None:
@@ -46,7 +96,7 @@ def test_mean_needs_every_scene() -> None:
 
 
 def test_bold_marks_the_minimum_per_column() -> None:
-    lines = markdown_table({"a": {"eth": {"ADE": 1.0, "FDE": 3.0}}, "b": {"eth": {"ADE": 2.0, "FDE": 2.0}}}, {}, ["eth"], "ADE", "FDE", "m")
+    lines = markdown_table({"a": {"eth": {"ADE": 1.0, "FDE": 3.0}}, "b": {"eth": {"ADE": 2.0, "FDE": 2.0}}}, {}, ["eth"], ("ADE", "FDE"), "m")
     assert lines[2:] == ["| a | **1.00**/3.00 |", "| b | 2.00/**2.00** |"]
 
 

@@ -4,6 +4,12 @@ k_samples: 20                      # best-of-K for minADE_K / minFDE_K, and the 
 cvm_s:
   heading_sigma_deg: 25.0          # CVM-S (Schoeller et al. 2020): heading rotated by N(0, sigma) per sample
 collision_radius_m: 0.2            # a predicted target collides when this close to another agent's true position
+group_collision_radius_m: 0.5      # the same at a radius for people walking in groups (collision_rate_group)
+subsets:                           # interaction subsets (observed data only), each method scored on their targets too
+  near_radius_m: 2.0               # near_2m: a neighbour within this distance at the last observed step
+  approach_min_distance_m: 1.0     # approaching: a neighbour at least this far away at the last observed step,
+  closing_speed_mps: 0.2           #   closing in faster than this, -(r . v_rel) / |r|,
+  approach_radius_m: 1.0           #   whose constant-velocity path comes this close within the predicted horizon
 batch_size: 256                    # targets per batch of the potential-field methods
 seed: 0
 benchmarks:

@@ -42,7 +42,7 @@ class EvaluationRecord:
     fold: str
     method: str
     dataset: str
-    metrics: dict[str, float]  # test/<key>
+    metrics: dict[str, float]  # test/<key>, test/<subset>/<key>
     path: str  # the metrics file, relative to the repository
     commit: str  # the last commit that changed it ("+dirty": the working copy differs; "unknown": no git)
 
@@ -62,9 +62,18 @@ class EvaluationRecord:
         }  # fmt: skip
 
 
-def read_metrics(root: Path, path: str) -> dict[str, dict[str, float]]:
-    """``{method: {metric: number}}`` of an ``evaluate`` output, or an InputError naming the file (as
-    ``path``, relative to the repository)."""
+def check_numbers(path: str, where: str, values: Any) -> None:
+    """``values`` is a non-empty ``{metric: number}`` object, or an InputError naming ``where`` in ``path``."""
+    if not isinstance(values, dict) or not values:
+        raise InputError(path, f"{where}: expected a non-empty object {{metric: number}}")
+    for key, value in values.items():
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise InputError(path, f"{where}.{key}: expected a number, got {json.dumps(value)}")
+
+
+def read_metrics(root: Path, path: str) -> dict[str, dict[str, Any]]:
+    """``{method: {metric: number, "subsets": {subset: {metric: number}}}}`` of an ``evaluate`` output
+    (``subsets`` optional), or an InputError naming the file (as ``path``, relative to the repository)."""
     if not (root / path).is_file():
         raise InputError(path, "missing: restore it from git or run its `evaluate` stage")
     try:
@@ -74,11 +83,12 @@ def read_metrics(root: Path, path: str) -> dict[str, dict[str, float]]:
     if not isinstance(data, dict) or not data:
         raise InputError(path, "expected a non-empty object {method: {metric: number}}")
     for method, values in data.items():
-        if not isinstance(values, dict) or not values:
-            raise InputError(path, f"{method}: expected a non-empty object {{metric: number}}")
-        for key, value in values.items():
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                raise InputError(path, f"{method}.{key}: expected a number, got {json.dumps(value)}")
+        check_numbers(path, method, {key: value for key, value in values.items() if key != "subsets"} if isinstance(values, dict) else values)
+        subsets = values.get("subsets", {})
+        if not isinstance(subsets, dict):
+            raise InputError(path, f"{method}.subsets: expected an object {{subset: {{metric: number}}}}")
+        for subset, subset_values in subsets.items():
+            check_numbers(path, f"{method}.subsets.{subset}", subset_values)
     return data
 
 

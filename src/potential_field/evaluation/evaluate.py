@@ -2,7 +2,9 @@
 
 All methods run on exactly the same targets (the fold's test files' windows, in table order) and
 predict in world meters; errors are measured in the benchmark's coordinates (ETH/UCY meters, SDD
-pixels of the reference image through inv(H)), collisions in meters.
+pixels of the reference image through inv(H)), collisions in meters. Every method is also scored on
+the interaction subsets of the targets (evaluation/subsets.py: ``near_2m``, ``approaching``), the
+same metrics over the subset's rows.
 """
 
 from __future__ import annotations
@@ -24,8 +26,9 @@ from potential_field.data.checks import apply_homography
 from potential_field.data.scenes import scene_view
 from potential_field.errors import InputError
 from potential_field.evaluation import metrics
-from potential_field.evaluation.collisions import WindowMembers, collision_rate
+from potential_field.evaluation.collisions import WindowMembers, collided_within
 from potential_field.evaluation.likelihood import kde_nll
+from potential_field.evaluation.subsets import SubsetRules, interaction_subsets
 from potential_field.fields.store import load_array
 from potential_field.geometry.frames import geometry_of
 from potential_field.paths import readable_file
@@ -51,17 +54,27 @@ KNOWN_METHODS = (*BASELINES, *METHODS)
 
 @dataclass(frozen=True)
 class FoldTargets:
-    """The fold's targets and their windows' members (for collisions), in window-table order."""
+    """The fold's targets and their windows' members (for collisions and the interaction subsets), in
+    window-table order."""
 
     xy: np.ndarray  # (N, T, 2) meters, the targets' whole windows
     scene: np.ndarray  # (N,) str
     members: WindowMembers  # each target's own member row and every member's window
     member_future_xy: np.ndarray  # (M, T_pred, 2)
     member_future_present: np.ndarray  # (M, T_pred)
+    member_observed_xy: np.ndarray  # (M, 2, 2) the last two observed steps (the one before the last, then the last)
+    member_observed_present: np.ndarray  # (M, 2)
+    seconds_per_step: float
+
+    def subsets(self, rules: SubsetRules) -> dict[str, np.ndarray]:
+        """Each interaction subset's targets, (N,) bool, over the prediction's horizon."""
+        horizon_s = self.member_future_xy.shape[1] * self.seconds_per_step
+        return interaction_subsets(self.members, self.member_observed_xy, self.member_observed_present, self.seconds_per_step, horizon_s, rules)
 
 
-def load_fold_targets(windows_path: Path, source_files: list[str], obs_len: int, steps: int) -> FoldTargets:
-    """Targets and window members of the given files (every member, for the collision metric)."""
+def load_fold_targets(windows_path: Path, source_files: list[str], obs_len: int, steps: int, seconds_per_step: float) -> FoldTargets:
+    """Targets and window members of the given files (every member, for the collision metric and the
+    interaction subsets)."""
     table = pq.read_table(windows_path, columns=["source_file", "window_id", "scene", "is_target", "present", "xy"],
                           filters=[("source_file", "in", source_files)])  # fmt: skip
     if table.num_rows == 0:
@@ -74,6 +87,8 @@ def load_fold_targets(windows_path: Path, source_files: list[str], obs_len: int,
     return FoldTargets(
         xy=xy[target_rows], scene=table["scene"].to_numpy(zero_copy_only=False)[target_rows], members=WindowMembers(target_rows, window_key),
         member_future_xy=xy[:, obs_len:], member_future_present=present[:, obs_len:],
+        member_observed_xy=xy[:, obs_len - 2 : obs_len], member_observed_present=present[:, obs_len - 2 : obs_len],
+        seconds_per_step=seconds_per_step,
     )  # fmt: skip
 
 
@@ -119,12 +134,13 @@ def _errors(truth: np.ndarray, single: np.ndarray | None, samples: np.ndarray | 
 
 
 def score(
-    truth: np.ndarray, single: np.ndarray | None, samples: np.ndarray | None, collisions: float, kde: float | None,
+    truth: np.ndarray, single: np.ndarray | None, samples: np.ndarray | None, collisions: Mapping[str, float], kde: float | None,
     protocol: Protocol = Protocol(),
 ) -> dict[str, float]:  # fmt: skip
     """ADE/FDE for a single prediction, minADE_K/minFDE_K for samples (over the whole future and at the
-    protocol's horizons, ``ADE@1s`` ...), collision rate, KDE NLL."""
-    scores: dict[str, float] = {"targets": int(len(truth)), "collision_rate": collisions}
+    protocol's horizons, ``ADE@1s`` ...), collision rates (``collision_rate``, ``collision_rate_group``:
+    one per radius), KDE NLL."""
+    scores: dict[str, float] = {"targets": int(len(truth)), **collisions}
     scores |= _errors(truth, single, samples)
     for horizon in protocol.horizons_s:
         cut = [None if f is None else metrics.up_to_horizon(f, horizon, protocol.seconds_per_step) for f in (truth, single, samples)]
@@ -132,6 +148,25 @@ def score(
     if kde is not None:
         scores["kde_nll"] = kde
     return {key: round(value, 6) if isinstance(value, float) else value for key, value in scores.items()}
+
+
+COLLISION_RADII = {"collision_rate": "collision_radius_m", "collision_rate_group": "group_collision_radius_m"}  # score key -> eval key
+
+
+def scores_with_subsets(
+    truth: np.ndarray, single: np.ndarray | None, samples: np.ndarray | None, hits: Mapping[str, np.ndarray],
+    subsets: Mapping[str, np.ndarray], protocol: Protocol = Protocol(),
+) -> dict[str, Any]:  # fmt: skip
+    """``score`` of every target, plus ``"subsets"``: the same metrics over each subset's rows (collision
+    rates are means of the per-target ``hits``, (N,) or (N, K) per score key; an empty subset is
+    ``{"targets": 0}``)."""
+
+    def on(rows: slice | np.ndarray) -> dict[str, float]:
+        kept = [None if f is None else f[rows] for f in (truth, single, samples)]
+        kde = None if kept[2] is None else kde_nll(kept[2], kept[0])
+        return score(*kept, {key: float(hit[rows].mean()) for key, hit in hits.items()}, kde, protocol)
+
+    return {**on(slice(None)), "subsets": {name: on(rows) if rows.any() else {"targets": 0} for name, rows in subsets.items()}}
 
 
 @dataclass(frozen=True)
@@ -163,13 +198,14 @@ def evaluate_fold(
     targets: FoldTargets, obs_len: int, cfg: Mapping[str, Any], seed: int,
     image_from_world: Mapping[str, np.ndarray] | None = None, context: ModelContext | None = None,
     protocol: Protocol = Protocol(),
-) -> dict[str, dict[str, float]]:  # fmt: skip
-    """Run every configured method on the fold's targets; metrics per method."""
+) -> dict[str, dict[str, Any]]:  # fmt: skip
+    """Run every configured method on the fold's targets; metrics per method (and per interaction subset)."""
     if len(targets.xy) == 0:
         raise InputError("evaluation", "the fold has no prediction targets")
     observed, truth_world = targets.xy[:, :obs_len], targets.xy[:, obs_len:]
     truth = to_eval_coordinates(truth_world, targets.scene, image_from_world, protocol.scale)
-    radius = float(cfg["collision_radius_m"])
+    radii = {key: float(cfg[name]) for key, name in COLLISION_RADII.items()}
+    subsets = targets.subsets(SubsetRules.of(cfg["subsets"]))
     results = {}
     for name in cfg["methods"]:
         if name in BASELINES:
@@ -181,11 +217,11 @@ def evaluate_fold(
         else:
             raise InputError("eval.methods", f"unknown method {name!r} (known: {', '.join(KNOWN_METHODS)})")
         judged = single if single is not None else samples
-        collisions = collision_rate(judged, targets.members, targets.member_future_xy, targets.member_future_present, radius)
+        within = collided_within(judged, targets.members, targets.member_future_xy, targets.member_future_present, list(radii.values()))
+        hits = dict(zip(radii, within, strict=True))  # per radius, (N,) or (N, K): subsets take their rows' mean
         eval_single = None if single is None else to_eval_coordinates(single, targets.scene, image_from_world, protocol.scale)
         eval_samples = None if samples is None else to_eval_coordinates(samples, targets.scene, image_from_world, protocol.scale)
-        kde = None if eval_samples is None else kde_nll(eval_samples, truth)
-        results[name] = score(truth, eval_single, eval_samples, collisions, kde, protocol)
+        results[name] = scores_with_subsets(truth, eval_single, eval_samples, hits, subsets, protocol)
     return results
 
 
@@ -196,7 +232,7 @@ def evaluated_methods(methods: list[str], variants: list[str]) -> list[str]:
 
 
 def model_context(
-    models_dir: Path, fields_dir: Path, patches_dir: Path, files: list[str], params: Mapping[str, Any], dataset: str,
+    models_dir: Path, fields_dir: Path, patches_dir: Path, neighbours_dir: Path, files: list[str], params: Mapping[str, Any], dataset: str,
     max_targets: int | None = None, models: tuple[str, ...] = (STAGEWISE, "full"),
 ) -> ModelContext:
     """Load the fold's ``models`` (``stagewise`` and fine-tuned variants) and the labelled targets of
@@ -210,7 +246,7 @@ def model_context(
     rows = index[index.source_file.isin(files)].reset_index(drop=True)
     if max_targets is not None and max_targets < len(rows):
         rows = rows.iloc[np.sort(np.random.default_rng(0).choice(len(rows), max_targets, replace=False))].reset_index(drop=True)
-    data = TargetDataset(rows, fields_dir, patches_dir, with_image=True)
+    data = TargetDataset(rows, fields_dir, patches_dir, with_image=True, neighbours_dir=neighbours_dir)
     world_to_cell = np.concatenate([np.asarray(load_array(fields_dir / shard, "world_to_cell"))[group.offset.to_numpy()]
                                     for shard, group in rows.groupby("shard", sort=False)])  # fmt: skip
     return ModelContext(networks, data, world_to_cell, int(params["eval"]["batch_size"]))
@@ -218,7 +254,7 @@ def model_context(
 
 def evaluate_split(
     *, benchmark: str, fold: str, dataset: str, params: Mapping[str, Any], data_root: Path, models_dir: Path,
-) -> dict[str, dict[str, float]]:  # fmt: skip
+) -> dict[str, dict[str, Any]]:  # fmt: skip
     """Every method of ``params["eval"]["methods"]`` on the fold's evaluation split."""
     eval_cfg, windows_cfg = params["eval"], params["windows"][dataset]
     bench_cfg = eval_cfg["benchmarks"][benchmark]
@@ -228,7 +264,8 @@ def evaluate_split(
         raise InputError(splits_path, f"unknown fold {fold!r} (known: {', '.join(sorted(splits))})")
     files = splits[fold][bench_cfg["split"]]
     obs_len = int(windows_cfg["obs_len"])
-    targets = load_fold_targets(data_root / "windows" / f"{dataset}.parquet", files, obs_len, obs_len + int(windows_cfg["pred_len"]))
+    seconds_per_step = float(params["data"][dataset]["seconds_per_step"])
+    targets = load_fold_targets(data_root / "windows" / f"{dataset}.parquet", files, obs_len, obs_len + int(windows_cfg["pred_len"]), seconds_per_step)
     image_from_world = None
     if bench_cfg["coordinates"] == "uv":
         data_cfg = params["data"][dataset]
@@ -240,16 +277,16 @@ def evaluate_split(
         for model in models:
             if model != STAGEWISE:
                 readable_file(finetuned_path(models_dir, model), f"the fine-tuned {model!r} model is missing (run stage finetune)")
-        context = model_context(models_dir, data_root / "fields" / dataset, data_root / "patches" / dataset, files, params, dataset, models=models)
+        context = model_context(models_dir, *(data_root / part / dataset for part in ("fields", "patches", "neighbours")), files, params, dataset, models=models)
         if len(context.dataset) != len(targets.xy):
             raise InputError(data_root / "fields" / dataset, "labelled targets do not match the windows' targets")
-    protocol = Protocol.of(eval_cfg, dataset, float(params["data"][dataset]["seconds_per_step"]))
+    protocol = Protocol.of(eval_cfg, dataset, seconds_per_step)
     return evaluate_fold(targets, obs_len, {**eval_cfg, "methods": methods}, int(eval_cfg["seed"]), image_from_world, context, protocol)
 
 
 def evaluate_stage(
     *, benchmark: str, fold: str, dataset: str, params: Mapping[str, Any], data_root: Path, models_dir: Path, out_path: Path,
-) -> dict[str, dict[str, float]]:  # fmt: skip
+) -> dict[str, dict[str, Any]]:  # fmt: skip
     """Evaluate all methods on a fold's split, write ``out_path`` and log one MLflow run per method."""
     results = evaluate_split(benchmark=benchmark, fold=fold, dataset=dataset, params=params, data_root=data_root, models_dir=models_dir)
     write_json(results, out_path)

@@ -5,11 +5,18 @@ from __future__ import annotations
 import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 from potential_field.data.atomic import write_json, write_text
 from potential_field.evaluation import paper_results
 
-Scores = dict[str, dict[str, dict[str, float]]]  # method -> scene -> metric -> value
+Scores = dict[str, dict[str, dict[str, Any]]]  # method -> scene -> metric -> value (and "subsets" -> subset -> metric -> value)
+SUBSETS = {
+    "near_2m": "a neighbour within 2 m (`eval.subsets.near_radius_m`) at the last observed step",
+    "approaching": "a neighbour at least 1 m away, closing in faster than 0.2 m/s, whose constant-velocity path comes "
+    "within 1 m of the target's within the prediction's horizon (`eval.subsets`)",
+}
+COLLISIONS = ("collision_rate", "collision_rate_group")
 
 
 def collect(metric_files: Mapping[str, Path]) -> Scores:
@@ -21,33 +28,48 @@ def collect(metric_files: Mapping[str, Path]) -> Scores:
     return scores
 
 
+def mean_of(entries: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """Each metric every entry has, averaged (``targets`` summed); ``subsets`` likewise per subset that
+    every entry has."""
+    mean: dict[str, Any] = {}
+    for key in entries[0]:
+        if all(key in entry for entry in entries):
+            values = [entry[key] for entry in entries]
+            if key == "subsets":
+                mean[key] = {name: mean_of([v[name] for v in values]) for name in values[0] if all(name in v for v in values)}
+            else:
+                mean[key] = sum(values) if key == "targets" else round(sum(values) / len(values), 6)
+    return mean
+
+
 def add_mean(scores: Scores, scenes: Sequence[str]) -> Scores:
-    """Add a ``mean`` entry: each metric averaged over the scenes (target counts summed).
+    """Add a ``mean`` entry: each metric averaged over the scenes (target counts summed), also per
+    interaction subset.
 
     A metric enters the mean only when every scene has it, so the mean is always over all scenes.
     """
     result: Scores = {}
     for method, per_scene in scores.items():
         present = [per_scene[s] for s in scenes if s in per_scene]
-        mean: dict[str, float] = {}
-        if len(present) == len(scenes):
-            for key in present[0]:
-                if all(key in entry for entry in present):
-                    values = [entry[key] for entry in present]
-                    mean[key] = sum(values) if key == "targets" else round(sum(values) / len(values), 6)
+        mean = mean_of(present) if len(present) == len(scenes) else {}
         result[method] = {**{s: per_scene[s] for s in scenes if s in per_scene}, **({"mean": mean} if mean else {})}
     return result
 
 
+def subset_scores(scores: Scores, subset: str) -> Scores:
+    """method -> scene -> the metrics on one interaction subset's targets."""
+    return {method: {scene: values.get("subsets", {}).get(subset, {}) for scene, values in per_scene.items()} for method, per_scene in scores.items()}
+
+
 def _format(key: str, value: float) -> str:
-    return f"{100 * value:.1f}%" if key == "collision_rate" else f"{value:.2f}"
+    return f"{100 * value:.1f}%" if key in COLLISIONS else f"{value:.2f}"
 
 
-def _cell(values: Mapping[str, float], first: str, second: str, best: Mapping[str, float]) -> str:
-    if first not in values and second not in values:
+def _cell(values: Mapping[str, float], keys: Sequence[str], best: Mapping[str, float]) -> str:
+    if not any(key in values for key in keys):
         return "–"
     parts = []
-    for key in (first, second):
+    for key in keys:
         if key not in values:
             parts.append("–")
             continue
@@ -57,22 +79,23 @@ def _cell(values: Mapping[str, float], first: str, second: str, best: Mapping[st
 
 
 def markdown_table(
-    ours: Scores, reference: Scores, columns: Sequence[str], first: str, second: str, unit: str
+    ours: Scores, reference: Scores, columns: Sequence[str], keys: Sequence[str], unit: str, label: str | None = None
 ) -> list[str]:
-    """One row per method, one column per scene: ``first/second`` (e.g. ADE/FDE), best per column bold."""
+    """One row per method, one column per scene: ``keys`` joined by ``/`` (e.g. ADE/FDE), best per column
+    bold; the header names them as ``label`` (default the keys)."""
     rows = {**{name: reference[name] for name in reference}, **ours}
     best: dict[str, dict[str, float]] = {}
     for column in columns:
-        for key in (first, second):
+        for key in keys:
             values = [r[column][key] for r in rows.values() if column in r and key in r[column]]
             if values:
                 best.setdefault(column, {})[key] = min(values)
     lines = [
-        f"| method ({first}/{second}, {unit}) | " + " | ".join(columns) + " |",
+        f"| method ({label or '/'.join(keys)}, {unit}) | " + " | ".join(columns) + " |",
         "|---|" + "---|" * len(columns),
     ]
     for name, per_column in rows.items():
-        cells = [_cell(per_column.get(c, {}), first, second, best.get(c, {})) for c in columns]
+        cells = [_cell(per_column.get(c, {}), keys, best.get(c, {})) for c in columns]
         if all(cell == "–" for cell in cells):
             continue
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
@@ -88,11 +111,53 @@ METHOD_LEGEND = (
 )
 
 
+def subset_counts(scores: Scores, subset: str, columns: Sequence[str]) -> str:
+    """``eth 47 (26 %), ...``: a subset's targets per scene (``mean``: all scenes) and their share of the
+    scene's targets (the same for every method: the first method's)."""
+    first_method = next(iter(scores.values()), {})
+    parts = []
+    for column in columns:
+        entry = first_method.get(column, {})
+        count = entry.get("subsets", {}).get(subset, {}).get("targets")
+        if count is not None and entry.get("targets"):
+            parts.append(f"{'all scenes' if column == 'mean' else column} {count} ({100 * count / entry['targets']:.0f} %)")
+    return ", ".join(parts) or "none (no fold evaluated)"
+
+
+def subset_intro(unit: str, horizon: str) -> list[str]:
+    """What the interaction subsets are (the defaults of ``eval.subsets``)."""
+    return [
+        "The same metrics on the targets that interact, picked from observed data only. A neighbour is another",
+        "agent of the target's window present at the last observed step (for velocities also at the step before;",
+        "velocity = the last observed step's displacement). Subsets (the defaults of `eval.subsets`):",
+        "",
+        *(f"- `{name}`: {text}." for name, text in SUBSETS.items()),
+        "",
+        f"The horizon: {horizon}. Errors in {unit}; collision rates at 0.2 m and 0.5 m as above.",
+    ]
+
+
 def eth_ucy_markdown(scores: Scores, k: int) -> str:
-    """The ETH/UCY leave-one-out report: single prediction and best-of-K tables, paper rows beside ours."""
+    """The ETH/UCY leave-one-out report: single prediction and best-of-K tables, paper rows beside ours,
+    collisions and KDE NLL, and the same per interaction subset."""
     columns = [*paper_results.ETH_UCY_SCENES, "mean"]
     first_method = next(iter(scores.values()), {})
     counts = ", ".join(f"{s} {first_method[s]['targets']}" for s in paper_results.ETH_UCY_SCENES if s in first_method) or "none (no fold evaluated)"
+    subsets: list[str] = []
+    for name in SUBSETS:
+        on_subset = subset_scores(scores, name)
+        subsets += [
+            "",
+            f"### `{name}`",
+            "",
+            f"Targets: {subset_counts(scores, name, columns)}.",
+            "",
+            *markdown_table(on_subset, {}, columns, ("ADE", "FDE"), "m"),
+            "",
+            *markdown_table(on_subset, {}, columns, (f"minADE_{k}", f"minFDE_{k}"), "m"),
+            "",
+            *markdown_table(on_subset, {}, columns, COLLISIONS, "–", "collision rate at 0.2 m/0.5 m"),
+        ]
     return "\n".join(
         [
             "# ETH/UCY leave-one-out (Social-GAN splits, 8 observed + 12 predicted steps at 0.4 s)",
@@ -103,21 +168,27 @@ def eth_ucy_markdown(scores: Scores, k: int) -> str:
             "",
             "## Single prediction",
             "",
-            *markdown_table(scores, paper_results.ETH_UCY, columns, "ADE", "FDE", "m"),
+            *markdown_table(scores, paper_results.ETH_UCY, columns, ("ADE", "FDE"), "m"),
             "",
             f"## Best of K = {k}",
             "",
-            *markdown_table(scores, paper_results.ETH_UCY, columns, f"minADE_{k}", f"minFDE_{k}", "m"),
+            *markdown_table(scores, paper_results.ETH_UCY, columns, (f"minADE_{k}", f"minFDE_{k}"), "m"),
             "",
             "## Beyond ADE/FDE",
             "",
-            f"Collision rate (share of predicted targets within the collision radius of another agent's true position",
-            f"at the same step; for samplers the mean over the K = {k} samples) and KDE negative log-likelihood of the",
-            "ground truth under the K samples (Trajectron++'s metric, meters; samplers only).",
+            "Collision rates (share of predicted targets within a radius of another agent's true position at the",
+            "same step: 0.2 m, `eval.collision_radius_m`, and 0.5 m, `eval.group_collision_radius_m`, for people",
+            f"walking in groups; for samplers the mean over the K = {k} samples) and KDE negative log-likelihood of",
+            "the ground truth under the K samples (Trajectron++'s metric, meters; samplers only).",
             "",
-            *markdown_table(scores, {}, columns, "collision_rate", "kde_nll", "–"),
+            *markdown_table(scores, {}, columns, (*COLLISIONS, "kde_nll"), "–", "collision rate at 0.2 m/0.5 m/KDE NLL"),
             "",
             f"Target agents (the same for every method): {counts}.",
+            "",
+            "## Interaction subsets",
+            "",
+            *subset_intro("meters", "12 steps, 4.8 s"),
+            *subsets,
             "",
             METHOD_LEGEND,
             "",
@@ -125,29 +196,12 @@ def eth_ucy_markdown(scores: Scores, k: int) -> str:
     )
 
 
-def sdd_markdown(scores: Scores, k: int) -> str:
-    """The SDD report: the TrajNet protocol (fold ``trajnet``) and the paper's protocol (fold ``paper``)."""
-    lines = [
-        "# Stanford Drone Dataset",
-        "",
-        "## TrajNet split (8 observed + 12 predicted steps at 0.4 s, pixels at full resolution)",
-        "",
-        "Test split of TrajNet SDD (pedestrians, 17 videos); errors in pixels of the full-resolution",
-        "reference image (meters / Ratio). The paper does not report this protocol.",
-        "",
-        f"| method | ADE | FDE | minADE_{k} | minFDE_{k} | collision rate | KDE NLL | targets |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
-    keys = ("ADE", "FDE", f"minADE_{k}", f"minFDE_{k}", "collision_rate", "kde_nll")
-    best = {}
-    for key in keys:
-        values = [m["trajnet"][key] for m in scores.values() if key in m.get("trajnet", {})]
-        if values:
-            best[key] = min(values)
-    for method, per_fold in scores.items():
-        if "trajnet" not in per_fold:
-            continue
-        entry = per_fold["trajnet"]
+def fold_table(scores: Scores, fold: str, keys: Sequence[str], headers: Sequence[str]) -> list[str]:
+    """One row per method with metrics on ``fold``: its ``keys`` (best per column bold), then its targets."""
+    entries = {method: per_fold[fold] for method, per_fold in scores.items() if per_fold.get(fold)}
+    best = {key: min(values) for key in keys if (values := [entry[key] for entry in entries.values() if key in entry])}
+    lines = ["| method | " + " | ".join(headers) + " | targets |", "|---|" + "---|" * (len(headers) + 1)]
+    for method, entry in entries.items():
         cells = []
         for key in keys:
             if key not in entry:
@@ -156,7 +210,47 @@ def sdd_markdown(scores: Scores, k: int) -> str:
                 text = _format(key, entry[key])
                 cells.append(f"**{text}**" if text == _format(key, best[key]) else text)
         lines.append(f"| {method} | " + " | ".join(cells) + f" | {entry.get('targets', '–')} |")
-    lines += ["", *sdd_paper_protocol_markdown(scores, k), "", METHOD_LEGEND, ""]
+    return lines
+
+
+SDD_FOLDS = {"trajnet": ("TrajNet split", "pixels at full resolution"), "paper": ("Paper protocol", "pixels at 1/5 resolution")}
+
+
+def sdd_subsets_markdown(scores: Scores, k: int) -> list[str]:
+    """Per fold (``trajnet``, ``paper``) and interaction subset: errors, collisions and targets."""
+    keys = ("ADE", "FDE", f"minADE_{k}", f"minFDE_{k}", *COLLISIONS)
+    headers = ("ADE", "FDE", f"minADE_{k}", f"minFDE_{k}", "collision 0.2 m", "collision 0.5 m")
+    lines = ["## Interaction subsets", "", *subset_intro("each fold's pixels (ADE/FDE over the whole prediction)", "4.8 s (TrajNet), 4 s (paper protocol)")]
+    for fold, (title, unit) in SDD_FOLDS.items():
+        lines += ["", f"### {title} ({unit})"]
+        for name in SUBSETS:
+            lines += ["", f"`{name}`:", "", *fold_table(subset_scores(scores, name), fold, keys, headers)]
+    return lines
+
+
+def sdd_markdown(scores: Scores, k: int) -> str:
+    """The SDD report: the TrajNet protocol (fold ``trajnet``), the paper's protocol (fold ``paper``),
+    and both per interaction subset."""
+    keys = ("ADE", "FDE", f"minADE_{k}", f"minFDE_{k}", *COLLISIONS, "kde_nll")
+    headers = ("ADE", "FDE", f"minADE_{k}", f"minFDE_{k}", "collision 0.2 m", "collision 0.5 m", "KDE NLL")
+    lines = [
+        "# Stanford Drone Dataset",
+        "",
+        "## TrajNet split (8 observed + 12 predicted steps at 0.4 s, pixels at full resolution)",
+        "",
+        "Test split of TrajNet SDD (pedestrians, 17 videos); errors in pixels of the full-resolution",
+        "reference image (meters / Ratio). The paper does not report this protocol. Collision rates at",
+        "0.2 m and 0.5 m (`eval.collision_radius_m`, `eval.group_collision_radius_m`), in meters.",
+        "",
+        *fold_table(scores, "trajnet", keys, headers),
+        "",
+        *sdd_paper_protocol_markdown(scores, k),
+        "",
+        *sdd_subsets_markdown(scores, k),
+        "",
+        METHOD_LEGEND,
+        "",
+    ]
     return "\n".join(lines)
 
 
@@ -191,11 +285,11 @@ def sdd_paper_protocol_markdown(scores: Scores, k: int, fold: str = "paper") -> 
         "",
         "### Single prediction",
         "",
-        *markdown_table(single, paper_results.SDD_PAPER_SINGLE, columns, "ADE", "FDE", "px at 1/5"),
+        *markdown_table(single, paper_results.SDD_PAPER_SINGLE, columns, ("ADE", "FDE"), "px at 1/5"),
         "",
         f"### Best of K = {k}",
         "",
-        *markdown_table(multi, paper_results.SDD_PAPER_MULTI if k == 20 else {}, columns, f"minADE_{k}", f"minFDE_{k}", "px at 1/5"),
+        *markdown_table(multi, paper_results.SDD_PAPER_MULTI if k == 20 else {}, columns, (f"minADE_{k}", f"minFDE_{k}"), "px at 1/5"),
     ]
 
 
