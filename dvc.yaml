@@ -82,6 +82,39 @@ stages:
         - data/fields/${item}
         - records/stages/label-${item}.json:
             cache: false  # committed: the stage's cost (rows, bytes, seconds, peak memory), not a metric
+  neighbours:
+    foreach: [eth_ucy, sdd_trajnet, sdd_raw]
+    do:
+      desc: windows -> every target's nearest neighbours at the last observed step (agent frame), the social network's input
+      cmd: python -m pipeline.neighbours --dataset ${item}
+      deps:
+        - data/windows/${item}.parquet
+        - data/fields/${item}
+        - pipeline/neighbours.py
+        - src/potential_field/config.py
+        - src/potential_field/data/atomic.py
+        - src/potential_field/errors.py
+        - src/potential_field/fields/__init__.py
+        - src/potential_field/fields/neighbours.py
+        - src/potential_field/fields/observed.py
+        - src/potential_field/fields/potential.py
+        - src/potential_field/fields/raster.py
+        - src/potential_field/fields/store.py
+        - src/potential_field/fields/targets.py
+        - src/potential_field/geometry/frames.py
+        - src/potential_field/params_schema.py
+        - src/potential_field/paths.py
+        - src/potential_field/stage_records.py
+        - src/potential_field/windows/schema.py
+      params:
+        - fields.${item}.neighbour_radius_m
+        - model.social.max_neighbours
+        - windows.${item}.obs_len
+        - windows.${item}.pred_len
+      outs:
+        - data/neighbours/${item}
+        - records/stages/neighbours-${item}.json:
+            cache: false  # committed: the stage's cost (rows, bytes, seconds, peak memory), not a metric
   patches:
     foreach: [eth_ucy, sdd_trajnet, sdd_raw]
     do:
@@ -334,6 +367,7 @@ stages:
       cmd: python -m pipeline.train --net social --fold ${key}
       deps:
         - data/fields/${item.dataset}
+        - data/neighbours/${item.dataset}
         - data/patches/${item.dataset}
         - data/trajectories/${item.dataset}_splits.json
         - models/${item.benchmark}/${key}/env.ckpt
@@ -384,6 +418,7 @@ stages:
       cmd: python -m pipeline.finetune --fold ${key}
       deps:
         - data/fields/${item.dataset}
+        - data/neighbours/${item.dataset}
         - data/patches/${item.dataset}
         - data/trajectories/${item.dataset}_splits.json
         - models/${item.benchmark}/${key}/env.ckpt
@@ -452,6 +487,7 @@ stages:
         - data/windows/${item.dataset}.parquet
         - data/trajectories/${item.dataset}_splits.json
         - data/fields/${item.dataset}
+        - data/neighbours/${item.dataset}
         - data/patches/${item.dataset}
         - models/${item.benchmark}/${key}/env.ckpt
         - models/${item.benchmark}/${key}/inertial.ckpt
@@ -475,6 +511,7 @@ stages:
         - src/potential_field/evaluation/evaluate.py
         - src/potential_field/evaluation/likelihood.py
         - src/potential_field/evaluation/metrics.py
+        - src/potential_field/evaluation/subsets.py
         - src/potential_field/fields/__init__.py
         - src/potential_field/fields/observed.py
         - src/potential_field/fields/potential.py
@@ -516,6 +553,7 @@ stages:
       cmd: python -m pipeline.prediction_figures --example ${key}
       deps:
         - data/fields/eth_ucy
+        - data/neighbours/eth_ucy
         - data/patches/eth_ucy
         - models/eth_ucy/${item.fold}/env.ckpt
         - models/eth_ucy/${item.fold}/inertial.ckpt
@@ -562,6 +600,54 @@ stages:
             cache: false
         - docs/figures/predictions/${key}_finetuning.png:
             cache: false
+  social_figure:
+    desc: what the social force F of a fold's rho does (docs/figures/predictions/social_<fold>.png, also in MLflow) - a meeting and a following test target with rho's input channels, F and the predictions with and without F, and mean |F| against the distance to the nearest neighbour over the fold's test targets
+    cmd: python -m pipeline.social_figure
+    deps:
+      - data/fields/eth_ucy
+      - data/neighbours/eth_ucy
+      - data/patches/eth_ucy
+      - data/trajectories/eth_ucy_splits.json
+      - models/eth_ucy/${figures.social.fold}/env.ckpt
+      - models/eth_ucy/${figures.social.fold}/inertial.ckpt
+      - models/eth_ucy/${figures.social.fold}/motion.ckpt
+      - models/eth_ucy/${figures.social.fold}/speed.ckpt
+      - models/eth_ucy/${figures.social.fold}/social.ckpt
+      - models/eth_ucy/${figures.social.fold}/finetuned
+      - pipeline/social_figure.py
+      - src/potential_field/config.py
+      - src/potential_field/errors.py
+      - src/potential_field/fields/__init__.py
+      - src/potential_field/fields/observed.py
+      - src/potential_field/fields/potential.py
+      - src/potential_field/fields/store.py
+      - src/potential_field/geometry/frames.py
+      - src/potential_field/models/__init__.py
+      - src/potential_field/models/blocks.py
+      - src/potential_field/models/build.py
+      - src/potential_field/models/environment.py
+      - src/potential_field/models/inertial.py
+      - src/potential_field/models/motion.py
+      - src/potential_field/models/sampling.py
+      - src/potential_field/models/social.py
+      - src/potential_field/models/speed.py
+      - src/potential_field/models/summary.py
+      - src/potential_field/params_schema.py
+      - src/potential_field/paths.py
+      - src/potential_field/plotting/fields.py
+      - src/potential_field/plotting/social_figures.py
+      - src/potential_field/prediction/predictor.py
+      - src/potential_field/prediction/rollout.py
+      - src/potential_field/samples/datasets.py
+      - src/potential_field/tracking.py
+    params:
+      - figures.social
+      - fields.eth_ucy
+      - windows.eth_ucy
+      - model
+    outs:
+      - docs/figures/predictions/social_${figures.social.fold}.png:
+          cache: false
   report:
     desc: per-fold metrics -> paper-style tables (reports/eth_ucy.md, reports/sdd.md) and their JSON
     cmd: python -m pipeline.report

@@ -229,6 +229,12 @@ figures:
         kind: social
         fold: univ
         source_file: students003.txt
+  social:
+    fold: zara1
+    model: full
+    max_targets: null
+    bin_m: 0.25
+    max_distance_m: 5.0
 eval:
   methods:
   - linear
@@ -244,6 +250,12 @@ eval:
   cvm_s:
     heading_sigma_deg: 25.0
   collision_radius_m: 0.2
+  group_collision_radius_m: 0.5
+  subsets:
+    near_radius_m: 2.0
+    approach_min_distance_m: 1.0
+    closing_speed_mps: 0.2
+    approach_radius_m: 1.0
   batch_size: 256
   seed: 0
   benchmarks:
@@ -296,6 +308,20 @@ model:
     base_speed_steps: 2
     features: []
   social:
+    inputs:
+    - field
+    - mask
+    - velocity
+    - occupancy
+    - own_velocity
+    future_steps:
+    - 0
+    - 3
+    - 6
+    - 12
+    sigma_cells: 1.0
+    max_neighbours: 32
+    force_groups: 1
     base_width: 8
     depth: 3
     stem_stride: 2
@@ -332,7 +358,8 @@ train:
   social:
     smoothness_weight: 0.1
     monitor: val/rollout_ade
-    rollout_weight: 1.0
+    fit_weight: 1.0
+    rollout_weight: 16.0
   finetune:
     lr: 0.001
     monitor: val/ade_fde_m

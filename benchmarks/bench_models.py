@@ -83,8 +83,9 @@ def cases(n: int, size: int, pred_len: int) -> dict[str, tuple[nn.Module, LossOf
             lambda net: speed_nll(*net(field, past), torch.rand(n, pred_len) * 2),
         ),
         "social (ρ)": (
-            SocialNet(),
-            lambda net: social_loss(net(field.abs() * 3), starts, torch.randn(n, pred_len, 2) * 0.3),
+            SocialNet(pred_len=pred_len),
+            lambda net: social_loss(net({"neighbour_field": field.abs() * 3, "neighbour_present": torch.ones(n, 1, dtype=torch.bool)}),
+                                    starts, torch.randn(n, pred_len, 2) * 0.3),
         ),
     }
 

@@ -38,7 +38,8 @@ def main() -> None:
     splits = OmegaConf.to_container(OmegaConf.load("data/trajectories/eth_ucy_splits.json"))
     index = pq.read_table("data/fields/eth_ucy/index.parquet").to_pandas()
     rows = index[index.source_file.isin(splits[args.fold]["test"])].reset_index(drop=True)
-    dataset = TargetDataset(rows, Path("data/fields/eth_ucy"), Path("data/patches/eth_ucy"), with_image=True)
+    dataset = TargetDataset(rows, Path("data/fields/eth_ucy"), Path("data/patches/eth_ucy"), with_image=True,
+                            neighbours_dir=Path("data/neighbours/eth_ucy"))
     batches = [model_inputs(dataset.__getitems__(list(range(i, min(i + args.batch, len(dataset)))))) for i in range(0, len(dataset), args.batch)]
     generator = torch.Generator().manual_seed(0)
 

@@ -51,7 +51,7 @@ def main() -> None:
     held_out = params["train"]["held_out_val"].get(dataset, [])
     val_files = fold_files(Path(f"data/trajectories/{dataset}_splits.json"), args.fold, held_out)["val"]
     context = model_context(Path(f"models/{benchmark}/{args.fold}"), Path(f"data/fields/{dataset}"), Path(f"data/patches/{dataset}"),
-                            val_files, params, dataset, max_targets=args.targets, models=(args.model,))  # fmt: skip
+                            Path(f"data/neighbours/{dataset}"), val_files, params, dataset, max_targets=args.targets, models=(args.model,))  # fmt: skip
     networks, data = context.networks[args.model], context.dataset
 
     errors: dict[str, list[torch.Tensor]] = {}

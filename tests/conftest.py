@@ -11,7 +11,7 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 import synthetic
-from pipeline import ingest, label, patches, windows
+from pipeline import ingest, label, neighbours, patches, windows
 from potential_field.config import run_stage
 from potential_field.models.build import NETWORKS
 from potential_field.training.run import train_network
@@ -91,7 +91,7 @@ def tiny_tensors_tree(tmp_path_factory: pytest.TempPathFactory, tiny_params: dic
         patch.chdir(root)
         patch.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{root / 'mlflow.db'}")
         for dataset in ("eth_ucy", "sdd_trajnet", "sdd_raw"):
-            for stage in (ingest, windows, label, patches):
+            for stage in (ingest, windows, label, neighbours, patches):
                 run_stage(stage.main, ["--dataset", dataset])
     return root
 

@@ -187,10 +187,11 @@ def test_social_net_overfits() -> None:
         [torch.linspace(6, S - 6, 12).expand(n, 12), (centre[:, 1:] + 2.0).expand(n, 12)], dim=-1
     )
     residual = read_at(repulsion, starts)
-    net = SocialNet(**SMALL)
+    net = SocialNet(pred_len=12, **SMALL)
+    inputs = {"neighbour_field": neighbour_field, "neighbour_present": torch.ones(n, 1, dtype=torch.bool)}
 
     def loss() -> torch.Tensor:
-        return social_loss(net(neighbour_field), starts, residual, smoothness_weight=0.01)
+        return social_loss(net(inputs), starts, residual, smoothness_weight=0.01)
 
     losses = train(net, loss, steps=60, lr=1e-2)
     assert losses[-1] < losses[0] / 10

@@ -230,10 +230,11 @@ def test_inverse_softplus_round_trip() -> None:
 @pytest.mark.parametrize("max_force_cells", [None, 2.0])
 def test_social_net_shape_and_bound(max_force_cells: float | None) -> None:
     torch.manual_seed(0)
-    net = SocialNet(max_force_cells=max_force_cells)
-    assert torch.equal(net(torch.rand(N, 1, H, W)), torch.zeros(N, 2, H, W))  # zero head at init
+    net = SocialNet(pred_len=12, max_force_cells=max_force_cells)
+    batch = {"neighbour_field": torch.rand(N, 1, H, W), "neighbour_present": torch.ones(N, 3, dtype=torch.bool)}
+    assert torch.equal(net(batch), torch.zeros(N, 2, H, W))  # zero head at init
     nn.init.normal_(net.unet.head.weight, std=10.0)
-    force = net(torch.rand(N, 1, H, W) * 5)  # B is a sum of fields: beyond [-1, 1]
+    force = net(batch | {"neighbour_field": batch["neighbour_field"] * 5})  # B is a sum of fields: beyond [-1, 1]
     assert force.shape == (N, 2, H, W)
     if max_force_cells is not None:
         assert force.abs().max() <= max_force_cells
@@ -257,7 +258,7 @@ NETWORKS: list[tuple[str, Callable[[], nn.Module], Callable[[], tuple]]] = [
     ("motion", MotionNet, lambda: (torch.rand(N, 1, H, W),)),
     ("fusion", FusionNet, lambda: (random_motion(), random_motion())),
     ("speed", SpeedNet, lambda: (torch.rand(N, 1, H, W), random_past())),
-    ("social", SocialNet, lambda: (torch.rand(N, 1, H, W),)),
+    ("social", lambda: SocialNet(pred_len=12), lambda: ({"neighbour_field": torch.rand(N, 1, H, W), "neighbour_present": torch.ones(N, 2, dtype=torch.bool)},)),
 ]
 
 

@@ -304,7 +304,7 @@ def test_unknown_keys_are_rejected_in_every_closed_mapping() -> None:
             failures.append(f"{expected} != {message}")
     assert not failures, "\n".join(failures)
     assert _rejects(_set(COMMITTED, ("eval", "k_sample"), 20)) == (
-        "params.yaml: eval.k_sample: unknown key (known: methods, k_samples, cvm_s, collision_radius_m, batch_size, seed, benchmarks, datasets)"
+        "params.yaml: eval.k_sample: unknown key (known: methods, k_samples, cvm_s, collision_radius_m, group_collision_radius_m, subsets, batch_size, seed, benchmarks, datasets)"
     )
 
 
@@ -329,6 +329,8 @@ def test_open_maps_take_any_name_but_type_their_entries() -> None:
         (("evaluations", "paper", "dataset"), "sdd_trajnet", "evaluations.paper: sdd_trajnet's split file has no fold 'paper' (it has: trajnet)"),
         (("figures", "predictions", "examples", "eth_turn", "fold"), "mars",
          "figures.predictions.examples.eth_turn.fold: 'mars' is not a key of evaluations (eth, hotel, univ, zara1, zara2, trajnet, paper)"),
+        (("figures", "social", "max_distance_m"), 4.9, "figures.social.max_distance_m: 4.9 is not a whole number of bin_m (0.25)"),
+        (("figures", "social", "bin_m"), 6.0, "figures.social.max_distance_m: 5.0 is not a whole number of bin_m (6.0)"),
         (("windows", "sdd_trajnet", "pred_len"), 10, "windows.sdd_trajnet: obs_len + pred_len (18) must equal data.sdd_trajnet.segment_steps (20)"),
         (("windows", "sdd_trajnet", "stride"), 1, "windows.sdd_trajnet.stride: only the scene protocol takes it"),
         (("windows", "eth_ucy", "protocol"), "segment", "windows.eth_ucy.stride: only the scene protocol takes it"),
@@ -348,6 +350,8 @@ def test_open_maps_take_any_name_but_type_their_entries() -> None:
         (("model", "speed", "features"), ["stopped", "stopped"], "model.speed.features: lists a family twice"),
         (("model", "speed", "base_speed_steps"), -1, "model.speed.base_speed_steps: must be greater than or equal to 2, found -1"),
         (("model", "speed", "base_speed_steps"), 9, "model.speed.base_speed_steps: 9 is above windows.eth_ucy.obs_len (8)"),
+        (("model", "social", "force_groups"), 13, "model.social.force_groups: 13 is above windows.eth_ucy.pred_len (12)"),
+        (("model", "social", "inputs"), ["field", "field"], "model.social.inputs: lists a family twice"),
         (("model", "speed", "pooled_size"), 4, "model.speed.pooled_size: 4 is above the side of psi's deepest map (2 for the 32 x 32 patch"),
         (("fields", "eth_ucy", "geometry", "heading_steps"), 1, "fields.eth_ucy.geometry.heading_steps: must be greater than or equal to 2"),
         (("fields", "eth_ucy", "geometry", "heading_steps"), 3, "fields.eth_ucy.geometry.heading_steps: only the least_squares heading uses it"),
@@ -440,9 +444,10 @@ def test_load_params_returns_the_values_as_written() -> None:
         (["model.speed.features=[step_speeds,gait]"], "conf: model.speed.features[1]: must be 'step_speeds', 'speed_changes', 'stopped', 'neighbours', 'nearest_ahead' or 'scene_speed', found 'gait'"),
         (["ablation.variants=[full,social_only]"], "conf: ablation.variants[1]: must be 'full', 'inertial' or 'no_social', found 'social_only'"),
         (["ablation=social_only"], "conf: In 'config': Could not find 'ablation/social_only'"),
+        (["model.social.inputs=[field,speed]"], "conf: model.social.inputs[1]: must be 'field', 'mask', 'velocity', 'occupancy' or 'own_velocity', found 'speed'"),
     ],
     ids=["out_of_range", "added_unknown_key", "stride_0", "folds_empty", "agent_outside", "negative_k", "unknown_feature",
-         "unknown_variant", "unknown_ablation"],
+         "unknown_variant", "unknown_ablation", "unknown_social_input"],
 )
 def test_make_params_rejects_bad_values_and_keeps_params_yaml(tmp_path: Path, monkeypatch, capsys, overrides: list[str], message: str) -> None:
     monkeypatch.chdir(REPO)  # `make params` runs in the repository root, on its conf/

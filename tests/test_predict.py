@@ -130,7 +130,9 @@ def test_compiled_networks_give_the_eager_fields() -> None:
         module.running_mean.uniform_(-0.5, 0.5)  # trained statistics, so folding them is tested
         module.running_var.uniform_(0.5, 2.0)
     batch = {"past_cells": torch.cumsum(torch.rand(5, 8, 2), dim=1) + torch.tensor([16.0, 30.0]),
-             "image": torch.rand(5, 3, 64, 64), "neighbour_field": torch.randn(5, 1, 64, 64), "observed_features": torch.rand(5, 19)}  # fmt: skip
+             "image": torch.rand(5, 3, 64, 64), "neighbour_field": torch.randn(5, 1, 64, 64), "observed_features": torch.rand(5, 19),
+             "neighbour_visited": torch.rand(5, 1, 64, 64) > 0.5, "neighbour_states": torch.rand(5, 4, 4) * 30,
+             "neighbour_present": torch.rand(5, 4) > 0.3}  # fmt: skip
     eager, compiled = FoldNetworks(nets), FoldNetworks(nets, compiled=True)
     want, got = eager.fields(batch, environment=True, social=True), compiled.fields(batch, environment=True, social=True)
     for name in ("direction", "angle_var", "speed_mean", "speed_var", "force"):

@@ -169,3 +169,22 @@ def test_displacement_errors_in_meters_hand_case() -> None:
     truth = torch.tensor([[[13.0, 17.0], [15.0, 20.0]]])  # 1 and 4 cells off
     errors = displacement_errors_m(predicted, truth, metres_per_cell=0.75)
     assert errors["ade_m"].item() == pytest.approx(2.5 * 0.75) and errors["fde_m"].item() == pytest.approx(3.0)
+
+
+def test_the_social_network_trains_only_on_targets_with_a_neighbour(tensors: dict) -> None:
+    """ρ's training and validation targets are those with a neighbour within r (F = 0 for the rest);
+    the other networks and fine-tuning keep every target."""
+    import pyarrow.parquet as pq
+
+    index = pq.read_table("data/fields/eth_ucy/index.parquet").to_pandas()
+    assert (index.neighbour_count == 0).any() and (index.neighbour_count > 0).any()  # the tiny data has both kinds
+    sizes = {}
+    for net in ("speed", "social", "finetune"):
+        data = FieldDataModule(dataset="eth_ucy", fold="eth", net=net, data_root=Path("data"), cfg=train_config(tensors, net))
+        data.setup()
+        sizes[net] = {split: len(d) for split, d in data.datasets.items()}
+        if net != "speed":
+            batch = data.datasets["train"].__getitems__(list(range(len(data.datasets["train"]))))
+            assert batch["neighbour_present"].any(dim=1).all() == (net == "social")
+    assert sizes["finetune"] == sizes["speed"]
+    assert all(sizes["social"][split] < sizes["speed"][split] for split in sizes["speed"])

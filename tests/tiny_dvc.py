@@ -51,7 +51,7 @@ GIT_IDENTITY = {"GIT_AUTHOR_NAME": "test", "GIT_AUTHOR_EMAIL": "test@example.com
 TIMINGS = {"wall_seconds", "samples_per_second", "seconds", "peak_rss_mb"}  # differ between runs by nature: records/ only
 
 # Every stage `dvc repro report` runs on the tiny project: each kind once (ETH/UCY, fold eth), each network.
-STAGES = ["ingest@eth_ucy", "windows@eth_ucy", "label@eth_ucy", "patches@eth_ucy", *(f"train_{net}@eth" for net in NETWORKS), "finetune@eth",
+STAGES = ["ingest@eth_ucy", "windows@eth_ucy", "label@eth_ucy", "neighbours@eth_ucy", "patches@eth_ucy", *(f"train_{net}@eth" for net in NETWORKS), "finetune@eth",
           "evaluate@eth", "report"]
 
 

@@ -28,7 +28,13 @@ speed:                             # psi: inertial field -> mean and variance of
                                    # neighbours, nearest_ahead, scene_speed). Not adopted: on the val files all six gave a worse
                                    # no-social single prediction (zara1 0.441/0.958 -> 0.446/0.978 m, eth 0.433/0.939 -> 0.434/0.938),
                                    # step_speeds alone 0.445/0.971 on zara1, and a tie after fine-tuning (zara1 0.431/0.924 either way)
-social:                            # rho: neighbours' field B -> force field F (cells per step)
+social:                            # rho: channels drawn from the neighbours' observed states -> force field F (cells per step)
+  inputs: [field, mask, velocity, occupancy, own_velocity]  # B, its mask, neighbours' velocities, their constant-velocity
+                                   # occupancy at future_steps, the target's own velocity (models.social.SOCIAL_INPUTS)
+  future_steps: [0, 3, 6, 12]      # occupancy channels: neighbours at their last observed position and +1.2, +2.4, +4.8 s
+  sigma_cells: 1.0                 # Gaussian splat of a neighbour (cells; 0.75 m)
+  max_neighbours: 32               # nearest neighbours within r stored per target (stage neighbours; 99 % of ETH/UCY targets have <= 35)
+  force_groups: 1                  # force maps over the predicted steps (1: one static force; T: one per step)
   base_width: 8
   depth: 3
   stem_stride: 2

@@ -28,8 +28,8 @@ speed:
 social:
   smoothness_weight: 0.1
   monitor: val/rollout_ade         # the full single prediction (fused field, mean speeds, force) rolled out: ADE in cells
-  rollout_weight: 1.0              # weight of that rollout ADE in the loss, next to the teacher-forced fit
-                                   # (zara1 val, pf vs pf_no_social ADE: 0 -> 0.487 vs 0.454 m, 1 -> 0.451 vs 0.454 m)
+  fit_weight: 1.0                  # weight of the teacher-forced residual fit L_F
+  rollout_weight: 16.0             # weight of that rollout ADE (cells), as in the motion and speed losses
 finetune:                          # stage finetune@<fold>: ζ_I, ζ_X, χ, ψ (and ρ) tuned together through the rollout
   lr: 1.0e-3                       # zara1 val, ADE/FDE m after 4 epochs (stage-wise 0.438/0.949): 3e-4 0.439/0.949 (3 ep), 1e-3 0.439/0.946
   monitor: val/ade_fde_m           # single prediction's ADE + FDE on the val files, meters

@@ -99,7 +99,8 @@ def predict(args: argparse.Namespace) -> None:
                                      args.precision)  # fmt: skip
         image = read_image(image_path)
         agent_ids, futures = predict_tracks(window, image, image_to_world, networks, geometry, params["fields"]["eth_ucy"],
-                                            k, args.seed, int(params["eval"]["batch_size"]), float(data_cfg["seconds_per_step"]))  # fmt: skip
+                                            k, args.seed, int(params["eval"]["batch_size"]), float(data_cfg["seconds_per_step"]),
+                                            int(params["model"]["social"]["max_neighbours"]))  # fmt: skip
         with disk_full_as_output_error(args.out):
             write_table(prediction_table(agent_ids, futures, window[3], frames_per_step), temporaries[0], args.out.suffix.lower())
         if args.plot:

@@ -24,6 +24,8 @@ Dataset = Literal["eth_ucy", "sdd_trajnet", "sdd_raw"]
 Method = Literal["linear", "cvm", "cvm_s", "pf", "pf_stagewise", "pf_inertial", "pf_no_social", "pf_switch_inertial", "pf_switch_no_social"]
 Variant = Literal["full", "inertial", "no_social"]
 # Observed feature families of `potential_field.fields.observed.OBSERVED_FAMILIES` (a test keeps them equal).
+# Social input families of `potential_field.models.social.SOCIAL_INPUTS` (a test keeps them equal).
+SocialInput = Literal["field", "mask", "velocity", "occupancy", "own_velocity"]
 ObservedFamily = Literal["step_speeds", "speed_changes", "stopped", "neighbours", "nearest_ahead", "scene_speed"]
 # A name that becomes part of a DVC stage name and of output paths (metrics/<benchmark>/<fold>.json).
 Name = Annotated[str, StringConstraints(pattern=r"^[A-Za-z0-9][A-Za-z0-9_-]*$")]
@@ -284,11 +286,30 @@ class Predictions(Section):
     examples: dict[Name, PredictionExample] = Field(description="Name -> example; one picture (and DVC stage) each. Comes with the profile.")
 
 
+class SocialFigure(Section):
+    """The social force of a fold's trained rho (stage `social_figure`): a meeting and a following case, and |F| against neighbour distance."""
+
+    fold: Name = Field(description="ETH/UCY fold whose networks and test targets are drawn; its models must be trained (a key of `evaluations`).")
+    model: Literal["stagewise", "full"] = Field(description="The fine-tuned full model (`pf`) or the stage-wise one before fine-tuning (`pf_stagewise`).")
+    max_targets: int | None = Field(ge=1, description="Test targets through the model: all (null) or a sample of this many drawn with seed 0.")
+    bin_m: float = Field(gt=0, description="Width of the distance bins of the |F| curves, meters.")
+    max_distance_m: float = Field(gt=0, description="Where the curves' last distance bin ends, meters (a multiple of `bin_m`).")
+
+    @model_validator(mode="after")
+    def _whole_bins(self) -> SocialFigure:
+        """`max_distance_m` is a whole number (at least 1) of `bin_m`."""
+        bins = self.max_distance_m / self.bin_m
+        if round(bins) < 1 or abs(bins - round(bins)) > 1e-9:
+            raise ValueError(f"max_distance_m: {self.max_distance_m} is not a whole number of bin_m ({self.bin_m})")
+        return self
+
+
 class Figures(Section):
     """Pictures of the representation and of trained predictions."""
 
     fields: dict[Name, FieldFigure] = Field(min_length=1, description="Name -> example of the stage `figures` (docs/figures/fields/<name>.png).")
     predictions: Predictions
+    social: SocialFigure
 
 
 # --- evaluation ------------------------------------------------------------------------------------
@@ -315,6 +336,15 @@ class EvalDataset(Section):
     horizons_s: list[Annotated[float, Field(gt=0)]] = Field(default=[], description="Horizons (seconds, within the prediction) of extra ADE/FDE columns.")
 
 
+class Subsets(Section):
+    """Interaction subsets of the test targets, from observed data only (a neighbour: another member of the window present at the last observed step, and for velocities the step before it)."""
+
+    near_radius_m: float = Field(gt=0, description="`near_2m`: a neighbour within this distance of the target at the last observed step, meters.")
+    approach_min_distance_m: float = Field(gt=0, description="`approaching`: the neighbour is at least this far away at the last observed step, meters.")
+    closing_speed_mps: float = Field(ge=0, description="`approaching`: and closes in faster than this, -(r . v_rel) / |r|, meters per second.")
+    approach_radius_m: float = Field(gt=0, description="`approaching`: and its constant-velocity path comes this close to the target's within the predicted horizon, meters.")
+
+
 class Eval(Section):
     """Evaluation (stages `evaluate`, `report`): every method on the same test targets."""
 
@@ -322,6 +352,8 @@ class Eval(Section):
     k_samples: int = Field(ge=1, description="Best-of-K for minADE_K / minFDE_K, and the samples of the KDE NLL.")
     cvm_s: CvmS
     collision_radius_m: float = Field(gt=0, description="A predicted target collides when this close to another agent's true position, meters.")
+    group_collision_radius_m: float = Field(gt=0, description="The same at a second radius, for people walking in groups (`collision_rate_group`), meters.")
+    subsets: Subsets
     batch_size: int = Field(ge=1, description="Targets per batch of the potential-field methods.")
     seed: Seed
     benchmarks: dict[Name, Benchmark] = Field(min_length=1, description="Benchmark name (of `evaluations.<fold>.benchmark`) -> how it measures errors.")
@@ -344,6 +376,23 @@ class UNetBlock(Section):
     base_width: int = Field(ge=1, description="Channels of the first level (doubled per level).")
     depth: int = Field(ge=0, description="Down-sampling levels.")
     stem_stride: Literal[1, 2] = Field(description="2: run the U-Net at half resolution and upsample the head.")
+
+
+class SocialModel(UNetBlock):
+    """rho: social input channels (from the neighbours' observed states) -> G force maps."""
+
+    inputs: list[SocialInput] = Field(min_length=1, description="Input channel families: field (B), mask (B's mask), velocity (neighbours' last observed velocities), occupancy (their constant-velocity positions at future_steps), own_velocity (the target's).")
+    future_steps: list[Annotated[int, Field(ge=0)]] = Field(min_length=1, description="Steps ahead of the last observed one at which the occupancy channels draw the neighbours (0: where they are).")
+    sigma_cells: float = Field(gt=0, description="Standard deviation of a neighbour's Gaussian splat, cells.")
+    max_neighbours: int = Field(ge=1, description="Nearest neighbours within r stored per target (stage neighbours).")
+    force_groups: int = Field(ge=1, description="Force maps over the predicted steps: step tau reads map floor(tau * G / T); 1 is one static force. At most windows.<dataset>.pred_len.")
+
+    @model_validator(mode="after")
+    def _unique_inputs(self) -> SocialModel:
+        """`model.social.inputs` lists each family once."""
+        if len(set(self.inputs)) != len(self.inputs):
+            raise ValueError(f"inputs: lists a family twice: {self.inputs}")
+        return self
 
 
 class InertialModel(Section):
@@ -393,7 +442,7 @@ class Model(Section):
     inertial: InertialModel
     motion: MotionModel
     speed: SpeedModel
-    social: UNetBlock
+    social: SocialModel
 
 
 class TrainCommon(Section):
@@ -435,7 +484,8 @@ class SocialTraining(Section):
 
     smoothness_weight: float = Field(ge=0, description="Weight of the force field's smoothness term.")
     monitor: Literal["val/loss", "val/fit", "val/rollout_ade"] = Field(description="What selects the kept checkpoint (and stops early).")
-    rollout_weight: float = Field(ge=0, description="Weight of the full single prediction's rollout ADE in the loss.")
+    fit_weight: float = Field(ge=0, description="Weight of the teacher-forced residual fit L_F in the loss.")
+    rollout_weight: float = Field(ge=0, description="Weight of the full single prediction's rollout ADE (cells) in the loss.")
 
 
 class FinetuneTraining(Section):
@@ -590,6 +640,15 @@ class Params(Section):
             for horizon in cfg.horizons_s:
                 if not seconds - 1e-9 <= horizon <= steps * seconds + 1e-9:
                     raise ValueError(f"eval.datasets.{dataset}.horizons_s: {horizon} s is outside the prediction ({seconds} s to {steps * seconds:g} s)")
+        return self
+
+    @model_validator(mode="after")
+    def _force_groups_fit(self) -> Params:
+        """`model.social.force_groups` is at most `windows.<dataset>.pred_len` of every dataset in `evaluations`."""
+        for dataset in sorted({run.dataset for run in self.evaluations.values()}):
+            groups, steps = self.model.social.force_groups, getattr(self.windows, dataset).pred_len
+            if groups > steps:
+                raise ValueError(f"model.social.force_groups: {groups} is above windows.{dataset}.pred_len ({steps})")
         return self
 
     @model_validator(mode="after")

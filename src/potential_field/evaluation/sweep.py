@@ -18,7 +18,7 @@ from omegaconf import DictConfig
 
 from potential_field.data.atomic import write_json
 from potential_field.evaluation.evaluate import evaluate_split
-from potential_field.tracking import flatten, log_run, repository_root, tracking_uri
+from potential_field.tracking import evaluation_metrics, flatten, log_run, repository_root, tracking_uri
 
 PARENT_FILE = "mlflow_parent_run_id"
 EXPERIMENT = "sweeps"
@@ -63,5 +63,5 @@ def run_ablation_job(params: Mapping[str, Any], fold: str, method: str, output_d
     if parent:
         tags |= {"mlflow.parentRunId": parent, "sweep": sweep_dir.name}
     with mlflow_write_lock():
-        log_run(EXPERIMENT, f"{fold}/{params['switch']['name']}", tags, flatten({"eval": eval_params["eval"]}), {f"test/{k}": v for k, v in results.items()})
+        log_run(EXPERIMENT, f"{fold}/{params['switch']['name']}", tags, flatten({"eval": eval_params["eval"]}), evaluation_metrics(results))
     return results

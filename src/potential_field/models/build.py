@@ -49,8 +49,8 @@ def build_network(name: str, model_cfg: Mapping[str, Any], geometry_hw: tuple[in
         )
     if name == "speed":
         return SpeedNet(pred_len=pred_len, obs_len=obs_len, grid_hw=geometry_hw, **_kwargs(cfg))
-    if name == "social":
-        return SocialNet(**_kwargs(cfg))
+    if name == "social":  # max_neighbours sizes the stored states (stage neighbours), not the network
+        return SocialNet(pred_len=pred_len, **{k: v for k, v in _kwargs(cfg).items() if k != "max_neighbours"})
     raise InputError("--net", f"unknown network {name!r} (known: {', '.join(NETWORKS)})")
 
 

@@ -127,11 +127,14 @@ def social_loss(
 ) -> torch.Tensor:
     """L_F (A6): mean ‖F(x_τ) − r_τ‖² over steps + smoothness_weight · force_smoothness(F).
 
-    force: (N, 2, H, W) cells per step, read bilinearly at step_start_cr (N, T, 2), the true
-    step starts (teacher forcing). residual: (N, T, 2), the true displacement minus the
+    force: (N, 2G, H, W) cells per step, G maps in step order (step τ reads map ⌊τ·G / T⌋, as the
+    rollout does), read bilinearly at step_start_cr (N, T, 2), the true step starts (teacher forcing). residual: (N, T, 2), the true displacement minus the
     non-social one O(x_τ)·S(τ) of the frozen upstream nets, computed by the caller.
     valid: optional (N, T) bool, steps to count in the fit term (all by default).
     """
-    fitted = read_at(force, step_start_cr)
+    n, steps = step_start_cr.shape[:2]
+    groups = force.shape[1] // 2
+    group_of_step = torch.arange(steps, device=force.device) * groups // steps
+    fitted = read_at(force, step_start_cr).reshape(n, steps, groups, 2)[:, torch.arange(steps, device=force.device), group_of_step]
     squared_error = F.mse_loss(fitted, residual.to(fitted.dtype), reduction="none").sum(dim=-1)
     return _masked_mean(squared_error, valid) + smoothness_weight * force_smoothness(force)

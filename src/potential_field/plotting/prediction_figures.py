@@ -194,7 +194,7 @@ def model_fields(networks: FoldNetworks, batch: Mapping[str, torch.Tensor], k: i
             "sigma_o": full.angle_var[0, 0].sqrt().numpy(),
             "speed_mean": full.speed_mean[0].numpy(),
             "speed_sd": full.speed_var[0].sqrt().numpy(),
-            "force": full.force[0].numpy(),
+            "force": full.force[0, :2].numpy(),  # the force of the first predicted steps (group 0)
             "mean": rollout(full, start)[0].numpy(),
             "mean_no_social": rollout(no_social, start)[0].numpy(),
             "samples": sample_rollouts(full, start, k, generator)[0].numpy(),
@@ -215,7 +215,8 @@ def prediction_figures(params: Mapping[str, Any], examples: Mapping[str, Any], o
                 "obs_len": int(windows["obs_len"]), "pred_len": int(windows["pred_len"])}  # fmt: skip
         index = pq.read_table(Path("data/fields") / dataset_name / "index.parquet").to_pandas()
         rows = index[index.source_file == source].reset_index(drop=True)
-        dataset = TargetDataset(rows, Path("data/fields") / dataset_name, Path("data/patches") / dataset_name, with_image=True)
+        dataset = TargetDataset(rows, Path("data/fields") / dataset_name, Path("data/patches") / dataset_name, with_image=True,
+                                neighbours_dir=Path("data/neighbours") / dataset_name)
         everything = model_inputs(dataset.__getitems__(list(range(len(dataset)))))
         row = choose_row(everything, kind, geometry.metres_per_cell)
         batch = {key: value[row : row + 1] for key, value in everything.items()}

@@ -135,7 +135,7 @@ class FoldNetworks:
         else:
             fused = fuse_motion(o_x, o_x, torch.ones_like(o_x.angle_var))  # Y = 1: O = O_X
         speed = self.nets["speed"](inertial_field, batch["past_cells"], batch.get("observed_features"))
-        force = self.nets["social"](batch["neighbour_field"]) if social else None
+        force = self.nets["social"](batch) if social else None
         return Fields(fused.direction, fused.angle_var, speed.mean, speed.var, force)
 
 

@@ -1,8 +1,9 @@
 """Rollout of predicted fields into trajectories (paper Sec. 4.4): no learned parameters.
 
-D_tau = O * S(tau) + F;  x_{tau+1} = x_tau + D_tau(x_tau), every map read bilinearly at the current
+D_tau = O * S(tau) + F_tau;  x_{tau+1} = x_tau + D_tau(x_tau), every map read bilinearly at the current
 sub-cell position (``models.sampling.read_at``, i.e. ``F.grid_sample``; positions that leave the
-patch read the border value). Positions are agent-frame cells (col, row).
+patch read the border value). Positions are agent-frame cells (col, row). The force holds G maps
+(``models.social.SocialNet``); step tau reads map floor(tau * G / T) (G = 1: one static force).
 
 K samples (DESIGN §4, A7): per sample j one draw eps_j ~ N(0, 1) for the heading and one eps'_j for
 the speed, shared over cells and steps and scaled by the local standard deviations: the direction
@@ -28,7 +29,7 @@ class Fields:
     angle_var: torch.Tensor  # (N, 1, H, W)
     speed_mean: torch.Tensor  # (N, T)
     speed_var: torch.Tensor  # (N, T)
-    force: torch.Tensor | None = None  # (N, 2, H, W) cells per step, or None (no social term)
+    force: torch.Tensor | None = None  # (N, 2G, H, W) cells per step, G maps in step order, or None (no social term)
 
     def map(self, function: Callable[[torch.Tensor], torch.Tensor]) -> Fields:
         """The fields with ``function`` applied to each tensor (the absent force stays absent)."""
@@ -88,7 +89,8 @@ def _rollouts(
             direction = _rotate(direction, heading_noise * sigma)
         step = direction * speed[:, :, tau, None]
         if fields.force is not None:
-            step = step + read_at(fields.force, position)
+            group = tau * (fields.force.shape[1] // 2) // steps
+            step = step + read_at(fields.force[:, 2 * group : 2 * group + 2], position)
         position = position + step
         out.append(position)
     return torch.stack(out, dim=2)

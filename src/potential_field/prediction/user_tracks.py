@@ -20,6 +20,7 @@ import torch
 from potential_field.data.limits import check_frame_span, check_positions
 from potential_field.data.text_table import exact_integers
 from potential_field.errors import InputError
+from potential_field.fields.neighbours import neighbour_states
 from potential_field.fields.targets import neighbours_field, observed_features
 from potential_field.geometry.frames import PatchGeometry, agent_world_to_cell, transform_points
 from potential_field.patches.warp import warp_patches
@@ -102,12 +103,13 @@ def observed_window(tracks: pd.DataFrame, obs_len: int, frames_per_step: int, so
 def predict_tracks(
     window: tuple[np.ndarray, np.ndarray, np.ndarray, int], image: np.ndarray, image_to_world: np.ndarray,
     networks: FoldNetworks, geometry: PatchGeometry, fields_cfg: Mapping[str, Any], k: int, seed: int, batch_size: int,
-    seconds_per_step: float,
+    seconds_per_step: float, max_neighbours: int,
 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """(agent ids (N,), futures (N, 1 + K, T, 2) world meters) of every fully observed agent of
     ``window`` (what ``observed_window`` returns): the mean prediction, then K samples. The
     networks' inputs are the label stage's (``fields_cfg``: the ``fields.eth_ucy`` config;
-    ``seconds_per_step``: ``data.eth_ucy.seconds_per_step``), the observed features included.
+    ``seconds_per_step``: ``data.eth_ucy.seconds_per_step``), the observed features included, and
+    the neighbours stage's states (``max_neighbours``: ``model.social.max_neighbours``).
 
     Agents go through the networks ``batch_size`` at a time, so memory follows the batch, not the
     agents; the K samples' noise is drawn for all agents at once, so the batching does not change them.
@@ -121,15 +123,20 @@ def predict_tracks(
         in_batch = np.zeros(len(agents), bool)
         in_batch[rows] = True
         world_to_cell = agent_world_to_cell(xy[rows], geometry)
-        field, _, _ = neighbours_field(xy, present, np.zeros(len(agents), int), in_batch, world_to_cell, geometry,
+        field, visited, _ = neighbours_field(xy, present, np.zeros(len(agents), int), in_batch, world_to_cell, geometry,
                                        float(fields_cfg["width_cells"]), float(fields_cfg["neighbour_radius_m"]))  # fmt: skip
         observed = observed_features(xy, present, np.zeros(len(agents), int), in_batch, world_to_cell, float(fields_cfg["neighbour_radius_m"]),
                                      float(fields_cfg["stopped_speed_mps"]) * seconds_per_step)  # fmt: skip
+        states, occupied = neighbour_states(xy, present, np.zeros(len(agents), int), in_batch, world_to_cell,
+                                            float(fields_cfg["neighbour_radius_m"]), max_neighbours)  # fmt: skip
         patches = warp_patches(image, image_to_world, world_to_cell, geometry.hw)
         batch = {
             "image": torch.from_numpy(patches).permute(0, 3, 1, 2).float() / 255.0,
             "past_cells": torch.from_numpy(transform_points(world_to_cell, xy[rows])).float(),
             "neighbour_field": torch.from_numpy(field).float().unsqueeze(1),
+            "neighbour_visited": torch.from_numpy(visited).unsqueeze(1),
+            "neighbour_states": torch.from_numpy(states),
+            "neighbour_present": torch.from_numpy(occupied),
             "observed_features": torch.from_numpy(observed),
         }
         fields = networks.fields(batch, **FULL)

@@ -23,12 +23,18 @@ TARGET_ARRAYS = {
     "inertial_field": (False, True),
     "inertial_visited": (True, True),
     "neighbour_field": (False, True),
+    "neighbour_visited": (True, True),
     "future_cells": (False, False),
     "step_start_cells": (False, False),
     "step_direction": (False, False),
     "step_moving": (False, False),
     "step_speed_cells": (False, False),
     "observed_features": (False, False),  # (F,) float32, potential_field.fields.observed
+}
+# Arrays of stage neighbours (data/neighbours/<dataset>), read by the social network only.
+NEIGHBOUR_ARRAYS = {
+    "neighbour_states": (False, False),  # (M, 4) float32, potential_field.fields.neighbours
+    "neighbour_present": (False, False),  # (M,) bool
 }
 
 
@@ -88,12 +94,15 @@ def model_inputs(batch: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
 
 
 class TargetDataset(ShardRows):
-    """Labelled targets: image patch (3, H, W) uint8, past, fields (1, H, W), masks, motion targets."""
+    """Labelled targets: image patch (3, H, W) uint8, past, fields (1, H, W), masks, motion targets,
+    and with ``neighbours_dir`` (stage neighbours' folder) the neighbour states of the social network."""
 
-    def __init__(self, rows: pd.DataFrame, fields_dir: Path, patches_dir: Path, with_image: bool):
+    def __init__(self, rows: pd.DataFrame, fields_dir: Path, patches_dir: Path, with_image: bool, neighbours_dir: Path | None = None):
         sources = {"fields": (fields_dir, TARGET_ARRAYS)}
         if with_image:
             sources["patches"] = (patches_dir / "targets", {"image": (False, False)})
+        if neighbours_dir is not None:
+            sources["neighbours"] = (neighbours_dir, NEIGHBOUR_ARRAYS)
         super().__init__(rows, sources)
 
     def __getitems__(self, indices: list[int]) -> dict[str, torch.Tensor]:

@@ -52,6 +52,7 @@ class FieldDataModule(L.LightningDataModule):
         self.cfg = cfg
         self.fields_dir = data_root / "fields" / dataset
         self.patches_dir = data_root / "patches" / dataset
+        self.neighbours_dir = data_root / "neighbours" / dataset if net in ("social", "finetune") else None
         self.files = fold_files(data_root / "trajectories" / f"{dataset}_splits.json", fold, held_out_val)
         self.datasets: dict[str, Dataset] = {}
 
@@ -62,7 +63,9 @@ class FieldDataModule(L.LightningDataModule):
         else:
             index = pq.read_table(self.fields_dir / "index.parquet").to_pandas()
             with_image = self.net in ("motion", "social", "finetune")
-            make = lambda rows: TargetDataset(rows, self.fields_dir, self.patches_dir, with_image)  # noqa: E731
+            make = lambda rows: TargetDataset(rows, self.fields_dir, self.patches_dir, with_image, self.neighbours_dir)  # noqa: E731
+            if self.net == "social":  # rho learns from the targets it can act on: F = 0 without a neighbour within r
+                index = index[index.neighbour_count > 0]
         for split, files in self.files.items():
             rows = index[index.source_file.isin(files)].reset_index(drop=True)
             if rows.empty:

@@ -108,7 +108,7 @@ class FinetuneModule(L.LightningModule):
             fused = fuse_motion(o_x, o_x, torch.ones_like(o_x.angle_var))  # Y = 1: O = O_X
             directions = (o_x,)
         speed = self.net["speed"](inertial_field, batch["past_cells"], batch.get("observed_features"))
-        force = self.net["social"](batch["neighbour_field"]) if self.variant.social else None
+        force = self.net["social"](batch) if self.variant.social else None
         return Fields(fused.direction, fused.angle_var, speed.mean, speed.var, force), (directions, fused, speed, force)
 
     def loss_and_metrics(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
@@ -154,5 +154,5 @@ class FinetuneModule(L.LightningModule):
         panels = [("angle O", torch.atan2(fields.direction[0, 1], fields.direction[0, 0]), (-math.pi, math.pi)),
                   ("sigma O (rad)", fields.angle_var[0, 0].sqrt(), (0, 1.5))]  # fmt: skip
         if fields.force is not None:
-            panels.append(("|F| (cells/step)", fields.force[0].norm(dim=0), (0, 1)))
+            panels.append(("|F| of the first steps (cells/step)", fields.force[0, :2].norm(dim=0), (0, 1)))
         return field_panels(panels, f"fine-tuned fields ({self.hparams.variant})")

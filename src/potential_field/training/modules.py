@@ -291,8 +291,9 @@ def non_social_displacement(fused: FusedMotion, speed_mean: torch.Tensor, positi
 
 
 class SocialModule(NetworkModule):
-    """rho: force field from B, fit to the residual of the frozen non-social model (teacher forcing),
-    plus ``train.social.rollout_weight`` times the full model's rollout error (mean speeds, cells)."""
+    """rho: force field from the social input channels, trained on the targets with a neighbour within r:
+    ``train.social.fit_weight`` times the teacher-forced fit to the residual of the frozen non-social
+    model, plus ``train.social.rollout_weight`` times the full model's rollout error (mean speeds, cells)."""
 
     net_name = "social"
 
@@ -308,21 +309,23 @@ class SocialModule(NetworkModule):
     def loss_and_metrics(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """fit: the teacher-forced residual loss L_F; rollout_ade: mean distance (cells) of the
         full single prediction (fused field, mean speeds, this force) from the truth."""
-        force = self.net(batch["neighbour_field"])
+        force = self.net(batch)
         fused, speed = self.frozen_motion(batch)
         residual = batch["future_cells"] - batch["step_start_cells"] - non_social_displacement(fused, speed, batch["step_start_cells"])
         fit = losses.social_loss(force, batch["step_start_cells"], residual, float(self.train_cfg["smoothness_weight"]))
-        weight = float(self.train_cfg["rollout_weight"])
+        fit_weight, weight = float(self.train_cfg["fit_weight"]), float(self.train_cfg["rollout_weight"])
         if self.training and weight == 0.0:
-            return fit, {}
+            return fit_weight * fit, {}
         fields = Fields(fused.direction, fused.angle_var, speed, torch.zeros_like(speed), force)
         predicted = rollout(fields, batch["past_cells"][:, -1])
         ade = (predicted - batch["future_cells"]).norm(dim=-1).mean()
-        return fit + weight * ade, {"fit": fit, "rollout_ade": ade, **displacement_errors_m(predicted, batch["future_cells"], self.hparams.metres_per_cell)}
+        metrics = {"fit": fit, "rollout_ade": ade, **displacement_errors_m(predicted, batch["future_cells"], self.hparams.metres_per_cell)}
+        return fit_weight * fit + weight * ade, metrics
 
     def figure(self, batch: dict[str, torch.Tensor]) -> Figure:
-        force = self.net(batch["neighbour_field"][:1])[0]
-        return field_panels([("neighbours' field B", batch["neighbour_field"][0, 0], (-2, 2)), ("|F| (cells/step)", force.norm(dim=0), (0, 1))], "social force field")
+        first = {k: v[:1] for k, v in batch.items()}
+        force = self.net(first)[0, :2]
+        return field_panels([("neighbours' field B", batch["neighbour_field"][0, 0], (-2, 2)), ("|F| of the first steps (cells/step)", force.norm(dim=0), (0, 1))], "social force field")
 
 
 MODULES: dict[str, type[NetworkModule]] = {
