@@ -27,7 +27,7 @@ from potential_field.data.scenes import scene_view
 from potential_field.errors import InputError
 from potential_field.evaluation import metrics
 from potential_field.evaluation.collisions import WindowMembers, collided_within
-from potential_field.evaluation.likelihood import kde_nll
+from potential_field.evaluation.likelihood import kde_nll_per_target
 from potential_field.evaluation.subsets import SubsetRules, interaction_subsets
 from potential_field.fields.store import load_array
 from potential_field.geometry.frames import geometry_of
@@ -161,10 +161,11 @@ def scores_with_subsets(
     rates are means of the per-target ``hits``, (N,) or (N, K) per score key; an empty subset is
     ``{"targets": 0}``)."""
 
+    kde = None if samples is None else kde_nll_per_target(samples, truth)  # once: a subset's NLL is its rows' mean
+
     def on(rows: slice | np.ndarray) -> dict[str, float]:
         kept = [None if f is None else f[rows] for f in (truth, single, samples)]
-        kde = None if kept[2] is None else kde_nll(kept[2], kept[0])
-        return score(*kept, {key: float(hit[rows].mean()) for key, hit in hits.items()}, kde, protocol)
+        return score(*kept, {key: float(hit[rows].mean()) for key, hit in hits.items()}, None if kde is None else float(kde[rows].mean()), protocol)
 
     return {**on(slice(None)), "subsets": {name: on(rows) if rows.any() else {"targets": 0} for name, rows in subsets.items()}}
 
