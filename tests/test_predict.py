@@ -153,7 +153,8 @@ def test_fold_batch_norms_keeps_every_network_s_outputs() -> None:
     torch.manual_seed(0)
     past = torch.cumsum(torch.rand(4, 8, 2), dim=1) + torch.tensor([4.0, 14.0])
     inputs = {"env": (torch.rand(4, 3, 32, 32),), "inertial": (past,), "speed": (torch.rand(4, 1, 32, 32), past, torch.rand(4, 19)),
-              "social": (torch.randn(4, 1, 32, 32),)}  # fmt: skip
+              "social": ({"neighbour_field": torch.randn(4, 1, 32, 32), "neighbour_visited": torch.rand(4, 1, 32, 32) > 0.5,
+                          "neighbour_states": torch.rand(4, 3, 4) * 30, "neighbour_present": torch.ones(4, 3, dtype=torch.bool), "past_cells": past},)}  # fmt: skip
     for name, args in inputs.items():
         net = build_network(name, params["model"], (32, 32), 8, 12).eval()
         norms = [m for m in net.modules() if isinstance(m, torch.nn.BatchNorm2d)]
