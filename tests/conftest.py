@@ -25,6 +25,7 @@ TINY_OVERRIDES = [
     "~evaluations.zara1",
     "~evaluations.zara2",
     "~evaluations.hotel",  # the hotel fold is ingested, but only eth and SDD TrajNet are trained and evaluated
+    "figures.social.fold=eth",
 ]
 
 

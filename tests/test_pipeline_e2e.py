@@ -66,20 +66,21 @@ def assert_metrics_are_results(project: Path) -> None:
 def test_dvc_repro_on_tiny_config(tiny_project: Path, tiny_params: dict) -> None:
     dvc_project(tiny_project, tiny_params, ["eth"])
     first = dvc(tiny_project, "repro")
-    per_dataset = {f"{stage}@{d}" for stage in ("ingest", "windows", "label", "patches") for d in ("eth_ucy", "sdd_trajnet", "sdd_raw")}
+    per_dataset = {f"{stage}@{d}" for stage in ("ingest", "windows", "label", "neighbours", "patches") for d in ("eth_ucy", "sdd_trajnet", "sdd_raw")}
     assert ran_stages(first) == {
         *per_dataset, "figures", "evaluate@eth", "report", "prediction_figures@eth_long", *(f"train_{net}@eth" for net in NETWORKS),
-        "finetune@eth", "training_curves",
+        "finetune@eth", "training_curves", "social_figure",
     }  # fmt: skip
     report = json.loads((tiny_project / "reports/eth_ucy.json").read_text())
     assert set(report) == {"linear", "cvm", "cvm_s", "pf", "pf_stagewise", "pf_inertial", "pf_no_social", "pf_switch_inertial", "pf_switch_no_social"}
     assert set(report["cvm"]) == {"eth"}  # one ETH/UCY fold in the tiny config: no five-scene mean
     assert report["cvm"]["eth"]["targets"] > 0 and report["cvm"]["eth"]["ADE"] > 0
     assert "minADE_20" in report["cvm_s"]["eth"] and "ADE" not in report["cvm_s"]["eth"]
+    assert set(report["pf"]["eth"]["subsets"]) == {"near_2m", "approaching"}
     assert sorted(p.name for p in (tiny_project / "docs/figures/fields").glob("*.png")) == [
         "a_environment.png", "b_inertial.png", "b_inertial_sdd.png", "c_neighbours.png",
     ]  # fmt: skip
-    for picture in ("eth_long.png", "eth_long_finetuning.png"):  # pf, and the same agent before/after fine-tuning
+    for picture in ("eth_long.png", "eth_long_finetuning.png", "social_eth.png"):  # pf, and the same agent before/after fine-tuning
         assert (tiny_project / "docs/figures/predictions" / picture).stat().st_size > 10_000
     assert_metrics_are_results(tiny_project)
     with sqlite3.connect(tiny_project / "mlflow.db") as db:  # every experiment the stages created opens as model training

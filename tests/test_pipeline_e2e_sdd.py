@@ -14,7 +14,7 @@ from tiny_dvc import ran_stages
 def test_dvc_repro_of_the_sdd_folds_on_tiny_config(tiny_project: Path, tiny_params: dict) -> None:
     dvc_project(tiny_project, tiny_params, ["trajnet", "paper"])
     done = dvc(tiny_project, "repro", "report")
-    per_dataset = {f"{stage}@{d}" for stage in ("ingest", "windows", "label", "patches") for d in ("sdd_trajnet", "sdd_raw")}
+    per_dataset = {f"{stage}@{d}" for stage in ("ingest", "windows", "label", "neighbours", "patches") for d in ("sdd_trajnet", "sdd_raw")}
     trainings = {f"train_{net}@{fold}" for net in NETWORKS for fold in ("trajnet", "paper")}
     assert ran_stages(done) == {*per_dataset, *trainings, "finetune@trajnet", "finetune@paper", "evaluate@trajnet", "evaluate@paper", "report"}
     assert json.loads((tiny_project / "metrics/sdd/trajnet.json").read_text())["linear"]["targets"] == 6
