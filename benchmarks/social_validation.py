@@ -1,0 +1,116 @@
+"""What the social force does on a fold's validation files: the single prediction with and without F.
+
+    .venv/bin/python benchmarks/social_validation.py --fold zara1 --model stagewise
+    .venv/bin/python benchmarks/social_validation.py --fold zara1 --train --set model.social.force_groups=3 --out /tmp/g3
+
+``--train`` first trains ρ (and with ``--finetune`` the full fine-tuned model) with the ``--set``
+overrides (dotted keys of params.yaml, YAML values) into ``--out``, on top of a copy of the fold's
+stage-wise env/inertial/motion/speed checkpoints; without it the fold's models in ``models/`` are
+scored. Prints ADE/FDE (m) with F and with F switched off, on every val target and on the
+"approaching" ones: a neighbour within r (the stored neighbour states) at least 1 m away, closing
+faster than 0.2 m/s, whose constant-velocity path passes within 1 m of the target's within the
+prediction horizon. Validation files only: this is how ρ's settings were chosen (docs/experiments.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import torch
+import yaml
+
+from potential_field.config import load_params
+from potential_field.geometry.frames import geometry_of
+from potential_field.prediction.predictor import FoldNetworks
+from potential_field.prediction.rollout import rollout
+from potential_field.samples.datasets import TargetDataset, model_inputs
+from potential_field.samples.folds import fold_files
+from potential_field.training.run import train_network
+
+DATASET = "eth_ucy"
+
+
+def overridden(params: dict, settings: list[str]) -> dict:
+    """``params`` with each ``a.b.c=value`` set (value parsed as YAML)."""
+    params = copy.deepcopy(params)
+    for setting in settings:
+        key, value = setting.split("=", 1)
+        *path, last = key.split(".")
+        node = params
+        for part in path:
+            node = node[part]
+        node[last] = yaml.safe_load(value)
+    return params
+
+
+def approaching(batch: dict[str, torch.Tensor], metres_per_cell: float, seconds_per_step: float, horizon_steps: int) -> np.ndarray:
+    """(N,) whether a stored neighbour is approaching (the rule of the module docstring)."""
+    states, present = batch["neighbour_states"].double().numpy(), batch["neighbour_present"].numpy()
+    past = batch["past_cells"].double().numpy()
+    gap = states[..., :2] - past[:, -1:]
+    relative = states[..., 2:] - (past[:, -1] - past[:, -2])[:, None]
+    distance = np.linalg.norm(gap, axis=-1)
+    closing = -(gap * relative).sum(-1) / np.maximum(distance, 1e-9) * metres_per_cell / seconds_per_step
+    when = np.clip(-(gap * relative).sum(-1) / np.maximum((relative * relative).sum(-1), 1e-12), 0, horizon_steps)
+    closest = np.linalg.norm(gap + when[..., None] * relative, axis=-1) * metres_per_cell
+    return (present & (distance * metres_per_cell >= 1.0) & (closing > 0.2) & (closest <= 1.0)).any(axis=1)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--fold", default="zara1")
+    parser.add_argument("--model", default="stagewise", help="stagewise, or a fine-tuned variant (full, no_social)")
+    parser.add_argument("--train", action="store_true")
+    parser.add_argument("--finetune", action="store_true")
+    parser.add_argument("--set", action="append", default=[], dest="settings")
+    parser.add_argument("--out", type=Path, help="models folder of --train (its fold's subfolder is written)")
+    args = parser.parse_args()
+    params = overridden(load_params(), args.settings)
+    torch.set_num_threads(int(params["train"]["common"]["torch_threads"]))
+    models = Path("models") / DATASET
+    if args.train:
+        models = args.out
+        fold_dir = models / args.fold
+        shutil.rmtree(fold_dir, ignore_errors=True)
+        fold_dir.mkdir(parents=True)
+        for net in ("env", "inertial", "motion", "speed"):
+            shutil.copy(Path("models") / DATASET / args.fold / f"{net}.ckpt", fold_dir)
+        common = {"benchmark": DATASET, "dataset": DATASET, "fold": args.fold, "params": params, "models_dir": fold_dir,
+                  "metrics_path": None, "record_path": None, "logger": False}  # fmt: skip
+        train_network(net="social", resume_dir=fold_dir / ".resume-social", **common)
+        if args.finetune:
+            train_network(net="finetune", variant="full", resume_dir=fold_dir / ".resume-finetune", **common)
+    geometry = geometry_of(params["fields"][DATASET])
+    windows = params["windows"][DATASET]
+    files = fold_files(Path(f"data/trajectories/{DATASET}_splits.json"), args.fold, params["train"]["held_out_val"].get(DATASET, []))["val"]
+    index = pq.read_table(f"data/fields/{DATASET}/index.parquet").to_pandas()
+    rows = index[index.source_file.isin(files)].reset_index(drop=True)
+    data = TargetDataset(rows, Path(f"data/fields/{DATASET}"), Path(f"data/patches/{DATASET}"), True, Path(f"data/neighbours/{DATASET}"))
+    networks = FoldNetworks.load(models / args.fold, params["model"], geometry.hw, int(windows["obs_len"]), int(windows["pred_len"]), model=args.model)
+    errors: dict[bool, list[np.ndarray]] = {True: [], False: []}
+    chosen = []
+    for start in range(0, len(data), 512):  # batches of targets
+        batch = model_inputs(data.__getitems__(list(range(start, min(start + 512, len(data))))))
+        for social in (True, False):
+            predicted = rollout(networks.fields(batch, environment=True, social=social), batch["past_cells"][:, -1])
+            errors[social].append(((predicted - batch["future_cells"]).norm(dim=-1) * geometry.metres_per_cell).numpy())
+        chosen.append(approaching(batch, geometry.metres_per_cell, float(params["data"][DATASET]["seconds_per_step"]), int(windows["pred_len"])))
+    subset = np.concatenate(chosen)
+    result = {"fold": args.fold, "model": args.model, "settings": args.settings, "targets": len(subset), "approaching": int(subset.sum())}
+    for social in (True, False):
+        error = np.concatenate(errors[social])
+        result["with F" if social else "without F"] = {
+            "all": [round(float(error.mean()), 4), round(float(error[:, -1].mean()), 4)],
+            "approaching": [round(float(error[subset].mean()), 4), round(float(error[subset, -1].mean()), 4)],
+        }
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()
