@@ -7,9 +7,8 @@
 overrides (dotted keys of params.yaml, YAML values) into ``--out``, on top of a copy of the fold's
 stage-wise env/inertial/motion/speed checkpoints; without it the fold's models in ``models/`` are
 scored. Prints ADE/FDE (m) with F and with F switched off, on every val target and on the
-"approaching" ones: a neighbour within r (the stored neighbour states) at least 1 m away, closing
-faster than 0.2 m/s, whose constant-velocity path passes within 1 m of the target's within the
-prediction horizon. Validation files only: this is how ρ's settings were chosen (docs/experiments.md).
+``approaching`` subset of the evaluation (``evaluation.subsets``, the rules of ``eval.subsets``).
+Validation files only: this is how ρ's settings were chosen (docs/experiments.md).
 """
 
 from __future__ import annotations
@@ -26,6 +25,8 @@ import torch
 import yaml
 
 from potential_field.config import load_params
+from potential_field.evaluation.evaluate import load_fold_targets
+from potential_field.evaluation.subsets import SubsetRules
 from potential_field.geometry.frames import geometry_of
 from potential_field.prediction.predictor import FoldNetworks
 from potential_field.prediction.rollout import rollout
@@ -47,19 +48,6 @@ def overridden(params: dict, settings: list[str]) -> dict:
             node = node[part]
         node[last] = yaml.safe_load(value)
     return params
-
-
-def approaching(batch: dict[str, torch.Tensor], metres_per_cell: float, seconds_per_step: float, horizon_steps: int) -> np.ndarray:
-    """(N,) whether a stored neighbour is approaching (the rule of the module docstring)."""
-    states, present = batch["neighbour_states"].double().numpy(), batch["neighbour_present"].numpy()
-    past = batch["past_cells"].double().numpy()
-    gap = states[..., :2] - past[:, -1:]
-    relative = states[..., 2:] - (past[:, -1] - past[:, -2])[:, None]
-    distance = np.linalg.norm(gap, axis=-1)
-    closing = -(gap * relative).sum(-1) / np.maximum(distance, 1e-9) * metres_per_cell / seconds_per_step
-    when = np.clip(-(gap * relative).sum(-1) / np.maximum((relative * relative).sum(-1), 1e-12), 0, horizon_steps)
-    closest = np.linalg.norm(gap + when[..., None] * relative, axis=-1) * metres_per_cell
-    return (present & (distance * metres_per_cell >= 1.0) & (closing > 0.2) & (closest <= 1.0)).any(axis=1)
 
 
 def main() -> None:
@@ -93,15 +81,17 @@ def main() -> None:
     rows = index[index.source_file.isin(files)].reset_index(drop=True)
     data = TargetDataset(rows, Path(f"data/fields/{DATASET}"), Path(f"data/patches/{DATASET}"), True, Path(f"data/neighbours/{DATASET}"))
     networks = FoldNetworks.load(models / args.fold, params["model"], geometry.hw, int(windows["obs_len"]), int(windows["pred_len"]), model=args.model)
+    steps = int(windows["obs_len"]) + int(windows["pred_len"])
+    targets = load_fold_targets(Path(f"data/windows/{DATASET}.parquet"), files, int(windows["obs_len"]), steps, float(params["data"][DATASET]["seconds_per_step"]))
+    if len(targets.xy) != len(data):
+        raise SystemExit(f"error: data/fields/{DATASET}: labelled targets do not match the windows' targets (rerun stage label)")
+    subset = targets.subsets(SubsetRules.of(params["eval"]["subsets"]))["approaching"]
     errors: dict[bool, list[np.ndarray]] = {True: [], False: []}
-    chosen = []
     for start in range(0, len(data), 512):  # batches of targets
         batch = model_inputs(data.__getitems__(list(range(start, min(start + 512, len(data))))))
         for social in (True, False):
             predicted = rollout(networks.fields(batch, environment=True, social=social), batch["past_cells"][:, -1])
             errors[social].append(((predicted - batch["future_cells"]).norm(dim=-1) * geometry.metres_per_cell).numpy())
-        chosen.append(approaching(batch, geometry.metres_per_cell, float(params["data"][DATASET]["seconds_per_step"]), int(windows["pred_len"])))
-    subset = np.concatenate(chosen)
     result = {"fold": args.fold, "model": args.model, "settings": args.settings, "targets": len(subset), "approaching": int(subset.sum())}
     for social in (True, False):
         error = np.concatenate(errors[social])

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from potential_field.fields.neighbours import neighbour_states
+from potential_field.fields.targets import observe_targets
 
 
 def _frame(origin: tuple[float, float], metres_per_cell: float = 0.5) -> np.ndarray:
@@ -21,7 +22,7 @@ def test_states_of_hand_made_neighbours() -> None:
     present = np.array([[True, True], [True, True], [False, True], [True, True], [True, False], [True, True]])
     window = np.array([0, 0, 0, 0, 0, 1])
     is_target = np.array([True, False, False, False, False, False])
-    states, occupied = neighbour_states(xy, present, window, is_target, _frame((0.0, 0.0))[None], radius_m=5.0, max_neighbours=3)
+    states, occupied = neighbour_states(observe_targets(xy, present, window, is_target, _frame((0.0, 0.0))[None], 5.0), max_neighbours=3)
     assert occupied.tolist() == [[True, True, False]]
     # nearest first: the 1 m neighbour (velocity 0: absent at the step before), then the 3 m one
     np.testing.assert_allclose(states[0, 0], [10.0, 22.0, 0.0, 0.0])
@@ -33,7 +34,7 @@ def test_only_the_nearest_are_kept_and_ties_keep_member_order() -> None:
     last = np.array([[0.0, 0.0], [2.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -2.0]])
     xy = np.stack([last, last], axis=1)
     present = np.ones((5, 2), bool)
-    states, occupied = neighbour_states(xy, present, np.zeros(5, int), np.eye(5, dtype=bool)[0], _frame((0.0, 0.0), 1.0)[None], 5.0, 3)
+    states, occupied = neighbour_states(observe_targets(xy, present, np.zeros(5, int), np.eye(5, dtype=bool)[0], _frame((0.0, 0.0), 1.0)[None], 5.0), 3)
     assert occupied.all()
     np.testing.assert_allclose(states[0, :, :2], [[10.0, 21.0], [9.0, 20.0], [12.0, 20.0]])  # 1 m (member 2), 1 m (member 3), 2 m (member 1)
 
@@ -41,6 +42,10 @@ def test_only_the_nearest_are_kept_and_ties_keep_member_order() -> None:
 def test_bad_arguments_raise() -> None:
     xy, present = np.zeros((2, 2, 2)), np.ones((2, 2), bool)
     with pytest.raises(ValueError, match="max_neighbours"):
-        neighbour_states(xy, present, np.zeros(2, int), np.array([True, False]), np.eye(3)[None], 5.0, 0)
+        neighbour_states(observe_targets(xy, present, np.zeros(2, int), np.array([True, False]), np.eye(3)[None], 5.0), 0)
     with pytest.raises(ValueError, match="world_to_cell"):
-        neighbour_states(xy, present, np.zeros(2, int), np.array([True, True]), np.eye(3)[None], 5.0, 4)
+        observe_targets(xy, present, np.zeros(2, int), np.array([True, True]), np.eye(3)[None], 5.0)
+    with pytest.raises(ValueError, match="t_obs >= 2"):
+        observe_targets(xy[:, :1], present[:, :1], np.zeros(2, int), np.array([True, False]), np.eye(3)[None], 5.0)
+    with pytest.raises(ValueError, match="present at every observed step"):
+        observe_targets(xy, np.array([[False, True], [True, True]]), np.zeros(2, int), np.array([True, False]), np.eye(3)[None], 5.0)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from potential_field.fields.observed import OBSERVED_FAMILIES, column_indices, column_names, observed_columns
-from potential_field.fields.targets import neighbours_field, observed_features
+from potential_field.fields.targets import neighbours_field, observe_targets, observed_features
 from potential_field.geometry.frames import PatchGeometry, agent_world_to_cell
 
 GEOMETRY = PatchGeometry(32, 32, 0.5, (12.0, 16.0))  # 2 cells per meter
@@ -36,7 +36,7 @@ def _window() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
 def _features() -> dict[str, np.ndarray]:
     xy, present, window, is_target = _window()
     world_to_cell = agent_world_to_cell(xy[is_target], GEOMETRY)
-    values = observed_features(xy, present, window, is_target, world_to_cell, RADIUS_M, STOPPED_STEP_M)
+    values = observed_features(observe_targets(xy, present, window, is_target, world_to_cell, RADIUS_M), STOPPED_STEP_M)
     assert values.dtype == np.float32 and values.shape == (3, len(column_names(4)))
     return dict(zip(column_names(4), values.T, strict=True))
 
@@ -79,7 +79,7 @@ def test_nearest_ahead_closing_speed_is_along_the_line_of_sight() -> None:
     5 m = 10 cells; relative velocity (1, -1) m/step along (3, 4) / 5: -0.2 m/step = -0.4 cells (opening)."""
     xy = np.array([[[-1, 0], [0, 0]], [[3, 3], [3, 4]]], dtype=float)
     world_to_cell = agent_world_to_cell(xy[:1], GEOMETRY)
-    values = observed_features(xy, np.ones((2, 2), bool), np.zeros(2, int), np.array([True, False]), world_to_cell, 6.0, 0.1)
+    values = observed_features(observe_targets(xy, np.ones((2, 2), bool), np.zeros(2, int), np.array([True, False]), world_to_cell, 6.0), 0.1)
     f = dict(zip(column_names(2), values[0], strict=True))
     assert f["neighbour_count"] == 1 and f["ahead_present"] == 1
     np.testing.assert_allclose([f["ahead_distance"], f["ahead_closing_speed"]], [10.0, -0.4], atol=1e-6)
@@ -95,7 +95,7 @@ def test_scene_speed_is_the_window_median_of_the_last_steps() -> None:
 def test_neighbour_count_is_the_neighbours_field_s() -> None:
     xy, present, window, is_target = _window()
     world_to_cell = agent_world_to_cell(xy[is_target], GEOMETRY)
-    _, _, count = neighbours_field(xy, present, window, is_target, world_to_cell, GEOMETRY, 1.5, RADIUS_M)
+    _, _, count = neighbours_field(observe_targets(xy, present, window, is_target, world_to_cell, RADIUS_M), GEOMETRY, 1.5)
     np.testing.assert_array_equal(_features()["neighbour_count"], count)
 
 
@@ -103,9 +103,8 @@ def test_bad_inputs() -> None:
     xy, present, window, is_target = _window()
     world_to_cell = agent_world_to_cell(xy[is_target], GEOMETRY)
     with pytest.raises(ValueError, match="world_to_cell"):
-        observed_features(xy, present, window, is_target, world_to_cell[:2], RADIUS_M, STOPPED_STEP_M)
+        observe_targets(xy, present, window, is_target, world_to_cell[:2], RADIUS_M)
     with pytest.raises(ValueError, match="present at every observed step"):
-        observed_features(xy, present, window, np.r_[is_target[:3], True, is_target[4:]], np.r_[world_to_cell, world_to_cell[:1]],
-                          RADIUS_M, STOPPED_STEP_M)  # fmt: skip
+        observe_targets(xy, present, window, np.r_[is_target[:3], True, is_target[4:]], np.r_[world_to_cell, world_to_cell[:1]], RADIUS_M)
     with pytest.raises(ValueError, match="obs_len >= 2"):
         observed_columns(1)

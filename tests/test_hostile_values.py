@@ -104,7 +104,7 @@ def test_raster_clips_a_far_segment_exactly(scale: float, direction: tuple[float
 
 NEIGHBOUR_CASE = """
 import numpy as np
-from potential_field.fields.targets import neighbours_field
+from potential_field.fields.targets import neighbours_field, observe_targets
 from potential_field.geometry.frames import PatchGeometry, agent_world_to_cell
 
 v = {value!r}
@@ -116,8 +116,8 @@ xy = np.stack([target, neighbour])
 present = np.ones((2, 8), bool)
 is_target = np.array([True, False])
 geometry = PatchGeometry.centred(32, 32, 0.75)
-field, visited, count = neighbours_field(xy, present, np.zeros(2, int), is_target, agent_world_to_cell(xy[:1], geometry),
-                                         geometry, 1.5, 5.0)
+observed = observe_targets(xy, present, np.zeros(2, int), is_target, agent_world_to_cell(xy[:1], geometry), 5.0)
+field, visited, count = neighbours_field(observed, geometry, 1.5)
 assert count.tolist() == [1] and np.isfinite(field).all() and visited.any()
 """
 

@@ -97,3 +97,27 @@ def test_social_loss_fits_each_step_against_its_group() -> None:
     right = torch.tensor([[[1.0, 0.0], [1.0, 0.0], [0.0, 2.0], [0.0, 2.0]]])
     assert social_loss(force, starts, right, smoothness_weight=0.0).item() == pytest.approx(0.0)
     assert social_loss(force, starts, right.flip(1), smoothness_weight=0.0).item() == pytest.approx(5.0)
+
+
+def test_channels_skip_the_empty_slots_without_changing_a_value() -> None:
+    # The direct sum over every slot (the einsum of the definition) against the channels, which drop
+    # the trailing slots no target fills and splat each future step on its own.
+    batch = social_batch(n=4, m=6, seed=3)
+    batch["neighbour_present"][:, 4:] = False  # two trailing slots empty everywhere, holes before them
+    families, steps, sigma = ["velocity", "occupancy"], [0, 2, 5], 0.8
+    states, present = batch["neighbour_states"], batch["neighbour_present"].float()[..., None]
+    grid = torch.arange(W) + 0.5
+
+    def direct(positions: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
+        along_col = torch.exp(-((grid - positions[..., 0:1]) ** 2) / (2 * sigma**2))
+        along_row = torch.exp(-((grid - positions[..., 1:2]) ** 2) / (2 * sigma**2))
+        return torch.einsum("nmc,nmh,nmw->nchw", weights, along_row, along_col)
+
+    expected = torch.cat(
+        [direct(states[..., :2], states[..., 2:] * present)]
+        + [direct(states[..., :2] + step * states[..., 2:], present) for step in steps],
+        dim=1,
+    )
+    torch.testing.assert_close(social_channels(batch, families, steps, sigma), expected)
+    empty = {**batch, "neighbour_present": torch.zeros_like(batch["neighbour_present"])}
+    assert torch.equal(social_channels(empty, families, steps, sigma), torch.zeros(4, 5, H, W))

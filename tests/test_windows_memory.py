@@ -119,10 +119,10 @@ def test_a_crowd_within_r_is_rasterised_in_bounded_chunks(monkeypatch: pytest.Mo
     is_target[:40] = True
     geometry = PatchGeometry(height_cells=16, width_cells=16, metres_per_cell=0.75, agent_col_row=(6.0, 8.0))
     world_to_cell = agent_world_to_cell(xy[is_target], geometry)
-    args = (xy, present, window, is_target, world_to_cell, geometry, 1.5, 5.0)
-    whole, peak_whole = peak_mb(lambda: neighbours_field(*args))
+    observed = targets.observe_targets(xy, present, window, is_target, world_to_cell, 5.0)
+    whole, peak_whole = peak_mb(lambda: neighbours_field(observed, geometry, 1.5))
     monkeypatch.setattr(targets, "MAX_PAIRS", 5_000)
-    chunked, peak_chunked = peak_mb(lambda: neighbours_field(*args))
+    chunked, peak_chunked = peak_mb(lambda: neighbours_field(observed, geometry, 1.5))
     for a, b in zip(whole, chunked, strict=True):
         np.testing.assert_array_equal(a, b)
     assert (whole[2] == n - 1).all()

@@ -273,7 +273,7 @@ class FieldFigure(Section):
 class PredictionExample(Section):
     """One picture of a trained fold's predictions."""
 
-    kind: Literal["long", "turn", "social"] = Field(description="Which target is drawn: the longest path, the sharpest turn, or the most neighbours.")
+    kind: Literal["long", "turn", "social"] = Field(description="Which target is drawn: the longest path, the sharpest turn, or the most neighbours (its force: stage `social_figure`).")
     fold: Name = Field(description="Fold (a key of `evaluations`) whose networks predict.")
     source_file: Text = Field(description="Test file the target is drawn from.")
 

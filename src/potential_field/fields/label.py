@@ -99,10 +99,7 @@ def chunk_arrays(
         "step_moving": s.step_moving,
         "step_speed_cells": s.step_speed_cells,
         "step_speed_m": s.step_speed_m,
-        "observed_features": observed_features(
-            xy[:, :obs_len], present[:, :obs_len], window_index, is_target, s.world_to_cell,
-            float(cfg["neighbour_radius_m"]), float(cfg["stopped_speed_mps"]) * seconds_per_step,
-        ),
+        "observed_features": observed_features(s.observed, float(cfg["stopped_speed_mps"]) * seconds_per_step),
     }
     spec = target_spec(geometry, obs_len, pred_len)
     return {name: _cast(value, spec[name][1]) for name, value in arrays.items()}, s.neighbour_count

@@ -17,57 +17,36 @@ import pyarrow.parquet as pq
 from potential_field.data.atomic import atomic_directory
 from potential_field.errors import InputError
 from potential_field.fields.store import ShardWriter, load_array, source_key
-from potential_field.fields.targets import NeighbourIndex
+from potential_field.fields.targets import ObservedTargets, observe_targets
 from potential_field.windows.schema import fixed_list_to_numpy
 
 STATE_COLUMNS = ("col", "row", "velocity_col", "velocity_row")  # cells, cells per step
 
 
-def neighbour_states(
-    observed_xy_world: np.ndarray,
-    observed_present: np.ndarray,
-    window_index: np.ndarray,
-    is_target: np.ndarray,
-    world_to_cell: np.ndarray,
-    radius_m: float,
-    max_neighbours: int,
-) -> tuple[np.ndarray, np.ndarray]:
+def neighbour_states(observed: ObservedTargets, max_neighbours: int) -> tuple[np.ndarray, np.ndarray]:
     """The ``max_neighbours`` nearest neighbours of every target (member order), nearest first.
 
     A neighbour is another member of the target's window present at the last observed step within
-    ``radius_m`` of the target there (the neighbours of B, ``fields.targets.neighbours_field``). Its
-    velocity is its last observed step (0 where it was absent at the step before).
-    observed_xy_world: (M, t_obs, 2) meters; observed_present: (M, t_obs); window_index, is_target: (M,);
-    world_to_cell: (K, 3, 3) the K targets' agent frames.
+    r of the target there (``observed``'s pairs, the neighbours of B). Its velocity is its last
+    observed step (0 where it was absent at the step before).
     Returns states (K, max_neighbours, 4) float32 (``STATE_COLUMNS``: agent-frame cells and cells per
     step; 0 in empty slots) and present (K, max_neighbours) bool. Ties keep member order.
     """
-    xy = np.asarray(observed_xy_world, dtype=np.float64)
-    present = np.asarray(observed_present, dtype=bool)
-    targets = np.flatnonzero(is_target)
-    if xy.ndim != 3 or xy.shape[1] < 2 or present.shape != xy.shape[:2]:
-        raise ValueError(f"need observed_xy_world (M, t_obs >= 2, 2) and observed_present (M, t_obs), got {xy.shape}, {present.shape}")
-    if np.shape(world_to_cell) != (len(targets), 3, 3):
-        raise ValueError(f"need world_to_cell ({len(targets)}, 3, 3) for the targets, got {np.shape(world_to_cell)}")
     if max_neighbours < 1:
         raise ValueError(f"max_neighbours must be >= 1, got {max_neighbours}")
-    matrices = np.asarray(world_to_cell, dtype=np.float64)
-    velocity = np.where((present[:, -1] & present[:, -2])[:, None], xy[:, -1] - xy[:, -2], 0.0)
-    target_member, member = NeighbourIndex(xy[:, -1], present[:, -1], window_index, radius_m).pairs(targets)
-    slot_of = np.full(len(xy), -1)
-    slot_of[targets] = np.arange(len(targets))
-    slot = slot_of[target_member]
-    distance = np.linalg.norm(xy[member, -1] - xy[target_member, -1], axis=1)
+    xy, slot, member = observed.xy, observed.pair_slot, observed.pair_member
+    distance = np.linalg.norm(xy[member, -1] - xy[observed.pair_target, -1], axis=1)
     order = np.lexsort((member, distance, slot))  # per target: nearest first, then member order
     slot, member = slot[order], member[order]
     rank = np.arange(len(slot)) - np.searchsorted(slot, slot)  # position within the target's neighbours
     keep = rank < max_neighbours
     slot, member, rank = slot[keep], member[keep], rank[keep]
-    linear, shift = matrices[slot, :2, :2], matrices[slot, :2, 2]
-    states = np.zeros((len(targets), max_neighbours, 4), np.float32)
+    linear, shift = observed.world_to_cell[slot, :2, :2], observed.world_to_cell[slot, :2, 2]
+    n_targets = len(observed.targets)
+    states = np.zeros((n_targets, max_neighbours, 4), np.float32)
     states[slot, rank, :2] = np.einsum("pij,pj->pi", linear, xy[member, -1]) + shift
-    states[slot, rank, 2:] = np.einsum("pij,pj->pi", linear, velocity[member])
-    occupied = np.zeros((len(targets), max_neighbours), bool)
+    states[slot, rank, 2:] = np.einsum("pij,pj->pi", linear, observed.last_velocity[member])
+    occupied = np.zeros((n_targets, max_neighbours), bool)
     occupied[slot, rank] = True
     return states, occupied
 
@@ -95,7 +74,8 @@ def neighbours_dataset(
             xy = fixed_list_to_numpy(table["xy"], (steps, 2))[:, :obs_len].astype(np.float64)
             present = fixed_list_to_numpy(table["present"], (steps,))[:, :obs_len]
             _, window_index = np.unique(table["window_id"].to_numpy(), return_inverse=True)
-            states, occupied = neighbour_states(xy, present, window_index, is_target, world_to_cell, radius_m, max_neighbours)
+            observed = observe_targets(xy, present, window_index, is_target, world_to_cell, radius_m)
+            states, occupied = neighbour_states(observed, max_neighbours)
             writer = ShardWriter(tmp / shard, labelled, spec)
             writer.write(0, {"neighbour_states": states, "neighbour_present": occupied})
             writer.close()

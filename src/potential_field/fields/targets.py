@@ -6,6 +6,8 @@ present at every step. Everything is expressed in each target's agent frame
 (`potential_field.geometry.frames`) with the cell convention of `potential_field.fields.raster`.
 """
 
+from __future__ import annotations
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,6 +25,8 @@ class TargetSamples:
 
     member_index: (K,) int, the target's row in the member arrays.
     world_to_cell: (K, 3, 3) float64, world meters -> agent-frame cells.
+    observed: the observed steps with the targets' neighbours (``observe_targets``), for the
+        arrays built from the same pairs (``observed_features``).
     inertial_field, inertial_visited: (K, H, W) float32 / bool, field of the full sample (Eq. 7
         over all total_len steps).
     neighbour_field, neighbour_visited: (K, H, W) float32 / bool, B = sum of the neighbours'
@@ -39,6 +43,7 @@ class TargetSamples:
 
     member_index: np.ndarray
     world_to_cell: np.ndarray
+    observed: ObservedTargets
     inertial_field: np.ndarray
     inertial_visited: np.ndarray
     neighbour_field: np.ndarray
@@ -119,6 +124,65 @@ def neighbour_pairs(
     return index.pairs(np.flatnonzero(is_target))
 
 
+@dataclass(frozen=True)
+class ObservedTargets:
+    """The observed steps of a batch of windows with its targets' frames and neighbours, checked and
+    found once for every array built from them (B, the observed features, the neighbour states).
+
+    xy: (M, t_obs, 2) world meters (any value where absent); present: (M, t_obs) bool; window:
+    (M,) window codes 0..; targets: (K,) the targets' member rows; world_to_cell: (K, 3, 3) their
+    agent frames; radius_m: r. pair_target, pair_member: (P,) member rows of the (target, neighbour)
+    pairs within r at the last observed step, sorted by target then member (``NeighbourIndex``);
+    pair_slot: (P,) the pair's target index 0..K-1. last_velocity: (M, 2) meters per step of the
+    last observed step, 0 for a member absent at either of the last two steps.
+    """
+
+    xy: np.ndarray
+    present: np.ndarray
+    window: np.ndarray
+    targets: np.ndarray
+    world_to_cell: np.ndarray
+    radius_m: float
+    pair_target: np.ndarray
+    pair_member: np.ndarray
+    pair_slot: np.ndarray
+    last_velocity: np.ndarray
+
+
+def observe_targets(
+    observed_xy_world: np.ndarray,
+    observed_present: np.ndarray,
+    window_index: np.ndarray,
+    is_target: np.ndarray,
+    world_to_cell: np.ndarray,
+    neighbour_radius_m: float,
+) -> ObservedTargets:
+    """``ObservedTargets`` of member-wise observed steps (module docstring): targets are the members
+    ``is_target``, present at every observed step; world_to_cell are their frames in member order.
+    Raises ValueError on inconsistent shapes, fewer than two observed steps or a target missing."""
+    xy = np.asarray(observed_xy_world, dtype=np.float64)
+    present = np.asarray(observed_present, dtype=bool)
+    targets = np.flatnonzero(is_target)
+    if xy.ndim != 3 or xy.shape[1] < 2 or present.shape != xy.shape[:2]:
+        raise ValueError(f"need observed_xy_world (M, t_obs >= 2, 2) and observed_present (M, t_obs), got {xy.shape}, {present.shape}")
+    if np.shape(window_index) != (len(xy),) or np.shape(is_target) != (len(xy),):
+        raise ValueError("window_index and is_target must be (M,)")
+    if np.shape(world_to_cell) != (len(targets), 3, 3):
+        raise ValueError(f"need world_to_cell ({len(targets)}, 3, 3) for the targets, got {np.shape(world_to_cell)}")
+    if not present[targets].all():
+        raise ValueError("targets must be present at every observed step")
+    window = np.unique(np.asarray(window_index), return_inverse=True)[1].reshape(-1)
+    pair_target, pair_member = NeighbourIndex(xy[:, -1], present[:, -1], window, neighbour_radius_m).pairs(targets)
+    slot = np.full(len(xy), -1)
+    slot[targets] = np.arange(len(targets))
+    moving_known = (present[:, -1] & present[:, -2])[:, None]
+    return ObservedTargets(
+        xy=xy, present=present, window=window, targets=targets, world_to_cell=np.asarray(world_to_cell, dtype=np.float64),
+        radius_m=float(neighbour_radius_m), pair_target=pair_target, pair_member=pair_member, pair_slot=slot[pair_target],
+        last_velocity=np.where(moving_known, xy[:, -1] - xy[:, -2], 0.0),
+    )  # fmt: skip
+
+
 def pair_chunks(counts: np.ndarray, max_pairs: int) -> list[slice]:
     """Consecutive slices of the targets whose ``counts`` (pairs per target) sum to at most
     ``max_pairs``, or one target per slice where that alone is more."""
@@ -132,45 +196,32 @@ def pair_chunks(counts: np.ndarray, max_pairs: int) -> list[slice]:
     return chunks
 
 
-def neighbours_field(
-    observed_xy_world: np.ndarray,
-    observed_present: np.ndarray,
-    window_index: np.ndarray,
-    is_target: np.ndarray,
-    world_to_cell: np.ndarray,
-    geometry: PatchGeometry,
-    width_cells: float,
-    neighbour_radius_m: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def neighbours_field(observed: ObservedTargets, geometry: PatchGeometry, width_cells: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """B = sum of the neighbours' observed-track fields, in each target's agent frame.
 
-    observed_xy_world: (M, t_obs, 2) meters, observed_present: (M, t_obs) bool; window_index,
-    is_target: (M,). world_to_cell: (K, 3, 3) of the K targets in member order. A neighbour is
-    another member of the target's window present at the last observed step within r of the target
-    there; its track is its contiguous present run ending at that step, labelled with Eq. 7.
+    A neighbour is another member of the target's window present at the last observed step within
+    r of the target there (``observed``'s pairs); its track is its contiguous present run ending at
+    that step, labelled with Eq. 7.
     Returns (field (K, H, W) float32, visited (K, H, W) bool, neighbour count (K,) int).
     """
-    targets = np.flatnonzero(is_target)
-    index = NeighbourIndex(observed_xy_world[:, -1], observed_present[:, -1], window_index, neighbour_radius_m)
-    target_slot = np.full(len(observed_xy_world), -1)
-    target_slot[targets] = np.arange(len(targets))
+    xy, n_targets = observed.xy, len(observed.targets)
     # Contiguous present run ending at the last observed step.
-    observed_run = np.cumprod(observed_present[:, ::-1], axis=1)[:, ::-1].astype(bool)
-    observed_potentials = potential_values_batch(observed_xy_world, observed_run)
-    field = np.zeros((len(targets), *geometry.hw), np.float32)
-    visited = np.zeros((len(targets), *geometry.hw), bool)
-    count = np.zeros(len(targets), np.int64)
+    observed_run = np.cumprod(observed.present[:, ::-1], axis=1)[:, ::-1].astype(bool)
+    observed_potentials = potential_values_batch(xy, observed_run)
+    field = np.zeros((n_targets, *geometry.hw), np.float32)
+    visited = np.zeros((n_targets, *geometry.hw), bool)
+    count = np.bincount(observed.pair_slot, minlength=n_targets).astype(np.int64)
+    first_pair = np.r_[0, np.cumsum(count)]
     # Targets in chunks of at most MAX_PAIRS pairs: a crowd within r of each other costs time, not memory.
     # Each target's sum runs over its neighbours in member order whatever the chunking (same bytes).
-    for chunk in pair_chunks(index.counts(targets), MAX_PAIRS):
-        pair_target, pair_member = index.pairs(targets[chunk])
-        pair_slot = target_slot[pair_target]
+    for chunk in pair_chunks(count, MAX_PAIRS):
+        pairs = slice(first_pair[chunk.start], first_pair[chunk.stop])
+        pair_slot, pair_member = observed.pair_slot[pairs], observed.pair_member[pairs]
         field[chunk], visited[chunk] = rasterize_potentials_summed(
-            transform_points(world_to_cell[pair_slot], observed_xy_world[pair_member]),
+            transform_points(observed.world_to_cell[pair_slot], xy[pair_member]),
             observed_potentials[pair_member], observed_run[pair_member],
             pair_slot - chunk.start, chunk.stop - chunk.start, geometry.hw, width_cells,
         )
-        count += np.bincount(pair_slot, minlength=len(targets))
     return field, visited, count
 
 
@@ -186,48 +237,21 @@ def _window_medians(values: np.ndarray, window: np.ndarray, n_windows: int) -> n
     return 0.5 * (sorted_values[low] + sorted_values[high])
 
 
-def observed_features(
-    observed_xy_world: np.ndarray,
-    observed_present: np.ndarray,
-    window_index: np.ndarray,
-    is_target: np.ndarray,
-    world_to_cell: np.ndarray,
-    neighbour_radius_m: float,
-    stopped_step_m: float,
-) -> np.ndarray:
+def observed_features(observed: ObservedTargets, stopped_step_m: float) -> np.ndarray:
     """The observed features (`potential_field.fields.observed`) of every target, in member order.
 
-    observed_xy_world: (M, t_obs, 2) world meters (any value where absent), observed_present:
-    (M, t_obs) bool; window_index, is_target: (M,), targets present at every observed step.
-    world_to_cell: (K, 3, 3) the K targets' agent frames. neighbour_radius_m: r, meters.
     stopped_step_m: the stopped threshold, meters per step.
     Returns (K, F) float32, the columns of `observed_columns(t_obs)` in order.
     """
-    xy = np.asarray(observed_xy_world, dtype=np.float64)
-    present = np.asarray(observed_present, dtype=bool)
-    targets = np.flatnonzero(is_target)
-    if xy.ndim != 3 or xy.shape[1] < 2 or present.shape != xy.shape[:2]:
-        raise ValueError(f"need observed_xy_world (M, t_obs >= 2, 2) and observed_present (M, t_obs), got {xy.shape}, {present.shape}")
-    if np.shape(world_to_cell) != (len(targets), 3, 3):
-        raise ValueError(f"need world_to_cell ({len(targets)}, 3, 3) for the targets, got {np.shape(world_to_cell)}")
-    if not present[targets].all():
-        raise ValueError("targets must be present at every observed step")
-    linear = np.asarray(world_to_cell, dtype=np.float64)[:, :2, :2]  # meters -> cells (rotation x scale)
+    xy, targets, last_velocity = observed.xy, observed.targets, observed.last_velocity
+    linear = observed.world_to_cell[:, :2, :2]  # meters -> cells (rotation x scale)
     cells_per_m = np.linalg.norm(linear[:, 0], axis=1)
 
     steps_m = np.diff(xy[targets], axis=1)  # (K, t_obs - 1, 2)
     step_speeds = np.linalg.norm(np.einsum("kij,ktj->kti", linear, steps_m), axis=2)
     stopped = np.linalg.norm(steps_m[:, -1], axis=1) < stopped_step_m
 
-    # Last-step velocities (meters per step) of every member seen at both last observed steps; 0 otherwise.
-    moving_known = present[:, -1] & present[:, -2]
-    last_velocity = np.where(moving_known[:, None], xy[:, -1] - xy[:, -2], 0.0)
-
-    index = NeighbourIndex(xy[:, -1], present[:, -1], window_index, neighbour_radius_m)
-    pair_target, pair_member = index.pairs(targets)
-    slot = np.full(len(xy), -1)
-    slot[targets] = np.arange(len(targets))
-    pair_slot = slot[pair_target]
+    pair_target, pair_member, pair_slot = observed.pair_target, observed.pair_member, observed.pair_slot
     count = np.bincount(pair_slot, minlength=len(targets))
     gap = np.einsum("pij,pj->pi", linear[pair_slot], xy[pair_member, -1] - xy[pair_target, -1])  # cells
     distance = np.linalg.norm(gap, axis=1)
@@ -236,15 +260,15 @@ def observed_features(
     ahead = np.flatnonzero(gap[:, 0] > 0)
     nearest = ahead[np.lexsort((distance[ahead], pair_slot[ahead]))]  # pairs stay in member order within a tie
     first = nearest[np.unique(pair_slot[nearest], return_index=True)[1]]
-    ahead_distance = neighbour_radius_m * cells_per_m
+    ahead_distance = observed.radius_m * cells_per_m
     ahead_closing = np.zeros(len(targets))
     ahead_present = np.zeros(len(targets))
     ahead_distance[pair_slot[first]] = distance[first]
     ahead_closing[pair_slot[first]] = closing[first]
     ahead_present[pair_slot[first]] = 1.0
 
-    window = np.unique(np.asarray(window_index), return_inverse=True)[1].reshape(-1)
-    known = np.flatnonzero(moving_known)
+    window = observed.window
+    known = np.flatnonzero(observed.present[:, -1] & observed.present[:, -2])
     median_m = _window_medians(np.linalg.norm(last_velocity[known], axis=1), window[known], int(window.max(initial=-1)) + 1)
     scene_speed = median_m[window[targets]] * cells_per_m
 
@@ -307,10 +331,8 @@ def target_samples(
         np.ones((len(targets), total_len), bool), grid_hw, width_cells,
     )
 
-    neighbour_field, neighbour_visited, neighbour_count = neighbours_field(
-        xy_world[:, :obs_len], present[:, :obs_len], window_index, is_target, world_to_cell,
-        geometry, width_cells, neighbour_radius_m,
-    )
+    observed = observe_targets(xy_world[:, :obs_len], present[:, :obs_len], window_index, is_target, world_to_cell, neighbour_radius_m)
+    neighbour_field, neighbour_visited, neighbour_count = neighbours_field(observed, geometry, width_cells)
 
     step_start_cells = sample_cells[:, obs_len - 1 : -1]
     future_cells = sample_cells[:, obs_len:]
@@ -326,6 +348,7 @@ def target_samples(
     return TargetSamples(
         member_index=targets,
         world_to_cell=world_to_cell,
+        observed=observed,
         inertial_field=inertial_field,
         inertial_visited=inertial_visited,
         neighbour_field=neighbour_field,

@@ -32,15 +32,18 @@ def splat(positions: torch.Tensor, weights: torch.Tensor, hw: tuple[int, int], s
     """Σ_m weights[n, m, c] · exp(−‖x − p_nm‖² / 2σ²) on the grid's cell centres (c + 0.5, r + 0.5).
 
     positions: (N, M, 2) (col, row) cells; weights: (N, M, C) (0 for empty slots). Returns (N, C, H, W).
-    The Gaussian is separable, so a neighbour costs H + W exponentials, not H·W.
+    The Gaussian is separable, so a neighbour costs H + W exponentials, not H·W, and the sum over
+    the slots is one batched matrix product: (weight ⊗ row profile)ᵀ @ column profile.
     """
     height, width = hw
+    count, slots, channels = weights.shape
     cols = torch.arange(width, dtype=positions.dtype, device=positions.device) + 0.5
     rows = torch.arange(height, dtype=positions.dtype, device=positions.device) + 0.5
     scale = -0.5 / sigma_cells**2
     along_col = torch.exp(scale * (cols - positions[..., 0:1]) ** 2)  # (N, M, W)
     along_row = torch.exp(scale * (rows - positions[..., 1:2]) ** 2)  # (N, M, H)
-    return torch.einsum("nmc,nmh,nmw->nchw", weights, along_row, along_col)
+    weighted_rows = (weights[..., None] * along_row[:, :, None, :]).reshape(count, slots, channels * height)
+    return torch.bmm(weighted_rows.transpose(1, 2), along_col).reshape(count, channels, height, width)
 
 
 def social_channels(
@@ -56,8 +59,12 @@ def social_channels(
     field = inputs["neighbour_field"]
     hw = (field.shape[-2], field.shape[-1])
     if {"velocity", "occupancy"} & set(families):
-        states = inputs["neighbour_states"].to(field.dtype)
-        present = inputs["neighbour_present"].to(field.dtype)[..., None]  # (N, M, 1)
+        # The slots after the last one that any target fills are empty everywhere (they are filled
+        # nearest first): dropping them leaves every sum as it is and skips most of the work.
+        filled = torch.nonzero(inputs["neighbour_present"].any(dim=0)).flatten()
+        occupied = int(filled[-1]) + 1 if len(filled) else 0
+        states = inputs["neighbour_states"][:, :occupied].to(field.dtype)
+        present = inputs["neighbour_present"][:, :occupied].to(field.dtype)[..., None]  # (N, M', 1)
         position, velocity = states[..., :2], states[..., 2:]
     channels = []
     for family in families:
@@ -67,11 +74,12 @@ def social_channels(
             channels.append(inputs["neighbour_visited"].to(field.dtype))
         elif family == "velocity":
             channels.append(splat(position, velocity * present, hw, sigma_cells))
-        elif family == "occupancy":
-            moved = torch.cat([position + step * velocity for step in future_steps], dim=1)  # (N, S·M, 2)
-            one_hot = torch.eye(len(future_steps), dtype=field.dtype, device=field.device).repeat_interleave(position.shape[1], dim=0)
-            weights = present.repeat(1, len(future_steps), 1) * one_hot  # (N, S·M, S): slot (s, m) feeds channel s
-            channels.append(splat(moved, weights, hw, sigma_cells))
+        elif family == "occupancy":  # one splat per future step s, batched as N·S scenes of M' slots
+            moved = torch.stack([position + step * velocity for step in future_steps], dim=1)  # (N, S, M', 2)
+            steps = len(future_steps)
+            weights = present[:, None].expand(-1, steps, -1, -1)  # (N, S, M', 1)
+            occupancy = splat(moved.flatten(0, 1), weights.flatten(0, 1), hw, sigma_cells)  # (N·S, 1, H, W)
+            channels.append(occupancy.reshape(len(field), steps, *hw))
         elif family == "own_velocity":
             past = inputs["past_cells"].to(field.dtype)
             own = past[:, -1] - past[:, -2]  # (N, 2) cells per step

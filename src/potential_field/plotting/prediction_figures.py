@@ -1,7 +1,8 @@
 """Counterparts of the paper's Figures 4 and 5 (stage ``prediction_figures``): for a few test agents,
 the environment field, the inertial field, the fused direction field as arrows, and the K sampled
-futures as a heat map with history, ground truth and mean prediction; one social case with the
-neighbours' field and the force field. Everything in the agent frame over the warped scene patch.
+futures as a heat map with history, ground truth and mean prediction; the ``social`` example is the
+agent with the most neighbours (what ρ's force does there is stage ``social_figure``'s picture).
+Everything in the agent frame over the warped scene patch.
 These pictures show the evaluated model ``pf``, the fine-tuned full model.
 
 Beside each, ``<example>_finetuning.png`` shows the same agent before and after fine-tuning (top:
@@ -85,29 +86,6 @@ def agent_figure(fields: dict[str, np.ndarray], batch: dict[str, np.ndarray], ti
     return fig
 
 
-def social_figure(fields: dict[str, np.ndarray], batch: dict[str, np.ndarray], title: str, agent_cr: tuple[float, float]) -> Figure:
-    """Neighbours' field B and force field F, with the full model's and the no-social model's samples."""
-    fig, axes = plt.subplots(1, 3, figsize=(10.8, 3.9), constrained_layout=True)
-    image = (batch["image"].transpose(1, 2, 0) * 255).astype(np.uint8)
-    b = batch["neighbour_field"][0]
-    draw_image(axes[0], image)
-    limit = max(1.0, float(np.abs(b).max()))
-    draw_field(axes[0], b, b != 0, -limit, limit)
-    draw_axes(axes[0], agent_cr)
-    _patch_axes(axes[0], b.shape, "neighbours' field B")
-    draw_image(axes[1], image)
-    magnitude = axes[1].imshow(np.linalg.norm(fields["force"], axis=0), extent=_extent(fields["force"].shape), cmap="viridis", alpha=0.6)
-    _quiver(axes[1], fields["force"] / max(np.linalg.norm(fields["force"], axis=0).max(), 1e-6), color="yellow")
-    _patch_axes(axes[1], b.shape, "force field F = ρ(B) (arrows: direction)")
-    fig.colorbar(magnitude, ax=axes[1], fraction=0.046, label="|F| cells/step")
-    draw_image(axes[2], image)
-    _trajectories(axes[2], batch["past_cells"], batch["future_cells"], fields["mean"], fields["samples"], b.shape)
-    axes[2].plot(*np.vstack([batch["past_cells"][-1:], fields["mean_no_social"]]).T, "-", color="orange", lw=1.4)
-    _patch_axes(axes[2], b.shape, "samples; mean with F (cyan), without F (orange)")
-    fig.suptitle(title, fontsize=10)
-    return fig
-
-
 def errors_m(mean_cells: np.ndarray, truth_cells: np.ndarray, metres_per_cell: float) -> tuple[float, float]:
     """ADE and FDE in meters of one agent's single prediction (T, 2) against its truth (T, 2), both in cells."""
     pred, truth = mean_cells[None] * metres_per_cell, truth_cells[None] * metres_per_cell
@@ -176,12 +154,12 @@ def choose_row(everything: Mapping[str, torch.Tensor], kind: str, metres_per_cel
 
 def model_fields(networks: FoldNetworks, batch: Mapping[str, torch.Tensor], k: int, seed: int) -> dict[str, np.ndarray]:
     """What the figures draw of one model for a one-agent ``batch``: the environment, inertial and fused
-    fields, sigma_O, the speed profile (cells per step), the force, the single predictions with and
-    without F and K samples (cells); the samples' noise comes from ``seed``, the same for every model."""
+    fields, sigma_O, the speed profile (cells per step), the single prediction and K samples (cells);
+    the samples' noise comes from ``seed``, the same for every model. (What the force does is stage
+    ``social_figure``'s, ``plotting.social_figures``.)"""
     generator = torch.Generator().manual_seed(seed)
     with torch.no_grad():
         full = networks.fields(batch, **FULL)
-        no_social = networks.fields(batch, **(FULL | {"social": False}))
         start = batch["past_cells"][:, -1]
         motion = networks.nets["motion"]
         env_field, inertial_field = networks.nets["env"](batch["image"]), networks.nets["inertial"](batch["past_cells"])
@@ -194,9 +172,7 @@ def model_fields(networks: FoldNetworks, batch: Mapping[str, torch.Tensor], k: i
             "sigma_o": full.angle_var[0, 0].sqrt().numpy(),
             "speed_mean": full.speed_mean[0].numpy(),
             "speed_sd": full.speed_var[0].sqrt().numpy(),
-            "force": full.force[0, :2].numpy(),  # the force of the first predicted steps (group 0)
             "mean": rollout(full, start)[0].numpy(),
-            "mean_no_social": rollout(no_social, start)[0].numpy(),
             "samples": sample_rollouts(full, start, k, generator)[0].numpy(),
         }
 
@@ -224,9 +200,8 @@ def prediction_figures(params: Mapping[str, Any], examples: Mapping[str, Any], o
         stagewise = model_fields(FoldNetworks.load(**load, model=STAGEWISE), batch, k, seed)
         plain = {key: value[0].numpy() for key, value in batch.items()}
         title = f"{fold} · {source}, agent {rows.agent_id[row]}, frame {rows.window_id[row]}"
-        figure = social_figure if kind == "social" else agent_figure
         path = out_dir / f"{name}.png"
-        save(figure(tuned, plain, f"{title} · pf (fine-tuned)", geometry.agent_col_row), path)
+        save(agent_figure(tuned, plain, f"{title} · pf (fine-tuned)", geometry.agent_col_row), path)
         before_after = out_dir / f"{name}_finetuning.png"
         pictures = [("stage-wise (pf_stagewise)", stagewise), ("fine-tuned (pf)", tuned)]
         save(finetuning_figure(pictures, plain, f"{title}: before and after fine-tuning", geometry.metres_per_cell), before_after)

@@ -21,7 +21,7 @@ from potential_field.data.limits import check_frame_span, check_positions
 from potential_field.data.text_table import exact_integers
 from potential_field.errors import InputError
 from potential_field.fields.neighbours import neighbour_states
-from potential_field.fields.targets import neighbours_field, observed_features
+from potential_field.fields.targets import neighbours_field, observe_targets, observed_features
 from potential_field.geometry.frames import PatchGeometry, agent_world_to_cell, transform_points
 from potential_field.patches.warp import warp_patches
 from potential_field.paths import readable_file
@@ -123,12 +123,10 @@ def predict_tracks(
         in_batch = np.zeros(len(agents), bool)
         in_batch[rows] = True
         world_to_cell = agent_world_to_cell(xy[rows], geometry)
-        field, visited, _ = neighbours_field(xy, present, np.zeros(len(agents), int), in_batch, world_to_cell, geometry,
-                                       float(fields_cfg["width_cells"]), float(fields_cfg["neighbour_radius_m"]))  # fmt: skip
-        observed = observed_features(xy, present, np.zeros(len(agents), int), in_batch, world_to_cell, float(fields_cfg["neighbour_radius_m"]),
-                                     float(fields_cfg["stopped_speed_mps"]) * seconds_per_step)  # fmt: skip
-        states, occupied = neighbour_states(xy, present, np.zeros(len(agents), int), in_batch, world_to_cell,
-                                            float(fields_cfg["neighbour_radius_m"]), max_neighbours)  # fmt: skip
+        observed = observe_targets(xy, present, np.zeros(len(agents), int), in_batch, world_to_cell, float(fields_cfg["neighbour_radius_m"]))
+        field, visited, _ = neighbours_field(observed, geometry, float(fields_cfg["width_cells"]))
+        features = observed_features(observed, float(fields_cfg["stopped_speed_mps"]) * seconds_per_step)
+        states, occupied = neighbour_states(observed, max_neighbours)
         patches = warp_patches(image, image_to_world, world_to_cell, geometry.hw)
         batch = {
             "image": torch.from_numpy(patches).permute(0, 3, 1, 2).float() / 255.0,
@@ -137,7 +135,7 @@ def predict_tracks(
             "neighbour_visited": torch.from_numpy(visited).unsqueeze(1),
             "neighbour_states": torch.from_numpy(states),
             "neighbour_present": torch.from_numpy(occupied),
-            "observed_features": torch.from_numpy(observed),
+            "observed_features": torch.from_numpy(features),
         }
         fields = networks.fields(batch, **FULL)
         begin = batch["past_cells"][:, -1]
