@@ -532,12 +532,15 @@ stages:
         - src/potential_field/prediction/baselines.py
         - src/potential_field/prediction/predictor.py
         - src/potential_field/prediction/rollout.py
+        - src/potential_field/prediction/samplers.py
         - src/potential_field/samples/datasets.py
         - src/potential_field/tracking.py
         - src/potential_field/windows/schema.py
       params:
         - ablation.variants
         - eval
+        - sampler
+        - samplers
         - windows.${item.dataset}.obs_len
         - windows.${item.dataset}.pred_len
         - fields.${item.dataset}.geometry
@@ -586,6 +589,7 @@ stages:
         - src/potential_field/plotting/prediction_figures.py
         - src/potential_field/prediction/predictor.py
         - src/potential_field/prediction/rollout.py
+        - src/potential_field/prediction/samplers.py
         - src/potential_field/samples/datasets.py
         - src/potential_field/tracking.py
       params:
@@ -638,6 +642,7 @@ stages:
       - src/potential_field/plotting/social_figures.py
       - src/potential_field/prediction/predictor.py
       - src/potential_field/prediction/rollout.py
+      - src/potential_field/prediction/samplers.py
       - src/potential_field/samples/datasets.py
       - src/potential_field/tracking.py
     params:
@@ -665,6 +670,7 @@ stages:
     params:
       - eval.k_samples
       - evaluations
+      - sampler.name
     outs:
       - reports/eth_ucy.md:
           cache: false

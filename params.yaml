@@ -256,6 +256,10 @@ eval:
     approach_min_distance_m: 1.0
     closing_speed_mps: 0.2
     approach_radius_m: 1.0
+  coverage_horizons_s:
+  - 1.2
+  - 2.4
+  - 4.8
   batch_size: 256
   seed: 0
   benchmarks:
@@ -409,6 +413,22 @@ ablation:
   - full
   - inertial
   - no_social
+sampler:
+  name: qmc
+samplers:
+  iid:
+    name: iid
+  qmc:
+    name: qmc
+  mixture:
+    name: mixture
+    component_share: 0.5
+    heading_correlation: 0.9
+  endpoint:
+    name: endpoint
+    candidates: 100
+    iterations: 10
+    representative: mean
 profile_name: default
 evaluations:
   eth:

@@ -4,7 +4,9 @@ Throughput: agents per second for the single prediction and for K = 20 samples, 
 over a fold's test targets; latency: one scene of 20 agents in one batch (median of repeats). Both
 network precisions, fp32 (what evaluation uses) and bf16 autocast, each eager (evaluation) and
 compiled (`FoldNetworks(compiled=True)`: one Inductor graph, weights frozen), with the mean distance
-of each one's single predictions from fp32 eager.
+of each one's single predictions from fp32 eager. K = 20 samples come from the headline sampler
+(``sampler``); last, fp32 eager K = 20 throughput of every sampler of ``samplers`` (the endpoint
+sampler's reduction of its candidates included).
 
     .venv/bin/python benchmarks/bench_predict.py [--fold zara1] [--repeats 5]
 """
@@ -21,7 +23,8 @@ from pathlib import Path
 
 from potential_field.geometry.frames import geometry_of
 from potential_field.prediction.predictor import FULL, PRECISIONS, FoldNetworks
-from potential_field.prediction.rollout import rollout, sample_rollouts
+from potential_field.prediction.rollout import rollout
+from potential_field.prediction.samplers import sample_futures
 from potential_field.samples.datasets import TargetDataset, model_inputs
 
 
@@ -46,7 +49,7 @@ def main() -> None:
     def run(networks: FoldNetworks, batch: dict, k: int) -> torch.Tensor:
         fields = networks.fields(batch, **FULL)
         start = batch["past_cells"][:, -1]
-        return rollout(fields, start) if k == 1 else sample_rollouts(fields, start, k, generator)
+        return rollout(fields, start) if k == 1 else sample_futures(fields, start, k, params["sampler"], generator).futures
 
     print(f"torch threads {torch.get_num_threads()}, fold {args.fold}: {len(dataset)} test agents, batch {args.batch}, {geometry.height_cells}x{geometry.width_cells}")
     single = {}
@@ -73,6 +76,13 @@ def main() -> None:
                     run(networks, scene, k)
                     timings.append(time.perf_counter() - start)
                 print(f"{name} latency {label:7s}, one scene of 20 agents: {1000 * float(np.median(timings)):6.1f} ms (median of {args.repeats})")
+    networks = FoldNetworks.load(Path("models/eth_ucy") / args.fold, params["model"], geometry.hw, windows["obs_len"], windows["pred_len"])
+    for name, cfg in params["samplers"].items():  # every sampler of the comparison, fp32 eager, K = 20
+        start = time.perf_counter()
+        for batch in batches:
+            sample_futures(networks.fields(batch, **FULL), batch["past_cells"][:, -1], 20, cfg, generator)
+        seconds = time.perf_counter() - start
+        print(f"fp32 eager sampler {name:8s} K = 20: {len(dataset) / seconds:8,.0f} agents/s ({seconds:.2f} s for {len(dataset)} agents)")
     reference = single["fp32 eager"]
     for name, predictions in single.items():
         gap_m = (predictions - reference).norm(dim=-1).mean().item() * geometry.metres_per_cell

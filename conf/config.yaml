@@ -12,6 +12,11 @@ defaults:
   - train: default
   - trainer: cpu
   - ablation: all
+  - sampler: qmc                   # the headline sampler, of every potential-field method (one token: -S sampler=iid)
+  - sampler@samplers.iid: iid      # every sampler evaluated side by side (pf:<name>)
+  - sampler@samplers.qmc: qmc
+  - sampler@samplers.mixture: mixture
+  - sampler@samplers.endpoint: endpoint
   - profile: default
   - _self_
 

@@ -13,7 +13,7 @@ def main(argv: list[str] | None = None) -> None:
     folds: dict[str, list[str]] = {"eth_ucy": [], "sdd": []}  # both reports, even if a profile skips one
     for fold, run in section(params, "evaluations").items():
         folds.setdefault(run["benchmark"], []).append(fold)
-    report_stage(Path("metrics"), Path("reports"), folds, int(section(params, "eval.k_samples")))
+    report_stage(Path("metrics"), Path("reports"), folds, int(section(params, "eval.k_samples")), str(section(params, "sampler.name")))
     print("report: " + ", ".join(f"reports/{b}.md" for b in folds))
 
 

@@ -187,7 +187,7 @@ def test_the_command_reports_a_bad_file_in_one_line(project: Path) -> None:
 
 def test_serve_logs_the_committed_metrics_then_starts_the_ui(project: Path, monkeypatch: pytest.MonkeyPatch,
                                                              capsys: pytest.CaptureFixture[str]) -> None:  # fmt: skip
-    """``make dashboard``: the repository's committed metrics (7 folds x 9 methods) are logged, then
+    """``make dashboard``: the repository's committed metrics (7 folds x 9 methods, and pf per sampler) are logged, then
     ``mlflow ui`` replaces the process on 127.0.0.1 and the given port, on this database; the printed
     link opens the evaluate runs table on the model-training side."""
     from conftest import REPO
@@ -198,7 +198,8 @@ def test_serve_logs_the_committed_metrics_then_starts_the_ui(project: Path, monk
     started: list[list[str]] = []
     monkeypatch.setattr(dashboard.os, "execv", lambda path, argv: started.append(argv))
     dashboard.main(["--serve", "--port", "5123"])
-    assert len(evaluate_runs()) == 63 == sum(len(json.loads(f.read_text())) for f in (REPO / "metrics").glob("*/*.json") if f.parent.name != "train")
+    committed = sum(len(json.loads(f.read_text())) for f in (REPO / "metrics").glob("*/*.json") if f.parent.name != "train")
+    assert len(evaluate_runs()) == committed >= 7 * 9
     uri = f"sqlite:///{project / 'mlflow.db'}"
     assert started == [[sys.executable, "-m", "mlflow", "ui", "--backend-store-uri", uri, "--host", "127.0.0.1", "--port", "5123"]]
     experiment_id = mlflow.get_experiment_by_name("evaluate").experiment_id

@@ -89,8 +89,17 @@ def test_every_method_on_the_same_targets_of_a_trained_fold(trained_fold: dict) 
     tensors = trained_fold
     results = evaluate_stage(benchmark="eth_ucy", fold="eth", dataset="eth_ucy", params=tensors, data_root=Path("data"),
                              models_dir=Path("models/eth_ucy/eth"), out_path=Path("metrics/eth_ucy/eth.json"))  # fmt: skip
-    assert list(results) == tensors["eval"]["methods"]
+    methods = tensors["eval"]["methods"]
+    compared = [f"pf:{name}" for name in tensors["samplers"]]  # pf with each sampler, next to pf (the headline sampler)
+    assert list(results) == [*methods[: methods.index("pf") + 1], *compared, *methods[methods.index("pf") + 1 :]]
     assert len({r["targets"] for r in results.values()}) == 1
+    for key in compared:
+        assert {"minADE_20", "minFDE_20", "kde_nll", "coverage_50", "coverage_90"} <= set(results[key]) and "ADE" not in results[key]
+        assert 0.0 <= results[key]["coverage_50"] <= results[key]["coverage_90"] <= 1.0
+    headline = tensors["sampler"]["name"]
+    assert {k: v for k, v in results["pf"].items() if k.startswith(("min", "kde", "coverage"))} == {
+        k: v for k, v in results[f"pf:{headline}"].items() if k.startswith(("min", "kde", "coverage"))
+    }  # the same config draws the same samples under either name
     for method in ("pf", "pf_stagewise", "pf_no_social", "pf_inertial", "pf_switch_no_social", "pf_switch_inertial"):
         assert {"ADE", "FDE", "minADE_20", "minFDE_20", "collision_rate", "collision_rate_group", "kde_nll"} <= set(results[method])
         assert 0.0 <= results[method]["collision_rate"] <= results[method]["collision_rate_group"] <= 1.0

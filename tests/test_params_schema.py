@@ -120,7 +120,12 @@ def _field_cases(owner: tuple[type, str], annotation: Any, metadata: list[Any], 
         for constraint, bad_key in _bad_values(key, key_metadata, first):
             yield owner, f"key {constraint}", path, {**value, bad_key: value[first]}
         item, item_metadata = _strip(typing.get_args(annotation)[1])
-        yield from _field_cases(owner, item, item_metadata, value[first], (*path, first))
+        shapes = set()  # the first entry, and each entry with keys no earlier one has (the samplers' own keys)
+        for name, entry in value.items():
+            shape = tuple(sorted(entry)) if isinstance(entry, dict) else None
+            if name == first or shape not in shapes:
+                shapes.add(shape)
+                yield from _field_cases(owner, item, item_metadata, entry, (*path, name))
 
 
 def schema_constraints(model: type[BaseModel] = Params, seen: set[type] | None = None) -> set[tuple[type, str]]:
@@ -304,7 +309,7 @@ def test_unknown_keys_are_rejected_in_every_closed_mapping() -> None:
             failures.append(f"{expected} != {message}")
     assert not failures, "\n".join(failures)
     assert _rejects(_set(COMMITTED, ("eval", "k_sample"), 20)) == (
-        "params.yaml: eval.k_sample: unknown key (known: methods, k_samples, cvm_s, collision_radius_m, group_collision_radius_m, subsets, batch_size, seed, benchmarks, datasets)"
+        "params.yaml: eval.k_sample: unknown key (known: methods, k_samples, cvm_s, collision_radius_m, group_collision_radius_m, subsets, coverage_horizons_s, batch_size, seed, benchmarks, datasets)"
     )
 
 

@@ -129,6 +129,7 @@ PREDICT_CASES = [
     ("homography_not_numeric", lambda: Path("mine/H.txt").write_text("1 0 0\n0 one 0\n0 0 1\n"), OWN_SCENE, "homography is not numeric", "mine/H.txt:"),
     ("image_without_homography", lambda: None, ["--image", "mine/scene.png"], "give both your scene image and its homography", "--image/--homography:"),
     ("no_samples", lambda: None, ["--scene", "eth", "--k", "0"], "needs at least one sample, got 0", "--k:"),
+    ("unknown_sampler", lambda: None, ["--scene", "eth", "--sampler", "best"], "unknown sampler 'best' (known: iid, qmc, mixture, endpoint)", "--sampler:"),
     ("fold_not_trained", lambda: None, ["--scene", "eth"], "checkpoint of the env network is missing (train it first)", "models/eth_ucy/eth/env.ckpt:"),
 ]
 
@@ -182,6 +183,10 @@ CONFIG_CASES = [
     ("compose_misspelt_nested_key", None, (compose.main, ["eval.cvm_s.heading_sigma=10"]), "Could not override 'eval.cvm_s.heading_sigma'", "conf:"),
     ("compose_wrong_type", None, (compose.main, ["eval.k_samples=abc"]), "eval.k_samples: must be a valid integer, found 'abc'", "conf:"),
     ("compose_unknown_group_option", None, (compose.main, ["trainer=tpu"]), "Could not find 'trainer/tpu'", "conf:"),
+    ("compose_unknown_sampler", None, (compose.main, ["sampler=best"]), "Could not find 'sampler/best'", "conf:"),
+    ("compose_foreign_sampler_key", None, (compose.main, ["+sampler.candidates=100"]), "sampler.candidates: not a key of the qmc sampler", "conf:"),
+    ("compose_sampler_key_missing", None, (compose.main, ["~samplers.mixture.component_share"]), "samplers.mixture.component_share: the mixture sampler needs it", "conf:"),
+    ("compose_too_few_candidates", None, (compose.main, ["samplers.endpoint.candidates=5"]), "samplers.endpoint.candidates: 5 is below eval.k_samples (20)", "conf:"),
     ("stage_wrong_type", ("data.eth_ucy.frames_per_step", "ten"), (ingest.main, ["--dataset", "eth_ucy"]),
      "data.eth_ucy.frames_per_step: must be a valid integer, found 'ten'", "params.yaml:"),
     ("stage_wrong_type_bool", ("trainer.deterministic", "yes please"), (windows.main, ["--dataset", "eth_ucy"]),

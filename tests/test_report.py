@@ -25,7 +25,7 @@ def write_metrics(root: Path) -> None:
 
 def test_report_json_shape_and_mean(tmp_path: Path) -> None:
     write_metrics(tmp_path / "metrics")
-    report_stage(tmp_path / "metrics", tmp_path / "reports", {"eth_ucy": list(SCENES), "sdd": ["trajnet"]}, 20)
+    report_stage(tmp_path / "metrics", tmp_path / "reports", {"eth_ucy": list(SCENES), "sdd": ["trajnet"]}, 20, "qmc")
     report = json.loads((tmp_path / "reports" / "eth_ucy.json").read_text())
     assert set(report) == {"cvm", "cvm_s"}
     assert list(report["cvm"]) == [*SCENES, "mean"]
@@ -71,7 +71,7 @@ def test_the_interaction_subset_sections(tmp_path: Path) -> None:
         path.write_text(json.dumps(values))
     sdd = {"cvm": {"ADE": 19.7, "targets": 5, "subsets": {"near_2m": {**subset(2, 4), "ADE": 21.0}, "approaching": {"targets": 0}}}}
     (tmp_path / "metrics" / "sdd" / "trajnet.json").write_text(json.dumps(sdd))
-    report_stage(tmp_path / "metrics", tmp_path / "reports", {"eth_ucy": list(SCENES), "sdd": ["trajnet"]}, 20)
+    report_stage(tmp_path / "metrics", tmp_path / "reports", {"eth_ucy": list(SCENES), "sdd": ["trajnet"]}, 20, "qmc")
     markdown = (tmp_path / "reports" / "eth_ucy.md").read_text()
     section = markdown.split("## Interaction subsets", 1)[1]
     near, approaching = section.split("### `near_2m`", 1)[1].split("### `approaching`")
@@ -102,7 +102,7 @@ def test_bold_marks_the_minimum_per_column() -> None:
 
 def test_a_benchmark_without_folds_still_gets_its_reports(tmp_path: Path) -> None:
     write_metrics(tmp_path / "metrics")
-    report_stage(tmp_path / "metrics", tmp_path / "reports", {"eth_ucy": ["zara1"], "sdd": []}, 20)
+    report_stage(tmp_path / "metrics", tmp_path / "reports", {"eth_ucy": ["zara1"], "sdd": []}, 20, "qmc")
     assert json.loads((tmp_path / "reports" / "sdd.json").read_text()) == {}
     assert "| method | ADE |" in (tmp_path / "reports" / "sdd.md").read_text()
     assert list(json.loads((tmp_path / "reports" / "eth_ucy.json").read_text())["cvm"]) == ["zara1"]
@@ -115,7 +115,7 @@ def test_sdd_paper_protocol_table_by_horizon(tmp_path: Path) -> None:
         "cvm": {"ADE": 2.0, "FDE": 4.0, "targets": 7, **horizons},
         "cvm_s": {"minADE_20": 1.0, "minFDE_20": 2.0, "minFDE_20@1s": 0.9, "minFDE_20@4s": 2.0, "targets": 7},
     }))  # fmt: skip
-    report_stage(tmp_path / "metrics", tmp_path / "reports", {"eth_ucy": list(SCENES), "sdd": ["trajnet", "paper"]}, 20)
+    report_stage(tmp_path / "metrics", tmp_path / "reports", {"eth_ucy": list(SCENES), "sdd": ["trajnet", "paper"]}, 20, "qmc")
     markdown = (tmp_path / "reports" / "sdd.md").read_text()
     # ADE/FDE at 1, 2, 3, 4 s; our cvm beats every published single row here, so it is bold.
     assert "| cvm | **0.50**/**1.00** | **1.00**/**2.00** | **1.50**/**3.00** | **2.00**/**4.00** |" in markdown
@@ -124,3 +124,27 @@ def test_sdd_paper_protocol_table_by_horizon(tmp_path: Path) -> None:
     assert "| DESIRE (paper) | –/1.29 | –/2.35 | –/**3.47** | –/5.33 |" in markdown
     assert "Target agents: 7." in markdown
     assert "| cvm | **19.70** |" in markdown  # the TrajNet table still lists only its own fold
+
+
+def test_the_samplers_have_their_own_tables(tmp_path: Path) -> None:
+    """pf:<sampler> rows stay out of the methods' tables and fill the Samplers section (best-of-K, KDE NLL
+    and calibration per scene; per fold on SDD), beside pf and cvm_s."""
+    write_metrics(tmp_path / "metrics")
+    rows = {"pf": {"ADE": 0.4, "minADE_20": 0.25, "minFDE_20": 0.45, "kde_nll": 0.3, "coverage_50": 0.55, "coverage_90": 0.88, "targets": 10},
+            "pf:iid": {"minADE_20": 0.3, "minFDE_20": 0.5, "kde_nll": 0.4, "coverage_50": 0.5, "coverage_90": 0.86, "targets": 10}}  # fmt: skip
+    for scene in SCENES:
+        path = tmp_path / "metrics" / "eth_ucy" / f"{scene}.json"
+        path.write_text(json.dumps({**json.loads(path.read_text()), **rows}))
+    (tmp_path / "metrics" / "sdd" / "trajnet.json").write_text(json.dumps(rows))
+    report_stage(tmp_path / "metrics", tmp_path / "reports", {"eth_ucy": list(SCENES), "sdd": ["trajnet"]}, 20, "qmc")
+    markdown = (tmp_path / "reports" / "eth_ucy.md").read_text()
+    before, samplers = markdown.split("## Samplers", 1)
+    assert "pf:iid" not in before and "pf:iid" not in samplers.split("## Interaction subsets")[1]
+    assert "(`sampler`: `qmc`, chosen on the validation" in samplers
+    assert "| pf:iid | 0.30/0.50 | 0.30/0.50 |" in samplers and "| pf | 0.25/0.45 |" in samplers  # cvm_s is best here
+    assert "| method (KDE NLL/coverage_50/coverage_90 at 4.8 s, –) |" in samplers
+    assert "| pf | **0.30**/0.55/0.88 |" in samplers and "| pf:iid | 0.40/0.50/0.86 |" in samplers  # no bold for calibration
+    assert "pf:iid" in json.loads((tmp_path / "reports" / "eth_ucy.json").read_text())
+    sdd = (tmp_path / "reports" / "sdd.md").read_text().split("## Samplers", 1)[1].split("## Interaction subsets")[0]
+    assert "| method | minADE_20 | minFDE_20 | KDE NLL | coverage_50 | coverage_90 | targets |" in sdd
+    assert "| pf:iid | 0.30 | 0.50 | 0.40 | 0.50 | 0.86 | 10 |" in sdd and "| pf | **0.25** | **0.45** | **0.30** | 0.55 | 0.88 | 10 |" in sdd

@@ -10,6 +10,7 @@ subsets:                           # interaction subsets (observed data only), e
   approach_min_distance_m: 1.0     # approaching: a neighbour at least this far away at the last observed step,
   closing_speed_mps: 0.2           #   closing in faster than this, -(r . v_rel) / |r|,
   approach_radius_m: 1.0           #   whose constant-velocity path comes this close within the predicted horizon
+coverage_horizons_s: [1.2, 2.4, 4.8]  # calibration: share of truths inside the samples' 50 %/90 % HDRs at these horizons
 batch_size: 256                    # targets per batch of the potential-field methods
 seed: 0
 benchmarks:

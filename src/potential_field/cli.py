@@ -37,6 +37,7 @@ def _parser() -> argparse.ArgumentParser:
     predict.add_argument("--plot", type=Path, help="optional image of the predictions over the scene image (.png, .pdf, .svg, .jpg, ...)")
     predict.add_argument("--k", type=int, default=None, help="samples per agent (default: eval.k_samples)")
     predict.add_argument("--seed", type=int, default=0)
+    predict.add_argument("--sampler", help="how the K samples are drawn: a key of samplers in params.yaml (iid, qmc, mixture, endpoint; default: the headline sampler)")
     predict.add_argument("--precision", choices=PRECISIONS, default="fp32",
                          help="network arithmetic: fp32 (as evaluated) or bf16 (faster on CPUs with AMX / AVX-512 BF16)")
     predict.add_argument("--params", type=Path, default=Path("params.yaml"))
@@ -81,6 +82,9 @@ def predict(args: argparse.Namespace) -> None:
     _limited(k, limits, "max_k", "--k", "samples per agent")
     if not 0 <= args.seed < 2**64:
         raise InputError("--seed", f"must be in [0, 2^64) (a torch generator seed), got {args.seed}")
+    if args.sampler is not None and args.sampler not in params["samplers"]:
+        raise InputError("--sampler", f"unknown sampler {args.sampler!r} (known: {', '.join(params['samplers'])})")
+    sampler = params["sampler"] if args.sampler is None else params["samplers"][args.sampler]
     checkpoints = [args.models / "eth_ucy" / fold / f"{name}.ckpt" for name in NETWORKS]
     outputs = [("--out", args.out, TABLE_FORMATS), ("--plot", args.plot, plot_formats())]
     check_outputs(outputs, [args.tracks, image_path, homography_path, args.params, *checkpoints])
@@ -100,12 +104,12 @@ def predict(args: argparse.Namespace) -> None:
         image = read_image(image_path)
         agent_ids, futures = predict_tracks(window, image, image_to_world, networks, geometry, params["fields"]["eth_ucy"],
                                             k, args.seed, int(params["eval"]["batch_size"]), float(data_cfg["seconds_per_step"]),
-                                            int(params["model"]["social"]["max_neighbours"]))  # fmt: skip
+                                            int(params["model"]["social"]["max_neighbours"]), sampler, pred_len)  # fmt: skip
         with disk_full_as_output_error(args.out):
             write_table(prediction_table(agent_ids, futures, window[3], frames_per_step), temporaries[0], args.out.suffix.lower())
         if args.plot:
             with disk_full_as_output_error(args.plot):
-                save_figure(_figure(window, image, image_to_world, futures, f"{args.tracks.name}: fold {fold}, K = {k}"),
+                save_figure(_figure(window, image, image_to_world, futures, f"{args.tracks.name}: fold {fold}, K = {k} ({sampler['name']})"),
                             temporaries[1], args.plot.suffix.lower())  # fmt: skip
     print(f"predict: {len(agent_ids)} agents x (mean + {k} samples) x {pred_len} steps -> {args.out}")
 

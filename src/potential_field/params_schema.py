@@ -345,6 +345,33 @@ class Subsets(Section):
     approach_radius_m: float = Field(gt=0, description="`approaching`: and its constant-velocity path comes this close to the target's within the predicted horizon, meters.")
 
 
+SamplerName = Literal["iid", "qmc", "mixture", "endpoint"]  # `potential_field.prediction.samplers.SAMPLERS` (a test keeps them equal)
+SAMPLER_KEYS = {"iid": (), "qmc": (), "mixture": ("component_share", "heading_correlation"), "endpoint": ("candidates", "iterations", "representative")}
+
+
+class Sampler(Section):
+    """How the K samples are drawn from the fields (conf/sampler/, `potential_field.prediction.samplers`); each sampler takes its own keys only."""
+
+    name: SamplerName = Field(description="The sampler: iid (one heading and one speed draw per sample), qmc (the same from scrambled Sobol points), mixture (a field per sample, AR(1) heading walk), endpoint (k-means reduction of many iid samples).")
+    component_share: float | None = Field(default=None, ge=0, le=1, description="mixture: share of samples driven by O_X or O_I (split by chi's weight Y) instead of the fused O.")
+    heading_correlation: float | None = Field(default=None, ge=0, le=1, description="mixture: rho of the heading noise's AR(1) walk over the steps (1: one constant angle).")
+    candidates: int | None = Field(default=None, ge=1, description="endpoint: iid samples drawn before the reduction to K (at least eval.k_samples).")
+    iterations: int | None = Field(default=None, ge=0, description="endpoint: Lloyd iterations of the k-means on the endpoints.")
+    representative: Literal["medoid", "mean"] | None = Field(default=None, description="endpoint: a cluster's path: its member nearest the centre, or its members' mean path.")
+
+    @model_validator(mode="after")
+    def _own_keys(self) -> Sampler:
+        """`name` decides which keys are set: its own, all of them, and no other's."""
+        own = SAMPLER_KEYS[self.name]
+        for key in sorted({k for keys in SAMPLER_KEYS.values() for k in keys}):
+            given = getattr(self, key) is not None
+            if given and key not in own:
+                raise ValueError(f"{key}: not a key of the {self.name} sampler (its keys: {', '.join(own) or 'none'})")
+            if not given and key in own:
+                raise ValueError(f"{key}: the {self.name} sampler needs it")
+        return self
+
+
 class Eval(Section):
     """Evaluation (stages `evaluate`, `report`): every method on the same test targets."""
 
@@ -354,6 +381,7 @@ class Eval(Section):
     collision_radius_m: float = Field(gt=0, description="A predicted target collides when this close to another agent's true position, meters.")
     group_collision_radius_m: float = Field(gt=0, description="The same at a second radius, for people walking in groups (`collision_rate_group`), meters.")
     subsets: Subsets
+    coverage_horizons_s: list[Annotated[float, Field(gt=0)]] = Field(min_length=1, description="Horizons (seconds) of the calibration shares coverage_50/coverage_90 (truths inside the samples' 50 %/90 % highest-density regions); the unsuffixed keys are the last horizon within the prediction.")
     batch_size: int = Field(ge=1, description="Targets per batch of the potential-field methods.")
     seed: Seed
     benchmarks: dict[Name, Benchmark] = Field(min_length=1, description="Benchmark name (of `evaluations.<fold>.benchmark`) -> how it measures errors.")
@@ -589,6 +617,8 @@ class Params(Section):
     train: Train
     trainer: Trainer
     predict: Predict
+    sampler: Sampler = Field(description="The headline sampler: method pf's samples (conf/sampler/; `dvc exp run -S sampler=qmc`).")
+    samplers: dict[Name, Sampler] = Field(min_length=1, description="Samplers evaluated side by side on method pf's fields, reported as pf:<name>.")
     ablation: Ablation
     profile_name: Name = Field(description="Name of the profile (conf/profile/) the sample budgets come from.")
     evaluations: dict[Name, Evaluation] = Field(min_length=1, description="Fold -> benchmark and dataset; one `train_<net>@<fold>` per network and one `evaluate@<fold>` each.")
@@ -610,6 +640,14 @@ class Params(Section):
         """`eval.k_samples`, the `--k` of `potential-field predict` when none is given, is at most `predict.max_k`."""
         if self.eval.k_samples > self.predict.max_k:
             raise ValueError(f"eval.k_samples: {self.eval.k_samples} is above predict.max_k ({self.predict.max_k}), the default --k of predict")
+        return self
+
+    @model_validator(mode="after")
+    def _enough_candidates(self) -> Params:
+        """An endpoint sampler draws at least `eval.k_samples` candidates."""
+        for key, cfg in [("sampler", self.sampler), *((f"samplers.{name}", c) for name, c in self.samplers.items())]:
+            if cfg.name == "endpoint" and cfg.candidates < self.eval.k_samples:
+                raise ValueError(f"{key}.candidates: {cfg.candidates} is below eval.k_samples ({self.eval.k_samples})")
         return self
 
     @model_validator(mode="after")

@@ -27,7 +27,7 @@ from potential_field.data.scenes import scene_view
 from potential_field.errors import InputError
 from potential_field.evaluation import metrics
 from potential_field.evaluation.collisions import WindowMembers, collided_within
-from potential_field.evaluation.likelihood import kde_nll_per_target
+from potential_field.evaluation.likelihood import hdr_inside, kde_nll_per_target
 from potential_field.evaluation.subsets import SubsetRules, interaction_subsets
 from potential_field.fields.store import load_array
 from potential_field.geometry.frames import geometry_of
@@ -114,12 +114,21 @@ class Protocol:
     scale: float = 1.0
     horizons_s: tuple[float, ...] = ()
     seconds_per_step: float = 0.4
+    coverage_horizons_s: tuple[float, ...] = ()
 
     @classmethod
     def of(cls, eval_cfg: Mapping[str, Any], dataset: str, seconds_per_step: float) -> Protocol:
-        """The ``eval.datasets.<dataset>`` settings (defaults where the dataset has none)."""
+        """The ``eval.datasets.<dataset>`` settings (defaults where the dataset has none) and ``eval.coverage_horizons_s``."""
         cfg = eval_cfg.get("datasets", {}).get(dataset, {})
-        return cls(float(cfg.get("pixel_scale", 1.0)), tuple(float(h) for h in cfg.get("horizons_s", ())), seconds_per_step)
+        coverage = tuple(float(h) for h in eval_cfg.get("coverage_horizons_s", ()))
+        return cls(float(cfg.get("pixel_scale", 1.0)), tuple(float(h) for h in cfg.get("horizons_s", ())), seconds_per_step, coverage)
+
+    def coverage_steps(self, pred_len: int) -> dict[str, int]:
+        """Score-key suffix -> predicted step index of each coverage horizon within ``pred_len`` steps,
+        the last of them also unsuffixed (``""``)."""
+        steps = {f"@{h:g}s": round(h / self.seconds_per_step) - 1 for h in self.coverage_horizons_s}
+        steps = {suffix: step for suffix, step in steps.items() if 0 <= step < pred_len}
+        return {**steps, "": max(steps.values())} if steps else {}
 
 
 def _errors(truth: np.ndarray, single: np.ndarray | None, samples: np.ndarray | None, suffix: str = "") -> dict[str, float]:
@@ -135,11 +144,11 @@ def _errors(truth: np.ndarray, single: np.ndarray | None, samples: np.ndarray | 
 
 def score(
     truth: np.ndarray, single: np.ndarray | None, samples: np.ndarray | None, collisions: Mapping[str, float], kde: float | None,
-    protocol: Protocol = Protocol(),
+    protocol: Protocol = Protocol(), coverage: Mapping[str, float] | None = None,
 ) -> dict[str, float]:  # fmt: skip
     """ADE/FDE for a single prediction, minADE_K/minFDE_K for samples (over the whole future and at the
     protocol's horizons, ``ADE@1s`` ...), collision rates (``collision_rate``, ``collision_rate_group``:
-    one per radius), KDE NLL."""
+    one per radius), KDE NLL and the calibration shares (``coverage_50``, ``coverage_90@2.4s`` ...)."""
     scores: dict[str, float] = {"targets": int(len(truth)), **collisions}
     scores |= _errors(truth, single, samples)
     for horizon in protocol.horizons_s:
@@ -147,7 +156,11 @@ def score(
         scores |= _errors(*cut, f"@{horizon:g}s")
     if kde is not None:
         scores["kde_nll"] = kde
+    scores |= coverage or {}
     return {key: round(value, 6) if isinstance(value, float) else value for key, value in scores.items()}
+
+
+COVERAGE_LEVELS = (0.5, 0.9)  # the highest-density regions of the calibration shares, coverage_50 and coverage_90
 
 
 COLLISION_RADII = {"collision_rate": "collision_radius_m", "collision_rate_group": "group_collision_radius_m"}  # score key -> eval key
@@ -155,19 +168,36 @@ COLLISION_RADII = {"collision_rate": "collision_radius_m", "collision_rate_group
 
 def scores_with_subsets(
     truth: np.ndarray, single: np.ndarray | None, samples: np.ndarray | None, hits: Mapping[str, np.ndarray],
-    subsets: Mapping[str, np.ndarray], protocol: Protocol = Protocol(),
+    subsets: Mapping[str, np.ndarray], protocol: Protocol = Protocol(), density: np.ndarray | None = None,
 ) -> dict[str, Any]:  # fmt: skip
     """``score`` of every target, plus ``"subsets"``: the same metrics over each subset's rows (collision
     rates are means of the per-target ``hits``, (N,) or (N, K) per score key; an empty subset is
-    ``{"targets": 0}``)."""
-
-    kde = None if samples is None else kde_nll_per_target(samples, truth)  # once: a subset's NLL is its rows' mean
+    ``{"targets": 0}``). The KDE NLL and the calibration shares are taken on ``density`` (N, K, T, 2),
+    draws of the method's distribution, where its ``samples`` are not (``prediction.samplers``)."""
+    density = samples if density is None else density
+    kde = None if density is None else kde_nll_per_target(density, truth)  # once: a subset's NLL is its rows' mean
+    steps = protocol.coverage_steps(truth.shape[1]) if density is not None else {}
+    inside = hdr_inside(density[:, :, list(steps.values())], truth[:, list(steps.values())], COVERAGE_LEVELS) if steps else None
 
     def on(rows: slice | np.ndarray) -> dict[str, float]:
         kept = [None if f is None else f[rows] for f in (truth, single, samples)]
-        return score(*kept, {key: float(hit[rows].mean()) for key, hit in hits.items()}, None if kde is None else float(kde[rows].mean()), protocol)
+        coverage = {}
+        if inside is not None:
+            shares = inside[rows].mean(axis=0)  # (horizons, levels)
+            coverage = {f"coverage_{round(100 * level)}{suffix}": float(shares[h, j])
+                        for h, suffix in enumerate(steps) for j, level in enumerate(COVERAGE_LEVELS)}  # fmt: skip
+        collisions = {key: float(hit[rows].mean()) for key, hit in hits.items()}
+        return score(*kept, collisions, None if kde is None else float(kde[rows].mean()), protocol, coverage)
 
     return {**on(slice(None)), "subsets": {name: on(rows) if rows.any() else {"targets": 0} for name, rows in subsets.items()}}
+
+
+def sample_scores(scores: Mapping[str, Any]) -> dict[str, Any]:
+    """The metrics of a method's samples alone (best-of-K, KDE NLL, calibration, targets), also per subset."""
+    kept = {key: value for key, value in scores.items() if key == "targets" or key.startswith(("minADE", "minFDE", "kde_nll", "coverage"))}
+    if "subsets" in scores:
+        kept["subsets"] = {name: sample_scores(subset) for name, subset in scores["subsets"].items()}
+    return kept
 
 
 @dataclass(frozen=True)
@@ -181,18 +211,25 @@ class ModelContext:
     batch_size: int
 
 
-def potential_field_predictions(context: ModelContext, method: str, k: int, seed: int) -> Prediction:
-    """Single and K-sample futures of every target in world meters, batched over agents and samples."""
-    generator = torch.Generator().manual_seed(seed)
+def potential_field_predictions(
+    context: ModelContext, method: str, k: int, seed: int, samplers: Mapping[str, Mapping[str, Any]]
+) -> tuple[np.ndarray, dict[str, tuple[np.ndarray, np.ndarray]]]:  # fmt: skip
+    """The single prediction (N, T, 2) of every target in world meters, and per ``samplers`` entry
+    (name -> a ``conf/sampler`` config) its K futures and density draws (N, K, T, 2), world meters.
+    The fields are computed once per batch for all samplers; each sampler has its own generator
+    seeded with ``seed``, so the same config gives the same samples under any name."""
+    generators = {name: torch.Generator().manual_seed(seed) for name in samplers}
     loader = DataLoader(context.dataset, batch_size=context.batch_size, shuffle=False, collate_fn=lambda b: b)
     networks = context.networks[METHODS[method].model]
-    singles, sampled = [], []
+    singles, sampled = [], {name: ([], []) for name in samplers}
     for batch in loader:
-        single, samples = predict_batch(networks, model_inputs(batch), method, k, generator)
+        single, drawn = predict_batch(networks, model_inputs(batch), method, k, generators, samplers)
         singles.append(single)
-        sampled.append(samples)
-    single_cells, sample_cells = np.concatenate(singles), np.concatenate(sampled)
-    return to_world(single_cells, context.world_to_cell), to_world(sample_cells, context.world_to_cell)
+        for name, (futures, density) in drawn.items():
+            sampled[name][0].append(futures)
+            sampled[name][1].append(density)
+    world = {name: tuple(to_world(np.concatenate(parts), context.world_to_cell) for parts in pair) for name, pair in sampled.items()}
+    return to_world(np.concatenate(singles), context.world_to_cell), world
 
 
 def evaluate_fold(
@@ -207,22 +244,37 @@ def evaluate_fold(
     truth = to_eval_coordinates(truth_world, targets.scene, image_from_world, protocol.scale)
     radii = {key: float(cfg[name]) for key, name in COLLISION_RADII.items()}
     subsets = targets.subsets(SubsetRules.of(cfg["subsets"]))
+
+    def evaluated(*predictions: np.ndarray | None) -> list[np.ndarray | None]:
+        return [None if p is None else to_eval_coordinates(p, targets.scene, image_from_world, protocol.scale) for p in predictions]
+
+    def collisions(judged: np.ndarray) -> dict[str, np.ndarray]:  # per radius, (N,) or (N, K): subsets take their rows' mean
+        within = collided_within(judged, targets.members, targets.member_future_xy, targets.member_future_present, list(radii.values()))
+        return dict(zip(radii, within, strict=True))
+
     results = {}
     for name in cfg["methods"]:
         if name in BASELINES:
             single, samples = BASELINES[name](observed, truth.shape[1], cfg, np.random.default_rng(seed))
-        elif name in METHODS:
-            if context is None:
-                raise InputError("eval.methods", f"method {name!r} needs the fold's trained networks")
-            single, samples = potential_field_predictions(context, name, int(cfg["k_samples"]), seed)
-        else:
+            results[name] = scores_with_subsets(truth, *evaluated(single, samples), collisions(single if single is not None else samples), subsets, protocol)
+            continue
+        if name not in METHODS:
             raise InputError("eval.methods", f"unknown method {name!r} (known: {', '.join(KNOWN_METHODS)})")
-        judged = single if single is not None else samples
-        within = collided_within(judged, targets.members, targets.member_future_xy, targets.member_future_present, list(radii.values()))
-        hits = dict(zip(radii, within, strict=True))  # per radius, (N,) or (N, K): subsets take their rows' mean
-        eval_single = None if single is None else to_eval_coordinates(single, targets.scene, image_from_world, protocol.scale)
-        eval_samples = None if samples is None else to_eval_coordinates(samples, targets.scene, image_from_world, protocol.scale)
-        results[name] = scores_with_subsets(truth, eval_single, eval_samples, hits, subsets, protocol)
+        if context is None:
+            raise InputError("eval.methods", f"method {name!r} needs the fold's trained networks")
+        # Every potential-field method samples with the headline sampler; pf also with each compared one
+        # (pf:<name>). A compared sampler configured as the headline draws the same samples: its row is
+        # the headline's sample metrics, not drawn again.
+        compared = {f"{name}:{key}": value for key, value in cfg["samplers"].items()} if name == "pf" else {}
+        samplers = {name: cfg["sampler"]} | {key: value for key, value in compared.items() if value != cfg["sampler"]}
+        single, drawn = potential_field_predictions(context, name, int(cfg["k_samples"]), seed, samplers)
+        for key, (samples, density) in drawn.items():  # a compared sampler's row: its samples' errors, likelihood and calibration
+            eval_single, eval_samples, eval_density = evaluated(single if key == name else None, samples, density)
+            hits = collisions(single) if key == name else {}
+            results[key] = scores_with_subsets(truth, eval_single, eval_samples, hits, subsets, protocol, eval_density)
+        for key in compared.keys() - drawn.keys():
+            results[key] = sample_scores(results[name])
+        results |= {key: results.pop(key) for key in compared}  # in the order of cfg["samplers"]
     return results
 
 
@@ -282,7 +334,8 @@ def evaluate_split(
         if len(context.dataset) != len(targets.xy):
             raise InputError(data_root / "fields" / dataset, "labelled targets do not match the windows' targets")
     protocol = Protocol.of(eval_cfg, dataset, seconds_per_step)
-    return evaluate_fold(targets, obs_len, {**eval_cfg, "methods": methods}, int(eval_cfg["seed"]), image_from_world, context, protocol)
+    cfg = {**eval_cfg, "methods": methods, "sampler": params["sampler"], "samplers": params["samplers"]}
+    return evaluate_fold(targets, obs_len, cfg, int(eval_cfg["seed"]), image_from_world, context, protocol)
 
 
 def evaluate_stage(

@@ -61,6 +61,34 @@ def subset_scores(scores: Scores, subset: str) -> Scores:
     return {method: {scene: values.get("subsets", {}).get(subset, {}) for scene, values in per_scene.items()} for method, per_scene in scores.items()}
 
 
+def methods_only(scores: Scores) -> Scores:
+    """The methods' rows, without the sampler comparison rows ``pf:<sampler>`` (their own tables)."""
+    return {method: values for method, values in scores.items() if ":" not in method}
+
+
+def sampler_rows(scores: Scores) -> Scores:
+    """``pf`` (the headline sampler), ``pf:<sampler>`` for each compared sampler and ``cvm_s`` (the sampled baseline)."""
+    return {method: values for method, values in scores.items() if method.startswith("pf:") or method in ("pf", "cvm_s")}
+
+
+SAMPLER_KEYS = ("kde_nll", "coverage_50", "coverage_90")
+
+
+def sampler_intro(headline: str, k: int) -> list[str]:
+    """What the sampler tables show (``prediction.samplers``, ``conf/sampler``)."""
+    return [
+        f"The K = {k} samples of method `pf` drawn by each sampler of `samplers` (conf/sampler/) from the same",
+        f"fields (`pf:<sampler>`); `pf` is the headline sampler (`sampler`: `{headline}`, chosen on the validation",
+        "files, docs/experiments.md), that of every potential-field method. `iid`: one heading and one speed",
+        "draw per sample (the paper's); `qmc`: the same distribution from scrambled Sobol points shifted per agent;",
+        "`mixture`: each sample follows O, O_X or O_I (by χ's weight) with an AR(1) heading walk; `endpoint`:",
+        "iid candidates reduced to K by k-means on their endpoints. KDE NLL as above; `coverage_50`/`coverage_90`:",
+        "the share of true positions inside the samples' 50 %/90 % highest-density regions (a calibrated model:",
+        "0.50/0.90) at the prediction's last step. For `endpoint` both are measured on K unreduced iid candidates,",
+        "so that the reduction cannot flatter them.",
+    ]
+
+
 def _format(key: str, value: float) -> str:
     return f"{100 * value:.1f}%" if key in COLLISIONS else f"{value:.2f}"
 
@@ -79,14 +107,16 @@ def _cell(values: Mapping[str, float], keys: Sequence[str], best: Mapping[str, f
 
 
 def markdown_table(
-    ours: Scores, reference: Scores, columns: Sequence[str], keys: Sequence[str], unit: str, label: str | None = None
-) -> list[str]:
-    """One row per method, one column per scene: ``keys`` joined by ``/`` (e.g. ADE/FDE), best per column
-    bold; the header names them as ``label`` (default the keys)."""
+    ours: Scores, reference: Scores, columns: Sequence[str], keys: Sequence[str], unit: str, label: str | None = None,
+    bold: Sequence[str] | None = None,
+) -> list[str]:  # fmt: skip
+    """One row per method, one column per scene: ``keys`` joined by ``/`` (e.g. ADE/FDE), the lowest per
+    column bold (of the ``bold`` keys, default all: a calibration share is best near its level, not
+    lowest); the header names them as ``label`` (default the keys)."""
     rows = {**{name: reference[name] for name in reference}, **ours}
     best: dict[str, dict[str, float]] = {}
     for column in columns:
-        for key in keys:
+        for key in keys if bold is None else bold:
             values = [r[column][key] for r in rows.values() if column in r and key in r[column]]
             if values:
                 best.setdefault(column, {})[key] = min(values)
@@ -137,9 +167,11 @@ def subset_intro(unit: str, horizon: str) -> list[str]:
     ]
 
 
-def eth_ucy_markdown(scores: Scores, k: int) -> str:
+def eth_ucy_markdown(all_scores: Scores, k: int, headline: str) -> str:
     """The ETH/UCY leave-one-out report: single prediction and best-of-K tables, paper rows beside ours,
-    collisions and KDE NLL, and the same per interaction subset."""
+    collisions and KDE NLL, the samplers compared (``headline``: the sampler of ``pf``), and the
+    same per interaction subset."""
+    scores, samplers = methods_only(all_scores), sampler_rows(all_scores)
     columns = [*paper_results.ETH_UCY_SCENES, "mean"]
     first_method = next(iter(scores.values()), {})
     counts = ", ".join(f"{s} {first_method[s]['targets']}" for s in paper_results.ETH_UCY_SCENES if s in first_method) or "none (no fold evaluated)"
@@ -185,6 +217,14 @@ def eth_ucy_markdown(scores: Scores, k: int) -> str:
             "",
             f"Target agents (the same for every method): {counts}.",
             "",
+            "## Samplers",
+            "",
+            *sampler_intro(headline, k),
+            "",
+            *markdown_table(samplers, {}, columns, (f"minADE_{k}", f"minFDE_{k}"), "m"),
+            "",
+            *markdown_table(samplers, {}, columns, SAMPLER_KEYS, "–", "KDE NLL/coverage_50/coverage_90 at 4.8 s", bold=("kde_nll",)),
+            "",
             "## Interaction subsets",
             "",
             *subset_intro("meters", "12 steps, 4.8 s"),
@@ -196,10 +236,11 @@ def eth_ucy_markdown(scores: Scores, k: int) -> str:
     )
 
 
-def fold_table(scores: Scores, fold: str, keys: Sequence[str], headers: Sequence[str]) -> list[str]:
-    """One row per method with metrics on ``fold``: its ``keys`` (best per column bold), then its targets."""
+def fold_table(scores: Scores, fold: str, keys: Sequence[str], headers: Sequence[str], bold: Sequence[str] | None = None) -> list[str]:
+    """One row per method with metrics on ``fold``: its ``keys`` (the lowest per column bold, of the
+    ``bold`` keys, default all), then its targets."""
     entries = {method: per_fold[fold] for method, per_fold in scores.items() if per_fold.get(fold)}
-    best = {key: min(values) for key in keys if (values := [entry[key] for entry in entries.values() if key in entry])}
+    best = {key: min(values) for key in (keys if bold is None else bold) if (values := [entry[key] for entry in entries.values() if key in entry])}
     lines = ["| method | " + " | ".join(headers) + " | targets |", "|---|" + "---|" * (len(headers) + 1)]
     for method, entry in entries.items():
         cells = []
@@ -208,7 +249,7 @@ def fold_table(scores: Scores, fold: str, keys: Sequence[str], headers: Sequence
                 cells.append("–")
             else:
                 text = _format(key, entry[key])
-                cells.append(f"**{text}**" if text == _format(key, best[key]) else text)
+                cells.append(f"**{text}**" if key in best and text == _format(key, best[key]) else text)
         lines.append(f"| {method} | " + " | ".join(cells) + f" | {entry.get('targets', '–')} |")
     return lines
 
@@ -228,9 +269,12 @@ def sdd_subsets_markdown(scores: Scores, k: int) -> list[str]:
     return lines
 
 
-def sdd_markdown(scores: Scores, k: int) -> str:
+def sdd_markdown(all_scores: Scores, k: int, headline: str) -> str:
     """The SDD report: the TrajNet protocol (fold ``trajnet``), the paper's protocol (fold ``paper``),
-    and both per interaction subset."""
+    the samplers compared on both (``headline``: the sampler of ``pf``), and both per interaction subset."""
+    scores, samplers = methods_only(all_scores), sampler_rows(all_scores)
+    sampler_keys = (f"minADE_{k}", f"minFDE_{k}", *SAMPLER_KEYS)
+    sampler_headers = (f"minADE_{k}", f"minFDE_{k}", "KDE NLL", "coverage_50", "coverage_90")
     keys = ("ADE", "FDE", f"minADE_{k}", f"minFDE_{k}", *COLLISIONS, "kde_nll")
     headers = ("ADE", "FDE", f"minADE_{k}", f"minFDE_{k}", "collision 0.2 m", "collision 0.5 m", "KDE NLL")
     lines = [
@@ -246,6 +290,12 @@ def sdd_markdown(scores: Scores, k: int) -> str:
         "",
         *sdd_paper_protocol_markdown(scores, k),
         "",
+        "## Samplers",
+        "",
+        *sampler_intro(headline, k),
+        "",
+        *(line for fold, (title, unit) in SDD_FOLDS.items()
+          for line in (f"### {title} ({unit}; KDE NLL in those pixels)", "", *fold_table(samplers, fold, sampler_keys, sampler_headers, sampler_keys[:3]), "")),
         *sdd_subsets_markdown(scores, k),
         "",
         METHOD_LEGEND,
@@ -293,14 +343,15 @@ def sdd_paper_protocol_markdown(scores: Scores, k: int, fold: str = "paper") -> 
     ]
 
 
-def report_stage(metrics_dir: Path, reports_dir: Path, folds: Mapping[str, Sequence[str]], k: int) -> None:
-    """Write ``reports/<benchmark>.{json,md}`` from ``metrics/<benchmark>/<fold>.json``."""
+def report_stage(metrics_dir: Path, reports_dir: Path, folds: Mapping[str, Sequence[str]], k: int, headline: str) -> None:
+    """Write ``reports/<benchmark>.{json,md}`` from ``metrics/<benchmark>/<fold>.json``; ``headline``
+    names the sampler of ``pf`` (``sampler.name``)."""
     for benchmark, benchmark_folds in folds.items():
         scores = collect({fold: metrics_dir / benchmark / f"{fold}.json" for fold in benchmark_folds})
         if benchmark == "eth_ucy":
             scores = add_mean(scores, paper_results.ETH_UCY_SCENES)
-            markdown = eth_ucy_markdown(scores, k)
+            markdown = eth_ucy_markdown(scores, k, headline)
         else:
-            markdown = sdd_markdown(scores, k)
+            markdown = sdd_markdown(scores, k, headline)
         write_json(scores, reports_dir / f"{benchmark}.json", sort_keys=False)  # scenes in table order
         write_text(markdown, reports_dir / f"{benchmark}.md")

@@ -21,7 +21,8 @@ from torch.nn.utils.fusion import fuse_conv_bn_eval
 from potential_field.geometry.frames import cell_to_world_matrices, transform_points
 from potential_field.models.build import NETWORKS, load_network
 from potential_field.models.motion import fuse_motion
-from potential_field.prediction.rollout import Fields, rollout, sample_rollouts
+from potential_field.prediction.rollout import Fields, rollout
+from potential_field.prediction.samplers import sample_futures
 
 STAGEWISE = "stagewise"
 TUNED = ("motion", "speed", "social")  # the networks a fine-tuned checkpoint may hold (net.<name>.*)
@@ -129,14 +130,16 @@ class FoldNetworks:
         motion = self.nets["motion"]
         inertial_field = self.nets["inertial"](batch["past_cells"])
         o_x = motion["zeta_x"](inertial_field)
+        components = None
         if environment:
             o_i = motion["zeta_i"](self.nets["env"](batch["image"]))
             fused = motion["chi"](o_x, o_i)
+            components = (torch.cat([o_x.direction, o_i.direction], dim=1), torch.cat([o_x.angle_var, o_i.angle_var], dim=1), fused.weight)
         else:
             fused = fuse_motion(o_x, o_x, torch.ones_like(o_x.angle_var))  # Y = 1: O = O_X
         speed = self.nets["speed"](inertial_field, batch["past_cells"], batch.get("observed_features"))
         force = self.nets["social"](batch) if social else None
-        return Fields(fused.direction, fused.angle_var, speed.mean, speed.var, force)
+        return Fields(fused.direction, fused.angle_var, speed.mean, speed.var, force, components)
 
 
 def to_world(cells: np.ndarray, world_to_cell: np.ndarray) -> np.ndarray:
@@ -145,13 +148,18 @@ def to_world(cells: np.ndarray, world_to_cell: np.ndarray) -> np.ndarray:
 
 
 def predict_batch(
-    networks: FoldNetworks, batch: Mapping[str, torch.Tensor], method: str, k: int, generator: torch.Generator
-) -> tuple[np.ndarray, np.ndarray]:
-    """Single (N, T, 2) and K-sample (N, K, T, 2) futures in agent-frame cells; ``networks`` must be
-    the model of ``METHODS[method].model``."""
+    networks: FoldNetworks, batch: Mapping[str, torch.Tensor], method: str, k: int,
+    generators: Mapping[str, torch.Generator], samplers: Mapping[str, Mapping[str, Any]],
+) -> tuple[np.ndarray, dict[str, tuple[np.ndarray, np.ndarray]]]:  # fmt: skip
+    """The single prediction (N, T, 2) and, per ``samplers`` entry (name -> ``conf/sampler`` config,
+    drawn with ``generators[name]``), K futures and density draws (N, K, T, 2), in agent-frame cells;
+    ``networks`` must be the model of ``METHODS[method].model``. The fields are computed once."""
     spec = METHODS[method]
     fields = networks.fields(batch, spec.environment, spec.social)
     start = batch["past_cells"][:, -1]
-    single = rollout(fields, start)
-    samples = sample_rollouts(fields, start, k, generator)
-    return single.numpy().astype(np.float64), samples.numpy().astype(np.float64)
+    single = rollout(fields, start).numpy().astype(np.float64)
+    drawn = {}
+    for name, cfg in samplers.items():
+        samples = sample_futures(fields, start, k, cfg, generators[name])
+        drawn[name] = (samples.futures.numpy().astype(np.float64), samples.density.numpy().astype(np.float64))
+    return single, drawn

@@ -30,11 +30,16 @@ class Fields:
     speed_mean: torch.Tensor  # (N, T)
     speed_var: torch.Tensor  # (N, T)
     force: torch.Tensor | None = None  # (N, 2G, H, W) cells per step, G maps in step order, or None (no social term)
+    # The fused field's components, for samplers that draw which field drives a sample
+    # (``prediction.samplers``): directions (N, 2C, H, W) and angle variances (N, C, H, W) of O_X then
+    # O_I, and χ's weight Y of O_X (N, 1, H, W); None where O is a single field.
+    components: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
 
     def map(self, function: Callable[[torch.Tensor], torch.Tensor]) -> Fields:
         """The fields with ``function`` applied to each tensor (the absent force stays absent)."""
         apply = lambda t: None if t is None else function(t)  # noqa: E731
-        return Fields(apply(self.direction), apply(self.angle_var), apply(self.speed_mean), apply(self.speed_var), apply(self.force))
+        components = None if self.components is None else tuple(function(t) for t in self.components)
+        return Fields(apply(self.direction), apply(self.angle_var), apply(self.speed_mean), apply(self.speed_var), apply(self.force), components)
 
 
 def _rotate(vectors: torch.Tensor, angle: torch.Tensor) -> torch.Tensor:
@@ -51,7 +56,7 @@ def rollout(
     the mean prediction.
     """
     noise = [None if e is None else e[:, None] for e in (heading_noise, speed_noise)]
-    return _rollouts(fields, start_cr[:, None], *noise)[:, 0]
+    return rollouts(fields, start_cr[:, None], *noise)[:, 0]
 
 
 def sample_noise(n: int, k: int, generator: torch.Generator, dtype: torch.dtype = torch.float32) -> torch.Tensor:
@@ -69,13 +74,34 @@ def sample_rollouts(
     """
     n = start_cr.shape[0]
     noise = sample_noise(n, k, generator, start_cr.dtype) if noise is None else noise
-    return _rollouts(fields, start_cr[:, None].expand(n, k, 2), noise[0], noise[1])
+    return rollouts(fields, start_cr[:, None].expand(n, k, 2), noise[0], noise[1])
 
 
-def _rollouts(
-    fields: Fields, start_cr: torch.Tensor, heading_noise: torch.Tensor | None, speed_noise: torch.Tensor | None
-) -> torch.Tensor:
-    """P trajectories per agent through the agent's fields: start (N, P, 2), noise (N, P) -> (N, P, T, 2)."""
+def _read_motion(fields: Fields, position: torch.Tensor, component: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor]:
+    """Direction (N, P, 2) and angle variance (N, P) at ``position`` (N, P, 2): of the fused field O,
+    or with ``component`` (N, P) of the field it names (0: O, c > 0: ``fields.components``' c-th)."""
+    direction, angle_var = read_at(fields.direction, position), read_at(fields.angle_var, position)[..., 0]
+    if component is None:
+        return direction, angle_var
+    if fields.components is None:
+        raise ValueError("a sample's component needs the fields' components (O_X, O_I)")
+    component_direction, component_var, _ = fields.components
+    n, p = component.shape
+    directions = torch.cat([direction, read_at(component_direction, position)], dim=-1).reshape(n, p, -1, 2)
+    variances = torch.cat([angle_var[..., None], read_at(component_var, position)], dim=-1)
+    pick = component[..., None]
+    return directions.gather(2, pick[..., None].expand(-1, -1, 1, 2))[:, :, 0], variances.gather(2, pick)[..., 0]
+
+
+def rollouts(
+    fields: Fields, start_cr: torch.Tensor, heading_noise: torch.Tensor | None, speed_noise: torch.Tensor | None,
+    component: torch.Tensor | None = None,
+) -> torch.Tensor:  # fmt: skip
+    """P trajectories per agent through the agent's fields: start (N, P, 2), noise (N, P) -> (N, P, T, 2).
+
+    heading_noise may also be (N, P, T), one draw per step; ``component`` (N, P) names the field
+    each trajectory follows (``_read_motion``), None the fused field O for all.
+    """
     steps = fields.speed_mean.shape[1]
     position = start_cr
     speed = fields.speed_mean[:, None, :]  # (N, 1, T)
@@ -83,10 +109,16 @@ def _rollouts(
         speed = (speed + speed_noise[..., None] * fields.speed_var.sqrt()[:, None, :]).clamp(min=0.0)  # (N, P, T)
     out = []
     for tau in range(steps):  # a loop over the predicted steps only; agents and samples are batched
-        direction = read_at(fields.direction, position)  # (N, P, 2)
+        if component is None:
+            direction = read_at(fields.direction, position)  # (N, P, 2)
+            if heading_noise is not None:
+                sigma = read_at(fields.angle_var, position)[..., 0].sqrt()
+        else:
+            direction, angle_var = _read_motion(fields, position, component)
+            sigma = angle_var.sqrt()
         if heading_noise is not None:
-            sigma = read_at(fields.angle_var, position)[..., 0].sqrt()
-            direction = _rotate(direction, heading_noise * sigma)
+            noise = heading_noise if heading_noise.ndim == 2 else heading_noise[..., tau]
+            direction = _rotate(direction, noise * sigma)
         step = direction * speed[:, :, tau, None]
         if fields.force is not None:
             group = tau * (fields.force.shape[1] // 2) // steps

@@ -26,7 +26,8 @@ from potential_field.geometry.frames import PatchGeometry, agent_world_to_cell, 
 from potential_field.patches.warp import warp_patches
 from potential_field.paths import readable_file
 from potential_field.prediction.predictor import FULL, FoldNetworks, to_world
-from potential_field.prediction.rollout import rollout, sample_noise, sample_rollouts
+from potential_field.prediction.rollout import rollout
+from potential_field.prediction.samplers import draw_noise, draw_samples
 
 REQUIRED = ("frame", "agent_id", "x", "y")
 
@@ -103,20 +104,22 @@ def observed_window(tracks: pd.DataFrame, obs_len: int, frames_per_step: int, so
 def predict_tracks(
     window: tuple[np.ndarray, np.ndarray, np.ndarray, int], image: np.ndarray, image_to_world: np.ndarray,
     networks: FoldNetworks, geometry: PatchGeometry, fields_cfg: Mapping[str, Any], k: int, seed: int, batch_size: int,
-    seconds_per_step: float, max_neighbours: int,
+    seconds_per_step: float, max_neighbours: int, sampler: Mapping[str, Any], pred_len: int,
 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """(agent ids (N,), futures (N, 1 + K, T, 2) world meters) of every fully observed agent of
     ``window`` (what ``observed_window`` returns): the mean prediction, then K samples. The
     networks' inputs are the label stage's (``fields_cfg``: the ``fields.eth_ucy`` config;
     ``seconds_per_step``: ``data.eth_ucy.seconds_per_step``), the observed features included, and
-    the neighbours stage's states (``max_neighbours``: ``model.social.max_neighbours``).
+    the neighbours stage's states (``max_neighbours``: ``model.social.max_neighbours``); ``pred_len``
+    predicted steps.
 
     Agents go through the networks ``batch_size`` at a time, so memory follows the batch, not the
-    agents; the K samples' noise is drawn for all agents at once, so the batching does not change them.
+    agents; the K samples (``sampler``: a ``conf/sampler`` config) draw their noise for all agents at
+    once, so the batching does not change them.
     """
     agents, xy, present, _ = window
     targets = np.flatnonzero(present.all(axis=1))
-    noise = sample_noise(len(targets), k, torch.Generator().manual_seed(seed))
+    noise = draw_noise(sampler, len(targets), k, pred_len, torch.Generator().manual_seed(seed))
     futures = np.zeros(0)
     for start in range(0, len(targets), batch_size):  # a loop over batches of agents
         rows = targets[start : start + batch_size]
@@ -139,7 +142,8 @@ def predict_tracks(
         }
         fields = networks.fields(batch, **FULL)
         begin = batch["past_cells"][:, -1]
-        cells = torch.cat([rollout(fields, begin)[:, None], sample_rollouts(fields, begin, k, None, noise[:, start : start + len(rows)])], 1)
+        samples = draw_samples(fields, begin, k, sampler, noise.rows(slice(start, start + len(rows)))).futures
+        cells = torch.cat([rollout(fields, begin)[:, None], samples], 1)
         if not futures.size:
             futures = np.zeros((len(targets), *cells.shape[1:]))  # (N, 1 + K, T, 2)
         futures[start : start + len(rows)] = to_world(cells.numpy().astype(np.float64), world_to_cell)

@@ -1,0 +1,86 @@
+"""The samplers of ``conf/sampler`` on a fold's validation files: best-of-K, KDE NLL and calibration.
+
+    .venv/bin/python benchmarks/sampler_validation.py --fold zara1 \
+        --sampler '{name: iid}' --sampler '{name: mixture, component_share: 0.5, heading_correlation: 0.8}'
+
+Each ``--sampler`` is a YAML mapping (a ``conf/sampler`` entry; default: every entry of ``samplers``
+in params.yaml). The fold's fine-tuned full model (method ``pf``) gives the fields once per batch;
+every sampler draws K = ``eval.k_samples`` futures from them with its own generator seeded by
+``eval.seed``. Prints one JSON line per sampler: minADE/minFDE_K (m; SDD too: the agent frame's
+meters, not the report's pixels), the KDE NLL (nats, meters) and
+the share of true positions inside the 50 % and 90 % highest-density regions at ``eval.coverage_horizons_s``.
+Validation files only: this is how the samplers' settings were chosen (docs/experiments.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import torch
+import yaml
+
+from potential_field.config import load_params
+from potential_field.evaluation.likelihood import hdr_inside, kde_nll_per_target
+from potential_field.geometry.frames import geometry_of
+from potential_field.prediction.predictor import FULL, FoldNetworks
+from potential_field.prediction.samplers import sample_futures
+from potential_field.samples.datasets import TargetDataset, model_inputs
+from potential_field.samples.folds import fold_files
+
+LEVELS = (0.5, 0.9)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--fold", default="zara1", help="a key of evaluations (an ETH/UCY scene, or trajnet: SDD's held-out training videos)")
+    parser.add_argument("--sampler", action="append", default=[], type=yaml.safe_load)
+    parser.add_argument("--batch", type=int, default=256)
+    parser.add_argument("--seed", type=int, default=None, help="the samplers' seed (default: eval.seed)")
+    args = parser.parse_args()
+    params = load_params()
+    benchmark, dataset = params["evaluations"][args.fold]["benchmark"], params["evaluations"][args.fold]["dataset"]
+    samplers = args.sampler or list(params["samplers"].values())
+    torch.set_num_threads(int(params["train"]["common"]["torch_threads"]))
+    geometry = geometry_of(params["fields"][dataset])
+    windows = params["windows"][dataset]
+    k, seed = int(params["eval"]["k_samples"]), int(params["eval"]["seed"] if args.seed is None else args.seed)
+    seconds_per_step = float(params["data"][dataset]["seconds_per_step"])
+    steps = [round(h / seconds_per_step) - 1 for h in params["eval"]["coverage_horizons_s"]]
+    files = fold_files(Path(f"data/trajectories/{dataset}_splits.json"), args.fold, params["train"]["held_out_val"].get(dataset, []))["val"]
+    index = pq.read_table(f"data/fields/{dataset}/index.parquet").to_pandas()
+    rows = index[index.source_file.isin(files)].reset_index(drop=True)
+    data = TargetDataset(rows, Path(f"data/fields/{dataset}"), Path(f"data/patches/{dataset}"), True, Path(f"data/neighbours/{dataset}"))
+    networks = FoldNetworks.load(Path("models") / benchmark / args.fold, params["model"], geometry.hw, int(windows["obs_len"]), int(windows["pred_len"]))
+    generators = [torch.Generator().manual_seed(seed) for _ in samplers]
+    futures: list[list[np.ndarray]] = [[] for _ in samplers]
+    density: list[list[np.ndarray]] = [[] for _ in samplers]
+    truths = []
+    for start in range(0, len(data), args.batch):
+        batch = model_inputs(data.__getitems__(list(range(start, min(start + args.batch, len(data))))))
+        fields = networks.fields(batch, **FULL)
+        truths.append(batch["future_cells"].double().numpy() * geometry.metres_per_cell)
+        for i, cfg in enumerate(samplers):
+            drawn = sample_futures(fields, batch["past_cells"][:, -1], k, cfg, generators[i])
+            futures[i].append(drawn.futures.double().numpy() * geometry.metres_per_cell)
+            density[i].append(drawn.density.double().numpy() * geometry.metres_per_cell)
+    truth = np.concatenate(truths)
+    for i, cfg in enumerate(samplers):
+        sampled, drawn = np.concatenate(futures[i]), np.concatenate(density[i])
+        error = np.linalg.norm(sampled - truth[:, None], axis=-1)  # (N, K, T)
+        inside = hdr_inside(drawn[:, :, steps], truth[:, steps], LEVELS).mean(axis=0)  # (horizons, levels)
+        result = {
+            "fold": args.fold, "seed": seed, "sampler": cfg, "targets": len(truth),
+            f"minADE_{k}": round(float(error.mean(axis=2).min(axis=1).mean()), 4),
+            f"minFDE_{k}": round(float(error[:, :, -1].min(axis=1).mean()), 4),
+            "kde_nll": round(float(kde_nll_per_target(drawn, truth).mean()), 4),
+            "coverage": {f"{h:g}s": [round(float(v), 3) for v in row] for h, row in zip(params["eval"]["coverage_horizons_s"], inside, strict=True)},
+        }  # fmt: skip
+        print(json.dumps(result), flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,2 @@
+# One heading and one speed draw per sample, shared over cells and steps (DESIGN A7, the paper's).
+name: iid

@@ -1,0 +1,131 @@
+"""The samplers of conf/sampler (prediction.samplers) and the calibration share, on hand-made fields."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from potential_field.evaluation.evaluate import Protocol
+from potential_field.evaluation.likelihood import hdr_inside
+from potential_field.params_schema import SamplerName
+from potential_field.prediction.rollout import Fields, rollouts, sample_rollouts
+from potential_field.prediction.samplers import (
+    SAMPLERS,
+    draw_noise,
+    endpoint_clusters,
+    heading_walk,
+    mixture_components,
+    qmc_noise,
+    sample_futures,
+)
+
+H = W = 16
+
+
+def uniform_fields(n: int = 3, steps: int = 4, weight: float = 0.5) -> Fields:
+    """O along +col, O_X along +row, O_I along -col; angle sd 0.2 rad everywhere, speed 1 ± 0.1 cells per step."""
+    def along(col: float, row: float) -> torch.Tensor:
+        return torch.tensor([col, row]).view(1, 2, 1, 1).expand(n, 2, H, W)
+
+    variance = torch.full((n, 1, H, W), 0.04)
+    components = (torch.cat([along(0.0, 1.0), along(-1.0, 0.0)], dim=1), torch.cat([variance, variance], dim=1), torch.full((n, 1, H, W), weight))
+    return Fields(along(1.0, 0.0), variance, torch.ones(n, steps), torch.full((n, steps), 0.01), None, components)
+
+
+def test_the_schema_names_every_sampler() -> None:
+    assert set(SamplerName.__args__) == set(SAMPLERS)
+
+
+def test_iid_is_the_paper_sampler() -> None:
+    fields, start = uniform_fields(), torch.full((3, 2), 8.0)
+    drawn = sample_futures(fields, start, 5, {"name": "iid"}, torch.Generator().manual_seed(3))
+    torch.testing.assert_close(drawn.futures, sample_rollouts(fields, start, 5, torch.Generator().manual_seed(3)), rtol=0, atol=0)
+    assert drawn.density is drawn.futures
+
+
+def test_qmc_points_are_standard_normal_and_evenly_spread_per_agent() -> None:
+    # 16 scrambled Sobol points hold one point per 1/16 interval in each dimension; a shift mod 1 keeps the
+    # spread, so every agent's 16 uniforms average 0.5 within 1/16 (iid draws stray by ~0.07 one time in three).
+    noise = qmc_noise(500, 16, torch.Generator().manual_seed(0), torch.float64)
+    assert noise.shape == (2, 500, 16)
+    uniform = torch.special.ndtr(noise)
+    assert (uniform.mean(dim=2) - 0.5).abs().max() <= 1 / 16
+    assert abs(noise.mean().item()) < 0.02 and abs(noise.std().item() - 1.0) < 0.02
+    assert not torch.equal(noise[:, 0], noise[:, 1])  # each agent its own shift
+
+
+def test_the_heading_walk_is_an_ar1_process() -> None:
+    walk = heading_walk(torch.tensor([1.0, 2.0, 3.0]).view(3, 1, 1), 0.5)[0, 0]
+    keep = math.sqrt(0.75)
+    first = 0.5 * 1.0 + keep * 2.0
+    torch.testing.assert_close(walk, torch.tensor([1.0, first, 0.5 * first + keep * 3.0]))
+    constant = heading_walk(torch.randn(12, 4, 5, generator=torch.Generator().manual_seed(0)), 1.0)
+    assert torch.equal(constant, constant[..., :1].expand_as(constant))  # rho = 1: one angle, as iid
+
+
+def test_mixture_picks_the_field_by_the_fusion_weight() -> None:
+    # share 0.5: u < 0.5 follows O; above, O_X with probability Y (the rest O_I).
+    uniform = torch.tensor([[0.2, 0.6, 0.9]])
+    start = torch.full((1, 2), 8.0)
+    assert mixture_components(uniform_fields(1, weight=1.0), start, uniform, 0.5).tolist() == [[0, 1, 1]]
+    assert mixture_components(uniform_fields(1, weight=0.0), start, uniform, 0.5).tolist() == [[0, 2, 2]]
+    assert mixture_components(uniform_fields(1, weight=0.6), start, uniform, 0.5).tolist() == [[0, 1, 2]]  # 0.5 + 0.5 * 0.6 = 0.8
+
+
+def test_each_sample_follows_its_field() -> None:
+    fields = uniform_fields(1, steps=3)
+    zero = torch.zeros(1, 3)
+    paths = rollouts(fields, torch.full((1, 3, 2), 8.0), zero, zero, torch.tensor([[0, 1, 2]]))[0]
+    torch.testing.assert_close(paths[:, -1], torch.tensor([[11.0, 8.0], [8.0, 11.0], [5.0, 8.0]]))  # +col, +row, -col
+
+
+def test_endpoint_reduction_finds_the_groups() -> None:
+    # Two groups of endpoints, around (0, 0) and (10, 0); K = 2 keeps one path of each.
+    ends = torch.tensor([[0.0, 0.0], [0.2, 0.0], [0.0, 0.2], [10.0, 0.0], [10.2, 0.0], [10.0, 0.4]])
+    candidates = torch.stack([ends * 0.5, ends], dim=1)[None]  # (1, 6, 2 steps, 2)
+    medoids = endpoint_clusters(candidates, 2, 5, "medoid")[0, :, -1]
+    assert sorted(medoids[:, 0].tolist()) == pytest.approx([0.0, 10.0])
+    means = endpoint_clusters(candidates, 2, 5, "mean")[0, :, -1]
+    order = means[:, 0].argsort()
+    torch.testing.assert_close(means[order], torch.stack([ends[:3].mean(0), ends[3:].mean(0)]))
+    with pytest.raises(ValueError, match="candidates"):
+        endpoint_clusters(candidates, 7, 5, "mean")
+
+
+def test_endpoint_density_is_its_unreduced_iid_candidates() -> None:
+    fields, start = uniform_fields(), torch.full((3, 2), 8.0)
+    cfg = {"name": "endpoint", "candidates": 30, "iterations": 3, "representative": "mean"}
+    drawn = sample_futures(fields, start, 4, cfg, torch.Generator().manual_seed(1))
+    candidates = sample_rollouts(fields, start, 30, torch.Generator().manual_seed(1))
+    assert drawn.futures.shape == (3, 4, 4, 2)
+    torch.testing.assert_close(drawn.density, candidates[:, :4], rtol=0, atol=0)
+
+
+def test_noise_drawn_for_all_agents_slices_into_batches() -> None:
+    cfg = {"name": "mixture", "component_share": 0.5, "heading_correlation": 0.9}
+    noise = draw_noise(cfg, 6, 5, 4, torch.Generator().manual_seed(0))
+    assert noise.heading.shape == (6, 5, 4) and noise.speed.shape == (6, 5) and noise.uniform.shape == (6, 5)
+    part = noise.rows(slice(2, 4))
+    assert torch.equal(part.heading, noise.heading[2:4]) and torch.equal(part.uniform, noise.uniform[2:4])
+    with pytest.raises(ValueError, match="unknown sampler"):
+        draw_noise({"name": "best"}, 6, 5, 4, torch.Generator())
+
+
+def test_hdr_inside_by_hand() -> None:
+    # 20 samples on a ring of radius 1 at one step: the KDE peaks on the ring, so a truth on it is inside
+    # both regions, one at the centre is below every sample's density (inside neither), one far away too.
+    angle = torch.linspace(0, 2 * math.pi, 21)[:-1]
+    ring = torch.stack([angle.cos(), angle.sin()], dim=1).double().numpy()
+    samples = np.repeat(ring[None, :, None], 3, axis=0)  # (3 targets, K = 20, T = 1, 2)
+    truth = np.array([[[1.0, 0.0]], [[0.0, 0.0]], [[5.0, 5.0]]])
+    inside = hdr_inside(samples, truth, (0.5, 0.9))
+    assert inside.shape == (3, 1, 2)
+    assert inside[:, 0].tolist() == [[True, True], [False, False], [False, False]]
+
+
+def test_coverage_steps_of_the_protocol() -> None:
+    protocol = Protocol(seconds_per_step=0.4, coverage_horizons_s=(1.2, 2.4, 4.8))
+    assert protocol.coverage_steps(12) == {"@1.2s": 2, "@2.4s": 5, "@4.8s": 11, "": 11}
+    assert protocol.coverage_steps(10) == {"@1.2s": 2, "@2.4s": 5, "": 5}  # 4.8 s is beyond 10 steps
+    assert Protocol().coverage_steps(12) == {}
