@@ -6,9 +6,10 @@ network precisions, fp32 (what evaluation uses) and bf16 autocast, each eager (e
 compiled (`FoldNetworks(compiled=True)`: one Inductor graph, weights frozen), with the mean distance
 of each one's single predictions from fp32 eager. K = 20 samples come from the headline sampler
 (``sampler``); last, fp32 eager K = 20 throughput of every sampler of ``samplers`` (the endpoint
-sampler's reduction of its candidates included).
+sampler's reduction of its candidates included, and the same with 500 candidates);
+``--samplers-only`` runs just that.
 
-    .venv/bin/python benchmarks/bench_predict.py [--fold zara1] [--repeats 5]
+    .venv/bin/python benchmarks/bench_predict.py [--fold zara1] [--repeats 5] [--samplers-only]
 """
 
 import argparse
@@ -33,6 +34,7 @@ def main() -> None:
     parser.add_argument("--fold", default="zara1")
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--batch", type=int, default=256)
+    parser.add_argument("--samplers-only", action="store_true", help="only the samplers' throughput (no precisions, no compiling)")
     args = parser.parse_args()
     params = OmegaConf.to_container(OmegaConf.load("params.yaml"), resolve=True)
     windows = params["windows"]["eth_ucy"]
@@ -53,7 +55,7 @@ def main() -> None:
 
     print(f"torch threads {torch.get_num_threads()}, fold {args.fold}: {len(dataset)} test agents, batch {args.batch}, {geometry.height_cells}x{geometry.width_cells}")
     single = {}
-    for compiled in (False, True):
+    for compiled in () if args.samplers_only else (False, True):
         for precision in PRECISIONS:
             name = f"{precision} {'compiled' if compiled else 'eager'}"
             networks = FoldNetworks.load(Path("models/eth_ucy") / args.fold, params["model"], geometry.hw, windows["obs_len"], windows["pred_len"],
@@ -77,14 +79,19 @@ def main() -> None:
                     timings.append(time.perf_counter() - start)
                 print(f"{name} latency {label:7s}, one scene of 20 agents: {1000 * float(np.median(timings)):6.1f} ms (median of {args.repeats})")
     networks = FoldNetworks.load(Path("models/eth_ucy") / args.fold, params["model"], geometry.hw, windows["obs_len"], windows["pred_len"])
-    for name, cfg in params["samplers"].items():  # every sampler of the comparison, fp32 eager, K = 20
+    samplers = dict(params["samplers"])
+    endpoint = next((cfg for cfg in samplers.values() if cfg["name"] == "endpoint"), None)
+    if endpoint is not None and endpoint["candidates"] != 500:
+        samplers["endpoint-500"] = {**endpoint, "candidates": 500}  # the issue's 500-sample reduction
+    sample_futures(networks.fields(batches[0], **FULL), batches[0]["past_cells"][:, -1], 20, params["sampler"], generator)  # warm-up
+    for name, cfg in samplers.items():  # every sampler of the comparison, fp32 eager, K = 20
         start = time.perf_counter()
         for batch in batches:
             sample_futures(networks.fields(batch, **FULL), batch["past_cells"][:, -1], 20, cfg, generator)
         seconds = time.perf_counter() - start
-        print(f"fp32 eager sampler {name:8s} K = 20: {len(dataset) / seconds:8,.0f} agents/s ({seconds:.2f} s for {len(dataset)} agents)")
-    reference = single["fp32 eager"]
+        print(f"fp32 eager sampler {name:12s} K = 20: {len(dataset) / seconds:8,.0f} agents/s ({seconds:.2f} s for {len(dataset)} agents)")
     for name, predictions in single.items():
+        reference = single["fp32 eager"]
         gap_m = (predictions - reference).norm(dim=-1).mean().item() * geometry.metres_per_cell
         print(f"{name} vs fp32 eager single predictions: mean distance {gap_m:.6f} m per predicted step")
 
