@@ -127,5 +127,5 @@ def test_hdr_inside_by_hand() -> None:
 def test_coverage_steps_of_the_protocol() -> None:
     protocol = Protocol(seconds_per_step=0.4, coverage_horizons_s=(1.2, 2.4, 4.8))
     assert protocol.coverage_steps(12) == {"@1.2s": 2, "@2.4s": 5, "@4.8s": 11, "": 11}
-    assert protocol.coverage_steps(10) == {"@1.2s": 2, "@2.4s": 5, "": 5}  # 4.8 s is beyond 10 steps
+    assert protocol.coverage_steps(10) == {"@1.2s": 2, "@2.4s": 5, "": 9}  # 4.8 s is beyond 10 steps; the last is 4 s
     assert Protocol().coverage_steps(12) == {}

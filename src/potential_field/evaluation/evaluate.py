@@ -125,10 +125,11 @@ class Protocol:
 
     def coverage_steps(self, pred_len: int) -> dict[str, int]:
         """Score-key suffix -> predicted step index of each coverage horizon within ``pred_len`` steps,
-        the last of them also unsuffixed (``""``)."""
+        and the prediction's last step unsuffixed (``""``: the benchmark's last horizon)."""
+        if not self.coverage_horizons_s:
+            return {}
         steps = {f"@{h:g}s": round(h / self.seconds_per_step) - 1 for h in self.coverage_horizons_s}
-        steps = {suffix: step for suffix, step in steps.items() if 0 <= step < pred_len}
-        return {**steps, "": max(steps.values())} if steps else {}
+        return {**{suffix: step for suffix, step in steps.items() if 0 <= step < pred_len}, "": pred_len - 1}
 
 
 def _errors(truth: np.ndarray, single: np.ndarray | None, samples: np.ndarray | None, suffix: str = "") -> dict[str, float]:
