@@ -72,7 +72,8 @@ def test_dvc_repro_on_tiny_config(tiny_project: Path, tiny_params: dict) -> None
         "finetune@eth", "training_curves", "social_figure",
     }  # fmt: skip
     report = json.loads((tiny_project / "reports/eth_ucy.json").read_text())
-    assert set(report) == {"linear", "cvm", "cvm_s", "pf", "pf_stagewise", "pf_inertial", "pf_no_social", "pf_switch_inertial", "pf_switch_no_social"}
+    methods = {"linear", "cvm", "cvm_s", "pf", "pf_stagewise", "pf_inertial", "pf_no_social", "pf_switch_inertial", "pf_switch_no_social"}
+    assert set(report) == methods | {f"pf:{name}" for name in tiny_params["samplers"]}  # pf with each compared sampler
     assert set(report["cvm"]) == {"eth"}  # one ETH/UCY fold in the tiny config: no five-scene mean
     assert report["cvm"]["eth"]["targets"] > 0 and report["cvm"]["eth"]["ADE"] > 0
     assert "minADE_20" in report["cvm_s"]["eth"] and "ADE" not in report["cvm_s"]["eth"]
