@@ -24,14 +24,14 @@ import torch
 import yaml
 
 from potential_field.config import load_params
+from potential_field.evaluation import metrics
+from potential_field.evaluation.evaluate import COVERAGE_LEVELS, Protocol
 from potential_field.evaluation.likelihood import hdr_inside, kde_nll_per_target
 from potential_field.geometry.frames import geometry_of
 from potential_field.prediction.predictor import FULL, FoldNetworks
 from potential_field.prediction.samplers import sample_futures
 from potential_field.samples.datasets import TargetDataset, model_inputs
 from potential_field.samples.folds import fold_files
-
-LEVELS = (0.5, 0.9)
 
 
 def main() -> None:
@@ -48,8 +48,9 @@ def main() -> None:
     geometry = geometry_of(params["fields"][dataset])
     windows = params["windows"][dataset]
     k, seed = int(params["eval"]["k_samples"]), int(params["eval"]["seed"] if args.seed is None else args.seed)
-    seconds_per_step = float(params["data"][dataset]["seconds_per_step"])
-    steps = [round(h / seconds_per_step) - 1 for h in params["eval"]["coverage_horizons_s"]]
+    protocol = Protocol.of(params["eval"], dataset, float(params["data"][dataset]["seconds_per_step"]))
+    coverage_steps = protocol.coverage_steps(int(windows["pred_len"]))  # the evaluation's horizons, "" the last step
+    steps = list(coverage_steps.values())
     files = fold_files(Path(f"data/trajectories/{dataset}_splits.json"), args.fold, params["train"]["held_out_val"].get(dataset, []))["val"]
     index = pq.read_table(f"data/fields/{dataset}/index.parquet").to_pandas()
     rows = index[index.source_file.isin(files)].reset_index(drop=True)
@@ -70,14 +71,13 @@ def main() -> None:
     truth = np.concatenate(truths)
     for i, cfg in enumerate(samplers):
         sampled, drawn = np.concatenate(futures[i]), np.concatenate(density[i])
-        error = np.linalg.norm(sampled - truth[:, None], axis=-1)  # (N, K, T)
-        inside = hdr_inside(drawn[:, :, steps], truth[:, steps], LEVELS).mean(axis=0)  # (horizons, levels)
+        inside = hdr_inside(drawn[:, :, steps], truth[:, steps], COVERAGE_LEVELS).mean(axis=0)  # (horizons, levels)
         result = {
             "fold": args.fold, "seed": seed, "sampler": cfg, "targets": len(truth),
-            f"minADE_{k}": round(float(error.mean(axis=2).min(axis=1).mean()), 4),
-            f"minFDE_{k}": round(float(error[:, :, -1].min(axis=1).mean()), 4),
+            f"minADE_{k}": round(metrics.min_ade(sampled, truth), 4),
+            f"minFDE_{k}": round(metrics.min_fde(sampled, truth), 4),
             "kde_nll": round(float(kde_nll_per_target(drawn, truth).mean()), 4),
-            "coverage": {f"{h:g}s": [round(float(v), 3) for v in row] for h, row in zip(params["eval"]["coverage_horizons_s"], inside, strict=True)},
+            "coverage": {suffix.lstrip("@") or "last step": [round(float(v), 3) for v in row] for suffix, row in zip(coverage_steps, inside, strict=True)},
         }  # fmt: skip
         print(json.dumps(result), flush=True)
 
