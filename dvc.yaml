@@ -621,6 +621,7 @@ stages:
       - pipeline/social_figure.py
       - src/potential_field/config.py
       - src/potential_field/errors.py
+      - src/potential_field/evaluation/field_measures.py
       - src/potential_field/fields/__init__.py
       - src/potential_field/fields/observed.py
       - src/potential_field/fields/potential.py
@@ -680,4 +681,88 @@ stages:
       - reports/eth_ucy.json:
           cache: false
       - reports/sdd.json:
+          cache: false
+  fields_report:
+    desc: every intermediate field of each fold's pf networks measured on its test files against its ground truth or a reference (reports/fields.{json,md}, docs/figures/fields_metrics/*.png), and the numbers as fields/... metrics on the folds' pf runs of MLflow's evaluate experiment
+    cmd: python -m pipeline.fields_report
+    deps:
+      - data/fields
+      - data/neighbours
+      - data/patches
+      - data/raw
+      - data/trajectories
+      - metrics/eth_ucy
+      - metrics/sdd
+      - models
+      - pipeline/fields_report.py
+      - src/potential_field/config.py
+      - src/potential_field/data/atomic.py
+      - src/potential_field/data/checks.py
+      - src/potential_field/data/eth_ucy.py
+      - src/potential_field/data/limits.py
+      - src/potential_field/data/scene_checks.py
+      - src/potential_field/data/scenes.py
+      - src/potential_field/data/schema.py
+      - src/potential_field/data/sdd.py
+      - src/potential_field/data/text_table.py
+      - src/potential_field/errors.py
+      - src/potential_field/evaluation/collisions.py
+      - src/potential_field/evaluation/evaluate.py
+      - src/potential_field/evaluation/field_measures.py
+      - src/potential_field/evaluation/fields_report.py
+      - src/potential_field/evaluation/fields_tables.py
+      - src/potential_field/evaluation/likelihood.py
+      - src/potential_field/evaluation/metrics.py
+      - src/potential_field/evaluation/subsets.py
+      - src/potential_field/fields/__init__.py
+      - src/potential_field/fields/environment.py
+      - src/potential_field/fields/observed.py
+      - src/potential_field/fields/occupancy.py
+      - src/potential_field/fields/potential.py
+      - src/potential_field/fields/raster.py
+      - src/potential_field/fields/store.py
+      - src/potential_field/geometry/frames.py
+      - src/potential_field/models/__init__.py
+      - src/potential_field/models/blocks.py
+      - src/potential_field/models/build.py
+      - src/potential_field/models/environment.py
+      - src/potential_field/models/inertial.py
+      - src/potential_field/models/motion.py
+      - src/potential_field/models/sampling.py
+      - src/potential_field/models/social.py
+      - src/potential_field/models/speed.py
+      - src/potential_field/models/summary.py
+      - src/potential_field/params_schema.py
+      - src/potential_field/patches/stage.py
+      - src/potential_field/patches/warp.py
+      - src/potential_field/paths.py
+      - src/potential_field/plotting/fields.py
+      - src/potential_field/plotting/fields_metrics_figures.py
+      - src/potential_field/prediction/baselines.py
+      - src/potential_field/prediction/predictor.py
+      - src/potential_field/prediction/rollout.py
+      - src/potential_field/prediction/samplers.py
+      - src/potential_field/samples/datasets.py
+      - src/potential_field/samples/folds.py
+      - src/potential_field/tracking.py
+      - src/potential_field/windows/schema.py
+    params:
+      - evaluations
+      - eval.batch_size
+      - eval.benchmarks
+      - data
+      - fields
+      - patches
+      - windows
+      - model
+      - train.held_out_val
+      - figures.social.bin_m
+      - figures.social.max_distance_m
+    outs:
+      - reports/fields.md:
+          cache: false
+      - docs/figures/fields_metrics:
+          cache: false
+    metrics:
+      - reports/fields.json:
           cache: false

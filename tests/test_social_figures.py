@@ -12,9 +12,10 @@ import torch
 
 from potential_field.models.build import NETWORKS, build_network
 from potential_field.plotting.fields import save
+from potential_field.evaluation.field_measures import bin_sums, step_force_and_distance
 from potential_field.plotting.social_figures import (
-    Statistics, bin_sums, case_masks, case_view, choose, nearest_ahead, nearest_distance_map, social_figure, social_figures,
-    split_channels, statistics, step_force_and_distance,
+    Statistics, case_masks, case_view, choose, nearest_ahead, nearest_distance_map, social_figure, social_figures, split_channels,
+    statistics,
 )  # fmt: skip
 from potential_field.prediction.predictor import FoldNetworks
 

@@ -5,7 +5,9 @@ is current), so the database holds the training runs and no evaluation. This log
 metrics, one run per method, named and tagged as the stage names them (``<benchmark>/<fold>/<method>``;
 benchmark, fold, method, dataset), plus the commit the file comes from and the metrics' content hash.
 A finished run with the same hash, logged here or by the stage itself, counts as present, so a second
-call logs nothing. Every file is read and checked before the first run is written.
+call logs nothing. Every file is read and checked before the first run is written. The committed field
+measures (``reports/fields.json``) go onto each fold's ``pf`` run as ``fields/...`` metrics, as stage
+``fields_report`` logs them.
 
     python -m potential_field.evaluation.dashboard            # log what is missing
     python -m potential_field.evaluation.dashboard --serve    # then start `mlflow ui` on 127.0.0.1
@@ -32,6 +34,7 @@ from potential_field.tracking import (
 )  # fmt: skip
 
 SOURCE = "committed_metrics"  # tags.source of the runs logged here (the stage's runs have none)
+FIELDS_REPORT = "reports/fields.json"  # stage fields_report's measures, added to the folds' pf runs
 
 
 @dataclass(frozen=True)
@@ -161,7 +164,29 @@ def log_committed_metrics(root: Path, params: Mapping[str, Any]) -> list[str]:
         client.set_terminated(run.info.run_id)
         present.add(record.content_hash)
         logged.append(run.info.run_id)
+    log_committed_field_measures(root, params)
     return logged
+
+
+def log_committed_field_measures(root: Path, params: Mapping[str, Any]) -> list[str]:
+    """The committed ``reports/fields.json`` (stage ``fields_report``) as ``fields/...`` metrics of each
+    fold's ``pf`` run, where that run has none yet; nothing without the file. Returns the runs' ids."""
+    from potential_field.evaluation.fields_tables import log_field_metrics, scalar_metrics
+
+    path = root / FIELDS_REPORT
+    if not path.is_file():
+        return []
+    try:
+        report = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise InputError(FIELDS_REPORT, f"not valid JSON: {exc.msg}", exc.lineno) from None
+    ids = []
+    for fold, spec in params["evaluations"].items():
+        measures = report.get(spec["benchmark"], {}).get(fold)
+        values = read_metrics(root, f"metrics/{spec['benchmark']}/{fold}.json").get("pf")
+        if isinstance(measures, dict) and values is not None:
+            ids.append(log_field_metrics(spec["benchmark"], fold, spec["dataset"], values, scalar_metrics(measures), only_missing=True))
+    return ids
 
 
 def runs_table_url(port: int, experiment_id: str) -> str:

@@ -35,8 +35,8 @@ from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.figure import Figure, SubFigure  # noqa: E402
 
 from potential_field.errors import InputError  # noqa: E402
+from potential_field.evaluation.field_measures import bin_sums, constant_velocity, step_force_and_distance  # noqa: E402
 from potential_field.geometry.frames import geometry_of  # noqa: E402
-from potential_field.models.sampling import read_at  # noqa: E402
 from potential_field.plotting.fields import _patch_axes, draw_axes, draw_field, draw_image, save  # noqa: E402
 from potential_field.prediction.predictor import FoldNetworks  # noqa: E402
 from potential_field.prediction.rollout import Fields, rollout  # noqa: E402
@@ -82,16 +82,6 @@ def case_masks(states: np.ndarray, present: np.ndarray, past_cells: np.ndarray, 
     }  # fmt: skip
 
 
-def bin_sums(distance_m: np.ndarray, values: np.ndarray, bin_m: float, max_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """Per distance bin [i·bin_m, (i+1)·bin_m) below ``max_m``: the sum of ``values`` and their count;
-    non-finite distances and those at or beyond ``max_m`` are left out."""
-    bins = int(round(max_m / bin_m))
-    index = np.floor(np.asarray(distance_m, dtype=np.float64).ravel() / bin_m)
-    keep = np.isfinite(index) & (index >= 0) & (index < bins)
-    chosen = index[keep].astype(np.int64)
-    return np.bincount(chosen, np.asarray(values, dtype=np.float64).ravel()[keep], bins), np.bincount(chosen, minlength=bins).astype(np.float64)
-
-
 def nearest_distance_map(states: np.ndarray, present: np.ndarray, hw: tuple[int, int]) -> np.ndarray:
     """(N, H, W) distance in cells from each cell centre (c + 0.5, r + 0.5) to the nearest present
     neighbour's last observed position (inf for a target without neighbours)."""
@@ -100,28 +90,6 @@ def nearest_distance_map(states: np.ndarray, present: np.ndarray, hw: tuple[int,
     d_row = rows[None, None] - states[..., 1, None, None]
     distance = np.where(present[..., None, None], np.hypot(d_col, d_row), np.inf)
     return distance.min(axis=1)
-
-
-def constant_velocity(states: np.ndarray, steps: int) -> np.ndarray:
-    """(N, M, steps + 1, 2) neighbours' constant-velocity positions p + s·v, s = 0..steps, cells."""
-    s = np.arange(steps + 1)[None, None, :, None]
-    return states[..., None, :2] + s * states[..., None, 2:]
-
-
-def step_force_and_distance(
-    force: np.ndarray, mean: np.ndarray, start: np.ndarray, states: np.ndarray, present: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
-    """|F| (N, T) cells per step read where the mean prediction takes step τ (x_0 = start, x_τ = mean[τ-1]),
-    from the force map of step τ (map ⌊τG/T⌋), and the distance (N, T) cells from x_τ to the nearest
-    neighbour's constant-velocity position p + τ·v (inf without neighbours). force (N, 2G, H, W)."""
-    steps, groups = mean.shape[1], force.shape[1] // 2
-    position = np.concatenate([start[:, None], mean[:, :-1]], axis=1)  # (N, T, 2)
-    read = read_at(torch.from_numpy(force), torch.from_numpy(position).float()).numpy()  # (N, T, 2G)
-    group = np.arange(steps) * groups // steps
-    pair = read.reshape(*read.shape[:2], groups, 2)[:, np.arange(steps), group]  # (N, T, 2)
-    neighbours = constant_velocity(states, steps - 1)  # (N, M, T, 2)
-    distance = np.linalg.norm(neighbours - position[:, None], axis=-1)
-    return np.linalg.norm(pair, axis=-1), np.where(present[..., None], distance, np.inf).min(axis=1)
 
 
 @dataclass
