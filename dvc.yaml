@@ -599,6 +599,7 @@ stages:
         - fields.eth_ucy
         - windows.eth_ucy
         - model
+        - sampler
       outs:
         - docs/figures/predictions/${key}.png:
             cache: false

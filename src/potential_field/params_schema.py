@@ -381,7 +381,7 @@ class Eval(Section):
     collision_radius_m: float = Field(gt=0, description="A predicted target collides when this close to another agent's true position, meters.")
     group_collision_radius_m: float = Field(gt=0, description="The same at a second radius, for people walking in groups (`collision_rate_group`), meters.")
     subsets: Subsets
-    coverage_horizons_s: list[Annotated[float, Field(gt=0)]] = Field(min_length=1, description="Horizons (seconds) of the calibration shares coverage_50/coverage_90 (truths inside the samples' 50 %/90 % highest-density regions); the unsuffixed keys are the last horizon within the prediction.")
+    coverage_horizons_s: list[Annotated[float, Field(gt=0)]] = Field(min_length=1, description="Horizons (seconds) of the calibration shares coverage_50/coverage_90 (truths inside the samples' 50 %/90 % highest-density regions); the unsuffixed keys are the prediction's last step (4.8 s; 4 s on the SDD paper protocol), whatever the horizons.")
     batch_size: int = Field(ge=1, description="Targets per batch of the potential-field methods.")
     seed: Seed
     benchmarks: dict[Name, Benchmark] = Field(min_length=1, description="Benchmark name (of `evaluations.<fold>.benchmark`) -> how it measures errors.")

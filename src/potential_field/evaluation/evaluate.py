@@ -33,7 +33,7 @@ from potential_field.fields.store import load_array
 from potential_field.geometry.frames import geometry_of
 from potential_field.paths import readable_file
 from potential_field.prediction import baselines
-from potential_field.prediction.predictor import METHODS, STAGEWISE, FoldNetworks, finetuned_path, predict_batch, to_world
+from potential_field.prediction.predictor import METHODS, STAGEWISE, FoldNetworks, Potentials, finetuned_path, predict_fields, to_world
 from potential_field.samples.datasets import TargetDataset, model_inputs
 from potential_field.tracking import EVALUATE_EXPERIMENT, HASH_TAG, evaluation_metrics, log_run, metrics_hash
 from potential_field.windows.schema import fixed_list_to_numpy
@@ -201,7 +201,7 @@ def sample_scores(scores: Mapping[str, Any]) -> dict[str, Any]:
     return kept
 
 
-@dataclass(frozen=True)
+@dataclass
 class ModelContext:
     """What the potential-field methods need: the fold's trained models (``stagewise`` and each
     fine-tuned variant, by ``METHODS[method].model``) and its labelled test targets."""
@@ -210,27 +210,44 @@ class ModelContext:
     dataset: TargetDataset
     world_to_cell: np.ndarray  # (N, 3, 3)
     batch_size: int
+    _inputs: list[tuple[dict[str, torch.Tensor], Potentials]] | None = None
+
+    def inputs(self) -> list[tuple[dict[str, torch.Tensor], Potentials]]:
+        """Every batch of the targets, in table order, as network inputs, with its P̂_X and P̂_I: read
+        and computed once for all the methods (κ and φ are the same networks in every model)."""
+        if self._inputs is None:
+            loader = DataLoader(self.dataset, batch_size=self.batch_size, shuffle=False, collate_fn=lambda b: b)
+            any_model = next(iter(self.networks.values()))
+            batches = [model_inputs(batch) for batch in loader]
+            self._inputs = [(batch, any_model.potentials(batch)) for batch in batches]
+        return self._inputs
 
 
 def potential_field_predictions(
-    context: ModelContext, method: str, k: int, seed: int, samplers: Mapping[str, Mapping[str, Any]]
-) -> tuple[np.ndarray, dict[str, tuple[np.ndarray, np.ndarray]]]:  # fmt: skip
-    """The single prediction (N, T, 2) of every target in world meters, and per ``samplers`` entry
-    (name -> a ``conf/sampler`` config) its K futures and density draws (N, K, T, 2), world meters.
-    The fields are computed once per batch for all samplers; each sampler has its own generator
-    seeded with ``seed``, so the same config gives the same samples under any name."""
-    generators = {name: torch.Generator().manual_seed(seed) for name in samplers}
-    loader = DataLoader(context.dataset, batch_size=context.batch_size, shuffle=False, collate_fn=lambda b: b)
-    networks = context.networks[METHODS[method].model]
-    singles, sampled = [], {name: ([], []) for name in samplers}
-    for batch in loader:
-        single, drawn = predict_batch(networks, model_inputs(batch), method, k, generators, samplers)
-        singles.append(single)
-        for name, (futures, density) in drawn.items():
-            sampled[name][0].append(futures)
-            sampled[name][1].append(density)
-    world = {name: tuple(to_world(np.concatenate(parts), context.world_to_cell) for parts in pair) for name, pair in sampled.items()}
-    return to_world(np.concatenate(singles), context.world_to_cell), world
+    context: ModelContext, methods: Mapping[str, Mapping[str, Mapping[str, Any]]], k: int, seed: int
+) -> dict[str, tuple[np.ndarray, dict[str, tuple[np.ndarray, np.ndarray]]]]:  # fmt: skip
+    """Per potential-field method of one model (name -> its samplers: name -> a ``conf/sampler``
+    config): the single prediction (N, T, 2) of every target in world meters, and per sampler its K
+    futures and density draws (N, K, T, 2), world meters. Every network runs once per batch for all
+    the methods; each (method, sampler) has its own generator seeded with ``seed``, so the same config
+    gives the same samples under any name and beside any other method."""
+    models = {METHODS[method].model for method in methods}
+    if len(models) != 1:
+        raise ValueError(f"methods of one model at a time, got {sorted(models)}")
+    networks = context.networks[models.pop()]
+    switches = [(METHODS[method].environment, METHODS[method].social) for method in methods]
+    generators = {method: {name: torch.Generator().manual_seed(seed) for name in samplers} for method, samplers in methods.items()}
+    singles: dict[str, list[np.ndarray]] = {method: [] for method in methods}
+    sampled = {method: {name: ([], []) for name in samplers} for method, samplers in methods.items()}
+    for batch, potentials in context.inputs():
+        for method, fields in zip(methods, networks.switched_fields(batch, switches, potentials), strict=True):
+            single, drawn = predict_fields(fields, batch["past_cells"][:, -1], k, generators[method], methods[method])
+            singles[method].append(single)
+            for name, (futures, density) in drawn.items():
+                sampled[method][name][0].append(futures)
+                sampled[method][name][1].append(density)
+    world = lambda parts: to_world(np.concatenate(parts), context.world_to_cell)  # noqa: E731
+    return {method: (world(singles[method]), {name: (world(f), world(d)) for name, (f, d) in sampled[method].items()}) for method in methods}
 
 
 def evaluate_fold(
@@ -253,29 +270,38 @@ def evaluate_fold(
         within = collided_within(judged, targets.members, targets.member_future_xy, targets.member_future_present, list(radii.values()))
         return dict(zip(radii, within, strict=True))
 
-    results = {}
+    for name in cfg["methods"]:
+        if name not in BASELINES and name not in METHODS:
+            raise InputError("eval.methods", f"unknown method {name!r} (known: {', '.join(KNOWN_METHODS)})")
+        if name in METHODS and context is None:
+            raise InputError("eval.methods", f"method {name!r} needs the fold's trained networks")
+
+    def samplers_of(name: str) -> dict[str, Mapping[str, Any]]:
+        # Every potential-field method samples with the headline sampler; pf also with each compared one
+        # (pf:<name>). A compared sampler configured as the headline draws the same samples: its row is
+        # the headline's sample metrics, not drawn again.
+        compared = {f"{name}:{key}": value for key, value in cfg["samplers"].items()} if name == "pf" else {}
+        return {name: cfg["sampler"]} | {key: value for key, value in compared.items() if value != cfg["sampler"]}
+
+    results: dict[str, dict[str, Any]] = {}
+    predicted: dict[str, tuple[np.ndarray, dict[str, tuple[np.ndarray, np.ndarray]]]] = {}
     for name in cfg["methods"]:
         if name in BASELINES:
             single, samples = BASELINES[name](observed, truth.shape[1], cfg, np.random.default_rng(seed))
             results[name] = scores_with_subsets(truth, *evaluated(single, samples), collisions(single if single is not None else samples), subsets, protocol)
             continue
-        if name not in METHODS:
-            raise InputError("eval.methods", f"unknown method {name!r} (known: {', '.join(KNOWN_METHODS)})")
-        if context is None:
-            raise InputError("eval.methods", f"method {name!r} needs the fold's trained networks")
-        # Every potential-field method samples with the headline sampler; pf also with each compared one
-        # (pf:<name>). A compared sampler configured as the headline draws the same samples: its row is
-        # the headline's sample metrics, not drawn again.
-        compared = {f"{name}:{key}": value for key, value in cfg["samplers"].items()} if name == "pf" else {}
-        samplers = {name: cfg["sampler"]} | {key: value for key, value in compared.items() if value != cfg["sampler"]}
-        single, drawn = potential_field_predictions(context, name, int(cfg["k_samples"]), seed, samplers)
+        if name not in predicted:  # every method of this model at once: the networks run once per batch for all
+            group = [m for m in cfg["methods"] if m in METHODS and METHODS[m].model == METHODS[name].model]
+            predicted |= potential_field_predictions(context, {m: samplers_of(m) for m in group}, int(cfg["k_samples"]), seed)
+        single, drawn = predicted.pop(name)
+        compared = {f"{name}:{key}" for key in cfg["samplers"]} if name == "pf" else set()
         for key, (samples, density) in drawn.items():  # a compared sampler's row: its samples' errors, likelihood and calibration
             eval_single, eval_samples, eval_density = evaluated(single if key == name else None, samples, density)
             hits = collisions(single) if key == name else {}
             results[key] = scores_with_subsets(truth, eval_single, eval_samples, hits, subsets, protocol, eval_density)
-        for key in compared.keys() - drawn.keys():
+        for key in compared - drawn.keys():
             results[key] = sample_scores(results[name])
-        results |= {key: results.pop(key) for key in compared}  # in the order of cfg["samplers"]
+        results |= {key: results.pop(key) for key in (f"{name}:{s}" for s in cfg["samplers"]) if key in compared}  # in the order of cfg["samplers"]
     return results
 
 

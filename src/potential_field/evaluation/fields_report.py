@@ -43,7 +43,6 @@ import numpy as np
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 import torch
-from torch.utils.data import DataLoader
 
 from potential_field.data.scenes import scene_view
 from potential_field.errors import InputError
@@ -64,7 +63,7 @@ from potential_field.models.sampling import read_at
 from potential_field.patches.stage import cap_per_patch, padded_tracks, read_image
 from potential_field.patches.warp import warp_patches
 from potential_field.paths import readable_file
-from potential_field.prediction.predictor import FoldNetworks, finetuned_path
+from potential_field.prediction.predictor import FoldNetworks, Potentials, finetuned_path
 from potential_field.samples.datasets import model_inputs
 from potential_field.samples.folds import fold_files
 
@@ -118,12 +117,15 @@ def constant_velocity_field(past_cr: np.ndarray, pred_len: int, hw: tuple[int, i
 
 
 @torch.inference_mode()
-def target_arrays(networks: FoldNetworks, batch: Mapping[str, torch.Tensor], width_cells: float, metres_per_cell: float) -> dict[str, np.ndarray]:
+def target_arrays(
+    networks: FoldNetworks, batch: Mapping[str, torch.Tensor], potentials: Potentials, width_cells: float, metres_per_cell: float
+) -> dict[str, np.ndarray]:  # fmt: skip
     """Per target (N, ...) of one batch of network inputs: angular errors (radians) and variances of
     O_I, O_X, O at the true step starts, the cvm heading's errors, speed residuals and variances, Y,
     the net turn, φ's and cvm's squared errors on the label's visited cells, and |F| (m per step)
-    with the nearest neighbour's distance (m) along the true path."""
-    fields = networks.fields(batch, environment=True, social=True)
+    with the nearest neighbour's distance (m) along the true path. ``potentials``: the batch's P̂_X
+    and P̂_I (``FoldNetworks.potentials``)."""
+    (fields,) = networks.switched_fields(batch, [(True, True)], potentials)
     directions, variances, weight = fields.components
     past, start, truth = batch["past_cells"], batch["step_start_cells"], batch["step_direction"]
     maps = {"O_I": (directions[:, 2:], variances[:, 1:]), "O_X": (directions[:, :2], variances[:, :1]), "O": (fields.direction, fields.angle_var)}
@@ -139,7 +141,7 @@ def target_arrays(networks: FoldNetworks, batch: Mapping[str, torch.Tensor], wid
     out["start"], out["future_end"] = past_np[:, -1], future_np[:, -1]
     out["turn"] = net_turn(past_np, future_np, MIN_STEP_M / metres_per_cell, MIN_TURN_MOVE_M / metres_per_cell)
     label, visited = batch["inertial_field"][:, 0].numpy(), batch["inertial_visited"][:, 0].numpy()
-    p_x = networks.nets["inertial"](past)[:, 0].numpy()
+    p_x = potentials.inertial[:, 0].numpy()
     cv = constant_velocity_field(past_np, truth.shape[1], label.shape[-2:], width_cells)
     out["visited_cells"] = visited.sum(axis=(1, 2))
     out["se_phi"] = np.square(p_x - label, where=visited, out=np.zeros_like(label, dtype=np.float64)).sum(axis=(1, 2))
@@ -358,10 +360,9 @@ def fold_measures(
     networks = context.networks[MODEL]
     geometry = geometry_of(params["fields"][dataset])
     width = float(params["fields"][dataset]["width_cells"])
-    loader = DataLoader(context.dataset, batch_size=context.batch_size, shuffle=False, collate_fn=lambda b: b)
     parts: dict[str, list[np.ndarray]] = {}
-    for batch in loader:
-        for key, value in target_arrays(networks, model_inputs(batch), width, geometry.metres_per_cell).items():
+    for batch, potentials in context.inputs():
+        for key, value in target_arrays(networks, batch, potentials, width, geometry.metres_per_cell).items():
             parts.setdefault(key, []).append(value)
     arrays = {key: np.concatenate(value) for key, value in parts.items()}
     train_mean = training_mean_field(patches_dir, training_files(spec, params, data_root)["train"], geometry.hw)

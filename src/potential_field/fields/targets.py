@@ -85,14 +85,6 @@ class NeighbourIndex:
         self.tree = cKDTree(self.points[self.members])
         self.query_radius = self.radius * (1.0 + 1e-9) + 1e-9
 
-    def counts(self, targets: np.ndarray) -> np.ndarray:
-        """(T,) upper bound of each target's pairs (candidates within the widened radius, itself included)."""
-        counts = np.zeros(len(targets), np.int64)
-        valid = self.present[targets]
-        if valid.any() and len(self.members):
-            counts[valid] = self.tree.query_ball_point(self.points[targets[valid]], self.query_radius, return_length=True)
-        return counts
-
     def pairs(self, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(target_member (P,), neighbour_member (P,)) of the member rows ``targets``, sorted by target then member."""
         targets = np.asarray(targets)[self.present[targets]]

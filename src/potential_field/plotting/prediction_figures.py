@@ -31,7 +31,8 @@ from potential_field.evaluation.metrics import ade, fde  # noqa: E402
 from potential_field.geometry.frames import geometry_of  # noqa: E402
 from potential_field.plotting.fields import _patch_axes, draw_axes, draw_field, draw_image, save  # noqa: E402
 from potential_field.prediction.predictor import FULL, STAGEWISE, FoldNetworks  # noqa: E402
-from potential_field.prediction.rollout import rollout, sample_rollouts  # noqa: E402
+from potential_field.prediction.rollout import rollout  # noqa: E402
+from potential_field.prediction.samplers import sample_futures  # noqa: E402
 from potential_field.samples.datasets import TargetDataset, model_inputs  # noqa: E402
 
 
@@ -152,10 +153,13 @@ def choose_row(everything: Mapping[str, torch.Tensor], kind: str, metres_per_cel
     return int(np.argmax(path_m))
 
 
-def model_fields(networks: FoldNetworks, batch: Mapping[str, torch.Tensor], k: int, seed: int) -> dict[str, np.ndarray]:
+def model_fields(
+    networks: FoldNetworks, batch: Mapping[str, torch.Tensor], k: int, seed: int, sampler: Mapping[str, Any]
+) -> dict[str, np.ndarray]:  # fmt: skip
     """What the figures draw of one model for a one-agent ``batch``: the environment, inertial and fused
-    fields, sigma_O, the speed profile (cells per step), the single prediction and K samples (cells);
-    the samples' noise comes from ``seed``, the same for every model. (What the force does is stage
+    fields, sigma_O, the speed profile (cells per step), the single prediction and K samples (cells)
+    drawn by ``sampler`` (a ``conf/sampler`` config: the headline one, as evaluation draws them); the
+    samples' noise comes from ``seed``, the same for every model. (What the force does is stage
     ``social_figure``'s, ``plotting.social_figures``.)"""
     generator = torch.Generator().manual_seed(seed)
     with torch.no_grad():
@@ -173,7 +177,7 @@ def model_fields(networks: FoldNetworks, batch: Mapping[str, torch.Tensor], k: i
             "speed_mean": full.speed_mean[0].numpy(),
             "speed_sd": full.speed_var[0].sqrt().numpy(),
             "mean": rollout(full, start)[0].numpy(),
-            "samples": sample_rollouts(full, start, k, generator)[0].numpy(),
+            "samples": sample_futures(full, start, k, sampler, generator).futures[0].numpy(),
         }
 
 
@@ -196,8 +200,8 @@ def prediction_figures(params: Mapping[str, Any], examples: Mapping[str, Any], o
         everything = model_inputs(dataset.__getitems__(list(range(len(dataset)))))
         row = choose_row(everything, kind, geometry.metres_per_cell)
         batch = {key: value[row : row + 1] for key, value in everything.items()}
-        tuned = model_fields(FoldNetworks.load(**load), batch, k, seed)
-        stagewise = model_fields(FoldNetworks.load(**load, model=STAGEWISE), batch, k, seed)
+        tuned = model_fields(FoldNetworks.load(**load), batch, k, seed, params["sampler"])
+        stagewise = model_fields(FoldNetworks.load(**load, model=STAGEWISE), batch, k, seed, params["sampler"])
         plain = {key: value[0].numpy() for key, value in batch.items()}
         title = f"{fold} · {source}, agent {rows.agent_id[row]}, frame {rows.window_id[row]}"
         path = out_dir / f"{name}.png"

@@ -8,10 +8,10 @@ are evaluation-time switches on the fine-tuned full model (no retraining).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import torch
@@ -20,7 +20,8 @@ from torch.nn.utils.fusion import fuse_conv_bn_eval
 
 from potential_field.geometry.frames import cell_to_world_matrices, transform_points
 from potential_field.models.build import NETWORKS, load_network
-from potential_field.models.motion import fuse_motion
+from potential_field.models.motion import FusedMotion, MotionField, fuse_motion
+from potential_field.models.speed import SpeedDistribution
 from potential_field.prediction.rollout import Fields, rollout
 from potential_field.prediction.samplers import sample_futures
 
@@ -121,25 +122,71 @@ class FoldNetworks:
     @torch.inference_mode()
     def fields(self, batch: Mapping[str, torch.Tensor], environment: bool, social: bool) -> Fields:
         """Direction, speed and force fields of a batch (images in [0, 1]), float32 whatever the precision."""
-        nhwc = {key: value.contiguous(memory_format=torch.channels_last) if value.ndim == 4 else value for key, value in batch.items()}
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.precision == "bf16"):
-            fields = self._run(nhwc, environment, social)
+            fields = self._run(channels_last(batch), environment, social)
         return fields.map(torch.Tensor.float)
 
+    @torch.inference_mode()
+    def potentials(self, batch: Mapping[str, torch.Tensor]) -> Potentials:
+        """P̂_X = φ(past) and P̂_I = κ(image) of a batch: the same for every model of the fold (κ and φ
+        are never fine-tuned, ``TUNED``), so evaluation computes them once for all its methods."""
+        nhwc = channels_last(batch)
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.precision == "bf16"):
+            return Potentials(self.nets["inertial"](nhwc["past_cells"]), self.nets["env"](nhwc["image"]))
+
+    @torch.inference_mode()
+    def switched_fields(self, batch: Mapping[str, torch.Tensor], switches: Sequence[tuple[bool, bool]], potentials: Potentials) -> list[Fields]:
+        """The fields of one batch under each (environment, social) pair of ``switches``, every network
+        run once for all of them (eager); each equals ``fields(batch, *switch)`` bit for bit."""
+        environment, social = any(e for e, _ in switches), any(s for _, s in switches)
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.precision == "bf16"):
+            parts = self._parts(channels_last(batch), environment, social, potentials)
+            return [self._assemble(parts, *switch).map(torch.Tensor.float) for switch in switches]
+
     def _fields(self, batch: Mapping[str, torch.Tensor], environment: bool, social: bool) -> Fields:
+        return self._assemble(self._parts(batch, environment, social), environment, social)
+
+    def _parts(self, batch: Mapping[str, torch.Tensor], environment: bool, social: bool, potentials: Potentials | None = None) -> _Parts:
+        """Every network output the switches need: O_X, and O_I with χ's fusion, the speed, the force."""
         motion = self.nets["motion"]
-        inertial_field = self.nets["inertial"](batch["past_cells"])
+        inertial_field = self.nets["inertial"](batch["past_cells"]) if potentials is None else potentials.inertial
         o_x = motion["zeta_x"](inertial_field)
+        o_i = fused = None
+        if environment:
+            o_i = motion["zeta_i"](self.nets["env"](batch["image"]) if potentials is None else potentials.environment)
+            fused = motion["chi"](o_x, o_i)
+        speed = self.nets["speed"](inertial_field, batch["past_cells"], batch.get("observed_features"))
+        return _Parts(o_x, o_i, fused, speed, self.nets["social"](batch) if social else None)
+
+    @staticmethod
+    def _assemble(parts: _Parts, environment: bool, social: bool) -> Fields:
+        o_x, o_i, fused, speed, force = parts
         components = None
         if environment:
-            o_i = motion["zeta_i"](self.nets["env"](batch["image"]))
-            fused = motion["chi"](o_x, o_i)
             components = (torch.cat([o_x.direction, o_i.direction], dim=1), torch.cat([o_x.angle_var, o_i.angle_var], dim=1), fused.weight)
         else:
             fused = fuse_motion(o_x, o_x, torch.ones_like(o_x.angle_var))  # Y = 1: O = O_X
-        speed = self.nets["speed"](inertial_field, batch["past_cells"], batch.get("observed_features"))
-        force = self.nets["social"](batch) if social else None
-        return Fields(fused.direction, fused.angle_var, speed.mean, speed.var, force, components)
+        return Fields(fused.direction, fused.angle_var, speed.mean, speed.var, force if social else None, components)
+
+
+class Potentials(NamedTuple):
+    """κ's and φ's fields of a batch, (N, 1, H, W) each."""
+
+    inertial: torch.Tensor
+    environment: torch.Tensor
+
+
+class _Parts(NamedTuple):
+    o_x: MotionField
+    o_i: MotionField | None
+    fused: FusedMotion | None
+    speed: SpeedDistribution
+    force: torch.Tensor | None
+
+
+def channels_last(batch: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """A batch with its images and maps in channels-last memory (oneDNN's faster convolutions)."""
+    return {key: value.contiguous(memory_format=torch.channels_last) if value.ndim == 4 else value for key, value in batch.items()}
 
 
 def to_world(cells: np.ndarray, world_to_cell: np.ndarray) -> np.ndarray:
@@ -147,16 +194,12 @@ def to_world(cells: np.ndarray, world_to_cell: np.ndarray) -> np.ndarray:
     return transform_points(cell_to_world_matrices(world_to_cell), cells)
 
 
-def predict_batch(
-    networks: FoldNetworks, batch: Mapping[str, torch.Tensor], method: str, k: int,
-    generators: Mapping[str, torch.Generator], samplers: Mapping[str, Mapping[str, Any]],
+def predict_fields(
+    fields: Fields, start: torch.Tensor, k: int, generators: Mapping[str, torch.Generator], samplers: Mapping[str, Mapping[str, Any]],
 ) -> tuple[np.ndarray, dict[str, tuple[np.ndarray, np.ndarray]]]:  # fmt: skip
-    """The single prediction (N, T, 2) and, per ``samplers`` entry (name -> ``conf/sampler`` config,
-    drawn with ``generators[name]``), K futures and density draws (N, K, T, 2), in agent-frame cells;
-    ``networks`` must be the model of ``METHODS[method].model``. The fields are computed once."""
-    spec = METHODS[method]
-    fields = networks.fields(batch, spec.environment, spec.social)
-    start = batch["past_cells"][:, -1]
+    """The single prediction (N, T, 2) from ``start`` (N, 2) through ``fields`` and, per ``samplers``
+    entry (name -> ``conf/sampler`` config, drawn with ``generators[name]``), K futures and density
+    draws (N, K, T, 2), in agent-frame cells."""
     single = rollout(fields, start).numpy().astype(np.float64)
     drawn = {}
     for name, cfg in samplers.items():

@@ -77,12 +77,10 @@ def sample_rollouts(
     return rollouts(fields, start_cr[:, None].expand(n, k, 2), noise[0], noise[1])
 
 
-def _read_motion(fields: Fields, position: torch.Tensor, component: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor]:
-    """Direction (N, P, 2) and angle variance (N, P) at ``position`` (N, P, 2): of the fused field O,
-    or with ``component`` (N, P) of the field it names (0: O, c > 0: ``fields.components``' c-th)."""
+def _read_motion(fields: Fields, position: torch.Tensor, component: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Direction (N, P, 2) and angle variance (N, P) at ``position`` (N, P, 2) of the field each
+    trajectory follows, ``component`` (N, P): 0 the fused field O, c > 0 ``fields.components``' c-th."""
     direction, angle_var = read_at(fields.direction, position), read_at(fields.angle_var, position)[..., 0]
-    if component is None:
-        return direction, angle_var
     if fields.components is None:
         raise ValueError("a sample's component needs the fields' components (O_X, O_I)")
     component_direction, component_var, _ = fields.components
