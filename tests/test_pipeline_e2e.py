@@ -69,7 +69,7 @@ def test_dvc_repro_on_tiny_config(tiny_project: Path, tiny_params: dict) -> None
     per_dataset = {f"{stage}@{d}" for stage in ("ingest", "windows", "label", "neighbours", "patches") for d in ("eth_ucy", "sdd_trajnet", "sdd_raw")}
     assert ran_stages(first) == {
         *per_dataset, "figures", "evaluate@eth", "report", "prediction_figures@eth_long", *(f"train_{net}@eth" for net in NETWORKS),
-        "finetune@eth", "training_curves", "social_figure",
+        "finetune@eth", "training_curves", "social_figure", "fields_report",
     }  # fmt: skip
     report = json.loads((tiny_project / "reports/eth_ucy.json").read_text())
     methods = {"linear", "cvm", "cvm_s", "pf", "pf_stagewise", "pf_inertial", "pf_no_social", "pf_switch_inertial", "pf_switch_no_social"}
@@ -78,6 +78,9 @@ def test_dvc_repro_on_tiny_config(tiny_project: Path, tiny_params: dict) -> None
     assert report["cvm"]["eth"]["targets"] > 0 and report["cvm"]["eth"]["ADE"] > 0
     assert "minADE_20" in report["cvm_s"]["eth"] and "ADE" not in report["cvm_s"]["eth"]
     assert set(report["pf"]["eth"]["subsets"]) == {"near_2m", "approaching"}
+    fields = json.loads((tiny_project / "reports/fields.json").read_text())
+    assert set(fields) == {"eth_ucy"} and fields["eth_ucy"]["eth"]["targets"] == report["cvm"]["eth"]["targets"]
+    assert len(list((tiny_project / "docs/figures/fields_metrics").glob("*.png"))) == 6
     assert sorted(p.name for p in (tiny_project / "docs/figures/fields").glob("*.png")) == [
         "a_environment.png", "b_inertial.png", "b_inertial_sdd.png", "c_neighbours.png",
     ]  # fmt: skip
@@ -94,4 +97,4 @@ def test_dvc_repro_on_tiny_config(tiny_project: Path, tiny_params: dict) -> None
     params = yaml.safe_load((tiny_project / "params.yaml").read_text())
     params["eval"]["cvm_s"]["heading_sigma_deg"] = 10.0
     (tiny_project / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
-    assert ran_stages(dvc(tiny_project, "repro")) == {"evaluate@eth", "report"}
+    assert ran_stages(dvc(tiny_project, "repro")) == {"evaluate@eth", "report", "fields_report"}  # its measures go onto the new pf run
