@@ -708,6 +708,7 @@ stages:
       - src/potential_field/data/text_table.py
       - src/potential_field/errors.py
       - src/potential_field/evaluation/collisions.py
+      - src/potential_field/evaluation/dashboard.py
       - src/potential_field/evaluation/evaluate.py
       - src/potential_field/evaluation/field_measures.py
       - src/potential_field/evaluation/fields_report.py

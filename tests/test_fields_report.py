@@ -12,7 +12,7 @@ import pytest
 import torch
 
 from potential_field.errors import InputError
-from potential_field.evaluation.dashboard import log_committed_field_measures
+from potential_field.evaluation.dashboard import committed_records, log_committed_field_measures
 from potential_field.evaluation.field_measures import (
     angular_errors, auc, constant_velocity_direction, descent_along_u, masked_squared_error, net_turn, rank_correlation, within_sigmas,
 )  # fmt: skip
@@ -25,6 +25,7 @@ from potential_field.fields.potential import potential_values_batch
 from potential_field.fields.raster import rasterize_potentials
 from potential_field.geometry.frames import PatchGeometry, agent_world_to_cell, transform_points
 from potential_field.plotting.fields_metrics_figures import FAMILIES, fields_metrics_figures
+from potential_field.tracking import evaluation_metrics
 
 HW = (32, 32)
 
@@ -205,7 +206,7 @@ def test_measures_go_onto_the_folds_pf_run(one_fold: dict) -> None:
     run = mlflow.get_run(first[0])
     assert run.data.metrics[f"{FIELDS_PREFIX}walkability_auc"] == 0.6 and run.data.metrics["test/ADE"] == 0.5
     assert run.data.metrics[f"{FIELDS_PREFIX}angular_error_median_deg/O"] == 6.0 and run.data.tags["method"] == "pf"
-    kept = log_field_metrics("eth_ucy", "eth", "eth_ucy", pf, {"walkability_auc": 0.9}, only_missing=True)
+    kept = log_field_metrics("eth_ucy", "eth", "eth_ucy", evaluation_metrics(pf), {"walkability_auc": 0.9}, only_missing=True)
     assert kept == first[0] and mlflow.get_run(kept).data.metrics[f"{FIELDS_PREFIX}walkability_auc"] == 0.6
     Path("metrics/eth_ucy/eth.json").write_text(json.dumps({"cvm": {"targets": 5, "ADE": 0.6}}))
     with pytest.raises(InputError, match=r"metrics/eth_ucy/eth.json: no `pf` metrics to attach the field measures of fold 'eth' to"):
@@ -223,12 +224,13 @@ def test_the_dashboard_adds_the_committed_measures_once(one_fold: dict) -> None:
     Path("metrics/eth_ucy/eth.json").write_text(json.dumps({"pf": pf}))
     Path("reports").mkdir(exist_ok=True)
     Path("reports/fields.json").write_text(json.dumps({"eth_ucy": {"eth": {"walkability_auc": 0.7}}}))
-    first = log_committed_field_measures(Path.cwd(), one_fold)
+    records = committed_records(Path.cwd(), one_fold)
+    first = log_committed_field_measures(Path.cwd(), one_fold, records)
     assert mlflow.get_run(first[0]).data.metrics[f"{FIELDS_PREFIX}walkability_auc"] == 0.7
-    assert log_committed_field_measures(Path.cwd(), one_fold) == first
+    assert log_committed_field_measures(Path.cwd(), one_fold, records) == first
     Path("reports/fields.json").write_text('{"eth_ucy": ')
     with pytest.raises(InputError, match="reports/fields.json:1: not valid JSON"):
-        log_committed_field_measures(Path.cwd(), one_fold)
+        log_committed_field_measures(Path.cwd(), one_fold, records)
 
 
 def test_a_fold_without_a_network_or_a_scene_image_stops_naming_it(one_fold: dict) -> None:

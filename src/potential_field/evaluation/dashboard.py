@@ -145,7 +145,6 @@ def log_committed_metrics(root: Path, params: Mapping[str, Any]) -> list[str]:
     """Log every committed evaluation the ``evaluate`` experiment does not hold yet, and tag every
     experiment of the database as model development. Returns the ids of the new runs."""
     from mlflow import MlflowClient
-    from mlflow.entities import Metric, RunTag
 
     records = committed_records(root, params)  # all read and checked before anything is written
     experiment_id = use_experiment(EVALUATE_EXPERIMENT)
@@ -156,21 +155,28 @@ def log_committed_metrics(root: Path, params: Mapping[str, Any]) -> list[str]:
     for record in records:
         if record.content_hash in present:
             continue
-        run = client.create_run(experiment_id, run_name=record.run_name, tags=record.tags)
-        now = int(time.time() * 1000)
-        # metrics and the hash in one batch: a run killed before it has no hash and does not count as present
-        client.log_batch(run.info.run_id, metrics=[Metric(key, value, now, 0) for key, value in record.metrics.items()],
-                         tags=[RunTag(HASH_TAG, record.content_hash)])  # fmt: skip
-        client.set_terminated(run.info.run_id)
+        logged.append(log_finished_run(client, experiment_id, record.run_name, record.tags, record.metrics, record.content_hash))
         present.add(record.content_hash)
-        logged.append(run.info.run_id)
-    log_committed_field_measures(root, params)
+    log_committed_field_measures(root, params, records)
     return logged
 
 
-def log_committed_field_measures(root: Path, params: Mapping[str, Any]) -> list[str]:
+def log_finished_run(client: Any, experiment_id: str, run_name: str, tags: Mapping[str, str], metrics: Mapping[str, float], content_hash: str) -> str:
+    """One finished ``evaluate`` run of ``metrics``; returns its id. The metrics and the content hash go
+    in one batch: a run killed before it has no hash and does not count as present."""
+    from mlflow.entities import Metric, RunTag
+
+    run = client.create_run(experiment_id, run_name=run_name, tags=dict(tags))
+    now = int(time.time() * 1000)
+    client.log_batch(run.info.run_id, metrics=[Metric(key, value, now, 0) for key, value in metrics.items()], tags=[RunTag(HASH_TAG, content_hash)])
+    client.set_terminated(run.info.run_id)
+    return run.info.run_id
+
+
+def log_committed_field_measures(root: Path, params: Mapping[str, Any], records: list[EvaluationRecord]) -> list[str]:
     """The committed ``reports/fields.json`` (stage ``fields_report``) as ``fields/...`` metrics of each
-    fold's ``pf`` run, where that run has none yet; nothing without the file. Returns the runs' ids."""
+    fold's ``pf`` run (of ``records``, the committed evaluations), where that run has none yet; nothing
+    without the file. Returns the runs' ids."""
     from potential_field.evaluation.fields_tables import log_field_metrics, scalar_metrics
 
     path = root / FIELDS_REPORT
@@ -181,11 +187,10 @@ def log_committed_field_measures(root: Path, params: Mapping[str, Any]) -> list[
     except json.JSONDecodeError as exc:
         raise InputError(FIELDS_REPORT, f"not valid JSON: {exc.msg}", exc.lineno) from None
     ids = []
-    for fold, spec in params["evaluations"].items():
-        measures = report.get(spec["benchmark"], {}).get(fold)
-        values = read_metrics(root, f"metrics/{spec['benchmark']}/{fold}.json").get("pf")
-        if isinstance(measures, dict) and values is not None:
-            ids.append(log_field_metrics(spec["benchmark"], fold, spec["dataset"], values, scalar_metrics(measures), only_missing=True))
+    for record in records:
+        measures = report.get(record.benchmark, {}).get(record.fold)
+        if record.method == "pf" and isinstance(measures, dict):
+            ids.append(log_field_metrics(record.benchmark, record.fold, record.dataset, record.metrics, scalar_metrics(measures), only_missing=True))
     return ids
 
 

@@ -51,7 +51,6 @@ from potential_field.evaluation.field_measures import (
     NOMINAL, SIGMA_LEVELS, angular_errors, auc, bin_sums, constant_velocity_direction, descent_along_u, masked_squared_error,
     net_turn, rank_correlation, step_force_and_distance, within_sigmas,
 )  # fmt: skip
-from potential_field.fields.environment import environment_samples, propose_patch_centres
 from potential_field.fields.occupancy import walked_cells
 from potential_field.fields.potential import potential_values_batch
 from potential_field.fields.raster import rasterize_potentials
@@ -60,9 +59,10 @@ from potential_field.geometry.frames import PatchGeometry, geometry_of
 from potential_field.models.build import NETWORKS
 from potential_field.models.motion import signed_angle
 from potential_field.models.sampling import read_at
-from potential_field.patches.stage import cap_per_patch, padded_tracks, read_image
+from potential_field.patches.stage import environment_pieces, padded_tracks, read_image
 from potential_field.patches.warp import warp_patches
 from potential_field.paths import readable_file
+from potential_field.prediction import baselines
 from potential_field.prediction.predictor import FoldNetworks, Potentials, finetuned_path
 from potential_field.samples.datasets import model_inputs
 from potential_field.samples.folds import fold_files
@@ -110,8 +110,7 @@ def training_files(spec: FoldSpec, params: Mapping[str, Any], data_root: Path) -
 
 def constant_velocity_field(past_cr: np.ndarray, pred_len: int, hw: tuple[int, int], width_cells: float) -> np.ndarray:
     """(N, H, W) the Eq. 7 field of each past extended by its last step repeated ``pred_len`` times."""
-    future = past_cr[:, -1:] + np.arange(1, pred_len + 1)[None, :, None] * (past_cr[:, -1:] - past_cr[:, -2:-1])
-    cells = np.concatenate([past_cr, future], axis=1)
+    cells = np.concatenate([past_cr, baselines.cvm(past_cr, pred_len)], axis=1)
     field, _ = rasterize_potentials(cells, potential_values_batch(cells), np.ones(cells.shape[:2], bool), hw, width_cells)
     return field
 
@@ -168,6 +167,12 @@ def _deg(values: np.ndarray, q: float) -> float | None:
     return float(np.degrees(np.quantile(values, q))) if values.size else None
 
 
+def _agent_mean(values: np.ndarray, moving: np.ndarray) -> np.ndarray:
+    """(N,) each agent's mean of ``values`` (N, T) over its moving steps (NaN without one)."""
+    count = moving.sum(axis=1)
+    return np.where(count > 0, np.where(moving, values, 0.0).sum(axis=1) / np.maximum(count, 1), np.nan)
+
+
 def direction_summary(arrays: Mapping[str, np.ndarray]) -> dict[str, Any]:
     """Angular errors, the fusion's gains, the calibration shares and Y of a fold's ``target_arrays``."""
     moving = arrays["moving"]
@@ -185,8 +190,7 @@ def direction_summary(arrays: Mapping[str, np.ndarray]) -> dict[str, Any]:
     out |= {f"speed_coverage_{k}sigma": _share(speed[i]) for i, k in enumerate(SIGMA_LEVELS)}
     out["speed_coverage_per_step"] = {f"{k}sigma": [float(v) for v in speed[i].mean(axis=0)] for i, k in enumerate(SIGMA_LEVELS)}
     out["nominal"] = {f"{k}sigma": NOMINAL[k] for k in SIGMA_LEVELS}
-    count = moving.sum(axis=1)
-    agent_weight = np.where(count > 0, np.where(moving, arrays["weight"], 0.0).sum(axis=1) / np.maximum(count, 1), np.nan)
+    agent_weight = _agent_mean(arrays["weight"], moving)
     turn = np.degrees(arrays["turn"])
     out["fusion_weight_mean"] = float(arrays["weight"][moving].mean()) if moving.any() else None
     out["fusion_weight_turn_spearman"] = _finite(rank_correlation(agent_weight, turn))
@@ -275,14 +279,8 @@ def file_environment(
     if trajectories.num_rows == 0:
         raise InputError(data_root / "trajectories" / f"{dataset}.parquet", f"test file {source!r} of fold {spec.fold!r} has no trajectory")
     xy, present, _, _ = padded_tracks(trajectories, int(data_cfg["frames_per_step"]))
-    centres = propose_patch_centres(xy, present, float(env["centre_grid_m"]), int(env["min_points"]), int(env["max_centres"]), int(env["seed"]))
-    samples = environment_samples(
-        xy, present, centres, geometry, float(fields_cfg["width_cells"]), n_rotations=int(env["rotations"]),
-        max_angle_deg=float(env["max_angle_deg"]), require_entry_exit=bool(env["require_entry_exit"]),
-        min_inside_points=int(env["min_inside_points"]), min_net_u_fraction=float(env["min_net_u_fraction"]),
-    )  # fmt: skip
+    samples, keep = environment_pieces(xy, present, geometry, float(fields_cfg["width_cells"]), env)
     patch = samples.patch_index * int(env["rotations"]) + samples.rotation_index
-    keep = cap_per_patch(patch, int(env["max_pieces_per_patch"]), int(env["seed"]))
     image_path, image_to_world = scene_view(dataset, data_cfg, source, trajectories["scene"][0].as_py())
     image = read_image(image_path)
     matrices = samples.world_to_cell.reshape(-1, 3, 3)
@@ -330,21 +328,20 @@ class Example:
 
 
 @torch.inference_mode()
-def example_views(networks: FoldNetworks, batch: Mapping[str, torch.Tensor], width_cells: float) -> dict[str, np.ndarray]:
+def example_views(networks: FoldNetworks, batch: Mapping[str, torch.Tensor]) -> dict[str, np.ndarray]:
     """Everything the figures draw of a one-target batch (agent-frame cells)."""
-    fields = networks.fields(batch, environment=True, social=True)
-    directions, variances, weight = fields.components
-    past = batch["past_cells"]
-    views = {
-        "image": batch["image"][0].permute(1, 2, 0).numpy(), "p_i": networks.nets["env"](batch["image"])[0, 0].numpy(),
-        "p_x": networks.nets["inertial"](past)[0, 0].numpy(), "label": batch["inertial_field"][0, 0].numpy(),
+    potentials = networks.potentials(batch)
+    (fields,) = networks.switched_fields(batch, [(True, True)], potentials)
+    directions, _, weight = fields.components
+    present = batch["neighbour_present"][0].numpy()
+    return {
+        "image": batch["image"][0].permute(1, 2, 0).numpy(), "p_i": potentials.environment[0, 0].numpy(),
+        "p_x": potentials.inertial[0, 0].numpy(), "label": batch["inertial_field"][0, 0].numpy(),
         "visited": batch["inertial_visited"][0, 0].numpy(), "O": fields.direction[0].numpy(), "O_X": directions[0, :2].numpy(),
         "O_I": directions[0, 2:].numpy(), "var_O": fields.angle_var[0, 0].numpy(), "weight": weight[0, 0].numpy(),
-        "force_m": np.linalg.norm(fields.force[0, :2].numpy(), axis=0), "past": past[0].numpy(),
-        "future": batch["future_cells"][0].numpy(), "neighbours": batch["neighbour_states"][0].numpy()[batch["neighbour_present"][0].numpy()],
+        "force_m": np.linalg.norm(fields.force[0, :2].numpy(), axis=0), "past": batch["past_cells"][0].numpy(),
+        "future": batch["future_cells"][0].numpy(), "neighbours": batch["neighbour_states"][0].numpy()[present],
     }  # fmt: skip
-    views["cv_field"] = constant_velocity_field(past.numpy().astype(np.float64), batch["future_cells"].shape[1], views["label"].shape, width_cells)[0]
-    return views
 
 
 def fold_measures(
@@ -382,8 +379,7 @@ def examples(
     agents that walk (every step moving, ``MIN_EXAMPLE_MOVE_M`` in all; the first in table order on a
     tie), with the cells of its patch that the file's trajectories walk."""
     moving = arrays["moving"]
-    count = moving.sum(axis=1)
-    mean = np.where(moving, arrays["error_O"], 0.0).sum(axis=1) / np.maximum(count, 1)
+    mean = _agent_mean(arrays["error_O"], moving)
     moved = np.linalg.norm(arrays["future_end"] - arrays["start"], axis=1) * geometry.metres_per_cell
     eligible = moving.all(axis=1) & (moved >= MIN_EXAMPLE_MOVE_M)
     if not eligible.any():
@@ -393,7 +389,7 @@ def examples(
     chosen = [int(np.argmin(np.where(eligible, mean, np.inf))), int(np.argmax(np.where(eligible, mean, -np.inf)))]
     out = []
     for row in chosen:
-        views = example_views(networks, model_inputs(context.dataset.__getitems__([row])), width)
+        views = example_views(networks, model_inputs(context.dataset.__getitems__([row])))
         xy, present = tracks[str(rows.source_file[row])]
         views["walked"] = walked_cells(xy, present, context.world_to_cell[row][None], geometry.hw, width, geometry.metres_per_cell)[0]
         out.append(Example(spec.fold, str(rows.source_file[row]), int(rows.agent_id[row]), int(rows.window_id[row]), float(np.degrees(mean[row])), views))

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from potential_field.errors import InputError
+from potential_field.evaluation.dashboard import log_finished_run
 from potential_field.paths import readable_file
 from potential_field.tracking import EVALUATE_EXPERIMENT, HASH_TAG, evaluation_metrics, metrics_hash, run_tags, tracking_uri, use_experiment
 
@@ -112,34 +113,31 @@ def fields_markdown(report: Mapping[str, Mapping[str, Mapping[str, Any]]], comma
     return "\n".join(lines)
 
 
-def log_field_metrics(benchmark: str, fold: str, dataset: str, pf_values: Mapping[str, Any], field_metrics: Mapping[str, float],
+def log_field_metrics(benchmark: str, fold: str, dataset: str, pf_metrics: Mapping[str, float], field_metrics: Mapping[str, float],
                       only_missing: bool = False) -> str:  # fmt: skip
     """Add ``field_metrics`` (``fields/<key>``) to the ``evaluate`` run of ``pf`` on the fold whose
-    metrics are ``pf_values`` (found by their content hash); where the database holds no such run
-    (a fresh clone: DVC skipped the evaluation), the run is logged first from ``pf_values``, tagged
-    ``source: fields_report``. ``only_missing``: leave a run that already has field metrics as it is.
-    Returns the run's id."""
+    ``test/...`` metrics are ``pf_metrics`` (``tracking.evaluation_metrics``; found by their content
+    hash); where the database holds no such run (a fresh clone: DVC skipped the evaluation), the run is
+    logged first from ``pf_metrics``, tagged ``source: fields_report``. ``only_missing``: leave a run
+    that already has field metrics as it is. Returns the run's id."""
     import time
 
     from mlflow import MlflowClient
-    from mlflow.entities import Metric, RunTag
+    from mlflow.entities import Metric
 
-    logged = evaluation_metrics(pf_values)
-    content = metrics_hash(benchmark, fold, "pf", logged)
+    content = metrics_hash(benchmark, fold, "pf", pf_metrics)
     experiment_id = use_experiment(EVALUATE_EXPERIMENT)
     client = MlflowClient(tracking_uri())
     found = client.search_runs([experiment_id], filter_string=f"tags.{HASH_TAG} = '{content}' and attributes.status = 'FINISHED'",
                                order_by=["attributes.start_time DESC"], max_results=1)  # fmt: skip
-    now = int(time.time() * 1000)
     if found:
         run_id = found[0].info.run_id
         if only_missing and any(key.startswith(FIELDS_PREFIX) for key in found[0].data.metrics):
             return run_id
     else:
         tags = run_tags(benchmark=benchmark, fold=fold, method="pf", dataset=dataset, source="fields_report")
-        run_id = client.create_run(experiment_id, run_name=f"{benchmark}/{fold}/pf", tags=tags).info.run_id
-        client.log_batch(run_id, metrics=[Metric(key, value, now, 0) for key, value in logged.items()], tags=[RunTag(HASH_TAG, content)])
-        client.set_terminated(run_id)
+        run_id = log_finished_run(client, experiment_id, f"{benchmark}/{fold}/pf", tags, pf_metrics, content)
+    now = int(time.time() * 1000)
     client.log_batch(run_id, metrics=[Metric(f"{FIELDS_PREFIX}{key}", float(value), now, 0) for key, value in field_metrics.items()])
     return run_id
 
@@ -154,5 +152,6 @@ def log_fields_report(report: Mapping[str, Mapping[str, Any]], params: Mapping[s
             values = json.loads(readable_file(path, f"the evaluation of fold {fold!r} is missing (run stage evaluate@{fold})").read_text())
             if "pf" not in values:
                 raise InputError(path, f"no `pf` metrics to attach the field measures of fold {fold!r} to")
-            ids.append(log_field_metrics(benchmark, fold, params["evaluations"][fold]["dataset"], values["pf"], scalar_metrics(measures)))
+            dataset = params["evaluations"][fold]["dataset"]
+            ids.append(log_field_metrics(benchmark, fold, dataset, evaluation_metrics(values["pf"]), scalar_metrics(measures)))
     return ids

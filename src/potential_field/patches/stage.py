@@ -17,7 +17,7 @@ from tqdm import tqdm
 from potential_field.data.atomic import atomic_directory, write_parquet
 from potential_field.data.scenes import scene_view
 from potential_field.errors import InputError
-from potential_field.fields.environment import environment_samples, propose_patch_centres
+from potential_field.fields.environment import EnvironmentSamples, environment_samples, propose_patch_centres
 from potential_field.fields.store import ShardWriter, load_array, pack_mask, source_key
 from potential_field.geometry.frames import PatchGeometry, geometry_of
 from potential_field.patches.warp import warp_patches
@@ -87,6 +87,22 @@ def cap_per_patch(patch: np.ndarray, limit: int, seed: int) -> np.ndarray:
     return np.sort(order[np.arange(len(order)) - first < limit])
 
 
+def environment_pieces(
+    xy: np.ndarray, present: np.ndarray, geometry: PatchGeometry, width_cells: float, env: Mapping[str, Any]
+) -> tuple[EnvironmentSamples, np.ndarray]:  # fmt: skip
+    """A file's rotated patches over its walked area and the left -> right pieces crossing them, with
+    the indices of the pieces kept (at most ``max_pieces_per_patch`` a patch), by the
+    ``patches.<dataset>.environment`` settings ``env``; tracks as ``padded_tracks`` gives them."""
+    centres = propose_patch_centres(xy, present, float(env["centre_grid_m"]), int(env["min_points"]), int(env["max_centres"]), int(env["seed"]))
+    samples = environment_samples(
+        xy, present, centres, geometry, width_cells, n_rotations=int(env["rotations"]),
+        max_angle_deg=float(env["max_angle_deg"]), require_entry_exit=bool(env["require_entry_exit"]),
+        min_inside_points=int(env["min_inside_points"]), min_net_u_fraction=float(env["min_net_u_fraction"]),
+    )  # fmt: skip
+    keep = cap_per_patch(samples.patch_index * int(env["rotations"]) + samples.rotation_index, int(env["max_pieces_per_patch"]), int(env["seed"]))
+    return samples, keep
+
+
 def environment_set(
     trajectories: pa.Table, files: list[str], dataset: str, data_cfg: Mapping[str, Any], geometry: PatchGeometry,
     width_cells: float, cfg: Mapping[str, Any], out_dir: Path,
@@ -98,18 +114,7 @@ def environment_set(
     for source in tqdm(files, desc=f"environment {dataset}", unit="file"):
         rows = trajectories.filter(pc.equal(trajectories["source_file"], source))
         xy, present, agents, first_frame = padded_tracks(rows, int(data_cfg["frames_per_step"]))
-        centres = propose_patch_centres(
-            xy, present, float(env["centre_grid_m"]), int(env["min_points"]), int(env["max_centres"]), int(env["seed"])
-        )
-        samples = environment_samples(
-            xy, present, centres, geometry, width_cells, n_rotations=int(env["rotations"]),
-            max_angle_deg=float(env["max_angle_deg"]), require_entry_exit=bool(env["require_entry_exit"]),
-            min_inside_points=int(env["min_inside_points"]), min_net_u_fraction=float(env["min_net_u_fraction"]),
-        )  # fmt: skip
-        keep = cap_per_patch(
-            samples.patch_index * int(env["rotations"]) + samples.rotation_index,
-            int(env["max_pieces_per_patch"]), int(env["seed"]),
-        )
+        samples, keep = environment_pieces(xy, present, geometry, width_cells, env)
         image_path, image_to_world = scene_view(dataset, data_cfg, source, rows["scene"][0].as_py())
         patch_matrices = samples.world_to_cell.reshape(-1, 3, 3)
         folder = out_dir / "environment" / source_key(source)
