@@ -294,14 +294,12 @@ def evaluate_fold(
             group = [m for m in cfg["methods"] if m in METHODS and METHODS[m].model == METHODS[name].model]
             predicted |= potential_field_predictions(context, {m: samplers_of(m) for m in group}, int(cfg["k_samples"]), seed)
         single, drawn = predicted.pop(name)
-        compared = {f"{name}:{key}" for key in cfg["samplers"]} if name == "pf" else set()
         for key, (samples, density) in drawn.items():  # a compared sampler's row: its samples' errors, likelihood and calibration
             eval_single, eval_samples, eval_density = evaluated(single if key == name else None, samples, density)
             hits = collisions(single) if key == name else {}
             results[key] = scores_with_subsets(truth, eval_single, eval_samples, hits, subsets, protocol, eval_density)
-        for key in compared - drawn.keys():
-            results[key] = sample_scores(results[name])
-        results |= {key: results.pop(key) for key in (f"{name}:{s}" for s in cfg["samplers"]) if key in compared}  # in the order of cfg["samplers"]
+        compared = [f"{name}:{key}" for key in cfg["samplers"]] if name == "pf" else []  # in the order of cfg["samplers"]
+        results |= {key: results.pop(key) if key in drawn else sample_scores(results[name]) for key in compared}
     return results
 
 
