@@ -2,7 +2,7 @@
 # code it reads, so a change reruns only what it affects. params.yaml is composed from conf/.
 stages:
   ingest:
-    foreach: [eth_ucy, sdd_trajnet, sdd_raw]
+    foreach: ${datasets}  # the keys of data: the three built-in datasets and any of your own (conf/data/<name>.yaml)
     do:
       desc: raw files -> validated Parquet trajectories and split definitions
       cmd: python -m pipeline.ingest --dataset ${item}
@@ -13,6 +13,7 @@ stages:
         - src/potential_field/data/atomic.py
         - src/potential_field/data/checks.py
         - src/potential_field/data/eth_ucy.py
+        - src/potential_field/data/generic.py
         - src/potential_field/data/ingest.py
         - src/potential_field/data/limits.py
         - src/potential_field/data/scene_checks.py
@@ -31,7 +32,7 @@ stages:
             cache: false  # committed: the fold definitions (SDD raw: the seeded video split)
             persist: true  # kept while ingest runs: it stops if the split would change (data.<dataset>.regenerate_splits)
   windows:
-    foreach: [eth_ucy, sdd_trajnet, sdd_raw]
+    foreach: ${datasets}  # the keys of data: the three built-in datasets and any of your own (conf/data/<name>.yaml)
     do:
       desc: trajectories -> benchmark windows (targets and their neighbours), once per source file
       cmd: python -m pipeline.windows --dataset ${item}
@@ -40,6 +41,7 @@ stages:
         - pipeline/windows.py
         - src/potential_field/config.py
         - src/potential_field/data/atomic.py
+        - src/potential_field/data/schema.py
         - src/potential_field/errors.py
         - src/potential_field/params_schema.py
         - src/potential_field/paths.py
@@ -51,7 +53,7 @@ stages:
       outs:
         - data/windows/${item}.parquet
   label:
-    foreach: [eth_ucy, sdd_trajnet, sdd_raw]
+    foreach: ${datasets}  # the keys of data: the three built-in datasets and any of your own (conf/data/<name>.yaml)
     do:
       desc: windows -> per-target inertial field, neighbours' field B and motion targets (agent frame)
       cmd: python -m pipeline.label --dataset ${item}
@@ -62,8 +64,8 @@ stages:
         - src/potential_field/data/atomic.py
         - src/potential_field/errors.py
         - src/potential_field/fields/__init__.py
-        - src/potential_field/fields/observed.py
         - src/potential_field/fields/label.py
+        - src/potential_field/fields/observed.py
         - src/potential_field/fields/potential.py
         - src/potential_field/fields/raster.py
         - src/potential_field/fields/store.py
@@ -83,7 +85,7 @@ stages:
         - records/stages/label-${item}.json:
             cache: false  # committed: the stage's cost (rows, bytes, seconds, peak memory), not a metric
   neighbours:
-    foreach: [eth_ucy, sdd_trajnet, sdd_raw]
+    foreach: ${datasets}  # the keys of data: the three built-in datasets and any of your own (conf/data/<name>.yaml)
     do:
       desc: windows -> every target's nearest neighbours at the last observed step (agent frame), the social network's input
       cmd: python -m pipeline.neighbours --dataset ${item}
@@ -116,7 +118,7 @@ stages:
         - records/stages/neighbours-${item}.json:
             cache: false  # committed: the stage's cost (rows, bytes, seconds, peak memory), not a metric
   patches:
-    foreach: [eth_ucy, sdd_trajnet, sdd_raw]
+    foreach: ${datasets}  # the keys of data: the three built-in datasets and any of your own (conf/data/<name>.yaml)
     do:
       desc: rotated scene patches of every target, and the environment training set (left -> right pieces)
       cmd: python -m pipeline.patches --dataset ${item}
@@ -130,6 +132,7 @@ stages:
         - src/potential_field/data/atomic.py
         - src/potential_field/data/checks.py
         - src/potential_field/data/eth_ucy.py
+        - src/potential_field/data/generic.py
         - src/potential_field/data/limits.py
         - src/potential_field/data/scene_checks.py
         - src/potential_field/data/scenes.py
@@ -500,6 +503,7 @@ stages:
         - src/potential_field/data/atomic.py
         - src/potential_field/data/checks.py
         - src/potential_field/data/eth_ucy.py
+        - src/potential_field/data/generic.py
         - src/potential_field/data/limits.py
         - src/potential_field/data/scene_checks.py
         - src/potential_field/data/scenes.py
@@ -548,6 +552,80 @@ stages:
         - model
       metrics:
         - metrics/${item.benchmark}/${key}.json:
+            cache: false
+  transfer:
+    foreach: ${transfer.pairs}
+    do:
+      desc: a fold's trained networks on another dataset's test targets (zero-shot, another camera), with every baseline on the same targets -> metrics
+      cmd: python -m pipeline.transfer --pair ${key}
+      deps:
+        - data/windows/${item.test_dataset}.parquet
+        - data/trajectories/${item.test_dataset}_splits.json
+        - data/fields/${item.test_dataset}
+        - data/neighbours/${item.test_dataset}
+        - data/patches/${item.test_dataset}
+        - models/${item.train_benchmark}/${item.train}/env.ckpt
+        - models/${item.train_benchmark}/${item.train}/inertial.ckpt
+        - models/${item.train_benchmark}/${item.train}/motion.ckpt
+        - models/${item.train_benchmark}/${item.train}/speed.ckpt
+        - models/${item.train_benchmark}/${item.train}/social.ckpt
+        - models/${item.train_benchmark}/${item.train}/finetuned
+        - pipeline/transfer.py
+        - src/potential_field/config.py
+        - src/potential_field/data/atomic.py
+        - src/potential_field/data/checks.py
+        - src/potential_field/data/eth_ucy.py
+        - src/potential_field/data/generic.py
+        - src/potential_field/data/limits.py
+        - src/potential_field/data/scene_checks.py
+        - src/potential_field/data/scenes.py
+        - src/potential_field/data/schema.py
+        - src/potential_field/data/sdd.py
+        - src/potential_field/data/text_table.py
+        - src/potential_field/errors.py
+        - src/potential_field/evaluation/collisions.py
+        - src/potential_field/evaluation/evaluate.py
+        - src/potential_field/evaluation/likelihood.py
+        - src/potential_field/evaluation/metrics.py
+        - src/potential_field/evaluation/subsets.py
+        - src/potential_field/evaluation/transfer.py
+        - src/potential_field/fields/__init__.py
+        - src/potential_field/fields/observed.py
+        - src/potential_field/fields/potential.py
+        - src/potential_field/fields/store.py
+        - src/potential_field/geometry/frames.py
+        - src/potential_field/models/__init__.py
+        - src/potential_field/models/blocks.py
+        - src/potential_field/models/build.py
+        - src/potential_field/models/environment.py
+        - src/potential_field/models/inertial.py
+        - src/potential_field/models/motion.py
+        - src/potential_field/models/sampling.py
+        - src/potential_field/models/social.py
+        - src/potential_field/models/speed.py
+        - src/potential_field/models/summary.py
+        - src/potential_field/params_schema.py
+        - src/potential_field/paths.py
+        - src/potential_field/prediction/baselines.py
+        - src/potential_field/prediction/predictor.py
+        - src/potential_field/prediction/rollout.py
+        - src/potential_field/prediction/samplers.py
+        - src/potential_field/samples/datasets.py
+        - src/potential_field/tracking.py
+        - src/potential_field/windows/schema.py
+      params:
+        - transfer.methods
+        - transfer.pairs.${key}
+        - ablation.variants
+        - eval
+        - sampler
+        - windows.${item.test_dataset}
+        - windows.${item.train_dataset}
+        - fields.${item.train_dataset}.geometry
+        - data.${item.test_dataset}
+        - model
+      metrics:
+        - metrics/transfer/${key}.json:
             cache: false
   prediction_figures:
     foreach: ${figures.predictions.examples}
@@ -659,29 +737,40 @@ stages:
     desc: per-fold metrics -> paper-style tables (reports/eth_ucy.md, reports/sdd.md) and their JSON
     cmd: python -m pipeline.report
     deps:
-      - metrics/eth_ucy
-      - metrics/sdd
+      - metrics  # every fold's metrics and every transfer pair's
       - pipeline/report.py
       - src/potential_field/config.py
       - src/potential_field/data/atomic.py
       - src/potential_field/errors.py
       - src/potential_field/evaluation/paper_results.py
       - src/potential_field/evaluation/report.py
+      - src/potential_field/evaluation/transfer_report.py
       - src/potential_field/params_schema.py
       - src/potential_field/paths.py
     params:
       - eval.k_samples
+      - eval.benchmarks
+      - eval.datasets
       - evaluations
       - sampler.name
+      - transfer.pairs
     outs:
       - reports/eth_ucy.md:
           cache: false
       - reports/sdd.md:
           cache: false
+      - reports/generic.md:
+          cache: false
+      - reports/transfer.md:
+          cache: false
     metrics:
       - reports/eth_ucy.json:
           cache: false
       - reports/sdd.json:
+          cache: false
+      - reports/generic.json:
+          cache: false
+      - reports/transfer.json:
           cache: false
   fields_report:
     desc: every intermediate field of each fold's pf networks measured on its test files against its ground truth or a reference (reports/fields.{json,md}, docs/figures/fields_metrics/*.png), and the numbers as fields/... metrics on the folds' pf runs of MLflow's evaluate experiment
@@ -692,14 +781,14 @@ stages:
       - data/patches
       - data/raw
       - data/trajectories
-      - metrics/eth_ucy
-      - metrics/sdd
+      - metrics  # to find each fold's pf run of MLflow (its metrics' hash)
       - models
       - pipeline/fields_report.py
       - src/potential_field/config.py
       - src/potential_field/data/atomic.py
       - src/potential_field/data/checks.py
       - src/potential_field/data/eth_ucy.py
+      - src/potential_field/data/generic.py
       - src/potential_field/data/limits.py
       - src/potential_field/data/scene_checks.py
       - src/potential_field/data/scenes.py
@@ -718,11 +807,13 @@ stages:
       - src/potential_field/evaluation/subsets.py
       - src/potential_field/fields/__init__.py
       - src/potential_field/fields/environment.py
+      - src/potential_field/fields/neighbours.py
       - src/potential_field/fields/observed.py
       - src/potential_field/fields/occupancy.py
       - src/potential_field/fields/potential.py
       - src/potential_field/fields/raster.py
       - src/potential_field/fields/store.py
+      - src/potential_field/fields/targets.py
       - src/potential_field/geometry/frames.py
       - src/potential_field/models/__init__.py
       - src/potential_field/models/blocks.py
@@ -741,9 +832,11 @@ stages:
       - src/potential_field/plotting/fields.py
       - src/potential_field/plotting/fields_metrics_figures.py
       - src/potential_field/prediction/baselines.py
+      - src/potential_field/prediction/mlflow_model.py
       - src/potential_field/prediction/predictor.py
       - src/potential_field/prediction/rollout.py
       - src/potential_field/prediction/samplers.py
+      - src/potential_field/prediction/user_tracks.py
       - src/potential_field/samples/datasets.py
       - src/potential_field/samples/folds.py
       - src/potential_field/tracking.py

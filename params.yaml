@@ -271,6 +271,10 @@ eval:
       split: test
       coordinates: uv
       unit: px
+    generic:
+      split: test
+      coordinates: xy
+      unit: m
   datasets:
     sdd_raw:
       pixel_scale: 0.2
@@ -282,6 +286,56 @@ eval:
 predict:
   max_k: 50
   max_agents: 10000
+transfer:
+  methods:
+  - linear
+  - cvm
+  - cvm_s
+  - pf
+  - pf_inertial
+  pairs:
+    eth-to-paper:
+      train: eth
+      test: paper
+      train_benchmark: eth_ucy
+      train_dataset: eth_ucy
+      test_benchmark: sdd
+      test_dataset: sdd_raw
+    trajnet-to-eth:
+      train: trajnet
+      test: eth
+      train_benchmark: sdd
+      train_dataset: sdd_trajnet
+      test_benchmark: eth_ucy
+      test_dataset: eth_ucy
+    trajnet-to-hotel:
+      train: trajnet
+      test: hotel
+      train_benchmark: sdd
+      train_dataset: sdd_trajnet
+      test_benchmark: eth_ucy
+      test_dataset: eth_ucy
+    trajnet-to-univ:
+      train: trajnet
+      test: univ
+      train_benchmark: sdd
+      train_dataset: sdd_trajnet
+      test_benchmark: eth_ucy
+      test_dataset: eth_ucy
+    trajnet-to-zara1:
+      train: trajnet
+      test: zara1
+      train_benchmark: sdd
+      train_dataset: sdd_trajnet
+      test_benchmark: eth_ucy
+      test_dataset: eth_ucy
+    trajnet-to-zara2:
+      train: trajnet
+      test: zara2
+      train_benchmark: sdd
+      train_dataset: sdd_trajnet
+      test_benchmark: eth_ucy
+      test_dataset: eth_ucy
 model:
   env:
     base_width: 8
@@ -452,3 +506,7 @@ evaluations:
   paper:
     benchmark: sdd
     dataset: sdd_raw
+datasets:
+- eth_ucy
+- sdd_trajnet
+- sdd_raw

@@ -1,13 +1,14 @@
 # Single source of configuration. `dvc exp run` composes this into params.yaml (never edit that file);
 # stage scripts read params.yaml. Swap a group with one token, e.g. `dvc exp run -S eval=default`.
 defaults:
-  - data: default
+  - data: [default]               # the built-in datasets; add yours: [default, <name>] (conf/data/<name>.yaml)
   - windows: default
   - fields: default
   - patches: default
   - figures: default
   - eval: default
   - predict: default
+  - transfer: default
   - model: default
   - train: default
   - trainer: cpu
@@ -19,4 +20,9 @@ defaults:
   - sampler@samplers.endpoint: endpoint
   - profile: default
   - _self_
+
+# Every configured dataset (the keys of data): the per-dataset stages ingest ... patches run once each.
+# A dataset of your own is one more file conf/data/<name>.yaml, chosen with the built-in ones:
+# `dvc exp run -S 'data=[default,<name>]'` (docs/your_own_data.md).
+datasets: ${oc.dict.keys:data}
 

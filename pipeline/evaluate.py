@@ -9,9 +9,9 @@ from potential_field.evaluation.evaluate import evaluate_stage
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--benchmark", required=True, choices=["eth_ucy", "sdd", "sdd_paper"])
+    parser.add_argument("--benchmark", required=True, help="a key of eval.benchmarks")
     parser.add_argument("--fold", required=True)
-    parser.add_argument("--dataset", required=True, choices=["eth_ucy", "sdd_trajnet", "sdd_raw"])
+    parser.add_argument("--dataset", required=True, help="a key of data")
     args = parser.parse_args(argv)
     results = evaluate_stage(
         benchmark=args.benchmark,

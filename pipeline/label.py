@@ -10,7 +10,7 @@ from potential_field.stage_records import measured
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--dataset", required=True, choices=["eth_ucy", "sdd_trajnet", "sdd_raw"])
+    parser.add_argument("--dataset", required=True, help="a key of data in params.yaml")
     args = parser.parse_args(argv)
     params = load_params()
     out = Path(f"data/fields/{args.dataset}")

@@ -1,20 +1,29 @@
-"""DVC stage ``report``: metrics/<benchmark>/<fold>.json -> reports/<benchmark>.{json,md}."""
+"""DVC stage ``report``: metrics/<benchmark>/<fold>.json -> reports/<benchmark>.{json,md}, and
+metrics/transfer/<pair>.json -> reports/transfer.{json,md}."""
 
 import argparse
 from pathlib import Path
 
 from potential_field.config import load_params, run_stage, section
 from potential_field.evaluation.report import report_stage
+from potential_field.evaluation.transfer_report import transfer_report
 
 
 def main(argv: list[str] | None = None) -> None:
     argparse.ArgumentParser(description=__doc__).parse_args(argv)
     params = load_params()
-    folds: dict[str, list[str]] = {"eth_ucy": [], "sdd": []}  # both reports, even if a profile skips one
+    folds: dict[str, list[str]] = {"eth_ucy": [], "sdd": [], "generic": []}  # every report, even if a profile skips one
     for fold, run in section(params, "evaluations").items():
         folds.setdefault(run["benchmark"], []).append(fold)
-    report_stage(Path("metrics"), Path("reports"), folds, int(section(params, "eval.k_samples")), str(section(params, "sampler.name")))
-    print("report: " + ", ".join(f"reports/{b}.md" for b in folds))
+    k = int(section(params, "eval.k_samples"))
+    benchmarks = section(params, "eval.benchmarks")
+    report_stage(Path("metrics"), Path("reports"), folds, k, str(section(params, "sampler.name")), {b: benchmarks[b]["unit"] for b in folds})
+    pairs = section(params, "transfer.pairs")
+    scales = section(params, "eval.datasets")
+    units = {pair: benchmarks[cfg["test_benchmark"]]["unit"] + (f" x {scale:g}" if (scale := scales.get(cfg["test_dataset"], {}).get("pixel_scale", 1.0)) != 1.0 else "")
+             for pair, cfg in pairs.items()}  # fmt: skip
+    transfer_report(pairs, Path("metrics"), Path("reports"), units, k)
+    print("report: " + ", ".join(f"reports/{b}.md" for b in [*folds, "transfer"]))
 
 
 if __name__ == "__main__":

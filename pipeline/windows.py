@@ -9,7 +9,7 @@ from potential_field.windows.stage import make_windows
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--dataset", required=True, choices=["eth_ucy", "sdd_trajnet", "sdd_raw"])
+    parser.add_argument("--dataset", required=True, help="a key of data in params.yaml")
     args = parser.parse_args(argv)
     params = load_params()
     counts = make_windows(

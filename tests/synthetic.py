@@ -133,3 +133,40 @@ def write_raw_tree(data_raw: Path) -> None:
     """The whole tiny ``data/raw`` tree."""
     write_eth_ucy(data_raw / "eth_ucy")
     write_sdd(data_raw / "sdd")
+
+
+GENERIC_YAML = """frames_per_step: 1
+seconds_per_step: 0.04
+units: meters
+image: scene.png
+homography: H.txt
+splits: {train: [rec_a], val: [rec_b], test: [rec_c]}
+target_types: [Pedestrian]
+"""
+
+
+def write_generic(root: Path) -> None:
+    """A dataset in the generic format (docs/your_own_data.md): three recordings at 25 fps (every video
+    frame), walkers interpolated from 0.4 s steps, one of them a Biker (a neighbour, never a target);
+    rec_b as Parquet, the others as CSV."""
+    root.mkdir(parents=True, exist_ok=True)
+    (root / "dataset.yaml").write_text(GENERIC_YAML)
+    for seed, recording in enumerate(("rec_a", "rec_b", "rec_c"), start=3):
+        rows = np.array(walkers(6, 40, 0, 10, seed=seed))
+        tracks = []
+        for agent in np.unique(rows[:, 1]):
+            own = rows[rows[:, 1] == agent]
+            frames = np.arange(own[0, 0], own[-1, 0] + 1)
+            tracks += [(int(f), int(agent), x, y, "Biker" if agent == 6 else "Pedestrian")
+                       for f, x, y in zip(frames, np.interp(frames, own[:, 0], own[:, 2]), np.interp(frames, own[:, 0], own[:, 3]), strict=True)]
+        tracks.sort()
+        write_image(root / recording / "scene.png")
+        write_homography(root / recording / "H.txt")
+        if recording == "rec_b":
+            import pandas as pd
+
+            frame = pd.DataFrame(tracks, columns=["frame", "agent_id", "x", "y", "agent_type"])
+            frame.to_parquet(root / recording / "tracks.parquet", index=False)
+        else:
+            lines = "".join(f"{f},{a},{x:.6f},{y:.6f},{t}\n" for f, a, x, y, t in tracks)
+            (root / recording / "tracks.csv").write_text("frame,agent_id,x,y,agent_type\n" + lines)

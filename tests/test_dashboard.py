@@ -198,7 +198,7 @@ def test_serve_logs_the_committed_metrics_then_starts_the_ui(project: Path, monk
     started: list[list[str]] = []
     monkeypatch.setattr(dashboard.os, "execv", lambda path, argv: started.append(argv))
     dashboard.main(["--serve", "--port", "5123"])
-    committed = sum(len(json.loads(f.read_text())) for f in (REPO / "metrics").glob("*/*.json") if f.parent.name != "train")
+    committed = sum(len(json.loads(f.read_text())) for f in (REPO / "metrics").glob("*/*.json") if f.parent.name not in ("train", "transfer"))
     assert len(evaluate_runs()) == committed >= 7 * 9
     uri = f"sqlite:///{project / 'mlflow.db'}"
     assert started == [[sys.executable, "-m", "mlflow", "ui", "--backend-store-uri", uri, "--host", "127.0.0.1", "--port", "5123"]]

@@ -151,11 +151,13 @@ def schema_constraints(model: type[BaseModel] = Params, seen: set[type] | None =
 
 def test_committed_params_and_every_group_option_validate(tmp_path: Path) -> None:
     """params.yaml as committed, and conf/ composed with each option of each group (the smoke profile,
-    the DDP and GPU trainers, ...): unknown keys are rejected, yet every shipped option composes."""
+    the DDP and GPU trainers, ...; a dataset of data/ beside the built-in ones): unknown keys are rejected,
+    yet every shipped option composes."""
     validate_params(COMMITTED, "params.yaml")
     groups = [next(iter(entry)) for entry in yaml.safe_load((REPO / "conf" / "config.yaml").read_text())["defaults"] if isinstance(entry, dict)]
-    options = [f"{group}={path.stem}" for group in groups for path in sorted((REPO / "conf" / group).glob("*.yaml"))]
-    assert "profile=smoke" in options and "trainer=ddp" in options
+    option = lambda group, stem: f"data=[default,{stem}]" if group == "data" and stem != "default" else f"{group}={stem}"  # noqa: E731
+    options = [option(group, path.stem) for group in groups for path in sorted((REPO / "conf" / group).glob("*.yaml"))]
+    assert "profile=smoke" in options and "trainer=ddp" in options and "data=[default,zara_generic]" in options
     for option in options:
         assert _rejects(compose_params([option])) is None, option
 
@@ -305,11 +307,55 @@ def test_unknown_keys_are_rejected_in_every_closed_mapping() -> None:
     for path, model in mappings(Params, COMMITTED, ()):
         message = _rejects(_set(COMMITTED, (*path, "typo_key"), 1))
         expected = f"params.yaml: {_dotted((*path, 'typo_key'))}: unknown key (known: {', '.join(model.model_fields)})"
+        if path in (("data",), ("windows",), ("fields",), ("patches",)):  # any other key there is a dataset of your own
+            entry = "GenericData" if path == ("data",) else model.__pydantic_generic_metadata__["args"][0].__name__
+            expected = f"params.yaml: {path[0]}.typo_key: must be a valid dictionary or instance of {entry}, found 1"
         if message != expected:
             failures.append(f"{expected} != {message}")
     assert not failures, "\n".join(failures)
     assert _rejects(_set(COMMITTED, ("eval", "k_sample"), 20)) == (
         "params.yaml: eval.k_sample: unknown key (known: methods, k_samples, cvm_s, collision_radius_m, group_collision_radius_m, subsets, coverage_horizons_s, batch_size, seed, benchmarks, datasets)"
+    )
+
+
+def test_a_dataset_of_your_own_needs_every_per_dataset_section() -> None:
+    """A generic dataset is a key of data with its windows, fields and patches, and `datasets` lists it."""
+    generic = {"format": "generic", "root": "data/raw/mine", "frames_per_step": 1, "seconds_per_step": 0.4,
+               "limits": COMMITTED["data"]["eth_ucy"]["limits"], "scene_checks": COMMITTED["data"]["eth_ucy"]["scene_checks"], "regenerate_splits": False}  # fmt: skip
+    mine = _set(COMMITTED, ("data", "mine"), generic)
+    assert _rejects(mine) == "params.yaml: datasets: must list the keys of data (eth_ucy, sdd_trajnet, sdd_raw, mine), found ['eth_ucy', 'sdd_trajnet', 'sdd_raw']"
+    mine["datasets"] = [*COMMITTED["datasets"], "mine"]
+    assert _rejects(mine) == "params.yaml: windows.mine: missing key (every dataset of data needs its windows settings)"
+    for key in ("windows", "fields", "patches"):
+        mine[key]["mine"] = COMMITTED[key]["eth_ucy"]
+    assert _rejects(mine) is None
+    assert _rejects(_set(mine, ("data", "mine", "frames_per_step"), 10)) == (
+        "params.yaml: data.mine.frames_per_step: a generic dataset's ingested frames count resampled steps, so it must be 1, found 10"
+    )
+    assert _rejects(_set(mine, ("data", "mine", "root"), "elsewhere/mine")) == (
+        "params.yaml: data.mine.root: a generic dataset's folder must be under data/raw/ (the stages ingest and patches depend on data/raw), found elsewhere/mine"
+    )
+    assert _rejects(_set(mine, ("evaluations", "mine"), {"benchmark": "generic", "dataset": "mine"})) is None
+    assert _rejects(_set(mine, ("evaluations", "other"), {"benchmark": "generic", "dataset": "mine"})) == (
+        "params.yaml: evaluations.other: mine's split file has no fold 'other' (it has: mine)"
+    )
+    assert _rejects(_set(COMMITTED, ("evaluations", "eth", "dataset"), "nope")).startswith("params.yaml: evaluations.eth.dataset: 'nope' is not a dataset of data")
+
+
+def test_a_transfer_pair_must_fit_its_networks() -> None:
+    pair = COMMITTED["transfer"]["pairs"]["eth-to-paper"]
+    assert _rejects(_set(COMMITTED, ("transfer", "pairs", "eth-to-paper", "test"), "nope")) == (
+        "params.yaml: transfer.pairs.eth-to-paper.test: 'nope' is not a key of evaluations (eth, hotel, univ, zara1, zara2, trajnet, paper)"
+    )
+    assert _rejects(_set(COMMITTED, ("transfer", "pairs", "eth-to-paper", "train_dataset"), "sdd_raw")) == (
+        "params.yaml: transfer.pairs.eth-to-paper.train_dataset: must be evaluations.eth.dataset (eth_ucy), found sdd_raw"
+    )
+    backwards = {**pair, "train": "paper", "train_benchmark": "sdd", "train_dataset": "sdd_raw", "test": "eth", "test_benchmark": "eth_ucy", "test_dataset": "eth_ucy"}
+    assert _rejects(_set(COMMITTED, ("transfer", "pairs", "paper-to-eth"), backwards)) == (
+        "params.yaml: transfer.pairs.paper-to-eth: the networks predict windows.sdd_raw.pred_len = 10 steps, fewer than windows.eth_ucy.pred_len = 12"
+    )
+    assert _rejects(_set(COMMITTED, ("fields", "sdd_raw", "geometry", "metres_per_cell"), 0.5)) == (
+        "params.yaml: transfer.pairs.eth-to-paper: fields.eth_ucy.geometry and fields.sdd_raw.geometry differ (the networks read the test patches as they are)"
     )
 
 
@@ -330,7 +376,7 @@ def test_open_maps_take_any_name_but_type_their_entries() -> None:
         (("fields", "sdd_raw", "geometry", "agent_row"), 40.0, "fields.sdd_raw.geometry.agent_row: must be below height_cells (32), found 40.0"),
         (("evaluations", "mars"), {"benchmark": "eth_ucy", "dataset": "eth_ucy"},
          "evaluations.mars: eth_ucy's split file has no fold 'mars' (it has: eth, hotel, univ, zara1, zara2)"),
-        (("evaluations", "trajnet", "benchmark"), "kitti", "evaluations.trajnet.benchmark: 'kitti' is not a key of eval.benchmarks (eth_ucy, sdd)"),
+        (("evaluations", "trajnet", "benchmark"), "kitti", "evaluations.trajnet.benchmark: 'kitti' is not a key of eval.benchmarks (eth_ucy, sdd, generic)"),
         (("evaluations", "paper", "dataset"), "sdd_trajnet", "evaluations.paper: sdd_trajnet's split file has no fold 'paper' (it has: trajnet)"),
         (("figures", "predictions", "examples", "eth_turn", "fold"), "mars",
          "figures.predictions.examples.eth_turn.fold: 'mars' is not a key of evaluations (eth, hotel, univ, zara1, zara2, trajnet, paper)"),
@@ -369,7 +415,8 @@ def test_rules_across_keys(path: tuple[str, ...], value: Any, message: str) -> N
 
 
 def test_heading_steps_fit_the_observed_past() -> None:
-    least_squares = _set(COMMITTED, ("fields", "sdd_raw", "geometry", "heading"), "least_squares")
+    no_transfer = _set(COMMITTED, ("transfer", "pairs"), {})  # a transfer pair needs the same geometry on both sides
+    least_squares = _set(no_transfer, ("fields", "sdd_raw", "geometry", "heading"), "least_squares")
     assert _rejects(_set(least_squares, ("fields", "sdd_raw", "geometry", "heading_steps"), 8)) is None  # obs_len
     assert _rejects(_set(least_squares, ("fields", "sdd_raw", "geometry", "heading_steps"), 9)) == (
         "params.yaml: fields.sdd_raw.geometry.heading_steps: 9 is above windows.sdd_raw.obs_len (8)"
@@ -386,6 +433,7 @@ def test_an_unused_grid_is_not_held_to_the_networks() -> None:
     """Only datasets some fold trains on must fit the networks' resolution steps."""
     only_eth = _set(COMMITTED, ("evaluations",), {"eth": {"benchmark": "eth_ucy", "dataset": "eth_ucy"}})
     only_eth["figures"]["predictions"]["examples"] = {"eth_turn": COMMITTED["figures"]["predictions"]["examples"]["eth_turn"]}
+    only_eth["transfer"]["pairs"] = {}
     assert _rejects(_set(only_eth, ("fields", "sdd_raw", "geometry", "height_cells"), 24)) is None
 
 
@@ -477,7 +525,7 @@ def test_schema_names_match_the_code() -> None:
     from potential_field.models.build import NETWORKS
     from potential_field.training.finetune import VARIANTS
 
-    assert params_schema.DATASETS == DATASETS == typing.get_args(params_schema.Dataset)
+    assert params_schema.BUILTIN_DATASETS == DATASETS
     assert set(typing.get_args(params_schema.Method)) == set(KNOWN_METHODS)
     assert typing.get_args(params_schema.Geometry.model_fields["heading"].annotation) == HEADINGS
     assert typing.get_args(params_schema.ObservedFamily) == OBSERVED_FAMILIES == tuple(observed_columns(8))

@@ -112,6 +112,8 @@ def write_dvc_project(project: Path, tiny_params: dict, evaluations: list[str]) 
     params["evaluations"] = {key: params["evaluations"][key] for key in evaluations}
     examples = params["figures"]["predictions"]["examples"]  # the schema: an example's fold is one of evaluations
     params["figures"]["predictions"]["examples"] = {name: e for name, e in examples.items() if e["fold"] in evaluations}
+    pairs = params["transfer"]["pairs"]  # and a transfer pair's two folds
+    params["transfer"]["pairs"] = {name: p for name, p in pairs.items() if p["train"] in evaluations and p["test"] in evaluations}
     OmegaConf.save(OmegaConf.create(params), project / "params.yaml")
     shutil.copy(REPO / "dvc.yaml", project / "dvc.yaml")
     for name in ("pipeline", "src"):

@@ -22,6 +22,10 @@ benchmarks:
     split: test
     coordinates: uv                # pixels of the full-resolution reference image
     unit: px
+  generic:                         # a dataset of your own (conf/data/<name>.yaml): its test recordings, meters
+    split: test
+    coordinates: xy
+    unit: m
 datasets:                          # per dataset: error unit scale and horizons (seconds) of extra ADE/FDE columns
   sdd_raw:                         # the paper's SDD protocol (Table 2, after DESIRE)
     pixel_scale: 0.2               # pixels at 1/5 resolution

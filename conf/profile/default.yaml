@@ -12,6 +12,24 @@ evaluations:
   zara2: {benchmark: eth_ucy, dataset: eth_ucy}
   trajnet: {benchmark: sdd, dataset: sdd_trajnet}
   paper: {benchmark: sdd, dataset: sdd_raw}
+# Cross-dataset pairs (stage `transfer@<pair>`, reports/transfer.md): the ETH/UCY networks of the eth fold
+# (trained on every scene filmed at the true 0.4 s: hotel, univ, zara) on SDD's paper-protocol test
+# videos, and the SDD TrajNet networks (the SDD fold that predicts ETH/UCY's 12 steps) on each ETH/UCY
+# scene's test files. The derived keys come from evaluations.
+transfer:
+  pairs:
+    eth-to-paper: &pair
+      train: eth
+      test: paper
+      train_benchmark: ${evaluations.${.train}.benchmark}
+      train_dataset: ${evaluations.${.train}.dataset}
+      test_benchmark: ${evaluations.${.test}.benchmark}
+      test_dataset: ${evaluations.${.test}.dataset}
+    trajnet-to-eth: {<<: *pair, train: trajnet, test: eth}
+    trajnet-to-hotel: {<<: *pair, train: trajnet, test: hotel}
+    trajnet-to-univ: {<<: *pair, train: trajnet, test: univ}
+    trajnet-to-zara1: {<<: *pair, train: trajnet, test: zara1}
+    trajnet-to-zara2: {<<: *pair, train: trajnet, test: zara2}
 figures:
   predictions:
     examples:

@@ -1,8 +1,21 @@
 # @package _global_
-# A quick check of the whole DAG (`dvc exp run -S profile=smoke`): one tiny epoch per network.
+# A quick check of the whole DAG (`dvc exp run -S profile=smoke`): one tiny epoch per network, and the
+# example generic dataset (conf/data/zara_generic.yaml) end to end, both ways across.
+defaults:
+  - override /data: [default, zara_generic]
 profile_name: smoke
-evaluations:                       # one fold: every stage type runs, quickly
+evaluations:                       # one ETH/UCY fold (and zara_generic's own): every stage type runs, quickly
   zara1: {benchmark: eth_ucy, dataset: eth_ucy}
+transfer:
+  pairs:
+    zara1-to-zara_generic: &pair
+      train: zara1
+      test: zara_generic
+      train_benchmark: ${evaluations.${.train}.benchmark}
+      train_dataset: ${evaluations.${.train}.dataset}
+      test_benchmark: ${evaluations.${.test}.benchmark}
+      test_dataset: ${evaluations.${.test}.dataset}
+    zara_generic-to-zara1: {<<: *pair, train: zara_generic, test: zara1}
 figures:
   predictions:
     examples:

@@ -72,7 +72,7 @@ def describe_error(error: Mapping[str, Any]) -> str:
     """One pydantic error as ``<dotted key>: <why>[, found <value>]``."""
     loc = [f"[{part}]" if isinstance(part, int) else part for part in error["loc"] if part != "[key]"]
     why = str(error["msg"]).removeprefix("Value error, ")
-    if blamed := re.match(r"^([\w.\[\]]+): ", why):  # a cross-field rule names the key it blames first
+    if blamed := re.match(r"^([\w.\[\]-]+): ", why):  # a cross-field rule names the key it blames first
         loc, why = [*loc, blamed.group(1)], why[blamed.end() :]
     elif error["type"] == "missing":
         why = "missing key"

@@ -25,7 +25,7 @@ from omegaconf import OmegaConf
 from pydantic import BaseModel, StringConstraints
 from pydantic.fields import FieldInfo
 
-from potential_field.params_schema import Dataset, Params, PerDataset
+from potential_field.params_schema import Data, DatasetKey, GenericData, Params, PerDataset
 
 CONF_DIR = Path("conf")  # run from the repository root, as every stage is
 PLACEHOLDER = "<name>"
@@ -75,6 +75,8 @@ def rows(model: type[BaseModel] = Params, prefix: tuple[str, ...] = ()) -> Itera
             yield from rows(per_dataset(annotation), (*path, "<dataset>"))  # type: ignore[arg-type]
         elif _is_model(annotation):
             yield from rows(annotation, path)
+            if annotation is Data:  # every other key of data is a generic dataset
+                yield from rows(GenericData, (*path, "<dataset>"))
         elif typing.get_origin(annotation) is dict and _is_model(_strip(typing.get_args(annotation)[1])[0]):
             key, value = typing.get_args(annotation)
             yield Row(path, info, annotation)
@@ -91,7 +93,7 @@ def per_dataset(annotation: Any) -> type[BaseModel] | None:
 
 
 def _placeholder(key: Any) -> str:
-    return "<dataset>" if _strip(key)[0] is Dataset else PLACEHOLDER
+    return "<dataset>" if any(isinstance(m, DatasetKey) for m in _strip(key)[1]) else PLACEHOLDER
 
 
 def type_text(annotation: Any) -> str:
@@ -187,8 +189,8 @@ def _rules(model: type[BaseModel], seen: set[type]) -> Iterator[str]:
     for decorator in model.__pydantic_decorators__.model_validators.values():
         if decorator.func.__doc__:
             yield " ".join(decorator.func.__doc__.split())
-    for info in model.model_fields.values():
-        annotation = _strip(info.annotation)[0]
+    below = [_strip(info.annotation)[0] for info in model.model_fields.values()] + ([GenericData] if model is Data else [])
+    for annotation in below:
         for candidate in (annotation, *typing.get_args(annotation)):
             if _is_model(_strip(candidate)[0]):
                 yield from _rules(_strip(candidate)[0], seen)
@@ -210,8 +212,9 @@ def render(defaults: dict[str, Any]) -> str:
         "against the schema in `src/potential_field/params_schema.py` before any work: a value of the wrong type, out",
         "of its range, or a key the schema does not know stops with `error: params.yaml: <key>: <why>` (from `make",
         "params`: `error: conf: <key>: <why>`), exit code 2. Types are strict: `\"10\"` is not a number, `10.0` not an",
-        "integer, `1` not a boolean; `inf` and `nan` are never accepted. `<dataset>` is one of `eth_ucy`,",
-        "`sdd_trajnet`, `sdd_raw`; `<name>` is a key of an open map. Defaults are conf/'s default composition.",
+        "integer, `1` not a boolean; `inf` and `nan` are never accepted. `<dataset>` is a key of `data`: the",
+        "built-in `eth_ucy`, `sdd_trajnet`, `sdd_raw`, or a generic dataset of your own (`data.<dataset>` rows with",
+        "`format`: `conf/data/<name>.yaml`); `<name>` is a key of an open map. Defaults are conf/'s default composition.",
         "",
     ]
     seen: set[type] = set()

@@ -18,8 +18,8 @@ from typing import Annotated, Generic, Literal, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field, StringConstraints, model_validator
 
-DATASETS = ("eth_ucy", "sdd_trajnet", "sdd_raw")
-Dataset = Literal["eth_ucy", "sdd_trajnet", "sdd_raw"]
+# The datasets with readers of their own; any other key of `data` is a generic dataset (data/generic.py).
+BUILTIN_DATASETS = ("eth_ucy", "sdd_trajnet", "sdd_raw")
 # Method names of `potential_field.evaluation.evaluate.KNOWN_METHODS` (a test keeps them equal).
 Method = Literal["linear", "cvm", "cvm_s", "pf", "pf_stagewise", "pf_inertial", "pf_no_social", "pf_switch_inertial", "pf_switch_no_social"]
 Variant = Literal["full", "inertial", "no_social"]
@@ -30,8 +30,16 @@ ObservedFamily = Literal["step_speeds", "speed_changes", "stopped", "neighbours"
 # A name that becomes part of a DVC stage name and of output paths (metrics/<benchmark>/<fold>.json).
 Name = Annotated[str, StringConstraints(pattern=r"^[A-Za-z0-9][A-Za-z0-9_-]*$")]
 Text = Annotated[str, StringConstraints(min_length=1)]
+
+
+class DatasetKey:
+    """Marks a name that must be a key of `data` (docs/configuration.md writes it `<dataset>`)."""
+
+
+DatasetName = Annotated[str, StringConstraints(pattern=r"^[A-Za-z0-9][A-Za-z0-9_-]*$"), DatasetKey()]
 Seed = Annotated[int, Field(ge=0, description="Random seed (NumPy and torch take non-negative seeds).")]
-# The folds each dataset's split file defines: ETH/UCY its configured folds, SDD one fixed name.
+# The folds each dataset's split file defines: ETH/UCY its configured folds, SDD one fixed name, a
+# generic dataset one fold named after the dataset.
 SDD_FOLDS = {"sdd_trajnet": "trajnet", "sdd_raw": "paper"}
 
 
@@ -150,12 +158,44 @@ class SddRawData(DataBase):
         return self
 
 
+class GenericData(DataBase):
+    """A dataset in the generic format (your own data: `<root>/dataset.yaml` and one folder per recording
+    with `tracks.csv` or `tracks.parquet`, its scene image and homography; docs/your_own_data.md).
+
+    Its recordings' own rate is in `dataset.yaml`; ingest resamples every track onto this grid, so
+    the ingested frames count steps of `seconds_per_step` and `frames_per_step` is 1."""
+
+    format: Literal["generic"] = Field(description="`generic`: read by `potential_field.data.generic` (a key of `data` other than the three built-in datasets).")
+
+    @model_validator(mode="after")
+    def _one_frame_per_step(self) -> GenericData:
+        """A generic dataset lives under `data/raw/` (what stages `ingest` and `patches` depend on), and its
+        ingested frames are its resampled steps: `frames_per_step` is 1."""
+        if not self.root.startswith("data/raw/") or ".." in self.root.split("/"):
+            raise ValueError(f"root: a generic dataset's folder must be under data/raw/ (the stages ingest and patches depend on data/raw), found {self.root}")
+        if self.frames_per_step != 1:
+            raise ValueError(f"frames_per_step: a generic dataset's ingested frames count resampled steps, so it must be 1, found {self.frames_per_step}")
+        return self
+
+
 class Data(Section):
-    """Raw data readers (stage `ingest`). Paths are relative to the repository root."""
+    """Raw data readers (stage `ingest`). Paths are relative to the repository root. Every other key
+    is a generic dataset (`GenericData`), added by its own `conf/data/<name>.yaml`."""
+
+    model_config = ConfigDict(strict=True, extra="allow", allow_inf_nan=False)
+    __pydantic_extra__: dict[DatasetName, GenericData]
 
     eth_ucy: EthUcyData
     sdd_trajnet: SddTrajnetData
     sdd_raw: SddRawData
+
+    def names(self) -> list[str]:
+        """Every configured dataset, the built-in ones first."""
+        return [*BUILTIN_DATASETS, *(self.model_extra or {})]
+
+    def of(self, dataset: str) -> DataBase:
+        """The settings of one dataset."""
+        return getattr(self, dataset)
 
 
 # --- windows, fields, patches (per dataset) -------------------------------------------------------
@@ -164,7 +204,10 @@ T = TypeVar("T")
 
 
 class PerDataset(Section, Generic[T]):
-    """The same settings for each of the three datasets."""
+    """The same settings for each dataset: the three built-in ones, and each generic one (`data`)."""
+
+    model_config = ConfigDict(strict=True, extra="allow", allow_inf_nan=False)
+    __pydantic_extra__: dict[DatasetName, T]
 
     eth_ucy: T
     sdd_trajnet: T
@@ -266,7 +309,7 @@ class FieldFigure(Section):
     """One picture of the stored fields."""
 
     kind: Literal["environment", "inertial", "social"] = Field(description="Which field the picture shows.")
-    dataset: Dataset = Field(description="Dataset the source file belongs to.")
+    dataset: DatasetName = Field(description="Dataset (a key of `data`) the source file belongs to.")
     source_file: Text = Field(description="Source file (as in the dataset's split file) the example is drawn from.")
 
 
@@ -385,7 +428,7 @@ class Eval(Section):
     batch_size: int = Field(ge=1, description="Targets per batch of the potential-field methods.")
     seed: Seed
     benchmarks: dict[Name, Benchmark] = Field(min_length=1, description="Benchmark name (of `evaluations.<fold>.benchmark`) -> how it measures errors.")
-    datasets: dict[Dataset, EvalDataset] = Field(description="Per dataset: error unit scale and horizons (seconds) of extra ADE/FDE columns.")
+    datasets: dict[DatasetName, EvalDataset] = Field(description="Per dataset: error unit scale and horizons (seconds) of extra ADE/FDE columns.")
 
     @model_validator(mode="after")
     def _unique_methods(self) -> Eval:
@@ -565,7 +608,7 @@ class Train(Section):
     """Training (stage `train_<net>@<fold>`)."""
 
     common: TrainCommon
-    held_out_val: dict[Dataset, list[Text]] = Field(description="Datasets without val files: training files held out for model selection.")
+    held_out_val: dict[DatasetName, list[Text]] = Field(description="Datasets without val files: training files held out for model selection.")
     env: EnvTraining
     inertial: FieldTraining
     motion: RolloutTraining
@@ -598,7 +641,26 @@ class Evaluation(Section):
     """One fold to train and evaluate."""
 
     benchmark: Name = Field(description="Benchmark (a key of `eval.benchmarks`) the fold reports under.")
-    dataset: Dataset = Field(description="Dataset whose split file defines the fold.")
+    dataset: DatasetName = Field(description="Dataset (a key of `data`) whose split file defines the fold.")
+
+
+class Transfer(Section):
+    """One cross-dataset (zero-shot) evaluation: a trained fold's networks on another fold's test targets
+    (stage `transfer@<pair>`). The four derived keys are interpolated from `evaluations` in conf/profile/."""
+
+    train: Name = Field(description="Fold (a key of `evaluations`) whose trained networks predict.")
+    test: Name = Field(description="Fold (a key of `evaluations`) whose evaluation split's targets they predict, under its benchmark's protocol.")
+    train_benchmark: Name = Field(description="`evaluations.<train>.benchmark` (where the networks are: models/<benchmark>/<train>).")
+    train_dataset: DatasetName = Field(description="`evaluations.<train>.dataset` (the networks' patch geometry and steps).")
+    test_benchmark: Name = Field(description="`evaluations.<test>.benchmark` (how errors are measured).")
+    test_dataset: DatasetName = Field(description="`evaluations.<test>.dataset` (whose windows, fields and patches are read).")
+
+
+class TransferEval(Section):
+    """Cross-dataset evaluation (stages `transfer`, `report`)."""
+
+    methods: list[Method] = Field(min_length=1, description="Methods run on every pair (each once; the headline sampler only).")
+    pairs: dict[Name, Transfer] = Field(description="Pair name (`<train>-to-<test>`) -> the two folds; one `transfer@<pair>` each. Comes with the profile.")
 
 
 # --- the whole file --------------------------------------------------------------------------------
@@ -608,6 +670,7 @@ class Params(Section):
     """The composed ``params.yaml``."""
 
     data: Data
+    datasets: list[DatasetName] = Field(description="The keys of `data` (composed: `${oc.dict.keys:data}`): the datasets of the per-dataset stages `ingest` ... `patches`.")
     windows: PerDataset[Windows]
     fields: PerDataset[Fields]
     patches: PerDataset[Patches]
@@ -622,15 +685,43 @@ class Params(Section):
     ablation: Ablation
     profile_name: Name = Field(description="Name of the profile (conf/profile/) the sample budgets come from.")
     evaluations: dict[Name, Evaluation] = Field(min_length=1, description="Fold -> benchmark and dataset; one `train_<net>@<fold>` per network and one `evaluate@<fold>` each.")
+    transfer: TransferEval
+
+    @model_validator(mode="after")
+    def _datasets_configured(self) -> Params:
+        """`datasets` lists the keys of `data`, and `windows`, `fields`, `patches` hold exactly those datasets;
+        every dataset a key names (`evaluations`, `eval.datasets`, `train.held_out_val`, `figures.fields`) is one of them."""
+        names = self.data.names()
+        if sorted(self.datasets) != sorted(names):
+            raise ValueError(f"datasets: must list the keys of data ({', '.join(names)}), found {self.datasets}")
+        for key in ("windows", "fields", "patches"):
+            given = [*BUILTIN_DATASETS, *(getattr(self, key).model_extra or {})]
+            for name in names:
+                if name not in given:
+                    raise ValueError(f"{key}.{name}: missing key (every dataset of data needs its {key} settings)")
+            for name in given:
+                if name not in names:
+                    raise ValueError(f"{key}.{name}: not a dataset of data ({', '.join(names)})")
+        named = [*((f"evaluations.{fold}.dataset", run.dataset) for fold, run in self.evaluations.items()),
+                 *((f"eval.datasets.{name}", name) for name in self.eval.datasets),
+                 *((f"train.held_out_val.{name}", name) for name in self.train.held_out_val),
+                 *((f"figures.fields.{name}.dataset", figure.dataset) for name, figure in self.figures.fields.items())]  # fmt: skip
+        for key, name in named:
+            if name not in names:
+                raise ValueError(f"{key}: {name!r} is not a dataset of data ({', '.join(names)})")
+        return self
 
     @model_validator(mode="after")
     def _folds_exist(self) -> Params:
         """Each `evaluations.<name>`: its `benchmark` is a key of `eval.benchmarks`, and the name is a fold of its
-        dataset's split file (`eth_ucy`: one of `data.eth_ucy.folds`; `sdd_trajnet`: `trajnet`; `sdd_raw`: `paper`)."""
+        dataset's split file (`eth_ucy`: one of `data.eth_ucy.folds`; `sdd_trajnet`: `trajnet`; `sdd_raw`: `paper`;
+        a generic dataset: its own name)."""
         for fold, run in self.evaluations.items():
             if run.benchmark not in self.eval.benchmarks:
                 raise ValueError(f"evaluations.{fold}.benchmark: {run.benchmark!r} is not a key of eval.benchmarks ({', '.join(self.eval.benchmarks)})")
-            folds = self.data.eth_ucy.folds if run.dataset == "eth_ucy" else [SDD_FOLDS[run.dataset]]
+            if run.dataset not in self.data.names():
+                continue  # _datasets_configured names it
+            folds = self.data.eth_ucy.folds if run.dataset == "eth_ucy" else [SDD_FOLDS.get(run.dataset, run.dataset)]
             if fold not in folds:
                 raise ValueError(f"evaluations.{fold}: {run.dataset}'s split file has no fold {fold!r} (it has: {', '.join(folds)})")
         return self
@@ -674,7 +765,9 @@ class Params(Section):
         """Each `eval.datasets.<dataset>.horizons_s` lies within the prediction: from one step
         (`data.<dataset>.seconds_per_step`) to `windows.<dataset>.pred_len` steps."""
         for dataset, cfg in self.eval.datasets.items():
-            seconds, steps = getattr(self.data, dataset).seconds_per_step, getattr(self.windows, dataset).pred_len
+            if dataset not in self.data.names():
+                continue  # _datasets_configured names it
+            seconds, steps = self.data.of(dataset).seconds_per_step, getattr(self.windows, dataset).pred_len
             for horizon in cfg.horizons_s:
                 if not seconds - 1e-9 <= horizon <= steps * seconds + 1e-9:
                     raise ValueError(f"eval.datasets.{dataset}.horizons_s: {horizon} s is outside the prediction ({seconds} s to {steps * seconds:g} s)")
@@ -693,7 +786,7 @@ class Params(Section):
     def _steps_fit_the_past(self) -> Params:
         """`fields.<dataset>.geometry.heading_steps` is at most `windows.<dataset>.obs_len`, and so is
         `model.speed.base_speed_steps` for every dataset in `evaluations`."""
-        for dataset in DATASETS:
+        for dataset in self.data.names():
             steps, obs_len = getattr(self.fields, dataset).geometry.heading_steps, getattr(self.windows, dataset).obs_len
             if steps > obs_len:
                 raise ValueError(f"fields.{dataset}.geometry.heading_steps: {steps} is above windows.{dataset}.obs_len ({obs_len})")
@@ -725,4 +818,31 @@ class Params(Section):
                     f"model.speed.pooled_size: {self.model.speed.pooled_size} is above the side of psi's deepest map ({deepest} for the "
                     f"{grid.height_cells} x {grid.width_cells} patch of fields.{dataset}.geometry: patch / (stem_stride * 2**depth))"
                 )
+        return self
+
+    @model_validator(mode="after")
+    def _transfers_fit(self) -> Params:
+        """Each `transfer.pairs.<pair>`: both folds are keys of `evaluations` and its derived keys agree with them;
+        the two datasets share the patch geometry (`fields.<dataset>.geometry`: the test targets' patches feed the
+        trained networks as they are) and `obs_len`, and the networks predict at least the test's `pred_len` steps
+        (their first `pred_len` are scored)."""
+        for pair, cfg in self.transfer.pairs.items():
+            for side in ("train", "test"):
+                fold = getattr(cfg, side)
+                if fold not in self.evaluations:
+                    raise ValueError(f"transfer.pairs.{pair}.{side}: {fold!r} is not a key of evaluations ({', '.join(self.evaluations)})")
+                run = self.evaluations[fold]
+                for key, value in (("benchmark", run.benchmark), ("dataset", run.dataset)):
+                    if getattr(cfg, f"{side}_{key}") != value:
+                        raise ValueError(f"transfer.pairs.{pair}.{side}_{key}: must be evaluations.{fold}.{key} ({value}), found {getattr(cfg, f'{side}_{key}')}")
+            train, test = cfg.train_dataset, cfg.test_dataset
+            if train not in self.data.names() or test not in self.data.names():
+                continue  # _datasets_configured names it
+            if getattr(self.fields, train).geometry != getattr(self.fields, test).geometry:
+                raise ValueError(f"transfer.pairs.{pair}: fields.{train}.geometry and fields.{test}.geometry differ (the networks read the test patches as they are)")
+            train_windows, test_windows = getattr(self.windows, train), getattr(self.windows, test)
+            if train_windows.obs_len != test_windows.obs_len:
+                raise ValueError(f"transfer.pairs.{pair}: windows.{train}.obs_len ({train_windows.obs_len}) and windows.{test}.obs_len ({test_windows.obs_len}) differ")
+            if train_windows.pred_len < test_windows.pred_len:
+                raise ValueError(f"transfer.pairs.{pair}: the networks predict windows.{train}.pred_len = {train_windows.pred_len} steps, fewer than windows.{test}.pred_len = {test_windows.pred_len}")
         return self

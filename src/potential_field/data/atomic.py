@@ -14,7 +14,7 @@ import json
 import os
 import shutil
 import tempfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager, suppress
 from pathlib import Path
 from typing import Any
@@ -113,15 +113,17 @@ def atomic_paths(targets: Sequence[str | os.PathLike[str]]) -> Iterator[list[Pat
                 folder.rmdir()
 
 
-def write_parquet_file(table: pa.Table, path: str | os.PathLike[str]) -> None:
-    """Write ``table`` to ``path`` as it is (no rename), without timestamps or pandas metadata."""
-    pq.write_table(table.replace_schema_metadata(None), path, compression="zstd")
+def write_parquet_file(table: pa.Table, path: str | os.PathLike[str], metadata: Mapping[bytes, bytes] | None = None) -> None:
+    """Write ``table`` to ``path`` as it is (no rename), without timestamps or pandas metadata; the
+    schema metadata is ``metadata`` alone (none by default)."""
+    pq.write_table(table.replace_schema_metadata(dict(metadata) if metadata else None), path, compression="zstd")
 
 
-def write_parquet(table: pa.Table, target: str | os.PathLike[str]) -> None:
-    """Write ``table`` atomically, without timestamps or pandas metadata (same rows -> same bytes)."""
+def write_parquet(table: pa.Table, target: str | os.PathLike[str], metadata: Mapping[bytes, bytes] | None = None) -> None:
+    """Write ``table`` atomically, without timestamps or pandas metadata (same rows -> same bytes);
+    ``metadata``: the schema metadata to store, if any."""
     with atomic_path(target) as tmp:
-        write_parquet_file(table, tmp)
+        write_parquet_file(table, tmp, metadata)
 
 
 def write_json(obj: Any, target: str | os.PathLike[str], sort_keys: bool = True) -> None:

@@ -7,7 +7,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from potential_field.data.limits import check_frame_span
+from potential_field.data.limits import check_frame_span, line_of
 from potential_field.data.scene_checks import SceneLimits, check_image_size, reject_truncated
 from potential_field.data.text_table import TextTable
 from potential_field.errors import InputError
@@ -16,28 +16,32 @@ from potential_field.paths import readable_file
 
 def check_tracks(table: TextTable, frame: np.ndarray, agent_id: np.ndarray, frames_per_step: int) -> None:
     """Every frame on the file's sampling grid, no duplicate (frame, agent), each track in frame order."""
-    check_frame_span(table.path, table.line, frame)
+    check_track_rows(table.path, table.line, frame, agent_id, frames_per_step)
+
+
+def check_track_rows(source: Path, lines: np.ndarray | None, frame: np.ndarray, agent_id: np.ndarray, frames_per_step: int) -> None:
+    """`check_tracks` of any table: ``lines`` (R,) names each row's line, or None where rows have no
+    lines (Parquet), and the errors then name the file only."""
+    check_frame_span(source, lines, frame)
     off_grid = (frame - frame.min()) % frames_per_step != 0
     if off_grid.any():
         bad = int(np.flatnonzero(off_grid)[0])
         raise InputError(
-            table.path,
+            source,
             f"frame {frame[bad]} breaks the file's sampling of every {frames_per_step} frames",
-            int(table.line[bad]),
+            line_of(lines, bad),
         )
     by_key = np.lexsort((frame, agent_id))
     repeated = (np.diff(agent_id[by_key]) == 0) & (np.diff(frame[by_key]) == 0)
     if repeated.any():
         bad = int(by_key[1:][np.flatnonzero(repeated)].min())  # the later row of the first duplicate in file order
-        raise InputError(table.path, f"duplicate row for frame {frame[bad]}, agent {agent_id[bad]}", int(table.line[bad]))
+        raise InputError(source, f"duplicate row for frame {frame[bad]}, agent {agent_id[bad]}", line_of(lines, bad))
     # A stable sort by agent keeps file order within each agent, so a step back shows between neighbours.
     by_agent = np.argsort(agent_id, kind="stable")
     backwards = (np.diff(agent_id[by_agent]) == 0) & (np.diff(frame[by_agent]) < 0)
     if backwards.any():
         bad = int(by_agent[1:][np.flatnonzero(backwards)].min())
-        raise InputError(
-            table.path, f"frames out of order for agent {agent_id[bad]} (frame {frame[bad]})", int(table.line[bad])
-        )
+        raise InputError(source, f"frames out of order for agent {agent_id[bad]} (frame {frame[bad]})", line_of(lines, bad))
 
 
 def load_homography(path: Path) -> np.ndarray:

@@ -1,7 +1,12 @@
-"""Stage ``ingest``: one dataset's raw files -> ``<out>/<dataset>.parquet`` (+ ``_splits.json``)."""
+"""Stage ``ingest``: one dataset's raw files -> ``<out>/<dataset>.parquet`` (+ ``_splits.json``).
+
+A dataset whose config says ``format: generic`` is read by `generic.ingest_generic`, whatever its name;
+its target types go into the Parquet schema metadata (`schema.TARGET_TYPES_KEY`), for the windows stage.
+"""
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -10,7 +15,9 @@ import pyarrow.compute as pc
 
 from potential_field.data.atomic import write_json, write_parquet
 from potential_field.data.eth_ucy import ingest_eth_ucy
+from potential_field.data.generic import ingest_generic
 from potential_field.data.sdd import ingest_sdd_raw, ingest_sdd_trajnet, split_by_video
+from potential_field.data.schema import TARGET_TYPES_KEY
 from potential_field.data.split_guard import guard_split_file
 from potential_field.errors import InputError
 
@@ -25,7 +32,10 @@ def trajnet_splits(source_files: list[str], splits: list[str]) -> dict[str, dict
 def ingest(dataset: str, cfg: Mapping[str, Any], out_dir: Path) -> dict[str, int]:
     """Read, validate and write one dataset; nothing is written unless every file is valid and the
     committed split file stays as it is (or ``regenerate_splits`` is set: `guard_split_file`)."""
-    if dataset == "eth_ucy":
+    target_types = None
+    if cfg.get("format") == "generic":
+        table, splits, target_types = ingest_generic(dataset, cfg)
+    elif dataset == "eth_ucy":
         table, splits = ingest_eth_ucy(cfg)
     elif dataset == "sdd_trajnet":
         table = ingest_sdd_trajnet(cfg)
@@ -39,6 +49,7 @@ def ingest(dataset: str, cfg: Mapping[str, Any], out_dir: Path) -> dict[str, int
         raise InputError("--dataset", f"unknown dataset {dataset!r} (known: {', '.join(DATASETS)})")
     splits_file = out_dir / f"{dataset}_splits.json"
     guard_split_file(splits_file, splits, bool(cfg["regenerate_splits"]), f"data.{dataset}.regenerate_splits")
-    write_parquet(table, out_dir / f"{dataset}.parquet")
+    metadata = None if target_types is None else {TARGET_TYPES_KEY: json.dumps(target_types).encode()}
+    write_parquet(table, out_dir / f"{dataset}.parquet", metadata)
     write_json(splits, splits_file)
     return {"rows": table.num_rows, "files": len(pc.unique(table["source_file"]))}

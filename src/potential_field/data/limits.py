@@ -20,7 +20,8 @@ from potential_field.errors import InputError
 FLOAT32_MAX = float(np.finfo(np.float32).max)
 
 
-def _line(lines: np.ndarray | None, row: int) -> int | None:
+def line_of(lines: np.ndarray | None, row: int) -> int | None:
+    """The file line of row ``row``, or None for a table without lines (Parquet)."""
     return None if lines is None else int(lines[row])
 
 
@@ -41,7 +42,7 @@ def check_world_bound(
         row, column = (int(i[0]) for i in np.nonzero(outside))
         value, metre = float(values[row, column]), float(metres[row, column])
         shown = f"{value!r} m" if metres_per_unit == 1.0 else f"{value!r} px ({metre!r} m)"  # repr: every digit that matters
-        raise InputError(source, f"{names[column]} {shown} is outside the world bound of ±{bound_m:g} m ({key})", _line(lines, row))
+        raise InputError(source, f"{names[column]} {shown} is outside the world bound of ±{bound_m:g} m ({key})", line_of(lines, row))
 
 
 def check_speeds(
@@ -69,7 +70,7 @@ def check_speeds(
             source,
             f"agent {agent_id[row]} moves {metres[step]:.1f} m in {seconds[step]:.3g} s{since} ({speed[step]:.1f} m/s), "
             f"faster than {key}.max_speed_mps = {max_speed_mps:g}",
-            _line(lines, row),
+            line_of(lines, row),
         )
 
 
@@ -80,7 +81,7 @@ def check_float32(source: Path, lines: np.ndarray | None, values: np.ndarray, na
     outside = ~(np.abs(values) <= FLOAT32_MAX)
     if outside.any():
         row, column = (int(i[0]) for i in np.nonzero(outside))
-        raise InputError(source, f"{names[column]} {float(values[row, column])!r} {unit} does not fit float32", _line(lines, row))
+        raise InputError(source, f"{names[column]} {float(values[row, column])!r} {unit} does not fit float32", line_of(lines, row))
 
 
 def check_frame_span(source: Path, lines: np.ndarray | None, frame: np.ndarray) -> None:
@@ -93,7 +94,7 @@ def check_frame_span(source: Path, lines: np.ndarray | None, frame: np.ndarray) 
     span = frame.astype(np.float64) - float(frame[low])
     if span.max() >= 2.0**63:
         row = int(np.argmax(span))
-        raise InputError(source, f"frame {frame[row]} is too far from frame {frame[low]} (a difference beyond int64)", _line(lines, row))
+        raise InputError(source, f"frame {frame[row]} is too far from frame {frame[low]} (a difference beyond int64)", line_of(lines, row))
 
 
 def check_positions(

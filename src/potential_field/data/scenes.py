@@ -10,6 +10,7 @@ import numpy as np
 
 from potential_field.data.checks import check_image, load_homography
 from potential_field.data.eth_ucy import scene_of
+from potential_field.data.generic import generic_scene_view
 from potential_field.data.scene_checks import scene_limits
 from potential_field.data.sdd import read_estimated_scales, read_ratios, video_image
 
@@ -20,8 +21,11 @@ def scene_view(dataset: str, cfg: Mapping[str, Any], source_file: str, scene: st
     ETH/UCY: the configured view's image and ``H_img2world_uv.txt``. SDD TrajNet: the video's image,
     and H = diag(Ratio, Ratio, 1) since its meters are pixels x Ratio. SDD raw: the same with the
     video's scale from ``estimated_scales.yaml``. The image is checked as at ingest (`check_image`):
-    the patches are warped from it.
+    the patches are warped from it. A generic dataset (``format: generic``): the recording's image and
+    homography named in its dataset.yaml.
     """
+    if cfg.get("format") == "generic":
+        return generic_scene_view(cfg, source_file, dataset)
     root = Path(cfg["root"])
     if dataset == "eth_ucy":
         _, view = scene_of(source_file, cfg["scenes"], root / source_file)

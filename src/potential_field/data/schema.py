@@ -21,6 +21,9 @@ TRAJECTORY_SCHEMA = pa.schema(
     ]
 )
 
+# Schema metadata of a generic dataset's table: a JSON list of the agent types that can be prediction targets.
+TARGET_TYPES_KEY = b"potential_field.target_types"
+
 SORT_KEYS = [("source_file", "ascending"), ("frame", "ascending"), ("agent_id", "ascending")]
 
 

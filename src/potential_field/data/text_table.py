@@ -29,7 +29,7 @@ class TextTable:
             values = raw.astype(np.float64)
         except ValueError:
             bad = next(i for i, s in enumerate(raw) if not _is_float(s))
-            raise InputError(self.path, f"non-numeric {name} {raw[bad]!r}", int(self.line[bad])) from None
+            raise InputError(self.path, f"non-numeric {name} {str(raw[bad])!r}", int(self.line[bad])) from None
         finite = np.isfinite(values)
         if not finite.all():
             bad = int(np.flatnonzero(~finite)[0])

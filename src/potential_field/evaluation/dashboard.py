@@ -7,7 +7,9 @@ benchmark, fold, method, dataset), plus the commit the file comes from and the m
 A finished run with the same hash, logged here or by the stage itself, counts as present, so a second
 call logs nothing. Every file is read and checked before the first run is written. The committed field
 measures (``reports/fields.json``) go onto each fold's ``pf`` run as ``fields/...`` metrics, as stage
-``fields_report`` logs them.
+``fields_report`` logs them. Then every fold whose networks are trained is registered as an MLflow
+model, ``models:/potential-field-<fold>/<version>`` (``prediction/mlflow_model.py``; a new version only
+when its checkpoints or config changed).
 
     python -m potential_field.evaluation.dashboard            # log what is missing
     python -m potential_field.evaluation.dashboard --serve    # then start `mlflow ui` on 127.0.0.1
@@ -210,15 +212,19 @@ def port(text: str) -> int:
 
 
 def main(argv: list[str] | None = None) -> None:
+    from potential_field.prediction.mlflow_model import register_folds  # MLflow and torch: slow imports
+
     parser = argparse.ArgumentParser(description="Log the committed metrics/ into MLflow's `evaluate` experiment "
                                      "(what is missing only); optionally start the UI.")  # fmt: skip
     parser.add_argument("--serve", action="store_true", help="then run `mlflow ui` on 127.0.0.1 (until Ctrl-C)")
     parser.add_argument("--port", type=port, default=5000, help="the UI's port (default 5000)")
     args = parser.parse_args(argv)
     root = repository_root()
-    logged = log_committed_metrics(root, load_params(root / PARAMS_FILE))
+    params = load_params(root / PARAMS_FILE)
+    logged = log_committed_metrics(root, params)
     uri = tracking_uri()
     print(f"dashboard: {len(logged)} evaluate run(s) logged from metrics/ into {uri}")
+    register_folds(params, root / "models")  # each trained fold as a registered model (a changed one only)
     if args.serve:
         print(f"dashboard: open {runs_table_url(args.port, use_experiment(EVALUATE_EXPERIMENT))}", flush=True)
         command = [sys.executable, "-m", "mlflow", "ui", "--backend-store-uri", uri, "--host", "127.0.0.1", "--port", str(args.port)]

@@ -210,6 +210,7 @@ class ModelContext:
     dataset: TargetDataset
     world_to_cell: np.ndarray  # (N, 3, 3)
     batch_size: int
+    steps: int | None = None  # score only the first steps of the networks' rollout (a transfer to a shorter pred_len)
     _inputs: list[tuple[dict[str, torch.Tensor], Potentials]] | None = None
 
     def inputs(self) -> list[tuple[dict[str, torch.Tensor], Potentials]]:
@@ -246,7 +247,7 @@ def potential_field_predictions(
             for name, (futures, density) in drawn.items():
                 sampled[method][name][0].append(futures)
                 sampled[method][name][1].append(density)
-    world = lambda parts: to_world(np.concatenate(parts), context.world_to_cell)  # noqa: E731
+    world = lambda parts: to_world(np.concatenate(parts)[..., : context.steps, :], context.world_to_cell)  # noqa: E731
     return {method: (world(singles[method]), {name: (world(f), world(d)) for name, (f, d) in sampled[method].items()}) for method in methods}
 
 
@@ -311,13 +312,15 @@ def evaluated_methods(methods: list[str], variants: list[str]) -> list[str]:
 
 def model_context(
     models_dir: Path, fields_dir: Path, patches_dir: Path, neighbours_dir: Path, files: list[str], params: Mapping[str, Any], dataset: str,
-    max_targets: int | None = None, models: tuple[str, ...] = (STAGEWISE, "full"),
+    max_targets: int | None = None, models: tuple[str, ...] = (STAGEWISE, "full"), model_dataset: str | None = None,
 ) -> ModelContext:
     """Load the fold's ``models`` (``stagewise`` and fine-tuned variants) and the labelled targets of
     ``files`` (its test files; all of them, or a sample of ``max_targets`` drawn with seed 0 and kept
-    in file order, for diagnostics)."""
-    windows = params["windows"][dataset]
-    geometry = geometry_of(params["fields"][dataset])
+    in file order, for diagnostics). ``model_dataset``: the dataset the networks were trained on, when
+    it is not ``dataset`` (a transfer: its steps and patch geometry build them; the first
+    ``windows.<dataset>.pred_len`` predicted steps are scored)."""
+    windows = params["windows"][model_dataset or dataset]
+    geometry = geometry_of(params["fields"][model_dataset or dataset])
     networks = {model: FoldNetworks.load(models_dir, params["model"], geometry.hw, int(windows["obs_len"]), int(windows["pred_len"]), model=model)
                 for model in models}  # fmt: skip
     index = pq.read_table(fields_dir / "index.parquet").to_pandas()
@@ -327,13 +330,16 @@ def model_context(
     data = TargetDataset(rows, fields_dir, patches_dir, with_image=True, neighbours_dir=neighbours_dir)
     world_to_cell = np.concatenate([np.asarray(load_array(fields_dir / shard, "world_to_cell"))[group.offset.to_numpy()]
                                     for shard, group in rows.groupby("shard", sort=False)])  # fmt: skip
-    return ModelContext(networks, data, world_to_cell, int(params["eval"]["batch_size"]))
+    return ModelContext(networks, data, world_to_cell, int(params["eval"]["batch_size"]), int(params["windows"][dataset]["pred_len"]))
 
 
 def evaluate_split(
     *, benchmark: str, fold: str, dataset: str, params: Mapping[str, Any], data_root: Path, models_dir: Path,
+    model_dataset: str | None = None, methods: list[str] | None = None, samplers: Mapping[str, Any] | None = None,
 ) -> dict[str, dict[str, Any]]:  # fmt: skip
-    """Every method of ``params["eval"]["methods"]`` on the fold's evaluation split."""
+    """Every method of ``params["eval"]["methods"]`` (or ``methods``) on the fold's evaluation split, pf
+    also with every sampler of ``params["samplers"]`` (or ``samplers``). ``models_dir`` holds networks
+    trained on ``model_dataset`` (default: ``dataset``, the fold's own)."""
     eval_cfg, windows_cfg = params["eval"], params["windows"][dataset]
     bench_cfg = eval_cfg["benchmarks"][benchmark]
     splits_path = data_root / "trajectories" / f"{dataset}_splits.json"
@@ -348,18 +354,19 @@ def evaluate_split(
     if bench_cfg["coordinates"] == "uv":
         data_cfg = params["data"][dataset]
         image_from_world = {scene: np.linalg.inv(scene_view(dataset, data_cfg, files[0], scene)[1]) for scene in np.unique(targets.scene)}
-    methods = evaluated_methods(list(eval_cfg["methods"]), list(params["ablation"]["variants"]))
+    methods = evaluated_methods(list(eval_cfg["methods"] if methods is None else methods), list(params["ablation"]["variants"]))
     context = None
     if any(m in METHODS for m in methods):
         models = tuple(dict.fromkeys(METHODS[m].model for m in methods if m in METHODS))
         for model in models:
             if model != STAGEWISE:
                 readable_file(finetuned_path(models_dir, model), f"the fine-tuned {model!r} model is missing (run stage finetune)")
-        context = model_context(models_dir, *(data_root / part / dataset for part in ("fields", "patches", "neighbours")), files, params, dataset, models=models)
+        context = model_context(models_dir, *(data_root / part / dataset for part in ("fields", "patches", "neighbours")), files, params, dataset,
+                                models=models, model_dataset=model_dataset)  # fmt: skip
         if len(context.dataset) != len(targets.xy):
             raise InputError(data_root / "fields" / dataset, "labelled targets do not match the windows' targets")
     protocol = Protocol.of(eval_cfg, dataset, seconds_per_step)
-    cfg = {**eval_cfg, "methods": methods, "sampler": params["sampler"], "samplers": params["samplers"]}
+    cfg = {**eval_cfg, "methods": methods, "sampler": params["sampler"], "samplers": params["samplers"] if samplers is None else samplers}
     return evaluate_fold(targets, obs_len, cfg, int(eval_cfg["seed"]), image_from_world, context, protocol)
 
 

@@ -343,15 +343,44 @@ def sdd_paper_protocol_markdown(scores: Scores, k: int, fold: str = "paper") -> 
     ]
 
 
-def report_stage(metrics_dir: Path, reports_dir: Path, folds: Mapping[str, Sequence[str]], k: int, headline: str) -> None:
+def generic_markdown(all_scores: Scores, k: int, headline: str, unit: str) -> str:
+    """The report of the datasets of your own (benchmark ``generic``): per fold (one per dataset, named
+    after it) every method on its test recordings, then the samplers compared."""
+    scores, samplers = methods_only(all_scores), sampler_rows(all_scores)
+    keys = ("ADE", "FDE", f"minADE_{k}", f"minFDE_{k}", *COLLISIONS, "kde_nll")
+    headers = ("ADE", "FDE", f"minADE_{k}", f"minFDE_{k}", "collision 0.2 m", "collision 0.5 m", "KDE NLL")
+    sampler_keys = (f"minADE_{k}", f"minFDE_{k}", *SAMPLER_KEYS)
+    sampler_headers = (f"minADE_{k}", f"minFDE_{k}", "KDE NLL", "coverage_50", "coverage_90")
+    folds = list(dict.fromkeys(fold for per_fold in all_scores.values() for fold in per_fold))
+    lines = [
+        "# Datasets of your own",
+        "",
+        "Each dataset in the generic format (`conf/data/<name>.yaml`, docs/your_own_data.md) is one fold named",
+        f"after it: trained on its train recordings, model selection on its val recordings, evaluated on its",
+        f"test recordings. Errors in {unit}.",
+        "",
+    ]
+    if not folds:
+        return "\n".join([*lines, "No dataset of your own is configured in this profile.", ""])
+    for fold in folds:
+        lines += [f"## {fold}", "", *fold_table(scores, fold, keys, headers), "", f"### Samplers ({headline} is pf's)", "",
+                  *fold_table(samplers, fold, sampler_keys, sampler_headers, sampler_keys[:3]), ""]  # fmt: skip
+    return "\n".join([*lines, METHOD_LEGEND, ""])
+
+
+def report_stage(
+    metrics_dir: Path, reports_dir: Path, folds: Mapping[str, Sequence[str]], k: int, headline: str, units: Mapping[str, str] | None = None
+) -> None:
     """Write ``reports/<benchmark>.{json,md}`` from ``metrics/<benchmark>/<fold>.json``; ``headline``
-    names the sampler of ``pf`` (``sampler.name``)."""
+    names the sampler of ``pf`` (``sampler.name``), ``units`` each benchmark's unit."""
     for benchmark, benchmark_folds in folds.items():
         scores = collect({fold: metrics_dir / benchmark / f"{fold}.json" for fold in benchmark_folds})
         if benchmark == "eth_ucy":
             scores = add_mean(scores, paper_results.ETH_UCY_SCENES)
             markdown = eth_ucy_markdown(scores, k, headline)
-        else:
+        elif benchmark == "sdd":
             markdown = sdd_markdown(scores, k, headline)
+        else:
+            markdown = generic_markdown(scores, k, headline, (units or {}).get(benchmark, "the benchmark's unit"))
         write_json(scores, reports_dir / f"{benchmark}.json", sort_keys=False)  # scenes in table order
         write_text(markdown, reports_dir / f"{benchmark}.md")

@@ -1,28 +1,39 @@
 """``predict`` on a user's own tracks: observed positions -> K futures per agent from a trained fold.
 
-Input: a CSV or Parquet table with columns ``frame, agent_id, x, y`` (meters in the scene's world
-frame, one row per agent and frame, frames on a regular grid). The agents predicted are those
-present on each of the last ``obs_len`` grid frames; every agent present on the last frame is a
-possible neighbour for the social field.
+Input: a table with columns ``frame, agent_id, x, y`` (meters in the scene's world frame, one row per
+agent and frame, frames on a regular grid): a CSV or Parquet file (``read_tracks``) or a DataFrame
+(``check_tracks``). The agents predicted are those present on each of the last ``obs_len`` grid
+frames; every agent present on the last frame is a possible neighbour for the social field.
+
+``config`` below is a ``params.yaml``-shaped mapping holding at least what a prediction reads:
+``model``, ``fields.<dataset>``, ``windows.<dataset>``, ``data.<dataset>`` (limits, scene_checks,
+frames_per_step, seconds_per_step), ``eval.k_samples``, ``eval.batch_size`` and ``predict``; the
+command line passes the whole ``params.yaml``, the MLflow model the part it was logged with. The
+command line and the MLflow model (``prediction/mlflow_model.py``) run the same checks
+(``check_sampling``, ``check_tracks``, ``checked_window``) and the same prediction (``predict_table``).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pandas as pd
 import pyarrow as pa
 import torch
 
+from potential_field.data.checks import check_image, load_homography
 from potential_field.data.limits import check_frame_span, check_positions
+from potential_field.data.scene_checks import check_world_tracks, scene_limits
 from potential_field.data.text_table import exact_integers
 from potential_field.errors import InputError
 from potential_field.fields.neighbours import neighbour_states
 from potential_field.fields.targets import neighbours_field, observe_targets, observed_features
-from potential_field.geometry.frames import PatchGeometry, agent_world_to_cell, transform_points
+from potential_field.geometry.frames import PatchGeometry, agent_world_to_cell, geometry_of, transform_points
+from potential_field.patches.stage import read_image
 from potential_field.patches.warp import warp_patches
 from potential_field.paths import readable_file
 from potential_field.prediction.predictor import FULL, FoldNetworks, to_world
@@ -32,15 +43,41 @@ from potential_field.prediction.samplers import draw_noise, draw_samples
 REQUIRED = ("frame", "agent_id", "x", "y")
 
 
-def _line(path: Path, row: int) -> int | None:
-    """The file line of table row ``row``: CSV has a header line; Parquet has no lines."""
-    return None if path.suffix == ".parquet" else row + 2
+class Window(NamedTuple):
+    """The observed window: agent ids (M,), xy (M, obs_len, 2) meters, present (M, obs_len), the last frame."""
+
+    agents: np.ndarray
+    xy: np.ndarray
+    present: np.ndarray
+    last_frame: int
 
 
-def read_tracks(path: Path, data_cfg: Mapping[str, Any]) -> pd.DataFrame:
-    """Validated tracks: a readable file with the required columns, frames and agent ids exact
-    integers, x and y finite, no duplicate (frame, agent), positions and speeds within
-    ``data_cfg["limits"]`` (``data_cfg``: the ``data.eth_ucy`` config, whose networks predict)."""
+@dataclass(frozen=True)
+class Scene:
+    """A checked scene: its image (H, W, 3) uint8 RGB, the image->world homography, and the files that
+    errors about it name."""
+
+    image: np.ndarray
+    image_to_world: np.ndarray
+    image_file: Path
+    homography_file: Path
+
+    @classmethod
+    def read(cls, image_file: Path, homography_file: Path, data_cfg: Mapping[str, Any], dataset: str) -> Scene:
+        """The image (decodable to its end, large enough: ``data.<dataset>.scene_checks``) and its homography."""
+        check_image(image_file, scene_limits(data_cfg, dataset))
+        image_to_world = load_homography(homography_file)
+        return cls(read_image(image_file), image_to_world, image_file, homography_file)
+
+
+def _line(row: int, lines: bool) -> int | None:
+    """The file line of table row ``row`` where the table has lines: a CSV file's header is line 1."""
+    return row + 2 if lines else None
+
+
+def read_tracks(path: Path, data_cfg: Mapping[str, Any], dataset: str = "eth_ucy") -> pd.DataFrame:
+    """Validated tracks of a readable CSV (UTF-8) or Parquet file (``check_tracks``; ``data_cfg``: the
+    ``data.<dataset>`` config, whose networks predict)."""
     readable_file(path, "tracks file is missing")
     if path.suffix != ".parquet":
         raw = path.read_bytes()
@@ -52,13 +89,20 @@ def read_tracks(path: Path, data_cfg: Mapping[str, Any]) -> pd.DataFrame:
         table = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path, dtype={"frame": str, "agent_id": str})
     except (ValueError, OSError, pd.errors.ParserError) as exc:
         raise InputError(path, f"cannot read tracks ({exc})") from None
+    return check_tracks(table, data_cfg, dataset, path, lines=path.suffix != ".parquet")
+
+
+def check_tracks(table: pd.DataFrame, data_cfg: Mapping[str, Any], dataset: str, source: Path, lines: bool) -> pd.DataFrame:
+    """Validated tracks (frame, agent_id int64; x, y float64) of a table: the required columns, frames
+    and agent ids exact integers, x and y finite, no duplicate (frame, agent), positions and speeds
+    within ``data_cfg["limits"]``. Errors name ``source``, and a row's file line where ``lines``."""
     missing = [c for c in REQUIRED if c not in table.columns]
     if missing:
-        raise InputError(path, f"missing columns {', '.join(missing)} (need {', '.join(REQUIRED)})")
+        raise InputError(source, f"missing columns {', '.join(missing)} (need {', '.join(REQUIRED)})")
     if table.empty:
-        raise InputError(path, "tracks file has no data rows")
-    lines = None if path.suffix == ".parquet" else np.arange(len(table)) + 2
-    columns = {name: exact_integers(table[name].to_numpy(), name, path, lines) for name in ("frame", "agent_id")}
+        raise InputError(source, "tracks file has no data rows")
+    line_numbers = np.arange(len(table)) + 2 if lines else None
+    columns = {name: exact_integers(table[name].to_numpy(), name, source, line_numbers) for name in ("frame", "agent_id")}
     for column in ("x", "y"):
         values = pd.to_numeric(table[column], errors="coerce")
         bad = values.isna() | ~np.isfinite(values.astype(float))
@@ -66,28 +110,65 @@ def read_tracks(path: Path, data_cfg: Mapping[str, Any]) -> pd.DataFrame:
             row = int(np.flatnonzero(bad.to_numpy())[0])
             value = table[column].iloc[row]
             shown = repr(value) if isinstance(value, str) else str(value)  # 'abc', nan, inf (not np.float64(inf))
-            raise InputError(path, f"{column} {shown} is not a finite number", _line(path, row))
+            raise InputError(source, f"{column} {shown} is not a finite number", _line(row, lines))
         columns[column] = values.to_numpy(np.float64)
-    check_frame_span(path, lines, columns["frame"])
+    check_frame_span(source, line_numbers, columns["frame"])
     tracks = pd.DataFrame(columns)
     duplicate = tracks.duplicated(["frame", "agent_id"])
     if duplicate.any():
         row = int(np.flatnonzero(duplicate.to_numpy())[0])
-        raise InputError(path, f"duplicate row for frame {tracks.frame.iloc[row]}, agent {tracks.agent_id.iloc[row]}", _line(path, row))
+        raise InputError(source, f"duplicate row for frame {tracks.frame.iloc[row]}, agent {tracks.agent_id.iloc[row]}", _line(row, lines))
     seconds_per_frame = float(data_cfg["seconds_per_step"]) / int(data_cfg["frames_per_step"])
-    check_positions(path, lines, columns["frame"], columns["agent_id"], tracks[["x", "y"]].to_numpy(), seconds_per_frame,
-                    data_cfg["limits"], "data.eth_ucy.limits")  # fmt: skip
+    check_positions(source, line_numbers, columns["frame"], columns["agent_id"], tracks[["x", "y"]].to_numpy(), seconds_per_frame,
+                    data_cfg["limits"], f"data.{dataset}.limits")  # fmt: skip
     return tracks
 
 
-def observed_window(tracks: pd.DataFrame, obs_len: int, frames_per_step: int, source: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
-    """(agent ids (M,), xy (M, obs_len, 2), present (M, obs_len), last frame) over the last obs_len grid frames."""
+def check_sampling(config: Mapping[str, Any], k: int | None, seed: int, option: str) -> int:
+    """K (``eval.k_samples`` where None): at least 1 and at most ``predict.max_k``; the seed a torch
+    generator's, in [0, 2^64). Errors name ``<option>k`` and ``<option>seed`` (``--`` on the command line)."""
+    k = int(k if k is not None else config["eval"]["k_samples"])
+    if k < 1:
+        raise InputError(f"{option}k", f"needs at least one sample, got {k}")
+    _limited(k, config["predict"], "max_k", f"{option}k", "samples per agent")
+    if not 0 <= seed < 2**64:
+        raise InputError(f"{option}seed", f"must be in [0, 2^64) (a torch generator seed), got {seed}")
+    return k
+
+
+def _limited(value: int, limits: Mapping[str, Any], key: str, where: str, what: str) -> None:
+    """``value`` (of ``what``) must not exceed ``predict.<key>`` (one call's bounded memory)."""
+    if value > int(limits[key]):
+        raise InputError(where, f"{value} {what}, more than predict.{key}={limits[key]} (conf/predict/default.yaml: one call's memory bound)")
+
+
+def checked_window(tracks: pd.DataFrame, scene: Scene, config: Mapping[str, Any], dataset: str, source: Path, lines: bool) -> Window:
+    """The observed window of checked ``tracks`` (``check_tracks``): at most ``predict.max_agents``
+    agents, frames on the dataset's grid, and the tracks inside the scene image through its homography."""
+    data_cfg = config["data"][dataset]
+    _limited(tracks.agent_id.nunique(), config["predict"], "max_agents", str(source), "agents")
+    window = observed_window(tracks, int(config["windows"][dataset]["obs_len"]), int(data_cfg["frames_per_step"]), source, lines)
+    image_hw = (int(scene.image.shape[0]), int(scene.image.shape[1]))
+    check_world_tracks(tracks[["x", "y"]].to_numpy(), scene.image_to_world, scene.homography_file, scene.image_file, image_hw,
+                       source, scene_limits(data_cfg, dataset))  # the tracks must fall into the image through H  # fmt: skip
+    return window
+
+
+def fold_networks(fold_dir: Path, config: Mapping[str, Any], dataset: str, precision: str = "fp32") -> FoldNetworks:
+    """The fold's fine-tuned full model (``FoldNetworks.load``) for the config's patch geometry and windows."""
+    windows = config["windows"][dataset]
+    geometry = geometry_of(config["fields"][dataset])
+    return FoldNetworks.load(fold_dir, config["model"], geometry.hw, int(windows["obs_len"]), int(windows["pred_len"]), precision)
+
+
+def observed_window(tracks: pd.DataFrame, obs_len: int, frames_per_step: int, source: Path, lines: bool) -> Window:
+    """The last obs_len grid frames of checked ``tracks`` (errors name ``source``, and a file line where ``lines``)."""
     last = int(tracks.frame.max())
     offset = last - tracks.frame.to_numpy()
     off_grid = np.flatnonzero(offset % frames_per_step != 0)
     if len(off_grid):
         row = int(off_grid[0])
-        raise InputError(source, f"frame {tracks.frame.iloc[row]} is off the grid of {frames_per_step} frames per step ending at frame {last}", _line(source, row))
+        raise InputError(source, f"frame {tracks.frame.iloc[row]} is off the grid of {frames_per_step} frames per step ending at frame {last}", _line(row, lines))
     step = obs_len - 1 - offset // frames_per_step
     rows = tracks[(step >= 0)]
     step = step[step >= 0]
@@ -98,18 +179,18 @@ def observed_window(tracks: pd.DataFrame, obs_len: int, frames_per_step: int, so
     present[member, step] = True
     if not present.all(axis=1).any():
         raise InputError(source, f"no agent has all {obs_len} observed steps up to frame {last}; need at least {obs_len} per agent")
-    return agents, xy, present, last
+    return Window(agents, xy, present, last)
 
 
 def predict_tracks(
-    window: tuple[np.ndarray, np.ndarray, np.ndarray, int], image: np.ndarray, image_to_world: np.ndarray,
+    window: Window, image: np.ndarray, image_to_world: np.ndarray,
     networks: FoldNetworks, geometry: PatchGeometry, fields_cfg: Mapping[str, Any], k: int, seed: int, batch_size: int,
     seconds_per_step: float, max_neighbours: int, sampler: Mapping[str, Any], pred_len: int,
 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """(agent ids (N,), futures (N, 1 + K, T, 2) world meters) of every fully observed agent of
     ``window`` (what ``observed_window`` returns): the mean prediction, then K samples. The
-    networks' inputs are the label stage's (``fields_cfg``: the ``fields.eth_ucy`` config;
-    ``seconds_per_step``: ``data.eth_ucy.seconds_per_step``), the observed features included, and
+    networks' inputs are the label stage's (``fields_cfg``: the ``fields.<dataset>`` config;
+    ``seconds_per_step``: ``data.<dataset>.seconds_per_step``), the observed features included, and
     the neighbours stage's states (``max_neighbours``: ``model.social.max_neighbours``); ``pred_len``
     predicted steps.
 
@@ -148,6 +229,39 @@ def predict_tracks(
             futures = np.zeros((len(targets), *cells.shape[1:]))  # (N, 1 + K, T, 2)
         futures[start : start + len(rows)] = to_world(cells.numpy().astype(np.float64), world_to_cell)
     return agents[targets], futures
+
+
+class Prediction(NamedTuple):
+    """Agent ids (N,), futures (N, 1 + K, T, 2) world meters (the mean, then K samples), and their table."""
+
+    agent_ids: np.ndarray
+    futures: np.ndarray
+    table: pa.Table
+
+
+def predict_table(
+    window: Window, scene: Scene, networks: FoldNetworks, config: Mapping[str, Any], dataset: str, k: int, seed: int,
+    sampler: Mapping[str, Any],
+) -> Prediction:  # fmt: skip
+    """The futures of every fully observed agent of a checked ``window`` (``checked_window``) and their
+    ``prediction_table``: ``predict_tracks`` with the config's fields, batch, neighbours and windows."""
+    fields_cfg, data_cfg = config["fields"][dataset], config["data"][dataset]
+    agent_ids, futures = predict_tracks(window, scene.image, scene.image_to_world, networks, geometry_of(fields_cfg), fields_cfg, k, seed,
+                                        int(config["eval"]["batch_size"]), float(data_cfg["seconds_per_step"]),
+                                        int(config["model"]["social"]["max_neighbours"]), sampler, int(config["windows"][dataset]["pred_len"]))  # fmt: skip
+    return Prediction(agent_ids, futures, prediction_table(agent_ids, futures, window.last_frame, int(data_cfg["frames_per_step"])))
+
+
+def predict_dataframe(
+    tracks: pd.DataFrame, scene: Scene, networks: FoldNetworks, config: Mapping[str, Any], dataset: str, k: int | None, seed: int,
+    sampler: Mapping[str, Any], source: Path = Path("model_input"), option: str = "params.",
+) -> pa.Table:  # fmt: skip
+    """``potential-field predict`` on a tracks DataFrame (frame, agent_id, x, y meters) instead of a
+    file: the same checks (an InputError naming ``source``, or ``<option>k`` / ``<option>seed``) and
+    the same prediction table for the same inputs and seed."""
+    k = check_sampling(config, k, seed, option)
+    window = checked_window(check_tracks(tracks, config["data"][dataset], dataset, source, lines=False), scene, config, dataset, source, lines=False)
+    return predict_table(window, scene, networks, config, dataset, k, seed, sampler).table
 
 
 def prediction_table(agent_ids: np.ndarray, futures: np.ndarray, last_frame: int, frames_per_step: int) -> pa.Table:

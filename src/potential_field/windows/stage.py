@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -10,15 +11,24 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from potential_field.data.atomic import write_parquet
+from potential_field.data.schema import TARGET_TYPES_KEY
 from potential_field.windows.build import build_windows
 
 
 def make_windows(
     trajectories_path: Path, windows_cfg: Mapping[str, Any], data_cfg: Mapping[str, Any], out_path: Path
 ) -> dict[str, int]:
-    """Build and write the windows of one dataset; returns row, window and target counts."""
+    """Build and write the windows of one dataset; returns row, window and target counts.
+
+    Without ``target_types`` in ``windows_cfg``, the target types a generic dataset's ingest stored
+    in the trajectories' schema metadata (its dataset.yaml's) apply.
+    """
     raw_dir = Path(data_cfg["root"]) / data_cfg.get("split_dir", "")  # prefix of source files in errors
-    table = build_windows(pq.read_table(trajectories_path), windows_cfg, int(data_cfg["frames_per_step"]), str(raw_dir))
+    trajectories = pq.read_table(trajectories_path)
+    stored = (trajectories.schema.metadata or {}).get(TARGET_TYPES_KEY)
+    if windows_cfg.get("target_types") is None and stored is not None:
+        windows_cfg = {**windows_cfg, "target_types": json.loads(stored)}
+    table = build_windows(trajectories, windows_cfg, int(data_cfg["frames_per_step"]), str(raw_dir))
     write_parquet(table, out_path)
     targets = table.filter(table["is_target"])
     windows = len(pc.unique(pc.binary_join_element_wise(targets["source_file"], pc.cast(targets["window_id"], "string"), ":")))

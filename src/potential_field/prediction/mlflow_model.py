@@ -1,0 +1,219 @@
+"""Each trained fold as one registered MLflow pyfunc model, ``models:/potential-field-<fold>/<version>``.
+
+The model holds the fold's checkpoints (the five stage-wise networks and the fine-tuned full model,
+as ``FoldNetworks.load`` reads them), a JSON config with exactly the params a prediction reads
+(``prediction_config``), and for an ETH/UCY fold its held-out scene's image and homography as the
+default scene. ``predict`` takes a tracks DataFrame (frame, agent_id, x, y in meters) and returns the
+table ``potential-field predict`` writes, through the same checks and prediction
+(``user_tracks.predict_dataframe``)::
+
+    model = mlflow.pyfunc.load_model("models:/potential-field-eth/latest")
+    table = model.predict(tracks, params={"k": 20, "seed": 0})  # agent_id, sample (-1 = mean), step, frame, x, y
+
+Another scene: ``params={"image": ..., "homography": ...}`` per call, or
+``load_model(uri, model_config={"image": ..., "homography": ...})`` for every call of that load.
+
+``register_fold_model`` logs the model in a run of the ``models`` experiment and registers it in the
+same SQLite database (``tracking.tracking_uri()``). Each version carries a SHA-256 of what it holds;
+when the latest version has the same, nothing is logged, so registering again after an unchanged
+``dvc repro`` adds nothing.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import tempfile
+import warnings
+from collections.abc import Iterable, Mapping, Sequence
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import mlflow
+import pandas as pd
+from mlflow.models import ModelSignature
+from mlflow.types import ColSpec, ParamSchema, ParamSpec, Schema
+
+from potential_field.errors import InputError
+from potential_field.models.build import NETWORKS
+from potential_field.prediction.predictor import finetuned_path
+from potential_field.prediction.user_tracks import Scene, fold_networks, predict_dataframe
+from potential_field.tracking import run_tags, tracking_uri, use_experiment
+
+EXPERIMENT = "models"
+HASH_TAG = "content_sha256"  # on each model version: the checkpoints, config and default scene it holds
+NETWORKS_ARTIFACT, CONFIG_ARTIFACT, IMAGE_ARTIFACT, HOMOGRAPHY_ARTIFACT = "networks", "config", "image", "homography"
+FINETUNED = "full"  # the fine-tuned variant the model predicts with, as `potential-field predict` does
+# The model as code (MLflow's models from code): loading imports FoldModel from the installed package
+# instead of unpickling an object, so a model loads with the package's code of the day.
+MODEL_CODE = "from mlflow.models import set_model\n\nfrom potential_field.prediction.mlflow_model import FoldModel\n\nset_model(FoldModel())\n"
+
+
+def model_name(fold: str) -> str:
+    """The registered model of a fold."""
+    return f"potential-field-{fold}"
+
+
+def prediction_config(params: Mapping[str, Any], dataset: str) -> dict[str, Any]:
+    """The part of ``params.yaml`` a prediction on ``dataset``'s networks reads (``user_tracks``'s ``config``)."""
+    data = params["data"][dataset]
+    return {
+        "model": params["model"],
+        "fields": {dataset: params["fields"][dataset]},
+        "windows": {dataset: params["windows"][dataset]},
+        "data": {dataset: {key: data[key] for key in ("limits", "scene_checks", "frames_per_step", "seconds_per_step")}},
+        "eval": {key: params["eval"][key] for key in ("k_samples", "batch_size")},
+        "predict": params["predict"],
+        "sampler": params["sampler"],
+    }
+
+
+def network_files(fold_dir: Path) -> dict[str, Path]:
+    """The checkpoints a fold's model holds, by their path inside its ``networks`` artifact."""
+    files = {f"{name}.ckpt": fold_dir / f"{name}.ckpt" for name in NETWORKS}
+    return files | {str(finetuned_path(Path(), FINETUNED)): finetuned_path(fold_dir, FINETUNED)}
+
+
+def default_scene(params: Mapping[str, Any], fold: str, dataset: str) -> tuple[Path, Path] | None:
+    """(image, homography) of the scene an ETH/UCY fold holds out; None for SDD, whose scenes have no homography."""
+    if dataset != "eth_ucy":
+        return None
+    data = params["data"][dataset]
+    root = Path(data["root"]) / fold
+    return root / data["image"], root / data["homography"]
+
+
+def signature(config: Mapping[str, Any]) -> ModelSignature:
+    """Tracks in, the prediction table out; K, the seed and another scene as params."""
+    inputs = Schema([ColSpec("long", "frame"), ColSpec("long", "agent_id"), ColSpec("double", "x"), ColSpec("double", "y")])
+    outputs = Schema([ColSpec("long", "agent_id"), ColSpec("integer", "sample"), ColSpec("integer", "step"), ColSpec("long", "frame"),
+                      ColSpec("double", "x"), ColSpec("double", "y")])  # fmt: skip
+    params = ParamSchema([ParamSpec("k", "long", int(config["eval"]["k_samples"])), ParamSpec("seed", "long", 0),
+                          ParamSpec("image", "string", ""), ParamSpec("homography", "string", "")])  # fmt: skip
+    return ModelSignature(inputs, outputs, params)
+
+
+def requirements() -> list[str]:
+    """This package and its pinned dependencies, as installed: given, so MLflow infers nothing (slow)."""
+    package = "potential-field"
+    pins = [r for r in metadata.requires(package) or [] if ";" not in r]  # the extras (dev) left out
+    return [f"{package}=={metadata.version(package)}", *pins]
+
+
+def _scene(given: Mapping[str, Any] | None, where: str, config: Mapping[str, Any], dataset: str) -> Scene | None:
+    """The scene of ``given["image"]`` and ``given["homography"]`` (both or neither; "" is none)."""
+    image, homography = (given or {}).get("image") or "", (given or {}).get("homography") or ""
+    if not (image or homography):
+        return None
+    if not (image and homography):
+        raise InputError(f"{where}.image/{where}.homography", "give both the scene image and its homography")
+    return Scene.read(Path(image), Path(homography), config["data"][dataset], dataset)
+
+
+class FoldModel(mlflow.pyfunc.PythonModel):
+    """A fold's trained networks as a pyfunc: tracks DataFrame in, ``potential-field predict``'s table out."""
+
+    def load_context(self, context: mlflow.pyfunc.PythonModelContext) -> None:
+        """The networks and config from the artifacts; the scene of ``model_config``, else the default one."""
+        artifacts = context.artifacts
+        self.config = json.loads(Path(artifacts[CONFIG_ARTIFACT]).read_text())
+        (self.dataset,) = self.config["data"]  # the one dataset the networks were trained on
+        self.networks = fold_networks(Path(artifacts[NETWORKS_ARTIFACT]), self.config, self.dataset)
+        default = {"image": artifacts.get(IMAGE_ARTIFACT), "homography": artifacts.get(HOMOGRAPHY_ARTIFACT)}
+        self.scene = _scene(context.model_config, "model_config", self.config, self.dataset) or _scene(default, "artifacts", self.config, self.dataset)
+
+    def predict(self, context: mlflow.pyfunc.PythonModelContext, model_input: pd.DataFrame, params: dict[str, Any] | None = None) -> pd.DataFrame:
+        """The mean and K sampled futures of every fully observed agent: agent_id, sample (-1 = mean),
+        step, frame, x, y. ``params``: k, seed, and image with homography for another scene."""
+        params = params or {}
+        scene = _scene(params, "params", self.config, self.dataset) or self.scene
+        if scene is None:
+            raise InputError("params.image/params.homography", "this model has no default scene: give the scene image and its homography")
+        k = params.get("k")
+        table = predict_dataframe(model_input, scene, self.networks, self.config, self.dataset, None if k is None else int(k),
+                                  int(params.get("seed", 0)), self.config["sampler"])  # fmt: skip
+        return table.to_pandas()
+
+
+def content_hash(files: Mapping[str, Path], config: Mapping[str, Any]) -> str:
+    """SHA-256 of the files (by their names in the model) and the config: equal exactly when the model would be."""
+    digest = hashlib.sha256(json.dumps(config, sort_keys=True).encode())
+    for name in sorted(files):
+        digest.update(f"\0{name}\0".encode())
+        with files[name].open("rb") as handle:
+            for block in iter(lambda: handle.read(1 << 20), b""):
+                digest.update(block)
+    return digest.hexdigest()
+
+
+def latest_version(client: mlflow.MlflowClient, name: str) -> Any | None:
+    """The registered model's highest version (a ``ModelVersion``), None before the first."""
+    versions = client.search_model_versions(f"name = '{name}'")
+    return max(versions, key=lambda v: int(v.version), default=None)
+
+
+def register_fold_model(fold: str, benchmark: str, dataset: str, params: Mapping[str, Any], models_dir: Path) -> str:
+    """Log the fold's networks (``models_dir/<benchmark>/<fold>``) as a pyfunc model and register it as
+    ``potential-field-<fold>``; returns the version. The latest version holding the same content is
+    returned as it is, without logging again."""
+    fold_dir = models_dir / benchmark / fold
+    networks = network_files(fold_dir)
+    scene = default_scene(params, fold, dataset)
+    for path in [*networks.values(), *(scene or ())]:
+        if not path.is_file():
+            raise InputError(path, "missing: train the fold (dvc repro) or restore the scene's files")
+    config = prediction_config(params, dataset)
+    files = {f"{NETWORKS_ARTIFACT}/{name}": path for name, path in networks.items()}
+    if scene:
+        files |= {f"{IMAGE_ARTIFACT}/{scene[0].name}": scene[0], f"{HOMOGRAPHY_ARTIFACT}/{scene[1].name}": scene[1]}
+    digest = content_hash(files, config)
+    client = mlflow.MlflowClient(tracking_uri())
+    latest = latest_version(client, model_name(fold))
+    if latest is not None and latest.tags.get(HASH_TAG) == digest:
+        return str(latest.version)
+    with tempfile.TemporaryDirectory() as staging:
+        folder = Path(staging) / NETWORKS_ARTIFACT  # the fold's layout, as FoldNetworks.load reads it
+        for name, path in networks.items():
+            (folder / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(path, folder / name)
+        (Path(staging) / "config.json").write_text(json.dumps(config, indent=2, sort_keys=True))
+        (Path(staging) / "fold_model.py").write_text(MODEL_CODE)
+        artifacts = {NETWORKS_ARTIFACT: str(folder), CONFIG_ARTIFACT: str(Path(staging) / "config.json")}
+        if scene:
+            artifacts |= {IMAGE_ARTIFACT: str(scene[0]), HOMOGRAPHY_ARTIFACT: str(scene[1])}
+        use_experiment(EXPERIMENT)
+        tags = {"benchmark": benchmark, "fold": fold, "dataset": dataset, HASH_TAG: digest}
+        with mlflow.start_run(run_name=f"{benchmark}/{fold}", tags=run_tags(**tags)), warnings.catch_warnings():
+            # no input example: MLflow would run the model on it while logging, and the signature says it all
+            warnings.filterwarnings("ignore", message=".*An input example was not provided", category=UserWarning)
+            info = mlflow.pyfunc.log_model(name="model", python_model=str(Path(staging) / "fold_model.py"), artifacts=artifacts,
+                                           signature=signature(config), pip_requirements=requirements(),
+                                           model_config={"image": "", "homography": ""})  # the keys a load may set  # fmt: skip
+        version = mlflow.register_model(info.model_uri, model_name(fold), tags=tags)
+    return str(version.version)
+
+
+def register_folds(params: Mapping[str, Any], models_dir: Path, folds: Sequence[str] | None = None) -> dict[str, str]:
+    """Register each fold of ``folds`` (default: every key of ``params["evaluations"]``) whose networks
+    exist, printing its ``models:/`` URI or why it was skipped; returns fold -> version."""
+    versions = {}
+    for fold in _known(params, folds):
+        spec = params["evaluations"][fold]
+        missing = [path for path in network_files(models_dir / spec["benchmark"] / fold).values() if not path.is_file()]
+        if missing:
+            print(f"register: skipped fold {fold}: {missing[0]} is missing (train it first)")
+            continue
+        versions[fold] = register_fold_model(fold, spec["benchmark"], spec["dataset"], params, models_dir)
+        print(f"register: models:/{model_name(fold)}/{versions[fold]}")
+    return versions
+
+
+def _known(params: Mapping[str, Any], folds: Iterable[str] | None) -> list[str]:
+    """``folds`` (all evaluations where None), each a key of ``params["evaluations"]``."""
+    chosen = list(params["evaluations"] if folds is None else folds)
+    for fold in chosen:
+        if fold not in params["evaluations"]:
+            raise InputError("--fold", f"unknown fold {fold!r} (known: {', '.join(params['evaluations'])})")
+    return chosen
