@@ -356,7 +356,7 @@ def generic_markdown(all_scores: Scores, k: int, headline: str, unit: str) -> st
         "# Datasets of your own",
         "",
         "Each dataset in the generic format (`conf/data/<name>.yaml`, docs/your_own_data.md) is one fold named",
-        f"after it: trained on its train recordings, model selection on its val recordings, evaluated on its",
+        "after it: trained on its train recordings, model selection on its val recordings, evaluated on its",
         f"test recordings. Errors in {unit}.",
         "",
     ]
