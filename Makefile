@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install repro dashboard test test-slow test-all params lock clean-venv
+.PHONY: install repro dashboard test test-slow test-ci-slow test-all params lock clean-venv
 
 # Tests run in TEST_WORKERS pytest-xdist processes, one test file per process at a time; one torch
 # thread each (OMP_NUM_THREADS), so the processes share the cores instead of oversubscribing them.
@@ -35,6 +35,12 @@ test: $(STAMP)
 
 test-slow: $(STAMP)
 	$(PYTEST) -m slow
+
+# What CI (.ci/run) runs after `make test`: the slow tests that fit its 20-minute budget beside the fast
+# suite and the install (BENCHMARKS.md, Tests). `make test-slow` runs every slow test.
+CI_SLOW_TESTS := tests/test_reproduce.py tests/test_cluster.py
+test-ci-slow: $(STAMP)
+	$(PYTEST) -m slow $(CI_SLOW_TESTS)
 
 test-all: $(STAMP)
 	$(PYTEST) -m "slow or not slow"

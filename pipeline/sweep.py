@@ -4,23 +4,24 @@
         fold=eth,hotel,univ,zara1,zara2 hydra/launcher=joblib hydra.launcher.n_jobs=2
 
 Reads models/ and data/ (run `dvc repro` first); writes only to outputs/sweeps/ (git-ignored).
+Any launcher: joblib, submitit_local, submitit_slurm (docs/cluster.md).
 """
 
-from pathlib import Path
+import warnings
 
 import hydra
-from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
-from potential_field.evaluation.sweep import run_ablation_job
+from potential_field.evaluation.sweep import job_context, run_ablation_job
+
+# conf/hydra/launcher/submitit_*.yaml are checked against the plugin's schemas of the same name on purpose.
+warnings.filterwarnings("ignore", message=".*is validated against ConfigStore schema with the same name", category=UserWarning)
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="sweep")
 def main(cfg: DictConfig) -> float:
-    hydra_cfg = HydraConfig.get()
-    params = OmegaConf.to_container(cfg, resolve=True)
-    sweep_dir = Path(hydra_cfg.sweep.dir) if hydra_cfg.mode.name == "MULTIRUN" else None
-    results = run_ablation_job(params, cfg.fold, cfg.switch.method, Path(hydra_cfg.runtime.output_dir), sweep_dir)
+    params, output_dir, sweep_dir, _ = job_context(cfg)
+    results = run_ablation_job(params, cfg.fold, cfg.switch.method, output_dir, sweep_dir)
     print(f"{cfg.fold} {cfg.switch.name}: {results}")
     return float(results.get("ADE", float("nan")))
 

@@ -124,7 +124,7 @@ def check_command(tokens: list[str], what: str) -> None:
     program, args = tokens[0], tokens[1:]
     name = Path(program).name
     if program.startswith(".venv/bin/"):
-        assert name in {"python", "potential-field", "mlflow", "dvc"}, f"{what}: unknown program {program}"
+        assert name in {"python", "potential-field", "mlflow", "dvc", "torchrun"}, f"{what}: unknown program {program}"
     if name == "make":
         for target in (a for a in args if not a.startswith("-") and "=" not in a):
             assert target in make_targets(), f"{what}: no Make target {target}"
@@ -142,6 +142,15 @@ def check_command(tokens: list[str], what: str) -> None:
             assert option in declared, f"{what}: potential-field {args[0]} has no option {option}"
     elif name == "mlflow":
         assert args and args[0] in {"ui", "server"}, f"{what}: unexpected mlflow command"
+    elif name == "torchrun":  # its own options, then the module every rank runs
+        assert "-m" in args, f"{what}: torchrun without -m <module>"
+        check_python(args[args.index("-m") :], what)
+    elif name == "srun":  # SLURM's task launcher: its own options, then every task's command
+        while args and args[0].startswith("-"):
+            args = args[1:]
+        check_command(args, what)
+    elif name == "export":
+        assert args and all(re.match(r"^[A-Z_]+=", a) for a in args), f"{what}: export without NAME=value"
     else:
         pytest.fail(f"{what}: this test cannot check the program {program!r}; add a rule")
 

@@ -24,7 +24,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "src" / "potential_field"
 LAYERS: list[str | tuple[str, ...]] = [
     "errors", "paths", "params_schema", "config", "params_docs", "data", "tracking", "stage_records",
     "windows", "geometry", "fields", "patches", "samples", "models", "prediction", ("training", "evaluation"),
-    "plotting", "cli",
+    "training_sweep", "plotting", "cli",
 ]  # fmt: skip
 
 

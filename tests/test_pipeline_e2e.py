@@ -3,8 +3,7 @@ a dataset of your own (docs/your_own_data.md: a synthetic dataset in the generic
 ingested, resampled, labelled, trained on and evaluated, and crossed with the ETH/UCY fold both ways by
 stage transfer@<pair>): repro, no-op repro, DVC's metrics hold results only (timings are records), and a
 change to an evaluation-only param reruns only the evaluations and the reports.
-The SDD folds run the same way in tests/test_pipeline_e2e_sdd.py (a file of its own, so that
-`make test`'s two pytest processes run both at once)."""
+The SDD folds are trained and evaluated the same way in tests/test_pipeline_e2e_sdd.py (slow)."""
 
 from __future__ import annotations
 

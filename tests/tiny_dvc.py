@@ -1,7 +1,8 @@
 """The tiny project as a git + DVC repository after one uninterrupted `dvc repro report` (one ETH/UCY
-fold), and the helpers the slow reliability tests (tests/test_reliability_*.py) use on copies of it.
-Each of those files builds its own reference (a module fixture), so `make test-slow`'s pytest
-processes run them at once."""
+fold, the fine-tuned `full` model only), and the helpers the slow reliability tests
+(tests/test_reliability_*.py) use on copies of it. The reference is built once per test session, also
+across `make test-slow`'s pytest processes: the first to ask builds it under a file lock in their shared
+temporary folder, the others wait for it and then read it."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from filelock import FileLock
 from omegaconf import OmegaConf
 
 import synthetic
@@ -50,7 +52,8 @@ if _spec and any(arg.startswith("pipeline.") for arg in sys.orig_argv):
 GIT_IDENTITY = {"GIT_AUTHOR_NAME": "test", "GIT_AUTHOR_EMAIL": "test@example.com", "GIT_COMMITTER_NAME": "test", "GIT_COMMITTER_EMAIL": "test@example.com"}
 TIMINGS = {"wall_seconds", "samples_per_second", "seconds", "peak_rss_mb"}  # differ between runs by nature: records/ only
 
-# Every stage `dvc repro report` runs on the tiny project: each kind once (ETH/UCY, fold eth), each network.
+# Every stage `dvc repro report` runs on the tiny project: each kind once (ETH/UCY, fold eth), each network
+# (fine-tuning one variant: the e2e test, tests/test_pipeline_e2e.py, trains and reports all three).
 STAGES = ["ingest@eth_ucy", "windows@eth_ucy", "label@eth_ucy", "neighbours@eth_ucy", "patches@eth_ucy", *(f"train_{net}@eth" for net in NETWORKS), "finetune@eth",
           "evaluate@eth", "report"]
 
@@ -130,12 +133,11 @@ def copy_project(reference: Path, target: Path) -> Path:
     return target
 
 
-@pytest.fixture(scope="module")
-def reference(tmp_path_factory: pytest.TempPathFactory, tiny_params: dict) -> Path:
-    """The tiny project as a git + DVC repository after one uninterrupted `dvc repro report`, committed."""
-    project = tmp_path_factory.mktemp("reference")
+def build_reference(project: Path, tiny_params: dict) -> None:
+    """The tiny project in ``project`` as a git + DVC repository after one `dvc repro report`, committed."""
     synthetic.write_raw_tree(project / "data" / "raw")
-    write_dvc_project(project, tiny_params, ["eth"])  # one fold: every stage kind, quickly
+    params = {**tiny_params, "ablation": {"name": "full", "variants": ["full"]}}
+    write_dvc_project(project, params, ["eth"])  # one fold: every stage kind, quickly
     (project / ".gitignore").write_text("/mlflow.db\n/mlruns/\n/.cache/\n__pycache__/\n")
     run(project, "git", "init", "-q")
     run(project, "dvc", "init", "-q")
@@ -145,6 +147,20 @@ def reference(tmp_path_factory: pytest.TempPathFactory, tiny_params: dict) -> Pa
     assert ran_stages(done.stdout) == set(STAGES), done.stdout[-2000:]
     run(project, "git", "add", "-A")
     run(project, "git", "commit", "-qm", "reproduced")
+
+
+@pytest.fixture(scope="session")
+def reference(tmp_path_factory: pytest.TempPathFactory, tiny_params: dict, worker_id: str) -> Path:
+    """The reference project, built once per session (``build_reference``); tests read it or copy it."""
+    base = tmp_path_factory.getbasetemp()
+    shared = base if worker_id == "master" else base.parent  # pytest-xdist's workers share the parent
+    project, built = shared / "reference", shared / "reference.built"
+    with FileLock(str(shared / "reference.lock")):
+        if not built.is_file():
+            shutil.rmtree(project, ignore_errors=True)  # a build that failed part-way
+            project.mkdir()
+            build_reference(project, tiny_params)
+            built.touch()
     return project
 
 

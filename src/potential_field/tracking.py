@@ -58,11 +58,21 @@ def run_tags(**tags: str) -> dict[str, str]:
 def use_experiment(name: str) -> str:
     """Make ``name`` the active experiment (created if missing), tagged as model development; its id."""
     import mlflow  # slow import, only for stages that log
+    from mlflow.exceptions import MlflowException
 
     mlflow.set_tracking_uri(tracking_uri())
     experiment = mlflow.set_experiment(name)
+    # MLflow 3.18 returns without making the experiment active when another process created it a moment
+    # before (set_experiment's RESOURCE_ALREADY_EXISTS path): the runs would go to the default experiment.
+    # Setting it by id always activates it.
+    mlflow.set_experiment(experiment_id=experiment.experiment_id)
     if KIND_TAG not in experiment.tags:
-        mlflow.MlflowClient().set_experiment_tag(experiment.experiment_id, KIND_TAG, MODEL_DEVELOPMENT)
+        client = mlflow.MlflowClient()
+        try:
+            client.set_experiment_tag(experiment.experiment_id, KIND_TAG, MODEL_DEVELOPMENT)
+        except MlflowException:  # another process creating the experiment at the same time may have tagged it first
+            if KIND_TAG not in client.get_experiment(experiment.experiment_id).tags:
+                raise
     return experiment.experiment_id
 
 

@@ -1,8 +1,14 @@
-"""Hydra multirun ablations: one MLflow parent run per sweep, a child run per job, writes serialised.
+"""Hydra multirun sweeps: one MLflow parent run per sweep, a child run per job, writes serialised.
+
+Two kinds of job: an evaluation-time ablation of the DVC-trained networks (``run_ablation_job``,
+pipeline/sweep.py) and a retraining of some of a fold's networks followed by their evaluation
+(``potential_field.training_sweep``, pipeline/train_sweep.py). Either runs under any Hydra launcher
+(joblib, or submitit on SLURM or local subprocesses: docs/cluster.md).
 
 SQLite allows one writer at a time, so every MLflow write of a sweep job happens under a file lock
 beside the database (``<db>.lock``); parallel joblib jobs then queue instead of failing with
-"database is locked" or racing the first-use schema migration.
+"database is locked" or racing the first-use schema migration. Against an ``mlflow server`` there is
+no lock: the server serialises the writes (docs/cluster.md).
 """
 
 from __future__ import annotations
@@ -13,8 +19,9 @@ from pathlib import Path
 from typing import Any
 
 from filelock import FileLock
+from hydra.core.hydra_config import HydraConfig
 from hydra.experimental.callback import Callback
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from potential_field.data.atomic import write_json
 from potential_field.evaluation.evaluate import evaluate_split
@@ -26,8 +33,12 @@ EXPERIMENT = "sweeps"
 
 @contextmanager
 def mlflow_write_lock() -> Iterator[None]:
-    """Exclusive access to the MLflow database for the duration of the block (SQLite URIs only)."""
+    """Exclusive access to the MLflow database for the duration of the block. A tracking server
+    (``http(s)://``) serialises its backend's writes itself, so jobs on other machines need no lock file."""
     uri = tracking_uri()
+    if uri.startswith(("http://", "https://")):
+        yield
+        return
     target = Path(uri.removeprefix("sqlite:///")) if uri.startswith("sqlite:///") else repository_root() / "mlflow.db"
     with FileLock(str(target) + ".lock", timeout=600):
         yield
@@ -49,6 +60,20 @@ class MlflowSweepParent(Callback):
         (sweep_dir / PARENT_FILE).write_text(run.info.run_id)
 
 
+def job_context(cfg: DictConfig) -> tuple[dict[str, Any], Path, Path | None, str]:
+    """A Hydra job's resolved params, its output folder, its sweep's folder (None outside a multirun)
+    and its command-line overrides."""
+    hydra_cfg = HydraConfig.get()
+    sweep_dir = Path(hydra_cfg.sweep.dir) if hydra_cfg.mode.name == "MULTIRUN" else None
+    return OmegaConf.to_container(cfg, resolve=True), Path(hydra_cfg.runtime.output_dir), sweep_dir, " ".join(hydra_cfg.overrides.task)
+
+
+def parent_tags(sweep_dir: Path | None) -> dict[str, str]:
+    """The tags that nest a job's run under its sweep's parent run (none outside a multirun)."""
+    parent = (sweep_dir / PARENT_FILE).read_text().strip() if sweep_dir and (sweep_dir / PARENT_FILE).is_file() else None
+    return {"mlflow.parentRunId": parent, "sweep": sweep_dir.name} if parent else {}
+
+
 def run_ablation_job(params: Mapping[str, Any], fold: str, method: str, output_dir: Path, sweep_dir: Path | None) -> dict[str, float]:
     """Evaluate one ablation on one fold; write ``metrics.json`` there and log a (child) MLflow run."""
     run = params["evaluations"][fold]
@@ -58,10 +83,7 @@ def run_ablation_job(params: Mapping[str, Any], fold: str, method: str, output_d
         models_dir=Path("models") / run["benchmark"] / fold,
     )[method]  # fmt: skip
     write_json(results, output_dir / "metrics.json")
-    parent = (sweep_dir / PARENT_FILE).read_text().strip() if sweep_dir and (sweep_dir / PARENT_FILE).is_file() else None
-    tags = {"benchmark": run["benchmark"], "fold": fold, "method": method, "switch": str(params["switch"]["name"])}
-    if parent:
-        tags |= {"mlflow.parentRunId": parent, "sweep": sweep_dir.name}
+    tags = {"benchmark": run["benchmark"], "fold": fold, "method": method, "switch": str(params["switch"]["name"])} | parent_tags(sweep_dir)
     with mlflow_write_lock():
         log_run(EXPERIMENT, f"{fold}/{params['switch']['name']}", tags, flatten({"eval": eval_params["eval"]}), evaluation_metrics(results))
     return results

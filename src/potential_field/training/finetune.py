@@ -144,9 +144,11 @@ class FinetuneModule(L.LightningModule):
     def validation_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> None:
         size = len(batch["past_cells"])
         loss, metrics = self.loss_and_metrics(batch)
-        self.log("val/loss", loss, on_epoch=True, prog_bar=True, batch_size=size)
+        # sync_dist: under DDP each rank validates its share; the logged epoch number (which selects the
+        # checkpoint and stops early) is the mean over the ranks. One process: nothing to reduce.
+        self.log("val/loss", loss, on_epoch=True, prog_bar=True, batch_size=size, sync_dist=True)
         for name, value in metrics.items():
-            self.log(f"val/{name}", value, on_epoch=True, batch_size=size)
+            self.log(f"val/{name}", value, on_epoch=True, batch_size=size, sync_dist=True)
 
     def figure(self, batch: dict[str, torch.Tensor]) -> Figure:
         """The first validation agent's tuned direction angle, its spread and, if any, the force."""

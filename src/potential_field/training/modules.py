@@ -84,9 +84,11 @@ class NetworkModule(L.LightningModule):
     def validation_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> None:
         size = len(next(iter(batch.values())))
         loss, metrics = self.loss_and_metrics(batch)
-        self.log("val/loss", loss, on_epoch=True, prog_bar=True, batch_size=size)
+        # sync_dist: under DDP each rank validates its share; the logged epoch number (which selects the
+        # checkpoint and stops early) is the mean over the ranks. One process: nothing to reduce.
+        self.log("val/loss", loss, on_epoch=True, prog_bar=True, batch_size=size, sync_dist=True)
         for name, value in metrics.items():
-            self.log(f"val/{name}", value, on_epoch=True, batch_size=size)
+            self.log(f"val/{name}", value, on_epoch=True, batch_size=size, sync_dist=True)
 
     def loss_and_metrics(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """The loss and, from the same forward pass, the numbers besides it that validation logs

@@ -153,7 +153,7 @@ def train_network(
             tracking_uri=tracking_uri(), tags=run_tags(benchmark=benchmark, fold=fold, net=net, dataset=dataset, variant=variant or ""),
             log_model=False,
         )  # fmt: skip
-        if logger
+        if logger and rank_zero_only.rank == 0  # one logger: ranks starting at once would race a new database's setup
         else False
     )
     trainer = L.Trainer(
