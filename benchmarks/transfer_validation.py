@@ -1,7 +1,7 @@
 """The validation side of the transfer pairs: trained networks on recordings of another camera that no
 fold tests on.
 
-    .venv/bin/python benchmarks/transfer_validation.py
+    .venv/bin/python benchmarks/transfer_validation.py [--trained trajnet eth]
 
 The SDD TrajNet networks on the ETH/UCY recordings that are no fold's test file (``crowds_zara03`` and
 ``uni_examples``, their train and val slices), and the eth fold's networks on SDD raw's validation
@@ -43,10 +43,13 @@ def validation_root(data: Path, scratch: Path) -> Path:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--methods", nargs="+", default=["cvm", "cvm_s", "pf", "pf_inertial", "pf_no_social", "pf_stagewise"])
+    parser.add_argument("--trained", nargs="+", choices=["trajnet", "eth"], default=["trajnet", "eth"],
+                        help="whose networks: trajnet on the ETH/UCY recordings, eth on SDD raw's validation videos")
     args = parser.parse_args()
     params = load_params()
     pairs = [("trajnet", "sdd", "sdd_trajnet", f"val_{name}", "eth_ucy", "eth_ucy") for name in NEVER_TESTED]
     pairs.append(("eth", "eth_ucy", "eth_ucy", "paper", "sdd", "sdd_raw"))
+    pairs = [pair for pair in pairs if pair[0] in args.trained]
     with tempfile.TemporaryDirectory() as tmp:
         root = validation_root(Path("data"), Path(tmp))
         for train, train_benchmark, train_dataset, test, benchmark, dataset in pairs:

@@ -22,6 +22,7 @@ from potential_field.models import (
     fuse_motion,
 )
 from potential_field.models.blocks import MLP, UNetEncoder
+from potential_field.models.environment import INSTANCE_EPS, standardise_patches
 from potential_field.models.motion import signed_angle, unit_vectors
 from potential_field.models.speed import base_speed, inverse_softplus, last_step_speed
 
@@ -57,6 +58,25 @@ def test_environment_net_is_bounded() -> None:
     field = EnvironmentNet()(torch.rand(N, 3, H, W))
     assert field.shape == (N, 1, H, W)
     assert field.abs().max() <= 1.0
+
+
+def test_environment_net_instance_input_ignores_brightness_and_contrast() -> None:
+    """input_norm=instance: a patch and the same patch at another gain and offset per channel (another
+    camera's exposure) give the same field; without it they do not."""
+    torch.manual_seed(0)
+    image = torch.rand(N, 3, H, W) * 0.5
+    exposed = image * torch.tensor([1.6, 1.3, 1.9]).view(1, 3, 1, 1) + torch.tensor([0.1, 0.2, 0.05]).view(1, 3, 1, 1)
+    normed, plain = EnvironmentNet(input_norm="instance").eval(), EnvironmentNet().eval()
+    torch.testing.assert_close(normed(exposed), normed(image), atol=2e-3, rtol=0)
+    assert (plain(exposed) - plain(image)).abs().max() > 1e-3
+
+
+def test_instance_input_norm_by_hand() -> None:
+    """One channel [0, 1, 2, 3]: mean 1.5, biased variance 1.25, so (x - 1.5) / sqrt(1.25 + eps)."""
+    x = torch.tensor([0.0, 1.0, 2.0, 3.0]).view(1, 1, 2, 2)
+    expected = (x - 1.5) / (1.25 + INSTANCE_EPS) ** 0.5
+    torch.testing.assert_close(standardise_patches(x), expected)
+    assert standardise_patches(torch.full((1, 3, 4, 4), 0.7)).abs().max() < 1e-6  # a blank patch: zeros
 
 
 def test_inertial_net_is_bounded() -> None:

@@ -3,6 +3,8 @@ env:                               # kappa: scene patch -> environment field (U-
   base_width: 8
   depth: 3
   stem_stride: 2                   # run the U-Net at 16 x 16, upsample the head to the 32 x 32 grid
+                                   # input_norm (optional, default none): instance standardises each patch's channels
+                                   # first, a remedy tried for unseen cameras (+model.env.input_norm=instance)
 inertial:                          # phi: observed past (agent frame) -> field of the full sample
   hidden: [128]
   start_channels: 32

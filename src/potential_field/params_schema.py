@@ -506,10 +506,16 @@ class SpeedModel(UNetBlock):
         return self
 
 
+class EnvModel(UNetBlock):
+    """kappa: scene patch -> environment field."""
+
+    input_norm: Literal["none", "instance"] = Field(default="none", description="instance: standardise each channel of each patch over its pixels before the U-Net (insensitive to a camera's brightness and contrast); none: the patch as stored.")
+
+
 class Model(Section):
     """Network sizes (constructor arguments of potential_field.models), one block per network."""
 
-    env: UNetBlock
+    env: EnvModel
     inertial: InertialModel
     motion: MotionModel
     speed: SpeedModel
