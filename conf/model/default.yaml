@@ -4,7 +4,8 @@ env:                               # kappa: scene patch -> environment field (U-
   depth: 3
   stem_stride: 2                   # run the U-Net at 16 x 16, upsample the head to the 32 x 32 grid
                                    # input_norm (optional, default none): instance standardises each patch's channels
-                                   # first, a remedy tried for unseen cameras (+model.env.input_norm=instance)
+                                   # first (+model.env.input_norm=instance). Tried for unseen cameras, not adopted: better
+                                   # single predictions from SDD to ETH/UCY, much worse from ETH/UCY to SDD (docs/experiments.md)
 inertial:                          # phi: observed past (agent frame) -> field of the full sample
   hidden: [128]
   start_channels: 32

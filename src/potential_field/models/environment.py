@@ -23,7 +23,7 @@ class EnvironmentNet(nn.Module):
     H and W must be divisible by stem_stride * 2**depth (16 with the defaults).
     input_norm "instance" standardises each channel of each patch over its pixels before the U-Net
     (``standardise_patches``), so the field cannot depend on a camera's brightness
-    and contrast: a candidate remedy for κ on an unseen camera (docs/experiments.md).
+    and contrast: tried for κ on an unseen camera, not adopted (docs/experiments.md).
     """
 
     def __init__(
