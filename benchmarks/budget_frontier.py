@@ -20,6 +20,8 @@ from pathlib import Path
 
 import yaml
 
+from potential_field.training.run import train_config
+
 
 @dataclass(frozen=True)
 class Run:
@@ -61,12 +63,9 @@ def committed_runs(root: Path) -> list[Run]:
 
 
 def budget_of(params: dict, net: str) -> tuple[int, int]:
-    """(max_epochs, patience) of a network as train_config composes them."""
-    train = params["train"]
-    name = net.split("/")[0]
-    budget = train["budget"][name]
-    patience = budget.get("early_stopping_patience") or train["common"]["early_stopping_patience"]
-    return int(budget["max_epochs"]), int(patience)
+    """(max_epochs, patience) of a network (or ``finetune/<variant>``), from the training's own settings."""
+    config = train_config(params, net.split("/")[0])
+    return int(config["max_epochs"]), int(config["early_stopping_patience"])
 
 
 def main(argv: list[str] | None = None) -> None:
