@@ -25,7 +25,8 @@ def _environment(**extra: str) -> dict[str, str]:
 
 def _validate(checkpoint: Path | None, params: dict, net: str = "inertial") -> dict[str, float]:
     """The validation numbers of an exported checkpoint (None: the untrained network), over the fold's
-    whole validation subset in one process (a DDP run logs its rank-zero shard only, below)."""
+    whole validation subset in one process (a DDP run logs the mean of its ranks' shares, each normalised
+    by its own batch statistics, so its logged number is not one process's)."""
     import lightning as L
     import torch
 
@@ -83,7 +84,7 @@ def test_torchrun_two_process_ddp_matches_one_process_on_the_same_samples(tensor
     print(f"one process: {time.perf_counter() - start:.1f} s")
     ddp, one, untrained = (_validate(path, single)["val/loss"] for path in (ddp_checkpoint, tmp_path / "single" / "inertial.ckpt", None))
     print(f"val/loss over the whole validation subset: DDP {ddp:.6f}, one process {one:.6f}, untrained {untrained:.6f}; "
-          f"DDP rank zero's shard {metrics['best_val']}")  # fmt: skip
+          f"DDP's logged mean over its ranks {metrics['best_val']}")  # fmt: skip
     # Not bitwise equal: the networks use BatchNorm, and DDP normalises each rank's 8 samples by their own
     # statistics (no SyncBatchNorm: trainer has no sync_batchnorm key), while one process normalises all
     # 16; DDP also broadcasts rank zero's running statistics, so the checkpoint holds those of its shard.
