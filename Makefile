@@ -7,9 +7,10 @@ STAMP := $(VENV)/.installed
 .PHONY: install repro dashboard test test-slow test-ci-slow test-all params lock clean-venv
 
 # Tests run in TEST_WORKERS pytest-xdist processes, one test file per process at a time; one torch
-# thread each (OMP_NUM_THREADS), so the processes share the cores instead of oversubscribing them.
+# thread each (OMP_NUM_THREADS), so the processes share the cores instead of oversubscribing them;
+# the files in collection order, the longest first (tests/conftest.py, LONGEST_FIRST).
 TEST_WORKERS ?= 2
-PYTEST := OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile
+PYTEST := OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder
 
 $(STAMP): pyproject.toml requirements.lock
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV) || python3 -m venv $(VENV)

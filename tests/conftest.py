@@ -18,6 +18,18 @@ from potential_field.training.run import train_network
 
 REPO = Path(__file__).resolve().parents[1]
 
+# The files that take minutes (the whole tiny DAG through DVC), collected first. The Makefile runs
+# pytest-xdist with `--dist loadfile --no-loadscope-reorder`, which hands the files to the workers in
+# collection order; its default order (most tests first) started the one-test DAG file last, so one
+# worker ran it alone while the other sat idle (BENCHMARKS.md, Tests).
+LONGEST_FIRST = ("tests/test_pipeline_e2e.py", "tests/test_pipeline_e2e_sdd.py", "tests/test_cluster.py")
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """The ``LONGEST_FIRST`` files ahead of the others, each file's tests in their own order."""
+    rank = {name: index for index, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.nodeid.split("::", 1)[0], len(rank)))
+
 # The tiny config: the synthetic data has two ETH/UCY folds and one SDD TrajNet split.
 TINY_OVERRIDES = [
     "data.eth_ucy.folds=[eth,hotel]",
