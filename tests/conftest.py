@@ -27,6 +27,9 @@ LONGEST_FIRST = ("tests/test_pipeline_e2e.py", "tests/test_pipeline_e2e_sdd.py",
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     """The ``LONGEST_FIRST`` files ahead of the others, each file's tests in their own order."""
+    missing = [name for name in LONGEST_FIRST if not (REPO / name).is_file()]
+    if missing:  # a renamed file would silently go back to the end of the queue
+        raise pytest.UsageError(f"tests/conftest.py: LONGEST_FIRST names no such file: {', '.join(missing)}")
     rank = {name: index for index, name in enumerate(LONGEST_FIRST)}
     items.sort(key=lambda item: rank.get(item.nodeid.split("::", 1)[0], len(rank)))
 
