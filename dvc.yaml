@@ -189,13 +189,14 @@ stages:
     outs:
       - docs/figures/fields:
           cache: false
-  train_env:
+  train:
     foreach: ${evaluations}
     do:
-      desc: train the environment network kappa on the environment set on the fold's train files (model selection on its val files)
-      cmd: python -m pipeline.train --net env --fold ${key}
+      desc: "train the fold's five networks in one process, in the paper's order, each on the frozen ones it reads: the environment network kappa on the environment set, the inertial network phi, the motion networks zeta_I, zeta_X and the fusion chi, the speed network psi, the social network rho on the residual of the rest (model selection on the fold's val files)"
+      cmd: python -m pipeline.train --fold ${key}
       deps:
         - data/fields/${item.dataset}
+        - data/neighbours/${item.dataset}
         - data/patches/${item.dataset}
         - data/trajectories/${item.dataset}_splits.json
         - pipeline/train.py
@@ -218,200 +219,49 @@ stages:
         - train.common
         - train.held_out_val
         - train.env
-        - train.budget.env
-        - trainer
-        - fields.${item.dataset}.geometry
-        - windows.${item.dataset}.obs_len
-        - windows.${item.dataset}.pred_len
-        - model.env
-      outs:
-        - models/${item.benchmark}/${key}/env.ckpt
-        - records/train/${key}/env.json:
-            cache: false  # committed: wall_seconds, samples_per_second (differ on every run: not a metric)
-      metrics:
-        - metrics/train/${key}/env.json:
-            cache: false
-  train_inertial:
-    foreach: ${evaluations}
-    do:
-      desc: train the inertial network phi on the fold's train files (model selection on its val files)
-      cmd: python -m pipeline.train --net inertial --fold ${key}
-      deps:
-        - data/fields/${item.dataset}
-        - data/patches/${item.dataset}
-        - data/trajectories/${item.dataset}_splits.json
-        - pipeline/train.py
-        - src/potential_field/config.py
-        - src/potential_field/data/atomic.py
-        - src/potential_field/errors.py
-        - src/potential_field/fields/__init__.py
-        - src/potential_field/fields/observed.py
-        - src/potential_field/fields/potential.py
-        - src/potential_field/fields/store.py
-        - src/potential_field/geometry/frames.py
-        - src/potential_field/models
-        - src/potential_field/params_schema.py
-        - src/potential_field/paths.py
-        - src/potential_field/prediction/rollout.py
-        - src/potential_field/samples
-        - src/potential_field/tracking.py
-        - src/potential_field/training
-      params:
-        - train.common
-        - train.held_out_val
         - train.inertial
-        - train.budget.inertial
-        - trainer
-        - fields.${item.dataset}.geometry
-        - windows.${item.dataset}.obs_len
-        - windows.${item.dataset}.pred_len
-        - model.inertial
-      outs:
-        - models/${item.benchmark}/${key}/inertial.ckpt
-        - records/train/${key}/inertial.json:
-            cache: false  # committed: wall_seconds, samples_per_second (differ on every run: not a metric)
-      metrics:
-        - metrics/train/${key}/inertial.json:
-            cache: false
-  train_motion:
-    foreach: ${evaluations}
-    do:
-      desc: train the motion networks zeta_I, zeta_X and the fusion chi on the frozen env/inertial estimates on the fold's train files (model selection on its val files)
-      cmd: python -m pipeline.train --net motion --fold ${key}
-      deps:
-        - data/fields/${item.dataset}
-        - data/patches/${item.dataset}
-        - data/trajectories/${item.dataset}_splits.json
-        - models/${item.benchmark}/${key}/env.ckpt
-        - models/${item.benchmark}/${key}/inertial.ckpt
-        - pipeline/train.py
-        - src/potential_field/config.py
-        - src/potential_field/data/atomic.py
-        - src/potential_field/errors.py
-        - src/potential_field/fields/__init__.py
-        - src/potential_field/fields/observed.py
-        - src/potential_field/fields/potential.py
-        - src/potential_field/fields/store.py
-        - src/potential_field/geometry/frames.py
-        - src/potential_field/models
-        - src/potential_field/params_schema.py
-        - src/potential_field/paths.py
-        - src/potential_field/prediction/rollout.py
-        - src/potential_field/samples
-        - src/potential_field/tracking.py
-        - src/potential_field/training
-      params:
-        - train.common
-        - train.held_out_val
         - train.motion
-        - train.budget.motion
-        - trainer
-        - fields.${item.dataset}.geometry
-        - windows.${item.dataset}.obs_len
-        - windows.${item.dataset}.pred_len
-        - model.motion
-        - model.env
-        - model.inertial
-      outs:
-        - models/${item.benchmark}/${key}/motion.ckpt
-        - records/train/${key}/motion.json:
-            cache: false  # committed: wall_seconds, samples_per_second (differ on every run: not a metric)
-      metrics:
-        - metrics/train/${key}/motion.json:
-            cache: false
-  train_speed:
-    foreach: ${evaluations}
-    do:
-      desc: train the speed network psi on the frozen inertial estimate on the fold's train files (model selection on its val files)
-      cmd: python -m pipeline.train --net speed --fold ${key}
-      deps:
-        - data/fields/${item.dataset}
-        - data/patches/${item.dataset}
-        - data/trajectories/${item.dataset}_splits.json
-        - models/${item.benchmark}/${key}/inertial.ckpt
-        - pipeline/train.py
-        - src/potential_field/config.py
-        - src/potential_field/data/atomic.py
-        - src/potential_field/errors.py
-        - src/potential_field/fields/__init__.py
-        - src/potential_field/fields/observed.py
-        - src/potential_field/fields/potential.py
-        - src/potential_field/fields/store.py
-        - src/potential_field/geometry/frames.py
-        - src/potential_field/models
-        - src/potential_field/params_schema.py
-        - src/potential_field/paths.py
-        - src/potential_field/prediction/rollout.py
-        - src/potential_field/samples
-        - src/potential_field/tracking.py
-        - src/potential_field/training
-      params:
-        - train.common
-        - train.held_out_val
         - train.speed
-        - train.budget.speed
-        - trainer
-        - fields.${item.dataset}.geometry
-        - windows.${item.dataset}.obs_len
-        - windows.${item.dataset}.pred_len
-        - model.speed
-        - model.inertial
-      outs:
-        - models/${item.benchmark}/${key}/speed.ckpt
-        - records/train/${key}/speed.json:
-            cache: false  # committed: wall_seconds, samples_per_second (differ on every run: not a metric)
-      metrics:
-        - metrics/train/${key}/speed.json:
-            cache: false
-  train_social:
-    foreach: ${evaluations}
-    do:
-      desc: train the social network rho on the residual of the frozen rest on the fold's train files (model selection on its val files)
-      cmd: python -m pipeline.train --net social --fold ${key}
-      deps:
-        - data/fields/${item.dataset}
-        - data/neighbours/${item.dataset}
-        - data/patches/${item.dataset}
-        - data/trajectories/${item.dataset}_splits.json
-        - models/${item.benchmark}/${key}/env.ckpt
-        - models/${item.benchmark}/${key}/inertial.ckpt
-        - models/${item.benchmark}/${key}/motion.ckpt
-        - models/${item.benchmark}/${key}/speed.ckpt
-        - pipeline/train.py
-        - src/potential_field/config.py
-        - src/potential_field/data/atomic.py
-        - src/potential_field/errors.py
-        - src/potential_field/fields/__init__.py
-        - src/potential_field/fields/observed.py
-        - src/potential_field/fields/potential.py
-        - src/potential_field/fields/store.py
-        - src/potential_field/geometry/frames.py
-        - src/potential_field/models
-        - src/potential_field/params_schema.py
-        - src/potential_field/paths.py
-        - src/potential_field/prediction/rollout.py
-        - src/potential_field/samples
-        - src/potential_field/tracking.py
-        - src/potential_field/training
-      params:
-        - train.common
-        - train.held_out_val
         - train.social
+        - train.budget.env
+        - train.budget.inertial
+        - train.budget.motion
+        - train.budget.speed
         - train.budget.social
         - trainer
         - fields.${item.dataset}.geometry
         - windows.${item.dataset}.obs_len
         - windows.${item.dataset}.pred_len
-        - model.social
         - model.env
         - model.inertial
         - model.motion
         - model.speed
+        - model.social
       outs:
+        - models/${item.benchmark}/${key}/env.ckpt
+        - models/${item.benchmark}/${key}/inertial.ckpt
+        - models/${item.benchmark}/${key}/motion.ckpt
+        - models/${item.benchmark}/${key}/speed.ckpt
         - models/${item.benchmark}/${key}/social.ckpt
-        - records/train/${key}/social.json:
+        - records/train/${key}/env.json:
             cache: false  # committed: wall_seconds, samples_per_second (differ on every run: not a metric)
+        - records/train/${key}/inertial.json:
+            cache: false
+        - records/train/${key}/motion.json:
+            cache: false
+        - records/train/${key}/speed.json:
+            cache: false
+        - records/train/${key}/social.json:
+            cache: false
       metrics:
+        - metrics/train/${key}/env.json:
+            cache: false
+        - metrics/train/${key}/inertial.json:
+            cache: false
+        - metrics/train/${key}/motion.json:
+            cache: false
+        - metrics/train/${key}/speed.json:
+            cache: false
         - metrics/train/${key}/social.json:
             cache: false
   finetune:

@@ -8,7 +8,7 @@
   ``predict.max_agents`` limit), each walking 8 observed steps at 1.25 m/s inside the zara1 scene
   image (so every point is inside the scene: a crowd of ~50 agents per m^2, each target with
   thousands of neighbours within r = 5 m), with K samples (20, and ``predict.max_k``).
-  Needs the zara1 networks (``dvc repro train_social@zara1`` and the other four).
+  Needs the zara1 networks (``dvc repro train@zara1``).
 
     .venv/bin/python benchmarks/bench_hostile_memory.py [--agents 10000] [--out benchmarks/results/hostile_memory.json]
 

@@ -1,18 +1,19 @@
-"""What one process per fold would save: a fold's five stage-wise networks and its fine-tuning trained in
-the order of the DAG by the stages' own entry points (`pipeline.train`, `pipeline.finetune`) in one
-Python process, in a scratch folder beside the repository's data, against the committed forced run.
+"""What one process for a fold's five networks saves (stage `train@<fold>`): the five stage-wise
+networks trained by `pipeline.train --fold F` in one Python process, or by five processes
+(`pipeline.train --fold F --net N`: one DVC stage per network until 2026-12-22), in a scratch folder
+beside the repository's data, against the committed forced run.
 
     PATH=.venv/bin:$PATH .venv/bin/python benchmarks/fold_in_one_process.py --fold zara1 --workdir /tmp/fold [--separate]
 
---separate runs the six entry points as six processes instead (`python -m pipeline.<stage>`, what DVC
-runs, without DVC's own time between them): the baseline on the same machine at the same time.
+--separate runs the five processes (without DVC's own time between them): the baseline on the same
+machine at the same time.
 
 Needs the pipeline's outputs (`dvc repro`) in the repository. The scratch folder gets a link to `data/`,
 a copy of `params.yaml` and its own MLflow database; the repository is only read. Prints the wall time
-of the whole fold next to the six stages' process seconds of the committed forced run
-(`benchmarks/results/repro_memory.json`), and
-whether every checkpoint and training metrics file equals the repository's byte for byte (training is
-deterministic and seeded per network, so a shared process must not change them).
+of the whole fold next to the fold's training process seconds in the committed forced run
+(`benchmarks/results/repro_memory.json`), and whether every checkpoint and training metrics file
+equals the repository's byte for byte (training is deterministic and seeded per network, so a shared
+process must not change them).
 """
 
 import argparse
@@ -31,7 +32,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--fold", required=True)
     parser.add_argument("--workdir", type=Path, required=True, help="a new or empty scratch folder")
-    parser.add_argument("--separate", action="store_true", help="one process per stage (the baseline)")
+    parser.add_argument("--separate", action="store_true", help="one process per network (the baseline)")
     args = parser.parse_args()
     workdir = args.workdir.resolve()
     if workdir.exists() and any(workdir.iterdir()):
@@ -44,25 +45,23 @@ def main() -> None:
     sys.path.insert(0, str(REPO))
 
     start = time.perf_counter()
-    from potential_field.models.build import NETWORKS
-
-    stage_args = [("train", ["--net", net, "--fold", args.fold]) for net in NETWORKS] + [("finetune", ["--fold", args.fold])]
     if args.separate:
-        env = {**os.environ, "PYTHONPATH": str(REPO)}
-        for stage, argv in stage_args:
-            subprocess.run([sys.executable, "-m", f"pipeline.{stage}", *argv], check=True, env=env, stdout=subprocess.DEVNULL)
-    else:
-        from pipeline import finetune, train  # imported here: their import is part of the cost
+        from potential_field.models.build import NETWORKS
 
-        for stage, argv in stage_args:
-            {"train": train, "finetune": finetune}[stage].main(argv)
+        env = {**os.environ, "PYTHONPATH": str(REPO)}
+        for net in NETWORKS:
+            subprocess.run([sys.executable, "-m", "pipeline.train", "--fold", args.fold, "--net", net], check=True, env=env, stdout=subprocess.DEVNULL)
+    else:
+        from pipeline import train  # imported here: its import is part of the cost
+
+        train.main(["--fold", args.fold])
     wall = time.perf_counter() - start
 
     stages = json.loads((REPO / "benchmarks/results/repro_memory.json").read_text())["stages"]
-    separate = sum(s["seconds"] for cmd, s in stages.items() if cmd.startswith(("pipeline.train ", "pipeline.finetune ")) and cmd.endswith(f"--fold {args.fold}"))
+    committed = sum(s["seconds"] for cmd, s in stages.items() if cmd.startswith(("pipeline.train --fold ", "pipeline.train --net ")) and cmd.endswith(f"--fold {args.fold}"))
     produced = sorted([*Path("models").rglob("*.ckpt"), *Path("metrics/train").rglob("*.json")])  # relative to workdir, the cwd
     identical = [p for p in produced if p.read_bytes() == (REPO / p).read_bytes()]
-    print(json.dumps({"fold": args.fold, "processes": 6 if args.separate else 1, "seconds": round(wall, 1), "six_stage_processes_seconds": round(separate, 1),
+    print(json.dumps({"fold": args.fold, "processes": 5 if args.separate else 1, "seconds": round(wall, 1), "committed_run_seconds": round(committed, 1),
                       "files": len(produced), "byte_identical": len(identical),
                       "differing": [str(p) for p in produced if p not in identical]}))  # fmt: skip
 

@@ -1,33 +1,23 @@
-"""DVC stage ``train_<net>@<fold>``: one network on one fold -> models/<benchmark>/<fold>/<net>.ckpt,
-metrics/train/<fold>/<net>.json (results) and records/train/<fold>/<net>.json (timing)."""
+"""DVC stage ``train@<fold>``: the fold's five networks in training order, in one process ->
+models/<benchmark>/<fold>/<net>.ckpt, metrics/train/<fold>/<net>.json (results) and
+records/train/<fold>/<net>.json (timing). ``--net`` (repeatable) trains only those networks, reading
+the fold's checkpoints of the others: the command for one network on a cluster (docs/cluster.md)."""
 
 import argparse
-from pathlib import Path
 
 from potential_field.config import load_params, run_stage, section
 from potential_field.models.build import NETWORKS
-from potential_field.training.run import train_network
+from potential_field.training.fold import train_fold
 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--net", required=True, choices=NETWORKS)
     parser.add_argument("--fold", required=True)
+    parser.add_argument("--net", action="append", choices=NETWORKS, help="only this network (repeatable; default: all five, in training order)")
     args = parser.parse_args(argv)
     params = load_params()
-    run = section(params, f"evaluations.{args.fold}")
-    metrics = train_network(
-        net=args.net,
-        benchmark=run["benchmark"],
-        dataset=run["dataset"],
-        fold=args.fold,
-        params=params,
-        models_dir=Path(f"models/{run['benchmark']}/{args.fold}"),
-        metrics_path=Path(f"metrics/train/{args.fold}/{args.net}.json"),
-        record_path=Path(f"records/train/{args.fold}/{args.net}.json"),
-        resume_dir=Path(f".cache/train/{run['benchmark']}/{args.fold}/{args.net}"),
-    )
-    print(f"train {args.net}@{args.fold}: {metrics}")
+    section(params, f"evaluations.{args.fold}")  # an unknown fold: one error line naming the key
+    train_fold(params, args.fold, args.net or NETWORKS)
 
 
 if __name__ == "__main__":

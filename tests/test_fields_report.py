@@ -244,5 +244,5 @@ def test_a_fold_without_a_network_or_a_scene_image_stops_naming_it(one_fold: dic
     with pytest.raises(InputError, match=r"fold 'eth' has no fine-tuned 'full' model \(run stage finetune@eth\)"):
         fields_report(one_fold, Path("data"), Path("models"))
     Path("models/eth_ucy/eth/speed.ckpt").unlink()
-    with pytest.raises(InputError, match=r"fold 'eth' has no trained speed network \(run stage train_speed@eth\)"):
+    with pytest.raises(InputError, match=r"fold 'eth' has no trained speed network \(run stage train@eth\)"):
         fields_report(one_fold, Path("data"), Path("models"))

@@ -113,7 +113,7 @@ def test_dvc_repro_on_tiny_config(tiny_project: Path, tiny_params: dict) -> None
     first = dvc(tiny_project, "repro")
     datasets = ("eth_ucy", "sdd_trajnet", "sdd_raw", DATASET)
     per_dataset = {f"{stage}@{d}" for stage in ("ingest", "windows", "label", "neighbours", "patches") for d in datasets}
-    per_fold = {f"{stage}@{fold}" for stage in (*(f"train_{net}" for net in NETWORKS), "finetune", "evaluate") for fold in ("eth", DATASET)}
+    per_fold = {f"{stage}@{fold}" for stage in ("train", "finetune", "evaluate") for fold in ("eth", DATASET)}
     assert ran_stages(first) == {
         *per_dataset, *per_fold, "figures", "report", "prediction_figures@eth_long", "training_curves", "social_figure", "fields_report",
         f"transfer@eth-to-{DATASET}", f"transfer@{DATASET}-to-eth",

@@ -12,7 +12,6 @@ from pathlib import Path
 
 import pytest
 
-from potential_field.models.build import NETWORKS
 from test_pipeline_e2e import dvc, dvc_project
 from tiny_dvc import ran_stages
 
@@ -23,8 +22,7 @@ def test_dvc_repro_of_the_sdd_folds_on_tiny_config(tiny_project: Path, tiny_para
     dvc_project(tiny_project, params, ["trajnet", "paper"])
     done = dvc(tiny_project, "repro", "report")
     per_dataset = {f"{stage}@{d}" for stage in ("ingest", "windows", "label", "neighbours", "patches") for d in ("sdd_trajnet", "sdd_raw")}
-    trainings = {f"train_{net}@{fold}" for net in NETWORKS for fold in ("trajnet", "paper")}
-    assert ran_stages(done) == {*per_dataset, *trainings, "finetune@trajnet", "finetune@paper", "evaluate@trajnet", "evaluate@paper", "report"}
+    assert ran_stages(done) == {*per_dataset, "train@trajnet", "train@paper", "finetune@trajnet", "finetune@paper", "evaluate@trajnet", "evaluate@paper", "report"}
     assert json.loads((tiny_project / "metrics/sdd/trajnet.json").read_text())["linear"]["targets"] == 6
     assert (tiny_project / "models/sdd/trajnet/social.ckpt").is_file()
     paper = json.loads((tiny_project / "metrics/sdd/paper.json").read_text())  # SDD under the paper's protocol

@@ -25,7 +25,7 @@ KILLS = [
     ("windows@eth_ucy", "before:data/windows/eth_ucy.parquet", "data/windows/eth_ucy.parquet"),
     ("label@eth_ucy", "before:data/fields/eth_ucy", "data/fields/eth_ucy"),
     ("patches@eth_ucy", "before:data/patches/eth_ucy", "data/patches/eth_ucy"),
-    ("train_env@eth", "after:/.cache/train/eth_ucy/eth/env/last.ckpt", "models/eth_ucy/eth/env.ckpt"),
+    ("train@eth", "after:/.cache/train/eth_ucy/eth/motion/last.ckpt", "models/eth_ucy/eth/motion.ckpt"),  # the fold's third network
     ("evaluate@eth", "before:metrics/eth_ucy/eth.json", "metrics/eth_ucy/eth.json"),
     ("report", "before:reports/eth_ucy.json", "reports/eth_ucy.json"),
 ]
@@ -49,8 +49,8 @@ def test_killed_stage_reruns_to_identical_outputs(
     killed_project: Path, reference: Path, kill_hook: Path, stage: str, kill_at: str, output: str
 ) -> None:
     """SIGKILL partway through a stage's first run: nothing half-written is published and DVC records
-    nothing; the next `dvc repro` runs only that stage (training resumes from its last checkpoint and
-    says so), its outputs are byte-identical to the uninterrupted run's, so every stage downstream
+    nothing; the next `dvc repro` runs only that stage (a fold's training trains its finished networks
+    again and resumes the one in progress from its last checkpoint, and says so), its outputs are byte-identical to the uninterrupted run's, so every stage downstream
     stays up to date."""
     forget(killed_project, stage)
     hook = {"PYTHONPATH": str(kill_hook), "PF_TEST_KILL": kill_at}
@@ -60,8 +60,8 @@ def test_killed_stage_reruns_to_identical_outputs(
     assert stage not in lock_outs(killed_project), "DVC records nothing of a killed stage"
     resumed = run(killed_project, "dvc", "repro", "--no-run-cache", "report")
     assert ran_stages(resumed.stdout) == {stage}, resumed.stdout[-2000:]
-    if stage.startswith("train_"):
-        assert "resuming eth_ucy/eth/env from" in resumed.stdout and "last.ckpt" in resumed.stdout, resumed.stdout[-3000:]
+    if stage.startswith("train@"):
+        assert "resuming eth_ucy/eth/motion from" in resumed.stdout and "last.ckpt" in resumed.stdout, resumed.stdout[-3000:]
     else:
         target = killed_project / output
         assert list(target.parent.glob(f".{target.name}.*.tmp")) == [], "the killed run's temporary is gone"

@@ -98,6 +98,26 @@ def test_interrupted_training_resumes_and_matches_an_uninterrupted_run(tensors: 
         assert Path("cut/eth/env.ckpt").read_bytes() == Path("whole/eth/env.ckpt").read_bytes()
 
 
+def test_the_fold_stage_trains_the_five_in_one_process_as_separate_runs_do(tensors: dict) -> None:
+    """Stage `train@eth` (`pipeline.train --fold eth`: the five in one call) writes the checkpoints and
+    training metrics byte-identical to one `--net` run per network, each reading the others' checkpoints."""
+    import shutil
+
+    import yaml
+
+    from pipeline import train as stage
+
+    Path("params.yaml").write_text(yaml.safe_dump(tensors, sort_keys=False))
+    written = [Path(f"models/eth_ucy/eth/{net}.ckpt") for net in NETWORKS] + [Path(f"metrics/train/eth/{net}.json") for net in NETWORKS]
+    for net in NETWORKS:
+        stage.main(["--fold", "eth", "--net", net])
+    separate = {str(path): path.read_bytes() for path in written}
+    for folder in ("models", "metrics", "records"):
+        shutil.rmtree(folder)
+    stage.main(["--fold", "eth"])
+    assert {str(path): path.read_bytes() for path in written} == separate
+    assert all(set(json.loads(Path(f"records/train/eth/{net}.json").read_text())) == set(TIMING) for net in NETWORKS)
+
 @pytest.mark.slow
 def test_ddp_on_cpu_with_two_processes(tensors: dict) -> None:
     """`trainer=ddp`: two CPU processes (gloo) train one epoch; only rank zero writes the outputs."""

@@ -20,7 +20,6 @@ from omegaconf import OmegaConf
 
 import synthetic
 from conftest import REPO
-from potential_field.models.build import NETWORKS
 
 # Installed through PYTHONPATH in every process DVC starts; inert unless PF_TEST_KILL is set, and only
 # in stage processes (`python -m pipeline.<stage>`). It delivers SIGKILL to the stage itself at an
@@ -52,9 +51,9 @@ if _spec and any(arg.startswith("pipeline.") for arg in sys.orig_argv):
 GIT_IDENTITY = {"GIT_AUTHOR_NAME": "test", "GIT_AUTHOR_EMAIL": "test@example.com", "GIT_COMMITTER_NAME": "test", "GIT_COMMITTER_EMAIL": "test@example.com"}
 TIMINGS = {"wall_seconds", "samples_per_second", "seconds", "peak_rss_mb"}  # differ between runs by nature: records/ only
 
-# Every stage `dvc repro report` runs on the tiny project: each kind once (ETH/UCY, fold eth), each network
-# (fine-tuning one variant: the e2e test, tests/test_pipeline_e2e.py, trains and reports all three).
-STAGES = ["ingest@eth_ucy", "windows@eth_ucy", "label@eth_ucy", "neighbours@eth_ucy", "patches@eth_ucy", *(f"train_{net}@eth" for net in NETWORKS), "finetune@eth",
+# Every stage `dvc repro report` runs on the tiny project: each kind once (ETH/UCY, fold eth: its five
+# networks in one stage, fine-tuning one variant: the e2e test, tests/test_pipeline_e2e.py, trains and reports all three).
+STAGES = ["ingest@eth_ucy", "windows@eth_ucy", "label@eth_ucy", "neighbours@eth_ucy", "patches@eth_ucy", "train@eth", "finetune@eth",
           "evaluate@eth", "report"]
 
 

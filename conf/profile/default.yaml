@@ -2,7 +2,7 @@
 # The default profile: all 5 folds x 5 networks + SDD within about an hour on a 2-core CPU.
 # Per network: epochs, training samples drawn per epoch (seeded), validation samples (fixed subset).
 profile_name: default
-# Folds to train and evaluate (one DVC stage `train_<net>@<fold>` per network and `evaluate@<fold>`):
+# Folds to train and evaluate (DVC stages `train@<fold>`, `finetune@<fold>` and `evaluate@<fold>` each):
 # the leave-one-out ETH/UCY folds, SDD TrajNet and SDD under the paper's protocol (raw annotations).
 evaluations:
   eth: {benchmark: eth_ucy, dataset: eth_ucy}

@@ -1,4 +1,4 @@
-# Training (stage `train_<net>@<fold>`). Sample budgets come from the profile (conf/profile).
+# Training (stages `train@<fold>`: the five networks, and `finetune@<fold>`). Sample budgets come from the profile (conf/profile).
 common:
   seed: 0
   batch_size: 64

@@ -611,7 +611,7 @@ class Budgets(Section):
 
 
 class Train(Section):
-    """Training (stage `train_<net>@<fold>`)."""
+    """Training (stages `train@<fold>` and `finetune@<fold>`)."""
 
     common: TrainCommon
     held_out_val: dict[DatasetName, list[Text]] = Field(description="Datasets without val files: training files held out for model selection.")
@@ -690,7 +690,7 @@ class Params(Section):
     samplers: dict[Name, Sampler] = Field(min_length=1, description="Samplers evaluated side by side on method pf's fields, reported as pf:<name>.")
     ablation: Ablation
     profile_name: Name = Field(description="Name of the profile (conf/profile/) the sample budgets come from.")
-    evaluations: dict[Name, Evaluation] = Field(min_length=1, description="Fold -> benchmark and dataset; one `train_<net>@<fold>` per network and one `evaluate@<fold>` each.")
+    evaluations: dict[Name, Evaluation] = Field(min_length=1, description="Fold -> benchmark and dataset; one `train@<fold>`, `finetune@<fold>` and `evaluate@<fold>` each.")
     transfer: TransferEval
 
     @model_validator(mode="after")

@@ -97,7 +97,7 @@ def fold_spec(fold: str, evaluation: Mapping[str, str], params: Mapping[str, Any
         raise InputError(splits_path, f"unknown fold {fold!r} (known: {', '.join(sorted(splits))})")
     models_dir = models_root / benchmark / fold
     for net in NETWORKS:
-        readable_file(models_dir / f"{net}.ckpt", f"fold {fold!r} has no trained {net} network (run stage train_{net}@{fold})")
+        readable_file(models_dir / f"{net}.ckpt", f"fold {fold!r} has no trained {net} network (run stage train@{fold})")
     readable_file(finetuned_path(models_dir, MODEL), f"fold {fold!r} has no fine-tuned {MODEL!r} model (run stage finetune@{fold})")
     return FoldSpec(fold, benchmark, dataset, list(splits[fold][params["eval"]["benchmarks"][benchmark]["split"]]), models_dir)
 
