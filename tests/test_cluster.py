@@ -16,6 +16,7 @@ import pytest
 import yaml
 
 from conftest import REPO
+from potential_field.models.build import NETWORKS
 
 
 def _environment(**extra: str) -> dict[str, str]:
@@ -48,15 +49,17 @@ def _validate(checkpoint: Path | None, params: dict, net: str = "inertial") -> d
 
 @pytest.mark.slow
 def test_torchrun_two_process_ddp_matches_one_process_on_the_same_samples(tensors: dict, tmp_path: Path) -> None:
-    """`torchrun --nproc_per_node=2 -m pipeline.train` with `trainer=ddp` on CPU (gloo): Lightning takes
-    its world from torchrun's environment (TorchElasticEnvironment), rank zero writes a loadable
-    checkpoint, and that checkpoint validates like a one-process run over the same samples."""
+    """`torchrun --nproc_per_node=2 -m pipeline.train --fold eth` with `trainer=ddp` on CPU (gloo): Lightning
+    takes its world from torchrun's environment (TorchElasticEnvironment), the fold's five networks train
+    one after the other in the same two processes (stage `train@<fold>`), rank zero writes loadable
+    checkpoints, and the inertial one validates like a one-process run over the same samples."""
     # Lightning swaps the project's EpochSampler for a DistributedSamplerWrapper (use_distributed_sampler):
     # each epoch's draw (seeded by seed and epoch, forwarded by set_epoch) is dealt out to the ranks, rank r
     # taking every second index from r. A step of 2 ranks x 8 samples is then the one-process step of
     # batch 16 over the same 16 samples, and DDP's averaged gradient is that batch's mean-loss gradient.
     budget = {"max_epochs": 1, "train_samples_per_epoch": 64, "val_samples": 16}
-    tensors["train"]["budget"]["inertial"] = budget
+    for net in NETWORKS:
+        tensors["train"]["budget"][net] = budget
     tensors["trainer"] = {**tensors["trainer"], "accelerator": "cpu", "devices": 2, "num_nodes": 1, "strategy": "ddp"}
     Path("params.yaml").write_text(yaml.safe_dump(tensors, sort_keys=False))
     # torchrun starts both ranks at once on a new SQLite file: only rank zero opens the MLflow store
@@ -64,15 +67,16 @@ def test_torchrun_two_process_ddp_matches_one_process_on_the_same_samples(tensor
     torchrun = Path(sys.executable).with_name("torchrun")
     start = time.perf_counter()
     done = subprocess.run(
-        [str(torchrun), "--standalone", "--nproc_per_node=2", "-m", "pipeline.train", "--net", "inertial", "--fold", "eth"],
+        [str(torchrun), "--standalone", "--nproc_per_node=2", "-m", "pipeline.train", "--fold", "eth"],
         capture_output=True, text=True, timeout=600, env=_environment(),
     )  # fmt: skip
     print(f"torchrun 2-process DDP: {time.perf_counter() - start:.1f} s")
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-6000:]
     assert "world_size=2" in done.stdout + done.stderr or "distributed_backend=gloo" in done.stdout + done.stderr
-    ddp_checkpoint = Path("models/eth_ucy/eth/inertial.ckpt")
+    for net in NETWORKS:
+        assert json.loads(Path(f"metrics/train/eth/{net}.json").read_text())["epochs"] == 1 and Path(f"models/eth_ucy/eth/{net}.ckpt").is_file()
+    ddp_checkpoint = Path("models/eth_ucy/eth/inertial.ckpt")  # φ reads no other network: comparable alone
     metrics = json.loads(Path("metrics/train/eth/inertial.json").read_text())
-    assert metrics["epochs"] == 1 and ddp_checkpoint.is_file()
 
     from potential_field.training.run import train_network
 
