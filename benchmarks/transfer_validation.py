@@ -10,6 +10,11 @@ potential-field models, through ``evaluate_split`` exactly as stage ``transfer``
 targets. It reads the committed data and models through a scratch folder holding split files that name
 those recordings as the test split, and prints one JSON line per pair. Validation only: this is what a
 transfer change would be chosen on (docs/experiments.md).
+
+--colour-match tries a test-time remedy for κ on an unseen camera without retraining: every scene patch
+of the test dataset is mapped, per recording and per RGB channel, to the mean and standard deviation of
+the training dataset's patches (``x' = (x - mean_test) / std_test * std_train + mean_train``, clipped to
+uint8). It reads only the test images, never their trajectories.
 """
 
 from __future__ import annotations
@@ -19,6 +24,8 @@ import json
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
 from potential_field.config import load_params
 from potential_field.evaluation.evaluate import evaluate_split
 
@@ -26,9 +33,9 @@ KEYS = ("ADE", "FDE", "minADE_20", "minFDE_20", "targets")
 NEVER_TESTED = ("crowds_zara03", "uni_examples")  # ETH/UCY recordings only in train/val splits
 
 
-def validation_root(data: Path, scratch: Path) -> Path:
+def validation_root(data: Path, scratch: Path, linked_patches: bool = True) -> Path:
     """A data root whose split files name the validation recordings as each pair's test split."""
-    for part in ("windows", "fields", "patches", "neighbours"):
+    for part in ("windows", "fields", "neighbours", *(["patches"] if linked_patches else [])):
         (scratch / part).symlink_to((data / part).resolve())
     (scratch / "trajectories").mkdir()
     eth = json.loads((data / "trajectories" / "eth_ucy_splits.json").read_text())
@@ -40,18 +47,57 @@ def validation_root(data: Path, scratch: Path) -> Path:
     return scratch
 
 
+def channel_stats(shards: list[Path]) -> tuple[np.ndarray, np.ndarray]:
+    """Per-channel mean and standard deviation of the patches of ``shards`` (each an ``image.npy``)."""
+    total, squares, count = np.zeros(3), np.zeros(3), 0
+    for shard in shards:
+        image = np.load(shard / "image.npy", mmap_mode="r").reshape(-1, 3).astype(np.float64)
+        total, squares, count = total + image.sum(0), squares + (image**2).sum(0), count + len(image)
+    mean = total / count
+    return mean, np.sqrt(squares / count - mean**2)
+
+
+def colour_matched(data: Path, scratch: Path, test_dataset: str, train_dataset: str, train_shards: str, never: str) -> None:
+    """``scratch/patches/<test_dataset>``: the test dataset's patches, each recording's mapped to the
+    per-channel mean and deviation of the networks' training patches (shards ``train_shards``, a glob,
+    apart from those starting with ``never``: the fold's test scene)."""
+    source = data / "patches" / test_dataset
+    target = scratch / "patches" / test_dataset
+    (target / "targets").mkdir(parents=True)
+    for entry in source.iterdir():
+        if entry.name != "targets":
+            (target / entry.name).symlink_to(entry.resolve())
+    shards = [shard for shard in sorted((data / "patches" / train_dataset / "targets").glob(train_shards)) if not (never and shard.name.startswith(never))]
+    mean_train, std_train = channel_stats(shards)
+    for shard in sorted((source / "targets").iterdir()):
+        (target / "targets" / shard.name).mkdir()
+        for entry in shard.iterdir():
+            if entry.name != "image.npy":
+                (target / "targets" / shard.name / entry.name).symlink_to(entry.resolve())
+        mean, std = channel_stats([shard])
+        image = np.load(shard / "image.npy").astype(np.float32)
+        mapped = (image - mean) / np.maximum(std, 1e-6) * std_train + mean_train
+        np.save(target / "targets" / shard.name / "image.npy", np.clip(np.rint(mapped), 0, 255).astype(np.uint8))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--methods", nargs="+", default=["cvm", "cvm_s", "pf", "pf_inertial", "pf_no_social", "pf_stagewise"])
     parser.add_argument("--trained", nargs="+", choices=["trajnet", "eth"], default=["trajnet", "eth"],
                         help="whose networks: trajnet on the ETH/UCY recordings, eth on SDD raw's validation videos")
+    parser.add_argument("--colour-match", action="store_true", help="map the test patches' colours to the training patches' (see above)")
     args = parser.parse_args()
     params = load_params()
     pairs = [("trajnet", "sdd", "sdd_trajnet", f"val_{name}", "eth_ucy", "eth_ucy") for name in NEVER_TESTED]
     pairs.append(("eth", "eth_ucy", "eth_ucy", "paper", "sdd", "sdd_raw"))
     pairs = [pair for pair in pairs if pair[0] in args.trained]
     with tempfile.TemporaryDirectory() as tmp:
-        root = validation_root(Path("data"), Path(tmp))
+        root = validation_root(Path("data"), Path(tmp), linked_patches=not args.colour_match)
+        if args.colour_match:
+            (root / "patches").mkdir()
+            for train, test_dataset, train_dataset, shards, never in (("trajnet", "eth_ucy", "sdd_trajnet", "train__*", ""), ("eth", "sdd_raw", "eth_ucy", "*_train", "biwi_eth")):
+                if train in args.trained:
+                    colour_matched(Path("data"), root, test_dataset, train_dataset, shards, never)
         for train, train_benchmark, train_dataset, test, benchmark, dataset in pairs:
             results = evaluate_split(benchmark=benchmark, fold=test, dataset=dataset, params=params, data_root=root,
                                      models_dir=Path("models") / train_benchmark / train, model_dataset=train_dataset,
