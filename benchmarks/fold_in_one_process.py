@@ -57,8 +57,7 @@ def main() -> None:
         train.main(["--fold", args.fold])
     wall = time.perf_counter() - start
 
-    stages = json.loads((REPO / "benchmarks/results/repro_memory.json").read_text())["stages"]
-    committed = sum(s["seconds"] for cmd, s in stages.items() if cmd.startswith(("pipeline.train --fold ", "pipeline.train --net ")) and cmd.endswith(f"--fold {args.fold}"))
+    committed = json.loads((REPO / "benchmarks/results/repro_memory.json").read_text())["stages"][f"pipeline.train --fold {args.fold}"]["seconds"]
     produced = sorted([*Path("models").rglob("*.ckpt"), *Path("metrics/train").rglob("*.json")])  # relative to workdir, the cwd
     identical = [p for p in produced if p.read_bytes() == (REPO / p).read_bytes()]
     print(json.dumps({"fold": args.fold, "processes": 5 if args.separate else 1, "seconds": round(wall, 1), "committed_run_seconds": round(committed, 1),

@@ -28,6 +28,7 @@ import numpy as np
 
 from potential_field.config import load_params
 from potential_field.evaluation.evaluate import evaluate_split
+from potential_field.fields.store import source_key
 
 KEYS = ("ADE", "FDE", "minADE_20", "minFDE_20", "targets")
 NEVER_TESTED = ("crowds_zara03", "uni_examples")  # ETH/UCY recordings only in train/val splits
@@ -47,36 +48,36 @@ def validation_root(data: Path, scratch: Path, linked_patches: bool = True) -> P
     return scratch
 
 
-def channel_stats(shards: list[Path]) -> tuple[np.ndarray, np.ndarray]:
-    """Per-channel mean and standard deviation of the patches of ``shards`` (each an ``image.npy``)."""
+def channel_stats(images: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Per-channel mean and standard deviation over ``images`` (each (N, H, W, 3) uint8)."""
     total, squares, count = np.zeros(3), np.zeros(3), 0
-    for shard in shards:
-        image = np.load(shard / "image.npy", mmap_mode="r").reshape(-1, 3).astype(np.float64)
-        total, squares, count = total + image.sum(0), squares + (image**2).sum(0), count + len(image)
+    for image in images:
+        pixels = image.reshape(-1, 3).astype(np.float64)
+        total, squares, count = total + pixels.sum(0), squares + (pixels**2).sum(0), count + len(pixels)
     mean = total / count
     return mean, np.sqrt(squares / count - mean**2)
 
 
-def colour_matched(data: Path, scratch: Path, test_dataset: str, train_dataset: str, train_shards: str, never: str) -> None:
+def colour_matched(data: Path, scratch: Path, test_dataset: str, train_dataset: str, train_fold: str) -> None:
     """``scratch/patches/<test_dataset>``: the test dataset's patches, each recording's mapped to the
-    per-channel mean and deviation of the networks' training patches (shards ``train_shards``, a glob,
-    apart from those starting with ``never``: the fold's test scene)."""
+    per-channel mean and deviation of the patches of ``train_fold``'s train split (its networks' training files)."""
     source = data / "patches" / test_dataset
     target = scratch / "patches" / test_dataset
     (target / "targets").mkdir(parents=True)
     for entry in source.iterdir():
         if entry.name != "targets":
             (target / entry.name).symlink_to(entry.resolve())
-    shards = [shard for shard in sorted((data / "patches" / train_dataset / "targets").glob(train_shards)) if not (never and shard.name.startswith(never))]
-    mean_train, std_train = channel_stats(shards)
+    train_files = json.loads((data / "trajectories" / f"{train_dataset}_splits.json").read_text())[train_fold]["train"]
+    shards = data / "patches" / train_dataset / "targets"
+    mean_train, std_train = channel_stats([np.load(shards / source_key(name) / "image.npy", mmap_mode="r") for name in train_files])
     for shard in sorted((source / "targets").iterdir()):
         (target / "targets" / shard.name).mkdir()
         for entry in shard.iterdir():
             if entry.name != "image.npy":
                 (target / "targets" / shard.name / entry.name).symlink_to(entry.resolve())
-        mean, std = channel_stats([shard])
-        image = np.load(shard / "image.npy").astype(np.float32)
-        mapped = (image - mean) / np.maximum(std, 1e-6) * std_train + mean_train
+        image = np.load(shard / "image.npy")
+        mean, std = channel_stats([image])
+        mapped = (image.astype(np.float32) - mean) / np.maximum(std, 1e-6) * std_train + mean_train
         np.save(target / "targets" / shard.name / "image.npy", np.clip(np.rint(mapped), 0, 255).astype(np.uint8))
 
 
@@ -95,9 +96,9 @@ def main() -> None:
         root = validation_root(Path("data"), Path(tmp), linked_patches=not args.colour_match)
         if args.colour_match:
             (root / "patches").mkdir()
-            for train, test_dataset, train_dataset, shards, never in (("trajnet", "eth_ucy", "sdd_trajnet", "train__*", ""), ("eth", "sdd_raw", "eth_ucy", "*_train", "biwi_eth")):
+            for train, test_dataset, train_dataset in (("trajnet", "eth_ucy", "sdd_trajnet"), ("eth", "sdd_raw", "eth_ucy")):
                 if train in args.trained:
-                    colour_matched(Path("data"), root, test_dataset, train_dataset, shards, never)
+                    colour_matched(Path("data"), root, test_dataset, train_dataset, train)
         for train, train_benchmark, train_dataset, test, benchmark, dataset in pairs:
             results = evaluate_split(benchmark=benchmark, fold=test, dataset=dataset, params=params, data_root=root,
                                      models_dir=Path("models") / train_benchmark / train, model_dataset=train_dataset,

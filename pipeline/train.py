@@ -5,7 +5,7 @@ the fold's checkpoints of the others: the command for one network on a cluster (
 
 import argparse
 
-from potential_field.config import load_params, run_stage, section
+from potential_field.config import load_params, run_stage
 from potential_field.models.build import NETWORKS
 from potential_field.training.fold import train_fold
 
@@ -16,7 +16,6 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--net", action="append", choices=NETWORKS, help="only this network (repeatable; default: all five, in training order)")
     args = parser.parse_args(argv)
     params = load_params()
-    section(params, f"evaluations.{args.fold}")  # an unknown fold: one error line naming the key
     train_fold(params, args.fold, args.net or NETWORKS)
 
 

@@ -50,8 +50,8 @@ def test_killed_stage_reruns_to_identical_outputs(
 ) -> None:
     """SIGKILL partway through a stage's first run: nothing half-written is published and DVC records
     nothing; the next `dvc repro` runs only that stage (a fold's training trains its finished networks
-    again and resumes the one in progress from its last checkpoint, and says so), its outputs are byte-identical to the uninterrupted run's, so every stage downstream
-    stays up to date."""
+    again and resumes the one in progress from its last checkpoint, and says so), its outputs are
+    byte-identical to the uninterrupted run's, so every stage downstream stays up to date."""
     forget(killed_project, stage)
     hook = {"PYTHONPATH": str(kill_hook), "PF_TEST_KILL": kill_at}
     killed = run(killed_project, "dvc", "repro", "--no-run-cache", "--single-item", stage, env=hook, check=False)

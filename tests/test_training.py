@@ -118,6 +118,7 @@ def test_the_fold_stage_trains_the_five_in_one_process_as_separate_runs_do(tenso
     assert {str(path): path.read_bytes() for path in written} == separate
     assert all(set(json.loads(Path(f"records/train/eth/{net}.json").read_text())) == set(TIMING) for net in NETWORKS)
 
+
 @pytest.mark.slow
 def test_ddp_on_cpu_with_two_processes(tensors: dict) -> None:
     """`trainer=ddp`: two CPU processes (gloo) train one epoch; only rank zero writes the outputs."""

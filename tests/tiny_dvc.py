@@ -52,7 +52,8 @@ GIT_IDENTITY = {"GIT_AUTHOR_NAME": "test", "GIT_AUTHOR_EMAIL": "test@example.com
 TIMINGS = {"wall_seconds", "samples_per_second", "seconds", "peak_rss_mb"}  # differ between runs by nature: records/ only
 
 # Every stage `dvc repro report` runs on the tiny project: each kind once (ETH/UCY, fold eth: its five
-# networks in one stage, fine-tuning one variant: the e2e test, tests/test_pipeline_e2e.py, trains and reports all three).
+# networks in one stage, fine-tuning one variant: the e2e test, tests/test_pipeline_e2e.py, trains and
+# reports all three).
 STAGES = ["ingest@eth_ucy", "windows@eth_ucy", "label@eth_ucy", "neighbours@eth_ucy", "patches@eth_ucy", "train@eth", "finetune@eth",
           "evaluate@eth", "report"]
 

@@ -6,6 +6,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from potential_field.config import section
 from potential_field.models.build import NETWORKS
 from potential_field.training.run import train_network
 
@@ -21,7 +22,7 @@ def train_fold(params: Mapping[str, Any], fold: str, nets: Sequence[str] = NETWO
     (benchmarks/fold_in_one_process.py). Returns each network's results and timing; under DDP the
     processes other than global zero write nothing and return ``{}``.
     """
-    run = params["evaluations"][fold]
+    run = section(params, f"evaluations.{fold}")  # an unknown fold: one error line naming the key
     results: dict[str, dict[str, Any]] = {}
     for net in (name for name in NETWORKS if name in nets):
         result = train_network(
