@@ -19,6 +19,25 @@ from conftest import REPO
 from potential_field.models.build import NETWORKS
 
 
+SLOW_RANK_ZERO_TRAIN = '''"""`python -m pipeline.train`, with each checkpoint export (rank zero's only) a second late."""
+import runpy
+import time
+
+import potential_field.training.run as run
+
+export = run.export_checkpoint
+
+
+def late_export(*args, **kwargs):
+    time.sleep(1.0)
+    return export(*args, **kwargs)
+
+
+run.export_checkpoint = late_export
+runpy.run_module("pipeline.train", run_name="__main__")
+'''
+
+
 def _environment(**extra: str) -> dict[str, str]:
     """The test's environment for a child process: the repository importable, one thread per process."""
     return {**os.environ, "PYTHONPATH": str(REPO), "OMP_NUM_THREADS": "1", **extra}
@@ -51,8 +70,9 @@ def _validate(checkpoint: Path | None, params: dict, net: str = "inertial") -> d
 def test_torchrun_two_process_ddp_matches_one_process_on_the_same_samples(tensors: dict, tmp_path: Path) -> None:
     """`torchrun --nproc_per_node=2 -m pipeline.train --fold eth` with `trainer=ddp` on CPU (gloo): Lightning
     takes its world from torchrun's environment (TorchElasticEnvironment), the fold's five networks train
-    one after the other in the same two processes (stage `train@<fold>`), rank zero writes loadable
-    checkpoints, and the inertial one validates like a one-process run over the same samples."""
+    one after the other in the same two processes (stage `train@<fold>`), the other rank waits for each
+    checkpoint rank zero writes before the next network loads it, and the inertial one validates like a
+    one-process run over the same samples."""
     # Lightning swaps the project's EpochSampler for a DistributedSamplerWrapper (use_distributed_sampler):
     # each epoch's draw (seeded by seed and epoch, forwarded by set_epoch) is dealt out to the ranks, rank r
     # taking every second index from r. A step of 2 ranks x 8 samples is then the one-process step of
@@ -64,14 +84,20 @@ def test_torchrun_two_process_ddp_matches_one_process_on_the_same_samples(tensor
     Path("params.yaml").write_text(yaml.safe_dump(tensors, sort_keys=False))
     # torchrun starts both ranks at once on a new SQLite file: only rank zero opens the MLflow store
     # (training/run.py), so no two processes run its schema migration at once.
+    # The fold's next network loads the checkpoint rank zero has just exported (UPSTREAM): rank zero here
+    # waits a second before each export, so a rank that went on without waiting for it fails every time
+    # (it did once in CI, exit 2 on a missing checkpoint), not only when the file system is slow.
+    launcher = tmp_path / "slow_rank_zero_train.py"
+    launcher.write_text(SLOW_RANK_ZERO_TRAIN)
     torchrun = Path(sys.executable).with_name("torchrun")
     start = time.perf_counter()
     done = subprocess.run(
-        [str(torchrun), "--standalone", "--nproc_per_node=2", "-m", "pipeline.train", "--fold", "eth"],
+        [str(torchrun), "--standalone", "--nproc_per_node=2", str(launcher), "--fold", "eth"],
         capture_output=True, text=True, timeout=600, env=_environment(),
     )  # fmt: skip
     print(f"torchrun 2-process DDP: {time.perf_counter() - start:.1f} s")
-    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-6000:]
+    errors = [line for line in done.stderr.splitlines() if line.startswith("error:")]
+    assert done.returncode == 0, "\n".join(errors) + "\n" + done.stdout[-3000:] + done.stderr[-6000:]
     assert "world_size=2" in done.stdout + done.stderr or "distributed_backend=gloo" in done.stdout + done.stderr
     for net in NETWORKS:
         assert json.loads(Path(f"metrics/train/eth/{net}.json").read_text())["epochs"] == 1 and Path(f"models/eth_ucy/eth/{net}.ckpt").is_file()

@@ -178,27 +178,31 @@ def train_network(
     start = time.perf_counter()
     trainer.fit(module, datamodule=data, ckpt_path=str(resume) if resume.is_file() else None)
     wall = time.perf_counter() - start
-    if not trainer.is_global_zero:
-        return None
-    export_checkpoint(Path(best.best_model_path), target, keep)
-    epochs = trainer.current_epoch
-    samples = epochs * min(int(cfg["train_samples_per_epoch"]), len(data.datasets["train"]))
-    metrics = {
-        "monitor": monitor,
-        "best_val": round(float(best.best_model_score), 6),  # the monitored number of the kept checkpoint
-        "best_epoch": best_epoch(history.history, monitor),
-        "epochs": int(epochs),
-        "parameters": module.parameter_count,
-        "train_samples": len(data.datasets["train"]),
-        "val_samples": len(data.val_dataloader().sampler),
-        "history": history.history,
-    }
-    timing = {"wall_seconds": round(wall, 1), "samples_per_second": round(samples / wall, 1)}
-    if mlflow_logger:  # MLflow keeps both: its run pages are where a run's cost is looked up
-        mlflow_logger.log_metrics({f"final/{k}": float(v) for k, v in {**metrics, **timing}.items() if isinstance(v, int | float)})
-    if metrics_path is not None:
-        write_json(metrics, metrics_path)
-    if record_path is not None:
-        write_json(timing, record_path)
-    shutil.rmtree(resume_dir)
-    return {**metrics, **timing}
+    results: dict[str, Any] | None = None
+    if trainer.is_global_zero:
+        export_checkpoint(Path(best.best_model_path), target, keep)
+        epochs = trainer.current_epoch
+        samples = epochs * min(int(cfg["train_samples_per_epoch"]), len(data.datasets["train"]))
+        metrics = {
+            "monitor": monitor,
+            "best_val": round(float(best.best_model_score), 6),  # the monitored number of the kept checkpoint
+            "best_epoch": best_epoch(history.history, monitor),
+            "epochs": int(epochs),
+            "parameters": module.parameter_count,
+            "train_samples": len(data.datasets["train"]),
+            "val_samples": len(data.val_dataloader().sampler),
+            "history": history.history,
+        }
+        timing = {"wall_seconds": round(wall, 1), "samples_per_second": round(samples / wall, 1)}
+        if mlflow_logger:  # MLflow keeps both: its run pages are where a run's cost is looked up
+            mlflow_logger.log_metrics({f"final/{k}": float(v) for k, v in {**metrics, **timing}.items() if isinstance(v, int | float)})
+        if metrics_path is not None:
+            write_json(metrics, metrics_path)
+        if record_path is not None:
+            write_json(timing, record_path)
+        shutil.rmtree(resume_dir)
+        results = {**metrics, **timing}
+    # Under DDP the other ranks wait here for rank zero's checkpoint: the fold's next network loads it
+    # as a frozen input (UPSTREAM), and a rank that went on at once found it missing. One process: no-op.
+    trainer.strategy.barrier("outputs written")
+    return results
