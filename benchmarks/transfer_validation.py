@@ -15,20 +15,31 @@ transfer change would be chosen on (docs/experiments.md).
 of the test dataset is mapped, per recording and per RGB channel, to the mean and standard deviation of
 the training dataset's patches (``x' = (x - mean_test) / std_test * std_train + mean_train``, clipped to
 uint8). It reads only the test images, never their trajectories.
+
+--speed observed and --direction straight are diagnostics, not remedies; they tell whether the directions
+or the speeds fail to transfer. --speed observed replaces the speed network ψ's mean speed of every future
+step by its base speed (the last observed step's length with ``model.speed.base_speed_steps: 2``,
+constant velocity's speed), its variance kept. --direction straight replaces the direction field O by
++u everywhere, the agent frame's axis along the last observed step (constant velocity's heading). With
+both, pf_inertial (no force) is constant velocity: its numbers must equal cvm's.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import tempfile
 from pathlib import Path
 
 import numpy as np
+import torch
 
 from potential_field.config import load_params
 from potential_field.evaluation.evaluate import evaluate_split
 from potential_field.fields.store import source_key
+from potential_field.models.speed import SpeedDistribution, SpeedNet, base_speed
+from potential_field.prediction.predictor import FoldNetworks
 
 KEYS = ("ADE", "FDE", "minADE_20", "minFDE_20", "targets")
 NEVER_TESTED = ("crowds_zara03", "uni_examples")  # ETH/UCY recordings only in train/val splits
@@ -81,14 +92,45 @@ def colour_matched(data: Path, scratch: Path, test_dataset: str, train_dataset: 
         np.save(target / "targets" / shard.name / "image.npy", np.clip(np.rint(mapped), 0, 255).astype(np.uint8))
 
 
+def observed_speed_forward(forward):
+    """``SpeedNet.forward`` with the mean of every step replaced by the base speed (see --speed)."""
+
+    def forward_with_base_speed(self: SpeedNet, field, past_cr, observed=None) -> SpeedDistribution:
+        speed = forward(self, field, past_cr, observed)
+        base = base_speed(past_cr, self.base_weights).to(speed.mean.dtype)
+        return SpeedDistribution(base[:, None].expand_as(speed.mean), speed.var)
+
+    return forward_with_base_speed
+
+
+def straight_assemble(assemble):
+    """``FoldNetworks._assemble`` with the direction field O replaced by +u (see --direction)."""
+
+    def assemble_straight(parts, environment: bool, social: bool):
+        fields = assemble(parts, environment, social)
+        straight = torch.zeros_like(fields.direction)
+        straight[:, 0] = 1.0
+        return dataclasses.replace(fields, direction=straight)
+
+    return staticmethod(assemble_straight)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--methods", nargs="+", default=["cvm", "cvm_s", "pf", "pf_inertial", "pf_no_social", "pf_stagewise"])
     parser.add_argument("--trained", nargs="+", choices=["trajnet", "eth"], default=["trajnet", "eth"],
                         help="whose networks: trajnet on the ETH/UCY recordings, eth on SDD raw's validation videos")
     parser.add_argument("--colour-match", action="store_true", help="map the test patches' colours to the training patches' (see above)")
+    parser.add_argument("--speed", choices=["model", "observed"], default="model",
+                        help="observed: every step's mean speed is the base speed (a diagnostic, see above)")
+    parser.add_argument("--direction", choices=["model", "straight"], default="model",
+                        help="straight: the direction field is +u everywhere (a diagnostic, see above)")
     args = parser.parse_args()
     params = load_params()
+    if args.speed == "observed":
+        SpeedNet.forward = observed_speed_forward(SpeedNet.forward)
+    if args.direction == "straight":
+        FoldNetworks._assemble = straight_assemble(FoldNetworks._assemble)
     pairs = [("trajnet", "sdd", "sdd_trajnet", f"val_{name}", "eth_ucy", "eth_ucy") for name in NEVER_TESTED]
     pairs.append(("eth", "eth_ucy", "eth_ucy", "paper", "sdd", "sdd_raw"))
     pairs = [pair for pair in pairs if pair[0] in args.trained]
