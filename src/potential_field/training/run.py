@@ -194,14 +194,14 @@ def train_network(
             "history": history.history,
         }
         timing = {"wall_seconds": round(wall, 1), "samples_per_second": round(samples / wall, 1)}
+        results = {**metrics, **timing}
         if mlflow_logger:  # MLflow keeps both: its run pages are where a run's cost is looked up
-            mlflow_logger.log_metrics({f"final/{k}": float(v) for k, v in {**metrics, **timing}.items() if isinstance(v, int | float)})
+            mlflow_logger.log_metrics({f"final/{k}": float(v) for k, v in results.items() if isinstance(v, int | float)})
         if metrics_path is not None:
             write_json(metrics, metrics_path)
         if record_path is not None:
             write_json(timing, record_path)
         shutil.rmtree(resume_dir)
-        results = {**metrics, **timing}
     # Under DDP the other ranks wait here for rank zero's checkpoint: the fold's next network loads it
     # as a frozen input (UPSTREAM), and a rank that went on at once found it missing. One process: no-op.
     trainer.strategy.barrier("outputs written")
