@@ -1,4 +1,7 @@
-"""Stage ``ingest``: one dataset's raw files -> ``<out>/<dataset>.parquet`` (+ ``_splits.json``).
+"""Stage ``ingest``: one dataset's raw files -> ``<out>/<dataset>.parquet`` (+ ``_splits.json``, ``_rows.parquet``).
+
+``_rows.parquet`` holds every agent step's content hash (`row_hashes`); a split whose fold would test
+on steps of its own train/val files stops ingest (`overlap.check_folds`).
 
 A dataset whose config says ``format: generic`` is read by `generic.ingest_generic`, whatever its name;
 its target types go into the Parquet schema metadata (`schema.TARGET_TYPES_KEY`), for the windows stage.
@@ -16,6 +19,8 @@ import pyarrow.compute as pc
 from potential_field.data.atomic import write_json, write_parquet
 from potential_field.data.eth_ucy import ingest_eth_ucy
 from potential_field.data.generic import ingest_generic
+from potential_field.data.overlap import check_folds
+from potential_field.data.row_hashes import row_hashes, rows_path
 from potential_field.data.sdd import ingest_sdd_raw, ingest_sdd_trajnet, split_by_video
 from potential_field.data.schema import TARGET_TYPES_KEY
 from potential_field.data.split_guard import guard_split_file
@@ -31,7 +36,8 @@ def trajnet_splits(source_files: list[str], splits: list[str]) -> dict[str, dict
 
 def ingest(dataset: str, cfg: Mapping[str, Any], out_dir: Path) -> dict[str, int]:
     """Read, validate and write one dataset; nothing is written unless every file is valid and the
-    committed split file stays as it is (or ``regenerate_splits`` is set: `guard_split_file`)."""
+    committed split file stays as it is (or ``regenerate_splits`` is set: `guard_split_file`) and no fold
+    tests on its own train/val rows (`check_folds`)."""
     target_types = None
     if cfg.get("format") == "generic":
         table, splits, target_types = ingest_generic(dataset, cfg)
@@ -49,7 +55,10 @@ def ingest(dataset: str, cfg: Mapping[str, Any], out_dir: Path) -> dict[str, int
         raise InputError("--dataset", f"unknown dataset {dataset!r} (known: {', '.join(DATASETS)})")
     splits_file = out_dir / f"{dataset}_splits.json"
     guard_split_file(splits_file, splits, bool(cfg["regenerate_splits"]), f"data.{dataset}.regenerate_splits")
+    hashes = row_hashes(table, int(cfg["frames_per_step"]))
+    check_folds(splits, hashes, splits_file)
     metadata = None if target_types is None else {TARGET_TYPES_KEY: json.dumps(target_types).encode()}
     write_parquet(table, out_dir / f"{dataset}.parquet", metadata)
+    write_parquet(hashes, rows_path(out_dir, dataset))
     write_json(splits, splits_file)
     return {"rows": table.num_rows, "files": len(pc.unique(table["source_file"]))}

@@ -6,7 +6,7 @@ the test fold's, exactly as its own ``evaluate`` stage reads them; only the netw
 training fold (built with its steps and patch geometry, which the schema checks agree with the test
 side's). Networks that predict more steps than the test's ``pred_len`` are scored on their first
 ``pred_len`` (the ETH/UCY networks' 12 on SDD's 10-step paper protocol). pf samples with the headline
-sampler only.
+sampler only. A pair whose test rows the training fold learned from stops first (`check_transfer_pair`).
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from potential_field.data.atomic import write_json
+from potential_field.data.overlap import check_transfer_pair
 from potential_field.evaluation.evaluate import evaluate_split
 from potential_field.tracking import evaluation_metrics, log_run
 
@@ -25,6 +26,7 @@ TRANSFER_EXPERIMENT = "transfer"
 def transfer_stage(pair: str, params: Mapping[str, Any], data_root: Path, models_root: Path, out_path: Path) -> dict[str, dict[str, Any]]:
     """Evaluate ``transfer.pairs.<pair>``, write ``out_path`` and log one MLflow run per method."""
     cfg = params["transfer"]["pairs"][pair]
+    check_transfer_pair(pair, cfg, params["eval"]["benchmarks"][cfg["test_benchmark"]]["split"], data_root / "trajectories")
     results = evaluate_split(
         benchmark=cfg["test_benchmark"], fold=cfg["test"], dataset=cfg["test_dataset"], params=params, data_root=data_root,
         models_dir=models_root / cfg["train_benchmark"] / cfg["train"], model_dataset=cfg["train_dataset"],
