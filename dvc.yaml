@@ -16,6 +16,8 @@ stages:
         - src/potential_field/data/generic.py
         - src/potential_field/data/ingest.py
         - src/potential_field/data/limits.py
+        - src/potential_field/data/overlap.py
+        - src/potential_field/data/row_hashes.py
         - src/potential_field/data/scene_checks.py
         - src/potential_field/data/schema.py
         - src/potential_field/data/sdd.py
@@ -28,6 +30,7 @@ stages:
         - data.${item}
       outs:
         - data/trajectories/${item}.parquet
+        - data/trajectories/${item}_rows.parquet  # each agent step's content hash: the overlap checks (data/overlap.py)
         - data/trajectories/${item}_splits.json:
             cache: false  # committed: the fold definitions (SDD raw: the seeded video split)
             persist: true  # kept while ingest runs: it stops if the split would change (data.<dataset>.regenerate_splits)
@@ -411,6 +414,9 @@ stages:
       deps:
         - data/windows/${item.test_dataset}.parquet
         - data/trajectories/${item.test_dataset}_splits.json
+        - data/trajectories/${item.test_dataset}_rows.parquet
+        - data/trajectories/${item.train_dataset}_splits.json
+        - data/trajectories/${item.train_dataset}_rows.parquet
         - data/fields/${item.test_dataset}
         - data/neighbours/${item.test_dataset}
         - data/patches/${item.test_dataset}
@@ -427,6 +433,8 @@ stages:
         - src/potential_field/data/eth_ucy.py
         - src/potential_field/data/generic.py
         - src/potential_field/data/limits.py
+        - src/potential_field/data/overlap.py
+        - src/potential_field/data/row_hashes.py
         - src/potential_field/data/scene_checks.py
         - src/potential_field/data/scenes.py
         - src/potential_field/data/schema.py

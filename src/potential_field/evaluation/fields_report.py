@@ -105,7 +105,7 @@ def fold_spec(fold: str, evaluation: Mapping[str, str], params: Mapping[str, Any
 def training_files(spec: FoldSpec, params: Mapping[str, Any], data_root: Path) -> dict[str, list[str]]:
     """The fold's train and val files, as training split them (``train.held_out_val`` moves SDD files to val)."""
     held_out = params["train"]["held_out_val"].get(spec.dataset, [])
-    return fold_files(data_root / "trajectories" / f"{spec.dataset}_splits.json", spec.fold, held_out)
+    return fold_files(data_root / "trajectories" / f"{spec.dataset}_splits.json", spec.fold, held_out, f"train.held_out_val.{spec.dataset}")
 
 
 def constant_velocity_field(past_cr: np.ndarray, pred_len: int, hw: tuple[int, int], width_cells: float) -> np.ndarray:

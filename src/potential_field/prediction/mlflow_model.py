@@ -14,9 +14,11 @@ Another scene: ``params={"image": ..., "homography": ...}`` per call, or
 ``load_model(uri, model_config={"image": ..., "homography": ...})`` for every call of that load.
 
 ``register_fold_model`` logs the model in a run of the ``models`` experiment and registers it in the
-same SQLite database (``tracking.tracking_uri()``). Each version carries a SHA-256 of what it holds;
-when the latest version has the same, nothing is logged, so registering again after an unchanged
-``dvc repro`` adds nothing.
+same SQLite database (``tracking.tracking_uri()``). Each version carries a SHA-256 of what it holds,
+the package's source code included (a model loads with the installed package's code, not a pickle:
+`package_code_hash`); when the latest version has the same, nothing is logged, so registering again
+after an unchanged ``dvc repro`` adds nothing. Each version is also tagged with that code hash and, in a
+git checkout, the commit it was registered from.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from __future__ import annotations
 import hashlib
 import json
 import shutil
+import subprocess
 import tempfile
 import warnings
 from collections.abc import Iterable, Mapping, Sequence
@@ -43,7 +46,10 @@ from potential_field.prediction.user_tracks import Scene, fold_networks, predict
 from potential_field.tracking import run_tags, tracking_uri, use_experiment
 
 EXPERIMENT = "models"
-HASH_TAG = "content_sha256"  # on each model version: the checkpoints, config and default scene it holds
+HASH_TAG = "content_sha256"  # on each model version: the checkpoints, config, default scene and code it holds
+CODE_TAG = "code_sha256"  # the package's source files (`package_code_hash`), always
+COMMIT_TAG = "git_commit"  # the checkout's HEAD, where the package runs from one
+PACKAGE_DIR = Path(__file__).resolve().parents[1]  # potential_field, as installed or in src/
 NETWORKS_ARTIFACT, CONFIG_ARTIFACT, IMAGE_ARTIFACT, HOMOGRAPHY_ARTIFACT = "networks", "config", "image", "homography"
 FINETUNED = "full"  # the fine-tuned variant the model predicts with, as `potential-field predict` does
 # The model as code (MLflow's models from code): loading imports FoldModel from the installed package
@@ -137,9 +143,31 @@ class FoldModel(mlflow.pyfunc.PythonModel):
         return table.to_pandas()
 
 
-def content_hash(files: Mapping[str, Path], config: Mapping[str, Any]) -> str:
-    """SHA-256 of the files (by their names in the model) and the config: equal exactly when the model would be."""
+def package_code_hash(package_dir: Path = PACKAGE_DIR) -> str:
+    """SHA-256 of the package's ``.py`` files (their paths inside it and bytes): the code a loaded model
+    runs. ``potential-field==0.1.0`` names every version of the code; this names the one in use."""
+    digest = hashlib.sha256()
+    for path in sorted(package_dir.rglob("*.py")):
+        digest.update(f"\0{path.relative_to(package_dir).as_posix()}\0".encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+def source_commit(package_dir: Path = PACKAGE_DIR) -> str | None:
+    """The commit (HEAD) of the git checkout holding ``package_dir``; None when there is none (an
+    installed wheel) or git is missing. The code hash, not the commit, says whether the files were edited."""
+    try:
+        done = subprocess.run(["git", "rev-parse", "HEAD"], cwd=package_dir, capture_output=True, text=True, timeout=30, check=False)
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    return done.stdout.strip() if done.returncode == 0 else None
+
+
+def content_hash(files: Mapping[str, Path], config: Mapping[str, Any], code_hash: str) -> str:
+    """SHA-256 of the files (by their names in the model), the config and the code's hash: equal exactly
+    when the model would be. The commit is left out: a commit that changes no code changes no model."""
     digest = hashlib.sha256(json.dumps(config, sort_keys=True).encode())
+    digest.update(f"\0code\0{code_hash}".encode())
     for name in sorted(files):
         digest.update(f"\0{name}\0".encode())
         with files[name].open("rb") as handle:
@@ -168,7 +196,8 @@ def register_fold_model(fold: str, benchmark: str, dataset: str, params: Mapping
     files = {f"{NETWORKS_ARTIFACT}/{name}": path for name, path in networks.items()}
     if scene:
         files |= {f"{IMAGE_ARTIFACT}/{scene[0].name}": scene[0], f"{HOMOGRAPHY_ARTIFACT}/{scene[1].name}": scene[1]}
-    digest = content_hash(files, config)
+    code_hash = package_code_hash()
+    digest = content_hash(files, config, code_hash)
     client = mlflow.MlflowClient(tracking_uri())
     latest = latest_version(client, model_name(fold))
     if latest is not None and latest.tags.get(HASH_TAG) == digest:
@@ -184,7 +213,9 @@ def register_fold_model(fold: str, benchmark: str, dataset: str, params: Mapping
         if scene:
             artifacts |= {IMAGE_ARTIFACT: str(scene[0]), HOMOGRAPHY_ARTIFACT: str(scene[1])}
         use_experiment(EXPERIMENT)
-        tags = {"benchmark": benchmark, "fold": fold, "dataset": dataset, HASH_TAG: digest}
+        commit = source_commit()
+        tags = {"benchmark": benchmark, "fold": fold, "dataset": dataset, HASH_TAG: digest, CODE_TAG: code_hash}
+        tags |= {COMMIT_TAG: commit} if commit else {}
         with mlflow.start_run(run_name=f"{benchmark}/{fold}", tags=run_tags(**tags)), warnings.catch_warnings():
             # no input example: MLflow would run the model on it while logging, and the signature says it all
             warnings.filterwarnings("ignore", message=".*An input example was not provided", category=UserWarning)

@@ -53,7 +53,7 @@ class FieldDataModule(L.LightningDataModule):
         self.fields_dir = data_root / "fields" / dataset
         self.patches_dir = data_root / "patches" / dataset
         self.neighbours_dir = data_root / "neighbours" / dataset if net in ("social", "finetune") else None
-        self.files = fold_files(data_root / "trajectories" / f"{dataset}_splits.json", fold, held_out_val)
+        self.files = fold_files(data_root / "trajectories" / f"{dataset}_splits.json", fold, held_out_val, f"train.held_out_val.{dataset}")
         self.datasets: dict[str, Dataset] = {}
 
     def setup(self, stage: str | None = None) -> None:
