@@ -171,9 +171,9 @@ def test_parquet_tracks_with_agent_types_and_a_seeded_split(tmp_path: Path) -> N
         "split": {"test_fraction": 0.34, "val_fraction": 0.5, "seed": 3}, "target_types": ["Pedestrian"]
     }  # fmt: skip
     root = write_dataset(tmp_path / "ds", spec)
-    for recording in "abc":
+    for shift, recording in enumerate("abc"):
         (root / recording / "tracks.csv").unlink()
-        rows = two_agents()
+        rows = [(f, a, x, y + 0.5 * shift) for f, a, x, y in two_agents()]  # three walks: a test recording must be new (overlap.py)
         pq.write_table(
             pa.table({
                 "frame": pa.array([r[0] for r in rows], pa.int32()),

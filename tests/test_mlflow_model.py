@@ -1,6 +1,6 @@
 """Each trained fold as a registered MLflow pyfunc model: loaded in a fresh process it predicts what
 `potential-field predict` writes, on the default scene and on another one; bad input is one error line;
-registering again adds a version only when the checkpoints or the config changed."""
+registering again adds a version only when the checkpoints, the config or the package's code changed."""
 
 from __future__ import annotations
 
@@ -21,7 +21,11 @@ import synthetic
 from potential_field.cli import main
 from potential_field.errors import InputError
 from potential_field.evaluation import dashboard
-from potential_field.prediction.mlflow_model import EXPERIMENT, HASH_TAG, prediction_config, register_fold_model, register_folds
+from conftest import REPO
+from potential_field.prediction import mlflow_model
+from potential_field.prediction.mlflow_model import (
+    CODE_TAG, COMMIT_TAG, EXPERIMENT, HASH_TAG, package_code_hash, prediction_config, register_fold_model, register_folds, source_commit,
+)  # fmt: skip
 from potential_field.prediction.user_tracks import Scene, fold_networks, predict_dataframe
 from potential_field.tracking import tracking_uri
 
@@ -90,7 +94,7 @@ def test_the_registered_model_predicts_what_the_command_writes(fold: dict, capsy
         predict_dataframe(pd.read_csv("tracks.csv"), scene, networks, config, "eth_ucy", 0, 3, config["sampler"])
 
 
-def test_registering_again_adds_a_version_only_for_changed_content(fold: dict) -> None:
+def test_registering_again_adds_a_version_only_for_changed_content(fold: dict, monkeypatch: pytest.MonkeyPatch) -> None:
     def register() -> str:
         return register_fold_model("eth", "eth_ucy", "eth_ucy", fold, Path("models"))
 
@@ -105,11 +109,39 @@ def test_registering_again_adds_a_version_only_for_changed_content(fold: dict) -
     assert register() == "3"
     fold["train"]["common"]["batch_size"] = 3  # one it does not read: the same model
     assert register() == "3"
+    monkeypatch.setattr(mlflow_model, "package_code_hash", lambda: "0" * 64)  # the same files and config, other code
+    assert register() == "4" and register() == "4"
     client = mlflow.MlflowClient(tracking_uri())
-    versions = client.search_model_versions("name = 'potential-field-eth'")
-    assert len({v.tags[HASH_TAG] for v in versions}) == 3 and all(v.tags["fold"] == "eth" for v in versions)
+    versions = sorted(client.search_model_versions("name = 'potential-field-eth'"), key=lambda v: int(v.version))
+    assert len({v.tags[HASH_TAG] for v in versions}) == 4 and all(v.tags["fold"] == "eth" for v in versions)
+    assert [v.tags[CODE_TAG] for v in versions] == [package_code_hash()] * 3 + ["0" * 64]
+    head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True, text=True, check=True).stdout.strip()
+    assert {v.tags[COMMIT_TAG] for v in versions} == {head}
     runs = client.search_runs([client.get_experiment_by_name(EXPERIMENT).experiment_id])
-    assert len(runs) == 3 and {r.info.run_name for r in runs} == {"eth_ucy/eth"}
+    assert len(runs) == 4 and {r.info.run_name for r in runs} == {"eth_ucy/eth"}
+    assert {r.data.tags[CODE_TAG] for r in runs} == {package_code_hash(), "0" * 64}
+
+
+def test_the_code_hash_follows_the_python_files_and_the_commit_the_checkout(tmp_path: Path) -> None:
+    """Any .py byte or name counts, other files do not; outside a git checkout there is no commit."""
+    package = tmp_path / "pkg"
+    (package / "sub").mkdir(parents=True)
+    (package / "a.py").write_text("x = 1\n")
+    (package / "sub" / "b.py").write_text("y = 2\n")
+    first = package_code_hash(package)
+    assert len(first) == 64 and package_code_hash(package) == first
+    (package / "notes.txt").write_text("not code")
+    assert package_code_hash(package) == first
+    (package / "sub" / "b.py").write_text("y = 3\n")
+    assert package_code_hash(package) != first
+    (package / "sub" / "b.py").write_text("y = 2\n")
+    (package / "sub" / "b.py").rename(package / "sub" / "c.py")
+    assert package_code_hash(package) != first
+    assert source_commit(tmp_path) is None
+    subprocess.run(["git", "init", "-q", str(tmp_path)], check=True)
+    subprocess.run(["git", "-C", str(tmp_path), "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "--allow-empty", "-m", "m"], check=True)
+    head = subprocess.run(["git", "-C", str(tmp_path), "rev-parse", "HEAD"], capture_output=True, text=True, check=True).stdout.strip()
+    assert source_commit(package) == head and len(head) == 40
 
 
 def test_register_command_and_the_dashboard(fold: dict, capsys: pytest.CaptureFixture[str]) -> None:
