@@ -75,6 +75,8 @@ def main() -> None:
             for fold, split in splits[name].items():
                 counts = shared((*keys[name], split["test"]), (*keys[name], learned_files(split)))
                 print(f"  {name}/{fold}: step {counts[0]}/{counts[1]}, position {counts[2]}/{counts[3]}")
+        original, copy = hashes_of(keys["eth_ucy"][0], ["crowds_zara01.txt"]), hashes_of(keys["zara_generic"][0], ["zara01/tracks.csv"])
+        print(f"crowds_zara01.txt's step keys in its 6-decimal copy zara01/tracks.csv: {int(np.isin(original, copy).sum())}/{len(original)}")
         print("transfer pairs: test keys the training fold holds (step: shared/total, position: shared/total)")
         for train_ds, train, test_ds, test in PAIRS + (SDD_PAIRS if args.sdd else []):
             counts = shared((*keys[test_ds], splits[test_ds][test]["test"]), (*keys[train_ds], learned_files(splits[train_ds][train])))
