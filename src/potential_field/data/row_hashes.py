@@ -5,9 +5,10 @@ in the generic example, its agents may be renumbered and its frames counted from
 copy keeps is where the agents walk, so a row's key is one agent's step: its position and the same
 agent's position one step (``frames_per_step``) later, each rounded to ``PRECISION_M``. No recording,
 frame or agent id enters the key. A step (two positions, four coordinates) rather than a lone position:
-two different people at one millimetre cell happen in a busy scene; the same two cells a step apart do
-not, unless the agent stands still (on a pixel lattice, as SDD's boxes are, two videos' standing agents
-can share both), so steps shorter than ``PRECISION_M`` carry no key. A track's last row has no step.
+on the bundled ETH/UCY folds 3 to 12 test positions meet a train/val position by chance, and no step
+does (benchmarks/overlap_keys.py). A standing agent's step is one cell twice, which two videos on one
+pixel lattice (SDD's boxes) can share, so steps shorter than ``PRECISION_M`` carry no key. A track's
+last row has no step.
 
 The side file ``<dataset>_rows.parquet`` holds the keys (``source_file``, ``row_hash`` uint64), so the
 trajectory table and its schema stay as they are and a transfer pair reads its source fold's keys without
@@ -26,7 +27,7 @@ import pyarrow.parquet as pq
 
 from potential_field.errors import InputError
 
-PRECISION_M = 1e-3  # a copy written with 6 decimals (the generic example's CSV) keeps 99.7 % of its keys (crowds_zara01)
+PRECISION_M = 1e-3  # the Zara example's 6-decimal CSV keeps 4991 of crowds_zara01's 5005 keys (benchmarks/overlap_keys.py)
 ROW_HASH_SCHEMA = pa.schema([pa.field("source_file", pa.string(), nullable=False), pa.field("row_hash", pa.uint64(), nullable=False)])
 
 
