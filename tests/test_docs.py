@@ -10,19 +10,24 @@ from __future__ import annotations
 import json
 import re
 import shlex
+import shutil
+import subprocess
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 import yaml
 
+from readme_numbers import RESULT_NUMBER, Sources, bump_digit, readme_number_errors, results_section
+
 ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
 DOCS = sorted([ROOT / "README.md", ROOT / "BENCHMARKS.md", ROOT / "RELIABILITY.md", *(ROOT / "docs").glob("*.md")])
 FENCE = re.compile(r"^```(\w*)\s*$")
 LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
 DVC_SUBCOMMANDS = {("exp", "run"), ("exp", "show"), ("metrics", "diff"), ("metrics", "show"), ("queue", "start"),
                    ("repro",), ("status",), ("plots", "show")}  # fmt: skip
-NON_RESULT_NUMBERS = {"3.11", "3.18", "3.0"}  # Python 3.11, MLflow 3.18, the SDD license CC BY-NC-SA 3.0
+NON_RESULT_NUMBERS = {"3.11", "3.18", "3.0", "0.4"}  # Python 3.11, MLflow 3.18, CC BY-NC-SA 3.0, the 0.4-s step
 
 
 def bash_commands(path: Path) -> Iterator[str]:
@@ -176,64 +181,70 @@ def test_no_relative_time_words(doc: Path) -> None:
         assert phrase not in text, f"{doc.name} says {phrase!r}: date the entry instead"
 
 
-def readme_tables() -> dict[str, list[list[str]]]:
-    """The README's result tables by their first header cell's metric pair, rows as cell lists."""
-    tables: dict[str, list[list[str]]] = {}
-    current: list[list[str]] | None = None
-    for line in (ROOT / "README.md").read_text(encoding="utf-8").splitlines():
-        if not line.startswith("|"):
-            current = None
-            continue
-        cells = [c.strip() for c in line.strip("|").split("|")]
-        if current is None:
-            match = re.search(r"\(([\w/]+), m\)", cells[0])
-            current = tables.setdefault(match.group(1) if match else cells[0], [])
-            current.append(cells)
-        elif not set(cells[0]) <= {"-"}:
-            current.append(cells)
-    return tables
+def test_readme_results_are_keyed_to_their_sources() -> None:
+    """Every table cell and prose number of the README's results equals its source (tests/readme_numbers.py)."""
+    assert readme_number_errors(README.read_text(encoding="utf-8"), Sources(ROOT)) == []
 
 
-def test_readme_results_equal_the_report() -> None:
-    """Every method row of the README's ETH/UCY tables is reports/eth_ucy.json at two decimals."""
-    report = json.loads((ROOT / "reports" / "eth_ucy.json").read_text())
-    tables = readme_tables()
-    checked = 0
-    for metrics in ("ADE/FDE", "minADE_20/minFDE_20"):
-        header, *rows = tables[metrics]
-        first, second = metrics.split("/")
-        for row in rows:
-            method = row[0].split()[0]
-            if method not in report:
-                assert "(paper)" in row[0], f"README row {row[0]!r} is neither a reported method nor a paper row"
-                continue
-            for scene, cell in zip(header[1:], row[1:], strict=True):
-                values = report[method][scene]
-                assert cell == f"{values[first]:.2f}/{values[second]:.2f}", f"README {method} {scene} {metrics}: {cell}"
-                checked += 1
-    assert checked >= 9 * 6  # 5 single and 4 best-of-20 method rows, 6 columns each
+def test_readme_has_no_result_numbers_outside_its_results() -> None:
+    """Decimals elsewhere in the README are versions, not results, so they need no source."""
+    readme = README.read_text(encoding="utf-8")
+    rest = readme.replace(results_section(readme), "")
+    assert set(re.findall(r"(?<![\w.])\d+\.\d+(?![\w.])", rest)) <= NON_RESULT_NUMBERS
 
 
-def test_readme_numbers_come_from_committed_records() -> None:
-    """Each decimal number in the README appears in a committed report, BENCHMARKS.md or the lab notebook."""
-    sources = "\n".join(p.read_text(encoding="utf-8") for p in [*(ROOT / "reports").glob("*.md"), ROOT / "BENCHMARKS.md",
-                                                                ROOT / "docs" / "experiments.md"])  # fmt: skip
-    reported: set[str] = set()
+def result_digits(readme: str) -> list[int]:
+    """The index of every digit of the results that belongs to a decimal, a percentage or a table cell."""
+    start = readme.index(results_section(readme))
+    section = readme[start : start + len(results_section(readme))]
+    spans = [m.span() for m in RESULT_NUMBER.finditer(section)]
+    spans += [m.span() for m in re.finditer(r"^\|.*$", section, flags=re.M)]
+    return sorted({start + i for a, b in spans for i in range(a, b) if section[i].isdigit()})
 
-    def collect(node: object) -> None:
-        if isinstance(node, dict):
-            for value in node.values():
-                collect(value)
-        elif isinstance(node, float):
-            reported.update({f"{node:.2f}", f"{node:.3f}"})
 
-    for report in (ROOT / "reports").glob("*.json"):
-        collect(json.loads(report.read_text()))
+def test_changing_any_result_digit_fails_the_check() -> None:
+    """One digit changed in a table cell, a prose number or a percentage is caught, wherever it is."""
+    readme, sources = README.read_text(encoding="utf-8"), Sources(ROOT)
+    digits = result_digits(readme)
+    assert len(digits) > 500
+    missed = [readme[i - 20 : i + 5] for i in digits if not readme_number_errors(bump_digit(readme, i), sources)]
+    assert missed == []
+
+
+def test_a_changed_table_cell_and_prose_number_are_named() -> None:
+    readme, sources = README.read_text(encoding="utf-8"), Sources(ROOT)
+    cell = "| pf | 0.96/2.11 |"
+    assert cell in readme
+    errors = readme_number_errors(readme.replace(cell, "| pf | 0.96/2.12 |"), sources)
+    assert errors == ["README table 'method (ADE/FDE, m)', pf eth: 0.96/2.12 (source: 0.96/2.11)"]
+    prose = "single ADE/FDE: pf 18.61/37.15"
+    assert prose in readme
+    errors = readme_number_errors(readme.replace(prose, "single ADE/FDE: pf 18.61/37.16"), sources)
+    assert len(errors) == 3 and "pf 18.61/37.15" in errors[0] and "'37.16'" in errors[2], errors
+
+
+def git(cwd: Path, *args: str) -> None:
+    subprocess.run(["git", "-C", str(cwd), *args], check=True, capture_output=True)
+
+
+def test_readme_check_reads_the_committed_reports(tmp_path: Path) -> None:
+    """In a git checkout a report changed but not committed (``make repro`` elsewhere) leaves the check on
+    HEAD's; the same files outside git are read from the working tree."""
+    for relative in ["README.md", "params.yaml", "docs/experiments.md", *(f"reports/{p.name}" for p in (ROOT / "reports").glob("*.json"))]:
+        (tmp_path / relative).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(ROOT / relative, tmp_path / relative)
+    tarball = tmp_path.with_name(tmp_path.name + "_tarball")
+    shutil.copytree(tmp_path, tarball)
+    git(tmp_path, "init", "-q")
+    git(tmp_path, "add", ".")
+    git(tmp_path, "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-m", "reports")
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
-    for number in set(re.findall(r"(?<![\w.])\d+\.\d+(?![\w.])", readme)) - NON_RESULT_NUMBERS:
-        assert number in reported or re.search(rf"(?<![\d.]){re.escape(number)}(?![\d])", sources), (
-            f"README number {number} is in no committed report, BENCHMARKS.md or docs/experiments.md"
-        )
+    for root in (tmp_path, tarball):
+        report = json.loads((root / "reports" / "eth_ucy.json").read_text())
+        report["pf"]["eth"]["ADE"] += 0.01  # the README's pf eth cell 0.96 would become 0.97
+        (root / "reports" / "eth_ucy.json").write_text(json.dumps(report))
+    assert readme_number_errors(readme, Sources(tmp_path)) == []
+    assert "README table 'method (ADE/FDE, m)', pf eth: 0.96/2.11 (source: 0.97/2.11)" in readme_number_errors(readme, Sources(tarball))
 
 
 def test_readme_is_short() -> None:
