@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from scipy.stats import chi2
 
 from potential_field.prediction import baselines
 
@@ -32,7 +33,19 @@ def test_cvm_s_is_seeded_rotation_of_cvm() -> None:
     steps = np.linalg.norm(np.diff(samples, axis=2), axis=-1)
     np.testing.assert_allclose(steps[0], 1.0)  # speed kept, heading changed
     np.testing.assert_allclose(steps[1], 2.0)
-    angles = np.degrees(np.arctan2(samples[0, :, 0, 1], samples[0, :, 0, 0] - 1.0))
-    assert 5 < angles.std() < 60 and np.ptp(angles) > 10
     zero_noise = baselines.cvm_s(observed, 4, 3, 0.0, np.random.default_rng(1))
     np.testing.assert_allclose(zero_noise, np.repeat(baselines.cvm(observed, 4)[:, None], 3, axis=1))
+
+
+def test_cvm_s_rotation_has_the_configured_sigma() -> None:
+    # The rotations are N(0, σ) and known to be centred, so n · rms² / σ² ~ χ²(n). With n = 2 agents × 2,000
+    # samples, a one-in-a-million two-sided χ² interval keeps the rms within 25° · (0.946, 1.055), 23.6°–26.4°:
+    # σ = 23° or 27° fails, where 20 samples alone would only allow 8.6°–45.9°.
+    observed = np.array([[[0.0, 0.0], [1.0, 0.0]], [[0.0, 0.0], [0.0, 2.0]]])
+    samples = baselines.cvm_s(observed, 4, 2000, 25.0, np.random.default_rng(0))
+    velocity, step = observed[:, None, -1] - observed[:, None, -2], samples[:, :, 0] - observed[:, None, -1]
+    cross, dot = velocity[..., 0] * step[..., 1] - velocity[..., 1] * step[..., 0], (velocity * step).sum(-1)
+    rotations = np.degrees(np.arctan2(cross, dot)).ravel()  # each sample's angle from its agent's last velocity
+    low, high = np.sqrt(chi2.ppf([5e-7, 1 - 5e-7], rotations.size) / rotations.size)
+    assert 25.0 * low < np.sqrt(np.mean(rotations**2)) < 25.0 * high
+    assert abs(rotations.mean()) < 5.0 * 25.0 / np.sqrt(rotations.size)  # centred: within 5 standard errors

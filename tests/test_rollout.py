@@ -49,7 +49,18 @@ def test_samples_spread_with_variance_and_collapse_without() -> None:
     spread = sample_rollouts(uniform(1, (1.0, 0.0), 1.0, var=0.1), torch.tensor([[4.0, 8.0]]), 200, generator)
     headings = torch.atan2(spread[0, :, 0, 1] - 8.0, spread[0, :, 0, 0] - 4.0)
     assert abs(headings.std().item() - math.sqrt(0.1)) < 0.08  # first-step heading ~ N(0, sigma^2)
-    assert (spread[0, :, 1] - spread[0, :, 0]).norm(dim=-1).min() >= 0.0  # speed truncated at 0
+
+
+def test_sampled_speed_is_truncated_at_zero() -> None:
+    """Speed 0.5 ± 1 cell per step, speed draws -2, -0.5, 0, 1: speeds max(0, 0.5 + z) = 0, 0, 0.5, 1.5
+    (untruncated, the first two would walk backwards at 1.5 and 0 cells per step)."""
+    fields = uniform(1, (1.0, 0.0), 0.5)
+    fields.speed_var.fill_(1.0)  # angle variance stays 0: the heading draws do not matter
+    noise = torch.tensor([[[0.0, 0.0, 0.0, 0.0]], [[-2.0, -0.5, 0.0, 1.0]]])
+    paths = sample_rollouts(fields, torch.tensor([[4.0, 8.0]]), 4, None, noise)
+    speeds = torch.tensor([0.0, 0.0, 0.5, 1.5])
+    expected_col = 4.0 + speeds[:, None] * torch.arange(1, 4)
+    torch.testing.assert_close(paths[0], torch.stack([expected_col, torch.full_like(expected_col, 8.0)], dim=-1))
 
 
 def test_each_sample_is_its_agents_rollout_with_its_own_noise() -> None:

@@ -44,13 +44,26 @@ def test_iid_is_the_paper_sampler() -> None:
     assert drawn.density is drawn.futures
 
 
+def largest_cdf_gap(uniform: torch.Tensor) -> torch.Tensor:
+    """Per row of the last axis: sup_x |F(x) - x|, F the empirical CDF of its K uniforms (Kolmogorov-Smirnov)."""
+    k = uniform.shape[-1]
+    ordered, rank = uniform.sort(dim=-1).values, torch.arange(1, k + 1, dtype=uniform.dtype)
+    return torch.maximum(rank / k - ordered, ordered - (rank - 1) / k).amax(dim=-1)
+
+
 def test_qmc_points_are_standard_normal_and_evenly_spread_per_agent() -> None:
-    # 16 scrambled Sobol points hold one point per 1/16 interval in each dimension; a shift mod 1 keeps the
-    # spread, so every agent's 16 uniforms average 0.5 within 1/16 (iid draws stray by ~0.07 one time in three).
-    noise = qmc_noise(500, 16, torch.Generator().manual_seed(0), torch.float64)
-    assert noise.shape == (2, 500, 16)
+    # K = 20 (eval.k_samples) is no power of two: in each dimension the first 16 scrambled Sobol points hold
+    # one point per 1/16 interval and the next 4 one per 1/4 interval. Any interval of length L then holds
+    # 16 L ± <2 of the 16 (whole cells inside, two partial end cells) and 4 L ± <2 of the 4, so 20 L ± <4 in
+    # all; the agent's shift mod 1 turns [0, x) into such an interval, so every agent's empirical CDF stays
+    # within 4/20 = 0.2 of the uniform one. 20 iid uniforms pass that bound only two times in three.
+    k = 20
+    noise = qmc_noise(500, k, torch.Generator().manual_seed(0), torch.float64)
+    assert noise.shape == (2, 500, k)
     uniform = torch.special.ndtr(noise)
-    assert (uniform.mean(dim=2) - 0.5).abs().max() <= 1 / 16
+    assert largest_cdf_gap(uniform).max() < 4 / k
+    iid = torch.rand((2, 500, k), generator=torch.Generator().manual_seed(0), dtype=torch.float64)
+    assert (largest_cdf_gap(iid) >= 4 / k).float().mean() > 0.25  # the bound tells the two apart
     assert abs(noise.mean().item()) < 0.02 and abs(noise.std().item() - 1.0) < 0.02
     assert not torch.equal(noise[:, 0], noise[:, 1])  # each agent its own shift
 
