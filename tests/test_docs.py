@@ -220,7 +220,8 @@ def test_a_changed_table_cell_and_prose_number_are_named() -> None:
     prose = "single ADE/FDE: pf 18.61/37.15"
     assert prose in readme
     errors = readme_number_errors(readme.replace(prose, "single ADE/FDE: pf 18.61/37.16"), sources)
-    assert len(errors) == 3 and "pf 18.61/37.15" in errors[0] and "'37.16'" in errors[2], errors
+    assert errors[0].startswith("README results prose lacks (from its sources): 'single ADE/FDE: pf 18.61/37.15, cvm")
+    assert "README results prose: '37.16' is keyed to no source (tests/readme_numbers.py)" in errors
 
 
 def git(cwd: Path, *args: str) -> None:
@@ -249,3 +250,19 @@ def test_readme_check_reads_the_committed_reports(tmp_path: Path) -> None:
 
 def test_readme_is_short() -> None:
     assert len((ROOT / "README.md").read_text(encoding="utf-8").splitlines()) <= 200
+
+
+TEST_REFERENCE = re.compile(r"(?<![\w/])(?:tests/)?((?:test_\w+|conftest|tiny_dvc|synthetic)\.py)(?:::(\w+))?")
+
+
+@pytest.mark.parametrize("doc", DOCS, ids=lambda p: str(p.relative_to(ROOT)))
+def test_cited_tests_exist(doc: Path) -> None:
+    """Each ``tests/<file>.py`` or ``<file>.py::<name>`` a document cites is a file of tests/ defining ``name``."""
+    wrong = []
+    for file, name in TEST_REFERENCE.findall(doc.read_text(encoding="utf-8")):
+        source = ROOT / "tests" / file
+        if not source.is_file():
+            wrong.append(f"{file} (no such file in tests/)")
+        elif name and not re.search(rf"^\s*(?:def|class) {name}\b", source.read_text(encoding="utf-8"), flags=re.M):
+            wrong.append(f"{file}::{name} (not defined there)")
+    assert wrong == [], f"{doc.name} cites tests that do not exist: {wrong}"

@@ -44,7 +44,12 @@ def test_predict_writes_k_futures_per_fully_observed_agent(trained: dict) -> Non
     fast = pd.read_parquet("pred_bf16.parquet")
     assert fast[["agent_id", "sample", "step"]].equals(result[["agent_id", "sample", "step"]])
     gap = ((fast.x - result.x) ** 2 + (fast.y - result.y) ** 2) ** 0.5
-    assert 0.0 < gap[result["sample"] == -1].mean() < 0.5  # meters: bf16 really ran, and stays close
+    # Measured on this fold (2026-12-23, a CPU without native bf16): mean predictions 0.0045 m apart on average,
+    # 0.0074 m at most, growing with the step. bfloat16 keeps 8 significant bits (relative rounding 2^-9 ≈ 0.2 %);
+    # a walker covers 5.8 m in the 12 steps (0.48 m per step), so 0.03 m on average (0.5 % of that, ~7× the
+    # measured gap) leaves room for another CPU's bf16 kernels while a drift of whole steps fails.
+    mean_gap = gap[result["sample"] == -1]
+    assert 0.0 < mean_gap.mean() < 0.03 and mean_gap.max() < 0.06  # meters: bf16 really ran, and stays close
 
 
 def _set_cell(row: int, column: str, value: str) -> None:
