@@ -5,8 +5,8 @@ The README's result tables are rebuilt cell by cell from the reports and the pap
 is rebuilt from its source and must appear verbatim. What is left of the results prose after removing
 those sentences must hold no decimal and no percentage, so a number nobody keyed fails too.
 
-The reports are read as committed, ``git show HEAD:reports/<name>.json``, when the repository is a git
-checkout: after ``make repro`` on another machine changes some last digits in the working tree,
+The reports (and params.yaml, for the configured σ of CVM-S) are read as committed, ``git show
+HEAD:reports/<name>.json``, when the repository is a git checkout: after ``make repro`` on another machine changes some last digits in the working tree,
 ``make test`` still checks the README against the reports it was written from. Outside a git checkout
 (a source tarball) the working tree's reports are read. The lab notebook (docs/experiments.md) is a
 hand-written document like the README and is read from the working tree.
@@ -32,6 +32,7 @@ FIELDS_COLUMNS = {"eth": ("eth_ucy", "eth"), "hotel": ("eth_ucy", "hotel"), "uni
                   "paper": ("sdd", "paper")}  # fmt: skip
 TRANSFER_COLUMNS = {"eth → paper": "eth-to-paper", "trajnet → eth": "trajnet-to-eth", "→ hotel": "trajnet-to-hotel",
                     "→ univ": "trajnet-to-univ", "→ zara1": "trajnet-to-zara1", "→ zara2": "trajnet-to-zara2"}  # fmt: skip
+TABLE_TITLES = {*ETH_UCY_TITLES, "test scene", "transfer pair: ADE/FDE; minADE_20/minFDE_20"}
 SEED_ENTRY = "Issue 19: training seed 1"  # the docs/experiments.md entry of the seed-1 retraining
 RESULT_NUMBER = re.compile(r"\d+(?:\.\d+)?\s?%|(?<![\w.])\d+\.\d+(?![\w])")  # a decimal or a percentage
 NUMBER_WORDS = {2: "two", 3: "three", 4: "four", 5: "five", 6: "six"}
@@ -65,6 +66,7 @@ class Sources:
 
     @functools.cache  # noqa: B019 (one Sources per root, alive for the test session)
     def report(self, name: str) -> dict[str, Any]:
+        """reports/<name>.json as committed."""
         return json.loads(committed_text(self.root, f"reports/{name}.json"))
 
     @functools.cache  # noqa: B019
@@ -125,7 +127,8 @@ def eth_ucy_table_cells(sources: Sources, title: str) -> dict[str, list[str]]:
     first, second = ETH_UCY_TITLES[title]
     report = sources.report("eth_ucy")
     expected = {label: [pair(scenes[c], first, second) for c in ETH_UCY_COLUMNS]
-                for label, scenes in paper_results.ETH_UCY.items() if all(first in scenes.get(c, {}) for c in ETH_UCY_COLUMNS)}  # fmt: skip
+                for label, scenes in paper_results.ETH_UCY.items()
+                if all(first in scenes.get(c, {}) for c in ETH_UCY_COLUMNS)}  # fmt: skip
     sigma = sources.params()["eval"]["cvm_s"]["heading_sigma_deg"]
     for method, scenes in report.items():
         label = f"{method} (σ = {sigma:g}°)" if method == "cvm_s" else method
@@ -153,11 +156,11 @@ def fields_table_cells(sources: Sources) -> dict[str, list[str]]:
 def transfer_table_cells(sources: Sources) -> dict[str, list[str]]:
     """Row label -> the expected cells of the transfer table (reports/transfer.json), per TRANSFER_COLUMNS."""
     pairs = [sources.report("transfer")[key]["methods"] for key in TRANSFER_COLUMNS.values()]
-    both = lambda single: lambda m: f"{pair(m[single], 'ADE', 'FDE')}; {pair(m[single], 'minADE_20', 'minFDE_20')}"  # noqa: E731
+    cell = lambda m, single, multi: f"{pair(m[single], 'ADE', 'FDE')}; {pair(m[multi], 'minADE_20', 'minFDE_20')}"  # noqa: E731
     return {
-        "cvm; cvm_s": [f"{pair(m['cvm'], 'ADE', 'FDE')}; {pair(m['cvm_s'], 'minADE_20', 'minFDE_20')}" for m in pairs],
-        "pf": [both("pf")(m) for m in pairs],
-        "pf_inertial": [both("pf_inertial")(m) for m in pairs],
+        "cvm; cvm_s": [cell(m, "cvm", "cvm_s") for m in pairs],
+        "pf": [cell(m, "pf", "pf") for m in pairs],
+        "pf_inertial": [cell(m, "pf_inertial", "pf_inertial") for m in pairs],
     }
 
 
@@ -169,7 +172,7 @@ def table_errors(table: list[list[str]], sources: Sources) -> list[str]:
         columns, expected = ETH_UCY_COLUMNS, eth_ucy_table_cells(sources, title)
     elif title == "test scene":
         columns, expected = list(FIELDS_COLUMNS), fields_table_cells(sources)
-    elif title == "transfer pair: ADE/FDE; minADE_20/minFDE_20":
+    elif title.startswith("transfer pair"):
         columns, expected = list(TRANSFER_COLUMNS), transfer_table_cells(sources)
     else:
         return [f"README table {title!r}: no source keyed for it (tests/readme_numbers.py)"]
@@ -177,7 +180,9 @@ def table_errors(table: list[list[str]], sources: Sources) -> list[str]:
         return [f"README table {title!r}: columns {header[1:]} instead of {columns}"]
     errors = []
     for row in rows:
-        if row[0] not in expected:
+        if len(row) != len(columns) + 1:
+            errors.append(f"README table {title!r}: row {row[0]!r} has {len(row) - 1} cells for {len(columns)} columns")
+        elif row[0] not in expected:
             errors.append(f"README table {title!r}: row {row[0]!r} is no reported method or keyed row")
             continue
         for column, cell, want in zip(columns, row[1:], expected[row[0]], strict=True):
@@ -249,6 +254,8 @@ def readme_number_errors(readme: str, sources: Sources) -> list[str]:
     """What in the README's results differs from its sources, or carries a number keyed to none."""
     tables, prose = split_tables(results_section(readme))
     errors = [error for table in tables for error in table_errors(table, sources)]
+    titles = {table[0][0] for table in tables}
+    errors += [f"README results lack the table {title!r}" for title in sorted(TABLE_TITLES - titles)]
     for claim in prose_claims(sources):
         if claim not in prose:
             errors.append(f"README results prose lacks (from its sources): {claim!r}")

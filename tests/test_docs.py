@@ -2,7 +2,8 @@
 
 Commands in fenced ``bash`` blocks are parsed, not run: each must name an existing Make target, file,
 module, console script, CLI option or config key. A command this test cannot check fails, so a new
-kind of command in a document needs a rule here.
+kind of command in a document needs a rule here. The README's result numbers are checked against the
+reports as committed at HEAD (the working tree's outside a git checkout; tests/readme_numbers.py).
 """
 
 from __future__ import annotations
@@ -231,21 +232,23 @@ def git(cwd: Path, *args: str) -> None:
 def test_readme_check_reads_the_committed_reports(tmp_path: Path) -> None:
     """In a git checkout a report changed but not committed (``make repro`` elsewhere) leaves the check on
     HEAD's; the same files outside git are read from the working tree."""
-    for relative in ["README.md", "params.yaml", "docs/experiments.md", *(f"reports/{p.name}" for p in (ROOT / "reports").glob("*.json"))]:
+    reports = [f"reports/{p.name}" for p in (ROOT / "reports").glob("*.json")]
+    for relative in ["README.md", "params.yaml", "docs/experiments.md", *reports]:
         (tmp_path / relative).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy(ROOT / relative, tmp_path / relative)
     tarball = tmp_path.with_name(tmp_path.name + "_tarball")
     shutil.copytree(tmp_path, tarball)
     git(tmp_path, "init", "-q")
     git(tmp_path, "add", ".")
-    git(tmp_path, "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-m", "reports")
+    git(tmp_path, "-c", "user.name=t", "-c", "user.email=t@t", "-c", "commit.gpgsign=false", "commit", "-q", "-m", "reports")
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     for root in (tmp_path, tarball):
         report = json.loads((root / "reports" / "eth_ucy.json").read_text())
         report["pf"]["eth"]["ADE"] += 0.01  # the README's pf eth cell 0.96 would become 0.97
         (root / "reports" / "eth_ucy.json").write_text(json.dumps(report))
     assert readme_number_errors(readme, Sources(tmp_path)) == []
-    assert "README table 'method (ADE/FDE, m)', pf eth: 0.96/2.11 (source: 0.97/2.11)" in readme_number_errors(readme, Sources(tarball))
+    changed = "README table 'method (ADE/FDE, m)', pf eth: 0.96/2.11 (source: 0.97/2.11)"
+    assert changed in readme_number_errors(readme, Sources(tarball))
 
 
 def test_readme_is_short() -> None:
