@@ -98,6 +98,68 @@ def test_interrupted_training_resumes_and_matches_an_uninterrupted_run(tensors: 
         assert Path("cut/eth/env.ckpt").read_bytes() == Path("whole/eth/env.ckpt").read_bytes()
 
 
+def _interrupted(params: dict, net: str, root: Path) -> None:
+    """A run of ``net`` killed as its second epoch starts, its ``last.ckpt`` left in ``.cache/<root>/<net>``."""
+    with pytest.raises(RuntimeError, match="interrupted"):
+        train_network(
+            net=net, benchmark="eth_ucy", dataset="eth_ucy", fold="eth", params=params, models_dir=root / "eth",
+            metrics_path=None, record_path=None, resume_dir=Path(".cache") / root.name / net, logger=False, callbacks=[Interrupt()],
+        )  # fmt: skip
+    assert (Path(".cache") / root.name / net / "last.ckpt").is_file()
+
+
+def test_a_changed_learning_rate_does_not_resume_and_equals_a_clean_run(tensors: dict, capsys) -> None:
+    """Kill, change ``train.common.lr``, rerun: the old weights and optimizer (its learning rate) are
+    dropped, and the result is that of a clean run with the new rate."""
+    _interrupted(tensors, "inertial", Path("cut"))
+    changed = json.loads(json.dumps(tensors))
+    changed["train"]["common"]["lr"] = tensors["train"]["common"]["lr"] * 3
+    capsys.readouterr()
+    rerun = train(changed, "inertial", root=Path("cut"))
+    out = capsys.readouterr().out
+    assert "not resuming eth_ucy/eth/inertial: its config or input changed since the checkpoint" in out and "resuming eth_ucy/eth/inertial from" not in out
+    clean = train(changed, "inertial", root=Path("clean"))
+    assert {k: v for k, v in rerun.items() if k not in TIMING} == {k: v for k, v in clean.items() if k not in TIMING}
+    assert Path("cut/eth/inertial.ckpt").read_bytes() == Path("clean/eth/inertial.ckpt").read_bytes()
+    old_rate = train(tensors, "inertial", root=Path("old"))
+    assert old_rate["history"] != clean["history"]  # the rate changes the run: a resumed one would not be the clean one
+
+
+def test_changed_input_data_or_upstream_network_does_not_resume(tensors: dict, capsys) -> None:
+    """New labels (a byte of a field shard) or a retrained upstream network make the checkpoint stale;
+    an unchanged config and input resume it."""
+    train(tensors, "env", root=Path("cut"))
+    train(tensors, "inertial", root=Path("cut"))
+    _interrupted(tensors, "motion", Path("cut"))
+    capsys.readouterr()
+    with pytest.raises(RuntimeError, match="interrupted"):  # unchanged: resumed (and killed again at its second epoch)
+        train_network(net="motion", benchmark="eth_ucy", dataset="eth_ucy", fold="eth", params=tensors, models_dir=Path("cut/eth"),
+                      metrics_path=None, record_path=None, resume_dir=Path(".cache/cut/motion"), logger=False, callbacks=[Interrupt()])  # fmt: skip
+    assert "resuming eth_ucy/eth/motion from" in capsys.readouterr().out
+    upstream = Path("cut/eth/inertial.ckpt")
+    upstream.write_bytes(upstream.read_bytes() + b"\0")  # another inertial network (the loader ignores trailing bytes)
+    with pytest.raises(RuntimeError, match="interrupted"):
+        train_network(net="motion", benchmark="eth_ucy", dataset="eth_ucy", fold="eth", params=tensors, models_dir=Path("cut/eth"),
+                      metrics_path=None, record_path=None, resume_dir=Path(".cache/cut/motion"), logger=False, callbacks=[Interrupt()])  # fmt: skip
+    assert "not resuming eth_ucy/eth/motion: its config or input changed" in capsys.readouterr().out
+
+
+def test_resume_key_follows_the_bytes_of_every_input_file(tmp_path: Path) -> None:
+    """The key changes with one byte of a file in an input folder, not with the folder's location."""
+    from potential_field.training.resume import resume_key
+
+    for root in ("a", "b"):
+        (tmp_path / root / "shard").mkdir(parents=True)
+        (tmp_path / root / "shard" / "field.npy").write_bytes(b"\x00\x01")
+        (tmp_path / root / "index.parquet").write_bytes(b"index")
+    key = resume_key({"lr": 1e-3}, {"fields": tmp_path / "a"})
+    assert key == resume_key({"lr": 1e-3}, {"fields": tmp_path / "b"})
+    assert set(key["inputs"]["fields"]) == {"index.parquet", "shard/field.npy"}
+    (tmp_path / "b" / "shard" / "field.npy").write_bytes(b"\x00\x02")
+    assert key != resume_key({"lr": 1e-3}, {"fields": tmp_path / "b"})
+    assert key != resume_key({"lr": 3e-3}, {"fields": tmp_path / "a"})
+
+
 def test_the_fold_stage_trains_the_five_in_one_process_as_separate_runs_do(tensors: dict) -> None:
     """Stage `train@eth` (`pipeline.train --fold eth`: the five in one call) writes the checkpoints and
     training metrics byte-identical to one `--net` run per network, each reading the others' checkpoints."""

@@ -56,6 +56,13 @@ class FieldDataModule(L.LightningDataModule):
         self.files = fold_files(data_root / "trajectories" / f"{dataset}_splits.json", fold, held_out_val)
         self.datasets: dict[str, Dataset] = {}
 
+    def input_dirs(self) -> dict[str, Path]:
+        """The stored folders ``setup`` and the loaders read, by role (a resume is keyed on their content)."""
+        with_image = self.net in ("env", "motion", "social", "finetune")
+        dirs = {"fields": self.fields_dir} if self.net != "env" else {}
+        dirs |= {"patches": self.patches_dir} if with_image else {}
+        return dirs | ({"neighbours": self.neighbours_dir} if self.neighbours_dir is not None else {})
+
     def setup(self, stage: str | None = None) -> None:
         if self.net == "env":
             index = pq.read_table(self.patches_dir / "environment.parquet").to_pandas()

@@ -23,6 +23,7 @@ from potential_field.tracking import flatten, run_tags, tracking_uri, use_experi
 from potential_field.training.data import FieldDataModule
 from potential_field.training.finetune import FinetuneModule
 from potential_field.training.modules import MODULES
+from potential_field.training.resume import resumable_checkpoint, resume_key
 
 
 class FieldPictures(Callback):
@@ -118,7 +119,8 @@ def train_network(
     writes ``<models_dir>/finetuned/<variant>.ckpt``.
 
     Checkpoints of the current run live in ``resume_dir`` (outside DVC's outputs, which DVC deletes
-    before a rerun): a killed run resumes from ``last.ckpt`` there when the stage is run again.
+    before a rerun): a killed run resumes from ``last.ckpt`` there when the stage is run again, if
+    its config and inputs are still those of the checkpoint (``training.resume``), else starts afresh.
     ``callbacks`` are extra Lightning callbacks. Under DDP only the global-zero process writes the
     outputs and returns the results and the timing in one dict (the others return None).
     """
@@ -140,6 +142,14 @@ def train_network(
         target, keep = models_dir / "finetuned" / f"{variant}.ckpt", "net."
     else:
         module, target, keep = MODULES[net](*module_args), models_dir / f"{net}.ckpt", ""
+    run_name = f"{benchmark}/{fold}/{net}" + (f"/{variant}" if variant else "")
+    model_cfg = params["model"] if net == "finetune" else params["model"][net]
+    settings = {
+        "train": cfg, "model": model_cfg, "trainer": params["trainer"], "windows": windows, "fields": params["fields"][dataset],
+        "variant": variant, "files": data.files,
+    }  # fmt: skip
+    inputs = data.input_dirs() | {f"upstream/{name}": models_dir / f"{name}.ckpt" for name in upstream_of(net)}
+    resume = resumable_checkpoint(resume_dir, resume_key(settings, inputs), run_name, writer=rank_zero_only.rank == 0)
     resume_dir.mkdir(parents=True, exist_ok=True)
     history = EpochHistory()
     monitor = str(cfg["monitor"])  # the validation number that selects the checkpoint
@@ -149,7 +159,7 @@ def train_network(
         rank_zero_only(use_experiment)("train")  # created tagged as model development (docs/mlflow.md)
     mlflow_logger = (
         MLFlowLogger(
-            experiment_name="train", run_name=f"{benchmark}/{fold}/{net}" + (f"/{variant}" if variant else ""),
+            experiment_name="train", run_name=run_name,
             tracking_uri=tracking_uri(), tags=run_tags(benchmark=benchmark, fold=fold, net=net, dataset=dataset, variant=variant or ""),
             log_model=False,
         )  # fmt: skip
@@ -170,13 +180,9 @@ def train_network(
         enable_model_summary=False,
     )
     if mlflow_logger:
-        model_cfg = params["model"] if net == "finetune" else params["model"][net]
         mlflow_logger.log_hyperparams(flatten({"train": cfg, "model": model_cfg, "trainer": params["trainer"]}))
-    resume = resume_dir / "last.ckpt"
-    if resume.is_file():
-        print(f"resuming {benchmark}/{fold}/{net} from {resume}")
     start = time.perf_counter()
-    trainer.fit(module, datamodule=data, ckpt_path=str(resume) if resume.is_file() else None)
+    trainer.fit(module, datamodule=data, ckpt_path=None if resume is None else str(resume))
     wall = time.perf_counter() - start
     results: dict[str, Any] | None = None
     if trainer.is_global_zero:

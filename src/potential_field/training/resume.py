@@ -1,0 +1,62 @@
+"""What a training checkpoint was made from, so that a rerun resumes it only when nothing changed.
+
+A killed run leaves ``last.ckpt`` in its resume folder. Resuming it after a change of the config (a
+new ``train.common.lr``: Lightning would restore the old optimizer and learning rate) or of the input
+data (new labels, new upstream networks) would train a model that ``dvc.lock`` does not describe. So
+the folder also holds ``last.key.json``: the network's settings and the content hashes of every file
+it reads; a checkpoint is resumed only under an equal key.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from potential_field.data.atomic import write_json
+
+KEY_FILE = "last.key.json"
+CHECKPOINT = "last.ckpt"
+
+
+def file_sha256(path: Path) -> str:
+    """SHA-256 of a file's bytes (read in chunks: shards may be large)."""
+    with path.open("rb") as file:
+        return hashlib.file_digest(file, "sha256").hexdigest()
+
+
+def content_hashes(path: Path) -> dict[str, str]:
+    """SHA-256 of a file, or of every file under a folder by its path inside it (sorted, so the
+    key does not depend on the folder's location or listing order)."""
+    if path.is_file():
+        return {".": file_sha256(path)}
+    return {file.relative_to(path).as_posix(): file_sha256(file) for file in sorted(path.rglob("*")) if file.is_file()}
+
+
+def resume_key(settings: Mapping[str, Any], inputs: Mapping[str, Path]) -> dict[str, Any]:
+    """The key of a run: its ``settings`` (JSON-able config) and the content of each named input
+    (a file or folder), normalised through JSON so that it compares equal to a stored key."""
+    key = {"settings": settings, "inputs": {name: content_hashes(path) for name, path in sorted(inputs.items())}}
+    return json.loads(json.dumps(key, sort_keys=True))
+
+
+def resumable_checkpoint(resume_dir: Path, key: Mapping[str, Any], run_name: str, writer: bool = True) -> Path | None:
+    """``resume_dir/last.ckpt`` when it was made under ``key``; otherwise None, after (``writer``:
+    the one process that writes) clearing the stale folder and storing ``key`` for this run's checkpoints.
+    A checkpoint without a stored key (a cache older than the key) counts as stale."""
+    checkpoint, key_path = resume_dir / CHECKPOINT, resume_dir / KEY_FILE
+    if checkpoint.is_file():
+        stored = json.loads(key_path.read_text()) if key_path.is_file() else None
+        if stored == key:
+            print(f"resuming {run_name} from {checkpoint}")
+            return checkpoint
+        print(f"not resuming {run_name}: its config or input changed since the checkpoint")
+        if writer:
+            shutil.rmtree(resume_dir)
+    if writer:
+        resume_dir.mkdir(parents=True, exist_ok=True)
+        write_json(dict(key), key_path)
+    return None
