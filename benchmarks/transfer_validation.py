@@ -36,7 +36,7 @@ import numpy as np
 import torch
 
 from potential_field.config import load_params
-from potential_field.evaluation.evaluate import evaluate_split
+from potential_field.evaluation.evaluate import evaluate_split, reported_split
 from potential_field.fields.store import source_key
 from potential_field.models.speed import SpeedDistribution, SpeedNet, base_speed
 from potential_field.prediction.predictor import FoldNetworks
@@ -142,7 +142,7 @@ def main() -> None:
                 if train in args.trained:
                     colour_matched(Path("data"), root, test_dataset, train_dataset, train)
         for train, train_benchmark, train_dataset, test, benchmark, dataset in pairs:
-            results = evaluate_split(benchmark=benchmark, fold=test, dataset=dataset, params=params, data_root=root,
+            results = evaluate_split(benchmark=benchmark, fold=test, dataset=dataset, split=reported_split(params, benchmark), params=params, data_root=root,
                                      models_dir=Path("models") / train_benchmark / train, model_dataset=train_dataset,
                                      methods=args.methods, samplers={})  # fmt: skip
             scores = {method: {k: round(v, 4) for k, v in values.items() if k in KEYS} for method, values in results.items()}

@@ -7,6 +7,7 @@ defaults:
   - _self_
 
 fold: eth
+report_test: false  # true: also score the test files (logged as test/..., tagged test_reported); the objective stays validation
 hydra:
   run:
     dir: outputs/sweeps/single/${fold}-${switch.name}

@@ -7,6 +7,7 @@ defaults:
   - _self_
 
 fold: eth
+report_test: false  # true: also score the test files (logged as test/..., tagged test_reported); the objective stays validation
 train_sweep:
   nets: [env, inertial, motion, speed, social, finetune]  # retrained, in this order; the others are the fold's models/ checkpoints
   methods: [pf, pf_stagewise, cvm]                         # evaluated with the job's networks (names as in eval.methods)

@@ -3,6 +3,8 @@
     python -m pipeline.train_sweep --multirun fold=zara1 train.common.lr=1e-3,3e-4 \\
         train_sweep.nets=[speed] train_sweep.methods=[pf_stagewise] hydra/launcher=submitit_slurm
 
+The job's objective (what Hydra returns to an optimising sweeper) is the first method's validation
+ADE; test scores are computed only with `report_test=true`, logged as `test/...`, never returned.
 Reads data/ and the fold's models/ (run `dvc repro` first); each job writes only to its folder of
 outputs/train_sweeps/ (git-ignored). Any launcher: joblib, submitit_local, submitit_slurm (docs/cluster.md).
 """
@@ -24,9 +26,10 @@ def main(cfg: DictConfig) -> float:
     params, output_dir, sweep_dir, overrides = job_context(cfg)
     results = run_training_job(
         params, cfg.fold, list(cfg.train_sweep.nets), list(cfg.train_sweep.methods), overrides, output_dir, sweep_dir,
+        report_test=bool(cfg.report_test),
     )  # fmt: skip
     for method, values in results.items():
-        print(f"{cfg.fold} {method} [{overrides}]: {values}")
+        print(f"{cfg.fold} {method} [{overrides}] validation: {values}")
     first = next(iter(results.values()), {})
     return float(first.get("ADE", float("nan")))
 

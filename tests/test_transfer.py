@@ -28,7 +28,7 @@ def test_eth_networks_on_sdd_are_scored_on_the_sdd_targets_and_protocol(trained_
     params["transfer"]["pairs"] = {"eth-to-paper": _pair("eth", "eth_ucy", "eth_ucy", "paper", "sdd", "sdd_raw")}
     results = transfer_stage("eth-to-paper", params, Path("data"), Path("models"), Path("metrics/transfer/eth-to-paper.json"))
     assert list(results) == params["transfer"]["methods"]  # the headline sampler only: no pf:<sampler> rows
-    own = evaluate_split(benchmark="sdd", fold="paper", dataset="sdd_raw", params=params, data_root=Path("data"),
+    own = evaluate_split(benchmark="sdd", fold="paper", dataset="sdd_raw", split="test", params=params, data_root=Path("data"),
                          models_dir=Path("models/eth_ucy/eth"), model_dataset="eth_ucy", methods=["linear", "cvm", "cvm_s"])  # fmt: skip
     for baseline in ("linear", "cvm", "cvm_s"):
         assert results[baseline] == own[baseline]

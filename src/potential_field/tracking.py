@@ -89,12 +89,13 @@ def tag_all_experiments() -> list[str]:
     return [e.name for e in untagged]
 
 
-def evaluation_metrics(values: Mapping[str, Any]) -> dict[str, float]:
+def evaluation_metrics(values: Mapping[str, Any], split: str = "test") -> dict[str, float]:
     """One method's metrics as the ``evaluate`` runs log them: ``test/<key>``, and an interaction
-    subset's ``test/<subset>/<key>`` (``values["subsets"]``); ``@`` as ``_at_`` (MLflow names)."""
+    subset's ``test/<subset>/<key>`` (``values["subsets"]``); ``@`` as ``_at_`` (MLflow names).
+    ``split`` names the prefix: ``val`` for the sweeps' validation scores."""
     named = {"": {key: value for key, value in values.items() if key != "subsets"},
              **{f"{subset}/": metrics for subset, metrics in values.get("subsets", {}).items()}}  # fmt: skip
-    return {f"test/{prefix}{key.replace('@', '_at_')}": float(value) for prefix, metrics in named.items() for key, value in metrics.items()}
+    return {f"{split}/{prefix}{key.replace('@', '_at_')}": float(value) for prefix, metrics in named.items() for key, value in metrics.items()}
 
 
 def metrics_hash(benchmark: str, fold: str, method: str, metrics: Mapping[str, float]) -> str:

@@ -35,6 +35,7 @@ from potential_field.paths import readable_file
 from potential_field.prediction import baselines
 from potential_field.prediction.predictor import METHODS, STAGEWISE, FoldNetworks, Potentials, finetuned_path, predict_fields, to_world
 from potential_field.samples.datasets import TargetDataset, model_inputs
+from potential_field.samples.folds import fold_files
 from potential_field.tracking import EVALUATE_EXPERIMENT, HASH_TAG, evaluation_metrics, log_run, metrics_hash
 from potential_field.windows.schema import fixed_list_to_numpy
 
@@ -333,20 +334,37 @@ def model_context(
     return ModelContext(networks, data, world_to_cell, int(params["eval"]["batch_size"]), int(params["windows"][dataset]["pred_len"]))
 
 
+def reported_split(params: Mapping[str, Any], benchmark: str) -> str:
+    """The split a benchmark reports its results on (``eval.benchmarks.<benchmark>.split``)."""
+    return str(params["eval"]["benchmarks"][benchmark]["split"])
+
+
+def split_files(splits_path: Path, fold: str, split: str, held_out_val: list[str]) -> list[str]:
+    """The source files of a fold's ``split``: ``val`` is the validation set training selects its
+    checkpoints on (``fold_files``: SDD TrajNet's ``train.held_out_val`` videos), any other split a
+    list of the split file (``test``)."""
+    if split == "val":
+        return fold_files(splits_path, fold, held_out_val)["val"]
+    splits = json.loads(splits_path.read_text())
+    if fold not in splits:
+        raise InputError(splits_path, f"unknown fold {fold!r} (known: {', '.join(sorted(splits))})")
+    if split not in splits[fold]:
+        raise InputError(splits_path, f"fold {fold!r} has no {split!r} split (has: {', '.join(sorted(splits[fold]))})")
+    return splits[fold][split]
+
+
 def evaluate_split(
-    *, benchmark: str, fold: str, dataset: str, params: Mapping[str, Any], data_root: Path, models_dir: Path,
+    *, benchmark: str, fold: str, dataset: str, split: str, params: Mapping[str, Any], data_root: Path, models_dir: Path,
     model_dataset: str | None = None, methods: list[str] | None = None, samplers: Mapping[str, Any] | None = None,
 ) -> dict[str, dict[str, Any]]:  # fmt: skip
-    """Every method of ``params["eval"]["methods"]`` (or ``methods``) on the fold's evaluation split, pf
-    also with every sampler of ``params["samplers"]`` (or ``samplers``). ``models_dir`` holds networks
+    """Every method of ``params["eval"]["methods"]`` (or ``methods``) on the fold's ``split`` (``val``
+    for tuning, ``reported_split(params, benchmark)`` for the reported results; ``split_files``), pf also
+    with every sampler of ``params["samplers"]`` (or ``samplers``). ``models_dir`` holds networks
     trained on ``model_dataset`` (default: ``dataset``, the fold's own)."""
     eval_cfg, windows_cfg = params["eval"], params["windows"][dataset]
     bench_cfg = eval_cfg["benchmarks"][benchmark]
     splits_path = data_root / "trajectories" / f"{dataset}_splits.json"
-    splits = json.loads(splits_path.read_text())
-    if fold not in splits:
-        raise InputError(splits_path, f"unknown fold {fold!r} (known: {', '.join(sorted(splits))})")
-    files = splits[fold][bench_cfg["split"]]
+    files = split_files(splits_path, fold, split, list(params["train"]["held_out_val"].get(dataset, [])))
     obs_len = int(windows_cfg["obs_len"])
     seconds_per_step = float(params["data"][dataset]["seconds_per_step"])
     targets = load_fold_targets(data_root / "windows" / f"{dataset}.parquet", files, obs_len, obs_len + int(windows_cfg["pred_len"]), seconds_per_step)
@@ -374,7 +392,8 @@ def evaluate_stage(
     *, benchmark: str, fold: str, dataset: str, params: Mapping[str, Any], data_root: Path, models_dir: Path, out_path: Path,
 ) -> dict[str, dict[str, Any]]:  # fmt: skip
     """Evaluate all methods on a fold's split, write ``out_path`` and log one MLflow run per method."""
-    results = evaluate_split(benchmark=benchmark, fold=fold, dataset=dataset, params=params, data_root=data_root, models_dir=models_dir)
+    results = evaluate_split(benchmark=benchmark, fold=fold, dataset=dataset, split=reported_split(params, benchmark), params=params,
+                             data_root=data_root, models_dir=models_dir)  # fmt: skip
     write_json(results, out_path)
     eval_cfg = params["eval"]
     for method, values in results.items():
@@ -384,7 +403,7 @@ def evaluate_stage(
             run_name=f"{benchmark}/{fold}/{method}",
             tags={"benchmark": benchmark, "fold": fold, "method": method, "dataset": dataset,
                   HASH_TAG: metrics_hash(benchmark, fold, method, logged)},  # the dashboard's runs of the same metrics carry it too
-            params={"eval": eval_cfg, "windows": params["windows"][dataset], "split": eval_cfg["benchmarks"][benchmark]["split"]},
+            params={"eval": eval_cfg, "windows": params["windows"][dataset], "split": reported_split(params, benchmark)},
             metrics=logged,
         )
     return results

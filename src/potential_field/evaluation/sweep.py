@@ -24,7 +24,7 @@ from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
 from potential_field.data.atomic import write_json
-from potential_field.evaluation.evaluate import evaluate_split
+from potential_field.evaluation.evaluate import evaluate_split, reported_split
 from potential_field.tracking import evaluation_metrics, flatten, log_run, repository_root, tracking_uri
 
 PARENT_FILE = "mlflow_parent_run_id"
@@ -74,16 +74,46 @@ def parent_tags(sweep_dir: Path | None) -> dict[str, str]:
     return {"mlflow.parentRunId": parent, "sweep": sweep_dir.name} if parent else {}
 
 
-def run_ablation_job(params: Mapping[str, Any], fold: str, method: str, output_dir: Path, sweep_dir: Path | None) -> dict[str, float]:
-    """Evaluate one ablation on one fold; write ``metrics.json`` there and log a (child) MLflow run."""
+def job_metrics(val: Mapping[str, Any], test: Mapping[str, Any] | None) -> tuple[dict[str, float], dict[str, str]]:
+    """A sweep job's MLflow metrics and tags for one method: its validation scores (``val/...``, what a
+    sweep chooses on) and, only when the job was asked to report them (``report_test``), its test
+    scores (``test/...``), tagged ``test_reported=true`` so that a run which shows them stands out."""
+    if test is None:
+        return evaluation_metrics(val, "val"), {"test_reported": "false"}
+    return evaluation_metrics(val, "val") | evaluation_metrics(test, "test"), {"test_reported": "true"}
+
+
+def scored_splits(report_test: bool, benchmark: str, params: Mapping[str, Any]) -> list[str]:
+    """The splits a sweep job evaluates: validation, and the benchmark's test split only on request."""
+    return ["val", reported_split(params, benchmark)] if report_test else ["val"]
+
+
+def write_job_results(output_dir: Path, val: Mapping[str, Any], test: Mapping[str, Any] | None) -> None:
+    """``metrics.json`` (validation: the job's objective) and, when reported, ``test_metrics.json``."""
+    write_json(val, output_dir / "metrics.json")
+    if test is not None:
+        write_json(test, output_dir / "test_metrics.json")
+
+
+def run_ablation_job(
+    params: Mapping[str, Any], fold: str, method: str, output_dir: Path, sweep_dir: Path | None, report_test: bool = False
+) -> dict[str, float]:  # fmt: skip
+    """Evaluate one ablation on one fold's validation files (and, with ``report_test``, its test files);
+    write ``metrics.json`` (and ``test_metrics.json``) there and log a (child) MLflow run. Returns the
+    validation scores: the sweep's objective never sees a test file."""
     run = params["evaluations"][fold]
     eval_params = {**params, "eval": {**params["eval"], "methods": [method]}}
-    results = evaluate_split(
-        benchmark=run["benchmark"], fold=fold, dataset=run["dataset"], params=eval_params, data_root=Path("data"),
-        models_dir=Path("models") / run["benchmark"] / fold,
-    )[method]  # fmt: skip
-    write_json(results, output_dir / "metrics.json")
-    tags = {"benchmark": run["benchmark"], "fold": fold, "method": method, "switch": str(params["switch"]["name"])} | parent_tags(sweep_dir)
+    scores = [
+        evaluate_split(
+            benchmark=run["benchmark"], fold=fold, dataset=run["dataset"], split=split, params=eval_params, data_root=Path("data"),
+            models_dir=Path("models") / run["benchmark"] / fold,
+        )[method]  # fmt: skip
+        for split in scored_splits(report_test, run["benchmark"], params)
+    ]
+    results, test = scores[0], (scores[1] if report_test else None)
+    write_job_results(output_dir, results, test)
+    metrics, split_tags = job_metrics(results, test)
+    tags = {"benchmark": run["benchmark"], "fold": fold, "method": method, "switch": str(params["switch"]["name"])} | split_tags | parent_tags(sweep_dir)
     with mlflow_write_lock():
-        log_run(EXPERIMENT, f"{fold}/{params['switch']['name']}", tags, flatten({"eval": eval_params["eval"]}), evaluation_metrics(results))
+        log_run(EXPERIMENT, f"{fold}/{params['switch']['name']}", tags, flatten({"eval": eval_params["eval"]}), metrics)
     return results

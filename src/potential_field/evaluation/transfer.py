@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from potential_field.data.atomic import write_json
-from potential_field.evaluation.evaluate import evaluate_split
+from potential_field.evaluation.evaluate import evaluate_split, reported_split
 from potential_field.tracking import evaluation_metrics, log_run
 
 TRANSFER_EXPERIMENT = "transfer"
@@ -26,7 +26,8 @@ def transfer_stage(pair: str, params: Mapping[str, Any], data_root: Path, models
     """Evaluate ``transfer.pairs.<pair>``, write ``out_path`` and log one MLflow run per method."""
     cfg = params["transfer"]["pairs"][pair]
     results = evaluate_split(
-        benchmark=cfg["test_benchmark"], fold=cfg["test"], dataset=cfg["test_dataset"], params=params, data_root=data_root,
+        benchmark=cfg["test_benchmark"], fold=cfg["test"], dataset=cfg["test_dataset"],
+        split=reported_split(params, cfg["test_benchmark"]), params=params, data_root=data_root,
         models_dir=models_root / cfg["train_benchmark"] / cfg["train"], model_dataset=cfg["train_dataset"],
         methods=list(params["transfer"]["methods"]), samplers={},
     )  # fmt: skip
