@@ -168,8 +168,8 @@ def test_ablation_sweep_with_submitit_local_logs_parent_and_children(trained_fol
     assert len(metrics) == 2 and all(m["ADE"] > 0 for m in metrics)
     parents, children = _sweep_runs(db)
     assert len(parents) == 1 and len(children) == 2 and set(children["tags.mlflow.parentRunId"]) == set(parents.run_id)
-    assert set(children["tags.switch"]) == {"full", "no_social"} and children["metrics.test/ADE"].notna().all()
-    assert sorted(children["metrics.test/ADE"]) == sorted(m["ADE"] for m in metrics)
+    assert set(children["tags.switch"]) == {"full", "no_social"} and children["metrics.val/ADE"].notna().all()
+    assert sorted(children["metrics.val/ADE"]) == sorted(m["ADE"] for m in metrics)
 
 
 @pytest.mark.slow
@@ -198,7 +198,7 @@ def test_training_sweep_with_submitit_local_retrains_and_evaluates(trained_fold:
     assert len(parents) == 1 and len(children) == 2 and set(children["tags.mlflow.parentRunId"]) == set(parents.run_id)
     assert {tag.split()[1] for tag in children["tags.overrides"]} == {"train.common.lr=0.001", "train.common.lr=0.03"}  # as Hydra writes them
     assert set(children["tags.method"]) == {"pf_stagewise"} and children["metrics.train/inertial/best_val"].notna().all()
-    assert sorted(children["metrics.test/ADE"]) == sorted(metrics)
+    assert sorted(children["metrics.val/ADE"]) == sorted(metrics)
 
 
 def test_training_sweep_rejects_an_unknown_network(tmp_path: Path) -> None:

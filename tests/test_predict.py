@@ -107,7 +107,7 @@ def test_hydra_multirun_ablations_with_joblib_log_parent_and_children(trained: d
     children = runs[runs["tags.mlflow.parentRunId"].notna()]
     assert len(parents) == 1 and len(children) == 2
     assert set(children["tags.mlflow.parentRunId"]) == set(parents.run_id)
-    assert set(children["tags.switch"]) == {"full", "no_social"} and children["metrics.test/ADE"].notna().all()
+    assert set(children["tags.switch"]) == {"full", "no_social"} and children["metrics.val/ADE"].notna().all()
     with sqlite3.connect(db) as connection:
         assert connection.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
 
