@@ -13,7 +13,7 @@ import torch
 from potential_field.geometry.frames import geometry_of
 from potential_field.prediction.predictor import METHODS, STAGEWISE, FoldNetworks, finetuned_path
 from potential_field.training.finetune import VARIANTS
-from potential_field.training.run import train_network
+from potential_field.training.run import train_config, train_network
 
 MODELS = Path("models/eth_ucy/eth")
 
@@ -83,3 +83,27 @@ def test_interrupted_finetuning_resumes_to_the_uninterrupted_model(trained_fold:
     resumed = finetune("cut")
     assert resumed["history"] == whole["history"]
     assert finetuned_path(Path("cut"), "full").read_bytes() == finetuned_path(Path("whole"), "full").read_bytes()
+
+
+def test_interrupted_finetuning_with_a_changed_rate_starts_afresh(trained_fold: dict, capsys) -> None:
+    """Kill, change the fine-tuning learning rate, rerun: not resumed, and equal to a clean run at the new rate."""
+    changed = json.loads(json.dumps(trained_fold))
+    changed["train"]["finetune"]["lr"] = float(train_config(trained_fold, "finetune")["lr"]) * 3
+
+    def finetune(params: dict, name: str, callbacks: list | None = None) -> dict:
+        return train_network(net="finetune", variant="full", benchmark="eth_ucy", dataset="eth_ucy", fold="eth", params=params,
+                             models_dir=Path(name), metrics_path=None, record_path=None, resume_dir=Path(".cache") / f"resume-{name}",
+                             logger=False, callbacks=callbacks)  # fmt: skip
+
+    for name in ("clean", "cut"):
+        Path(name).mkdir()
+        for ckpt in MODELS.glob("*.ckpt"):
+            (Path(name) / ckpt.name).write_bytes(ckpt.read_bytes())
+    with pytest.raises(RuntimeError, match="interrupted"):
+        finetune(trained_fold, "cut", [Interrupt()])
+    capsys.readouterr()
+    rerun = finetune(changed, "cut")
+    assert "not resuming eth_ucy/eth/finetune/full: its config or input changed since the checkpoint" in capsys.readouterr().out
+    clean = finetune(changed, "clean")
+    assert rerun["history"] == clean["history"]
+    assert finetuned_path(Path("cut"), "full").read_bytes() == finetuned_path(Path("clean"), "full").read_bytes()

@@ -88,3 +88,12 @@ def test_sdd_trajnet_validates_on_its_held_out_training_videos(tensors: dict) ->
     assert scores["targets"] > 0
     with pytest.raises(InputError, match=r"fold 'trajnet' has no 'bogus' split"):
         split_files(splits, "trajnet", "bogus", held_out)
+
+
+def test_the_networks_score_on_the_validation_files(trained_fold: dict, files_read: list, tmp_path: Path) -> None:
+    """A potential-field method on the validation split: its labelled targets are the windows' targets there too."""
+    params = trained_fold | {"switch": {"name": "full", "method": "pf_stagewise"}}
+    results = run_ablation_job(params, "eth", "pf_stagewise", tmp_path / "job", None, report_test=True)
+    assert files_read == [fold_files(SPLITS, "eth")["val"], sorted(json.loads(SPLITS.read_text())["eth"]["test"])]
+    test = json.loads((tmp_path / "job" / "test_metrics.json").read_text())
+    assert results["targets"] > 0 and results["ADE"] > 0 and results["ADE"] != test["ADE"]

@@ -316,7 +316,7 @@ def model_context(
     max_targets: int | None = None, models: tuple[str, ...] = (STAGEWISE, "full"), model_dataset: str | None = None,
 ) -> ModelContext:
     """Load the fold's ``models`` (``stagewise`` and fine-tuned variants) and the labelled targets of
-    ``files`` (its test files; all of them, or a sample of ``max_targets`` drawn with seed 0 and kept
+    ``files`` (the evaluated split's files; all of them, or a sample of ``max_targets`` drawn with seed 0 and kept
     in file order, for diagnostics). ``model_dataset``: the dataset the networks were trained on, when
     it is not ``dataset`` (a transfer: its steps and patch geometry build them; the first
     ``windows.<dataset>.pred_len`` predicted steps are scored)."""

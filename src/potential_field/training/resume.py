@@ -3,8 +3,9 @@
 A killed run leaves ``last.ckpt`` in its resume folder. Resuming it after a change of the config (a
 new ``train.common.lr``: Lightning would restore the old optimizer and learning rate) or of the input
 data (new labels, new upstream networks) would train a model that ``dvc.lock`` does not describe. So
-the folder also holds ``last.key.json``: the network's settings and the content hashes of every file
-it reads; a checkpoint is resumed only under an equal key.
+a key file beside the folder (``<resume_dir>.key.json``: outside it, where Lightning would warn of a
+non-empty checkpoint folder) holds the network's settings and the content hashes of every file it
+reads; a checkpoint is resumed only under an equal key.
 """
 
 from __future__ import annotations
@@ -18,8 +19,12 @@ from typing import Any
 
 from potential_field.data.atomic import write_json
 
-KEY_FILE = "last.key.json"
 CHECKPOINT = "last.ckpt"
+
+
+def key_path(resume_dir: Path) -> Path:
+    """Where the key of ``resume_dir``'s checkpoints is stored: ``<resume_dir>.key.json``."""
+    return resume_dir.with_name(f"{resume_dir.name}.key.json")
 
 
 def file_sha256(path: Path) -> str:
@@ -47,9 +52,9 @@ def resumable_checkpoint(resume_dir: Path, key: Mapping[str, Any], run_name: str
     """``resume_dir/last.ckpt`` when it was made under ``key``; otherwise None, after (``writer``:
     the one process that writes) clearing the stale folder and storing ``key`` for this run's checkpoints.
     A checkpoint without a stored key (a cache older than the key) counts as stale."""
-    checkpoint, key_path = resume_dir / CHECKPOINT, resume_dir / KEY_FILE
+    checkpoint, stored_at = resume_dir / CHECKPOINT, key_path(resume_dir)
     if checkpoint.is_file():
-        stored = json.loads(key_path.read_text()) if key_path.is_file() else None
+        stored = json.loads(stored_at.read_text()) if stored_at.is_file() else None
         if stored == key:
             print(f"resuming {run_name} from {checkpoint}")
             return checkpoint
@@ -58,5 +63,11 @@ def resumable_checkpoint(resume_dir: Path, key: Mapping[str, Any], run_name: str
             shutil.rmtree(resume_dir)
     if writer:
         resume_dir.mkdir(parents=True, exist_ok=True)
-        write_json(dict(key), key_path)
+        write_json(dict(key), stored_at)
     return None
+
+
+def remove_resume_state(resume_dir: Path) -> None:
+    """A finished run's checkpoints and their key: nothing is left to resume."""
+    shutil.rmtree(resume_dir)
+    key_path(resume_dir).unlink(missing_ok=True)

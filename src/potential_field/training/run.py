@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import io
-import shutil
 import time
 from collections.abc import Mapping
 from pathlib import Path
@@ -23,7 +22,7 @@ from potential_field.tracking import flatten, run_tags, tracking_uri, use_experi
 from potential_field.training.data import FieldDataModule
 from potential_field.training.finetune import FinetuneModule
 from potential_field.training.modules import MODULES
-from potential_field.training.resume import resumable_checkpoint, resume_key
+from potential_field.training.resume import remove_resume_state, resumable_checkpoint, resume_key
 
 
 class FieldPictures(Callback):
@@ -207,7 +206,7 @@ def train_network(
             write_json(metrics, metrics_path)
         if record_path is not None:
             write_json(timing, record_path)
-        shutil.rmtree(resume_dir)
+        remove_resume_state(resume_dir)
     # Under DDP the other ranks wait here for rank zero's checkpoint: the fold's next network loads it
     # as a frozen input (UPSTREAM), and a rank that went on at once found it missing. One process: no-op.
     trainer.strategy.barrier("outputs written")
