@@ -1,8 +1,9 @@
 """Evaluation of every method on one fold's targets (stage ``evaluate``).
 
-All methods run on exactly the same targets (the fold's test files' windows, in table order) and
-predict in world meters; errors are measured in the benchmark's coordinates (ETH/UCY meters, SDD
-pixels of the reference image through inv(H)), collisions in meters. Every method is also scored on
+All methods run on exactly the same targets (the evaluated split's windows, in table order: the
+stage's test files, a sweep's validation files) and predict in world meters; errors are measured in
+the benchmark's coordinates (ETH/UCY meters, SDD pixels of the reference image through inv(H)),
+collisions in meters. Every method is also scored on
 the interaction subsets of the targets (evaluation/subsets.py: ``near_2m``, ``approaching``), the
 same metrics over the subset's rows.
 """
