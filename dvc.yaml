@@ -388,6 +388,7 @@ stages:
         - src/potential_field/prediction/rollout.py
         - src/potential_field/prediction/samplers.py
         - src/potential_field/samples/datasets.py
+        - src/potential_field/samples/folds.py
         - src/potential_field/tracking.py
         - src/potential_field/windows/schema.py
       params:
@@ -461,6 +462,7 @@ stages:
         - src/potential_field/prediction/rollout.py
         - src/potential_field/prediction/samplers.py
         - src/potential_field/samples/datasets.py
+        - src/potential_field/samples/folds.py
         - src/potential_field/tracking.py
         - src/potential_field/windows/schema.py
       params:
