@@ -1,4 +1,6 @@
-# The pipeline: ingest -> windows -> evaluate -> report. Every stage lists exactly the params keys and
+# The pipeline: ingest -> windows -> label -> neighbours -> patches -> train -> finetune -> evaluate ->
+# report, with transfer, fields_report and the figure stages (figures, training_curves, prediction_figures,
+# social_figure) beside them. Every stage lists exactly the params keys and
 # code it reads, so a change reruns only what it affects. params.yaml is composed from conf/.
 stages:
   ingest:
@@ -528,6 +530,7 @@ stages:
         - windows.eth_ucy
         - model
         - sampler
+        - evaluations
       outs:
         - docs/figures/predictions/${key}.png:
             cache: false
@@ -601,6 +604,10 @@ stages:
       - eval.k_samples
       - eval.benchmarks
       - eval.datasets
+      - eval.collision_radius_m
+      - eval.group_collision_radius_m
+      - eval.subsets
+      - data.sdd_raw.split.test_fraction
       - evaluations
       - sampler.name
       - transfer.pairs

@@ -5,7 +5,7 @@ import argparse
 from pathlib import Path
 
 from potential_field.config import load_params, run_stage, section
-from potential_field.evaluation.report import report_stage
+from potential_field.evaluation.report import ReportSettings, report_stage
 from potential_field.evaluation.transfer_report import transfer_report
 
 
@@ -17,7 +17,13 @@ def main(argv: list[str] | None = None) -> None:
         folds.setdefault(run["benchmark"], []).append(fold)
     k = int(section(params, "eval.k_samples"))
     benchmarks = section(params, "eval.benchmarks")
-    report_stage(Path("metrics"), Path("reports"), folds, k, str(section(params, "sampler.name")), {b: benchmarks[b]["unit"] for b in folds})
+    settings = ReportSettings(
+        collision_radius_m=float(section(params, "eval.collision_radius_m")),
+        group_collision_radius_m=float(section(params, "eval.group_collision_radius_m")),
+        subsets={key: float(value) for key, value in section(params, "eval.subsets").items()},
+        sdd_test_fraction=float(section(params, "data.sdd_raw.split.test_fraction")),  # the paper protocol's dataset
+    )
+    report_stage(Path("metrics"), Path("reports"), folds, k, str(section(params, "sampler.name")), settings, {b: benchmarks[b]["unit"] for b in folds})
     pairs = section(params, "transfer.pairs")
     scales = section(params, "eval.datasets")
     units = {pair: benchmarks[cfg["test_benchmark"]]["unit"] + (f" x {scale:g}" if (scale := scales.get(cfg["test_dataset"], {}).get("pixel_scale", 1.0)) != 1.0 else "")

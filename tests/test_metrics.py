@@ -1,9 +1,11 @@
-"""ADE/FDE and best-of-K against hand-computed values."""
+"""ADE/FDE and best-of-K against hand-computed values, and the torch twin validation logs against them."""
 
 import numpy as np
 import pytest
+import torch
 
 from potential_field.evaluation import metrics
+from potential_field.training.modules import displacement_errors_m
 
 
 def test_ade_fde_hand_computed() -> None:
@@ -65,3 +67,19 @@ def test_errors_at_horizons_by_hand() -> None:
 def test_horizon_beyond_the_prediction_is_refused() -> None:
     with pytest.raises(ValueError, match="outside"):
         metrics.up_to_horizon(np.zeros((1, 10, 2)), 4.4, 0.4)
+
+
+def test_validation_and_report_give_the_same_errors_on_the_same_predictions() -> None:
+    """The torch ADE/FDE that validation logs (agent-frame cells times meters per cell) and the numpy
+    ones the report's metrics come from (meters) agree on the same predictions, single and best-of-K."""
+    rng = np.random.default_rng(3)
+    truth_cells, single_cells, samples_cells = rng.normal(size=(5, 12, 2)), rng.normal(size=(5, 12, 2)), rng.normal(size=(5, 20, 12, 2))
+    metres_per_cell = 0.25  # a power of two: cells -> meters is exact, so the errors must agree to rounding of the means
+    truth_m, single_m, samples_m = (a * metres_per_cell for a in (truth_cells, single_cells, samples_cells))
+    single = displacement_errors_m(torch.from_numpy(single_cells), torch.from_numpy(truth_cells), metres_per_cell)
+    best = displacement_errors_m(torch.from_numpy(samples_cells), torch.from_numpy(truth_cells)[:, None], metres_per_cell)
+    assert single["ade_m"].item() == pytest.approx(metrics.ade(single_m, truth_m), rel=1e-12)
+    assert single["fde_m"].item() == pytest.approx(metrics.fde(single_m, truth_m), rel=1e-12)
+    assert best["min_ade_m"].item() == pytest.approx(metrics.min_ade(samples_m, truth_m), rel=1e-12)
+    assert best["min_fde_m"].item() == pytest.approx(metrics.min_fde(samples_m, truth_m), rel=1e-12)
+    assert single["ade_m"].item() != pytest.approx(best["min_ade_m"].item())  # the two branches are different numbers

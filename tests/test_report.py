@@ -6,9 +6,11 @@ from pathlib import Path
 
 import pytest
 
-from potential_field.evaluation.report import add_mean, markdown_table, report_stage
+from potential_field.evaluation.report import ReportSettings, add_mean, markdown_table, report_stage
 
 SCENES = ("eth", "hotel", "univ", "zara1", "zara2")
+SUBSET_RULES = {"near_radius_m": 2.0, "approach_min_distance_m": 1.0, "closing_speed_mps": 0.2, "approach_radius_m": 1.0}
+SETTINGS = ReportSettings(collision_radius_m=0.2, group_collision_radius_m=0.5, subsets=SUBSET_RULES, sdd_test_fraction=0.2)
 
 
 def write_metrics(root: Path) -> None:
@@ -25,7 +27,7 @@ def write_metrics(root: Path) -> None:
 
 def test_report_json_shape_and_mean(tmp_path: Path) -> None:
     write_metrics(tmp_path / "metrics")
-    report_stage(tmp_path / "metrics", tmp_path / "reports", {"eth_ucy": list(SCENES), "sdd": ["trajnet"]}, 20, "qmc")
+    report_stage(tmp_path / "metrics", tmp_path / "reports", {"eth_ucy": list(SCENES), "sdd": ["trajnet"]}, 20, "qmc", SETTINGS)
     report = json.loads((tmp_path / "reports" / "eth_ucy.json").read_text())
     assert set(report) == {"cvm", "cvm_s"}
     assert list(report["cvm"]) == [*SCENES, "mean"]
@@ -71,7 +73,7 @@ def test_the_interaction_subset_sections(tmp_path: Path) -> None:
         path.write_text(json.dumps(values))
     sdd = {"cvm": {"ADE": 19.7, "targets": 5, "subsets": {"near_2m": {**subset(2, 4), "ADE": 21.0}, "approaching": {"targets": 0}}}}
     (tmp_path / "metrics" / "sdd" / "trajnet.json").write_text(json.dumps(sdd))
-    report_stage(tmp_path / "metrics", tmp_path / "reports", {"eth_ucy": list(SCENES), "sdd": ["trajnet"]}, 20, "qmc")
+    report_stage(tmp_path / "metrics", tmp_path / "reports", {"eth_ucy": list(SCENES), "sdd": ["trajnet"]}, 20, "qmc", SETTINGS)
     markdown = (tmp_path / "reports" / "eth_ucy.md").read_text()
     section = markdown.split("## Interaction subsets", 1)[1]
     near, approaching = section.split("### `near_2m`", 1)[1].split("### `approaching`")
@@ -102,7 +104,7 @@ def test_bold_marks_the_minimum_per_column() -> None:
 
 def test_a_benchmark_without_folds_still_gets_its_reports(tmp_path: Path) -> None:
     write_metrics(tmp_path / "metrics")
-    report_stage(tmp_path / "metrics", tmp_path / "reports", {"eth_ucy": ["zara1"], "sdd": []}, 20, "qmc")
+    report_stage(tmp_path / "metrics", tmp_path / "reports", {"eth_ucy": ["zara1"], "sdd": []}, 20, "qmc", SETTINGS)
     assert json.loads((tmp_path / "reports" / "sdd.json").read_text()) == {}
     assert "| method | ADE |" in (tmp_path / "reports" / "sdd.md").read_text()
     assert list(json.loads((tmp_path / "reports" / "eth_ucy.json").read_text())["cvm"]) == ["zara1"]
@@ -115,7 +117,7 @@ def test_sdd_paper_protocol_table_by_horizon(tmp_path: Path) -> None:
         "cvm": {"ADE": 2.0, "FDE": 4.0, "targets": 7, **horizons},
         "cvm_s": {"minADE_20": 1.0, "minFDE_20": 2.0, "minFDE_20@1s": 0.9, "minFDE_20@4s": 2.0, "targets": 7},
     }))  # fmt: skip
-    report_stage(tmp_path / "metrics", tmp_path / "reports", {"eth_ucy": list(SCENES), "sdd": ["trajnet", "paper"]}, 20, "qmc")
+    report_stage(tmp_path / "metrics", tmp_path / "reports", {"eth_ucy": list(SCENES), "sdd": ["trajnet", "paper"]}, 20, "qmc", SETTINGS)
     markdown = (tmp_path / "reports" / "sdd.md").read_text()
     # ADE/FDE at 1, 2, 3, 4 s; our cvm beats every published single row here, so it is bold.
     assert "| cvm | **0.50**/**1.00** | **1.00**/**2.00** | **1.50**/**3.00** | **2.00**/**4.00** |" in markdown
@@ -136,7 +138,7 @@ def test_the_samplers_have_their_own_tables(tmp_path: Path) -> None:
         path = tmp_path / "metrics" / "eth_ucy" / f"{scene}.json"
         path.write_text(json.dumps({**json.loads(path.read_text()), **rows}))
     (tmp_path / "metrics" / "sdd" / "trajnet.json").write_text(json.dumps(rows))
-    report_stage(tmp_path / "metrics", tmp_path / "reports", {"eth_ucy": list(SCENES), "sdd": ["trajnet"]}, 20, "qmc")
+    report_stage(tmp_path / "metrics", tmp_path / "reports", {"eth_ucy": list(SCENES), "sdd": ["trajnet"]}, 20, "qmc", SETTINGS)
     markdown = (tmp_path / "reports" / "eth_ucy.md").read_text()
     before, samplers = markdown.split("## Samplers", 1)
     assert "pf:iid" not in before and "pf:iid" not in samplers.split("## Interaction subsets")[1]
@@ -148,3 +150,18 @@ def test_the_samplers_have_their_own_tables(tmp_path: Path) -> None:
     sdd = (tmp_path / "reports" / "sdd.md").read_text().split("## Samplers", 1)[1].split("## Interaction subsets")[0]
     assert "| method | minADE_20 | minFDE_20 | KDE NLL | coverage_50 | coverage_90 | targets |" in sdd
     assert "| pf:iid | 0.30 | 0.50 | 0.40 | 0.50 | 0.86 | 10 |" in sdd and "| pf | **0.25** | **0.45** | **0.30** | 0.55 | 0.88 | 10 |" in sdd
+
+
+def test_the_text_states_the_configured_values(tmp_path: Path) -> None:
+    """Collision radii, subset thresholds and the paper protocol's split come from the settings (the
+    params), not from literals: other values give other text, and none of the defaults is left."""
+    write_metrics(tmp_path / "metrics")
+    settings = ReportSettings(collision_radius_m=0.3, group_collision_radius_m=0.75, subsets={"near_radius_m": 2.5, "approach_min_distance_m": 1.5, "closing_speed_mps": 0.25, "approach_radius_m": 1.25}, sdd_test_fraction=0.25)
+    report_stage(tmp_path / "metrics", tmp_path / "reports", {"eth_ucy": list(SCENES), "sdd": ["trajnet"]}, 20, "qmc", settings)
+    eth_ucy, sdd = ((tmp_path / "reports" / f"{name}.md").read_text() for name in ("eth_ucy", "sdd"))
+    assert "same step: 0.3 m, `eval.collision_radius_m`, and 0.75 m, `eval.group_collision_radius_m`" in eth_ucy
+    assert "collision rate at 0.3 m/0.75 m" in eth_ucy and "collision rate at 0.2 m" not in eth_ucy
+    assert "- `near_2m`: a neighbour within 2.5 m (`eval.subsets.near_radius_m`)" in eth_ucy
+    assert "at least 1.5 m away, closing in faster than 0.25 m/s, whose constant-velocity path comes within 1.25 m" in eth_ucy
+    assert "| collision 0.3 m | collision 0.75 m |" in sdd and "0.5 m" not in sdd
+    assert "a seeded random 3:1 train/test split by video" in sdd

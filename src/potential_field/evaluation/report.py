@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -11,12 +12,45 @@ from potential_field.data.atomic import write_json, write_text
 from potential_field.evaluation import paper_results
 
 Scores = dict[str, dict[str, dict[str, Any]]]  # method -> scene -> metric -> value (and "subsets" -> subset -> metric -> value)
-SUBSETS = {
-    "near_2m": "a neighbour within 2 m (`eval.subsets.near_radius_m`) at the last observed step",
-    "approaching": "a neighbour at least 1 m away, closing in faster than 0.2 m/s, whose constant-velocity path comes "
-    "within 1 m of the target's within the prediction's horizon (`eval.subsets`)",
-}
+SUBSETS = ("near_2m", "approaching")  # the interaction subsets of evaluation.subsets, in report order
 COLLISIONS = ("collision_rate", "collision_rate_group")
+
+
+@dataclass(frozen=True)
+class ReportSettings:
+    """The config values the reports' text states, read from params by the stage (never typed in)."""
+
+    collision_radius_m: float  # eval.collision_radius_m
+    group_collision_radius_m: float  # eval.group_collision_radius_m
+    subsets: Mapping[str, float]  # eval.subsets (the thresholds evaluation.subsets.SubsetRules reads)
+    sdd_test_fraction: float  # data.<the paper fold's dataset>.split.test_fraction
+
+    @property
+    def radii(self) -> tuple[str, str]:
+        """The two collision radii as the text writes them ("0.2 m", "0.5 m")."""
+        return f"{self.collision_radius_m:g} m", f"{self.group_collision_radius_m:g} m"
+
+    @property
+    def collision_caption(self) -> str:
+        return "collision rate at {}/{}".format(*self.radii)
+
+    @property
+    def collision_headers(self) -> tuple[str, str]:
+        return tuple(f"collision {radius}" for radius in self.radii)  # type: ignore[return-value]
+
+    @property
+    def sdd_split_ratio(self) -> str:
+        """The paper protocol's train:test split by video, e.g. "4:1" for a test fraction of 0.2."""
+        return f"{(1 - self.sdd_test_fraction) / self.sdd_test_fraction:g}:1"
+
+    def subset_descriptions(self) -> dict[str, str]:
+        """Each interaction subset in words, with its thresholds."""
+        rules = self.subsets
+        return {
+            "near_2m": f"a neighbour within {rules['near_radius_m']:g} m (`eval.subsets.near_radius_m`) at the last observed step",
+            "approaching": f"a neighbour at least {rules['approach_min_distance_m']:g} m away, closing in faster than {rules['closing_speed_mps']:g} m/s, "
+            f"whose constant-velocity path comes within {rules['approach_radius_m']:g} m of the target's within the prediction's horizon (`eval.subsets`)",
+        }
 
 
 def collect(metric_files: Mapping[str, Path]) -> Scores:
@@ -154,20 +188,20 @@ def subset_counts(scores: Scores, subset: str, columns: Sequence[str]) -> str:
     return ", ".join(parts) or "none (no fold evaluated)"
 
 
-def subset_intro(unit: str, horizon: str) -> list[str]:
+def subset_intro(unit: str, horizon: str, settings: ReportSettings) -> list[str]:
     """What the interaction subsets are (the defaults of ``eval.subsets``)."""
     return [
         "The same metrics on the targets that interact, picked from observed data only. A neighbour is another",
         "agent of the target's window present at the last observed step (for velocities also at the step before;",
         "velocity = the last observed step's displacement). Subsets (the defaults of `eval.subsets`):",
         "",
-        *(f"- `{name}`: {text}." for name, text in SUBSETS.items()),
+        *(f"- `{name}`: {text}." for name, text in settings.subset_descriptions().items()),
         "",
-        f"The horizon: {horizon}. Errors in {unit}; collision rates at 0.2 m and 0.5 m as above.",
+        "The horizon: {}. Errors in {}; collision rates at {} and {} as above.".format(horizon, unit, *settings.radii),
     ]
 
 
-def eth_ucy_markdown(all_scores: Scores, k: int, headline: str) -> str:
+def eth_ucy_markdown(all_scores: Scores, k: int, headline: str, settings: ReportSettings) -> str:
     """The ETH/UCY leave-one-out report: single prediction and best-of-K tables, paper rows beside ours,
     collisions and KDE NLL, the samplers compared (``headline``: the sampler of ``pf``), and the
     same per interaction subset."""
@@ -188,7 +222,7 @@ def eth_ucy_markdown(all_scores: Scores, k: int, headline: str) -> str:
             "",
             *markdown_table(on_subset, {}, columns, (f"minADE_{k}", f"minFDE_{k}"), "m"),
             "",
-            *markdown_table(on_subset, {}, columns, COLLISIONS, "–", "collision rate at 0.2 m/0.5 m"),
+            *markdown_table(on_subset, {}, columns, COLLISIONS, "–", settings.collision_caption),
         ]
     return "\n".join(
         [
@@ -209,11 +243,11 @@ def eth_ucy_markdown(all_scores: Scores, k: int, headline: str) -> str:
             "## Beyond ADE/FDE",
             "",
             "Collision rates (share of predicted targets within a radius of another agent's true position at the",
-            "same step: 0.2 m, `eval.collision_radius_m`, and 0.5 m, `eval.group_collision_radius_m`, for people",
+            "same step: {}, `eval.collision_radius_m`, and {}, `eval.group_collision_radius_m`, for people".format(*settings.radii),
             f"walking in groups; for samplers the mean over the K = {k} samples) and KDE negative log-likelihood of",
             "the ground truth under the K samples (Trajectron++'s metric, meters; samplers only).",
             "",
-            *markdown_table(scores, {}, columns, (*COLLISIONS, "kde_nll"), "–", "collision rate at 0.2 m/0.5 m/KDE NLL"),
+            *markdown_table(scores, {}, columns, (*COLLISIONS, "kde_nll"), "–", f"{settings.collision_caption}/KDE NLL"),
             "",
             f"Target agents (the same for every method): {counts}.",
             "",
@@ -227,7 +261,7 @@ def eth_ucy_markdown(all_scores: Scores, k: int, headline: str) -> str:
             "",
             "## Interaction subsets",
             "",
-            *subset_intro("meters", "12 steps, 4.8 s"),
+            *subset_intro("meters", "12 steps, 4.8 s", settings),
             *subsets,
             "",
             METHOD_LEGEND,
@@ -257,11 +291,11 @@ def fold_table(scores: Scores, fold: str, keys: Sequence[str], headers: Sequence
 SDD_FOLDS = {"trajnet": ("TrajNet split", "pixels at full resolution"), "paper": ("Paper protocol", "pixels at 1/5 resolution")}
 
 
-def sdd_subsets_markdown(scores: Scores, k: int) -> list[str]:
+def sdd_subsets_markdown(scores: Scores, k: int, settings: ReportSettings) -> list[str]:
     """Per fold (``trajnet``, ``paper``) and interaction subset: errors, collisions and targets."""
     keys = ("ADE", "FDE", f"minADE_{k}", f"minFDE_{k}", *COLLISIONS)
-    headers = ("ADE", "FDE", f"minADE_{k}", f"minFDE_{k}", "collision 0.2 m", "collision 0.5 m")
-    lines = ["## Interaction subsets", "", *subset_intro("each fold's pixels (ADE/FDE over the whole prediction)", "4.8 s (TrajNet), 4 s (paper protocol)")]
+    headers = ("ADE", "FDE", f"minADE_{k}", f"minFDE_{k}", *settings.collision_headers)
+    lines = ["## Interaction subsets", "", *subset_intro("each fold's pixels (ADE/FDE over the whole prediction)", "4.8 s (TrajNet), 4 s (paper protocol)", settings)]
     for fold, (title, unit) in SDD_FOLDS.items():
         lines += ["", f"### {title} ({unit})"]
         for name in SUBSETS:
@@ -269,14 +303,14 @@ def sdd_subsets_markdown(scores: Scores, k: int) -> list[str]:
     return lines
 
 
-def sdd_markdown(all_scores: Scores, k: int, headline: str) -> str:
+def sdd_markdown(all_scores: Scores, k: int, headline: str, settings: ReportSettings) -> str:
     """The SDD report: the TrajNet protocol (fold ``trajnet``), the paper's protocol (fold ``paper``),
     the samplers compared on both (``headline``: the sampler of ``pf``), and both per interaction subset."""
     scores, samplers = methods_only(all_scores), sampler_rows(all_scores)
     sampler_keys = (f"minADE_{k}", f"minFDE_{k}", *SAMPLER_KEYS)
     sampler_headers = (f"minADE_{k}", f"minFDE_{k}", "KDE NLL", "coverage_50", "coverage_90")
     keys = ("ADE", "FDE", f"minADE_{k}", f"minFDE_{k}", *COLLISIONS, "kde_nll")
-    headers = ("ADE", "FDE", f"minADE_{k}", f"minFDE_{k}", "collision 0.2 m", "collision 0.5 m", "KDE NLL")
+    headers = ("ADE", "FDE", f"minADE_{k}", f"minFDE_{k}", *settings.collision_headers, "KDE NLL")
     lines = [
         "# Stanford Drone Dataset",
         "",
@@ -284,11 +318,11 @@ def sdd_markdown(all_scores: Scores, k: int, headline: str) -> str:
         "",
         "Test split of TrajNet SDD (pedestrians, 17 videos); errors in pixels of the full-resolution",
         "reference image (meters / Ratio). The paper does not report this protocol. Collision rates at",
-        "0.2 m and 0.5 m (`eval.collision_radius_m`, `eval.group_collision_radius_m`), in meters.",
+        "{} and {} (`eval.collision_radius_m`, `eval.group_collision_radius_m`), in meters.".format(*settings.radii),
         "",
         *fold_table(scores, "trajnet", keys, headers),
         "",
-        *sdd_paper_protocol_markdown(scores, k),
+        *sdd_paper_protocol_markdown(scores, k, settings),
         "",
         "## Samplers",
         "",
@@ -296,7 +330,7 @@ def sdd_markdown(all_scores: Scores, k: int, headline: str) -> str:
         "",
         *(line for fold, (title, unit) in SDD_FOLDS.items()
           for line in (f"### {title} ({unit}; KDE NLL in those pixels)", "", *fold_table(samplers, fold, sampler_keys, sampler_headers, sampler_keys[:3]), "")),
-        *sdd_subsets_markdown(scores, k),
+        *sdd_subsets_markdown(scores, k, settings),
         "",
         METHOD_LEGEND,
         "",
@@ -316,7 +350,7 @@ def by_horizon(per_fold: Mapping[str, Mapping[str, float]], fold: str, keys: Seq
     return columns
 
 
-def sdd_paper_protocol_markdown(scores: Scores, k: int, fold: str = "paper") -> list[str]:
+def sdd_paper_protocol_markdown(scores: Scores, k: int, settings: ReportSettings, fold: str = "paper") -> list[str]:
     """Table 2 of the paper: single and best-of-K errors at 1/2/3/4 s, published rows beside ours."""
     single = {m: by_horizon(v, fold, ("ADE", "FDE")) for m, v in scores.items()}
     multi = {m: by_horizon(v, fold, (f"minADE_{k}", f"minFDE_{k}")) for m, v in scores.items()}
@@ -326,7 +360,7 @@ def sdd_paper_protocol_markdown(scores: Scores, k: int, fold: str = "paper") -> 
         "## Paper protocol (8 observed + 10 predicted steps at 0.4 s, pixels at 1/5 resolution)",
         "",
         "The paper's Table 2 protocol on the raw SDD annotations that are present (23 of the 60 videos):",
-        "a seeded random 4:1 train/test split by video (`data/trajectories/sdd_raw_splits.json`, part of",
+        f"a seeded random {settings.sdd_split_ratio} train/test split by video (`data/trajectories/sdd_raw_splits.json`, part of",
         "the training videos held out for model selection), pedestrian targets, every other agent a",
         "neighbour. Errors in pixels at 1/5 of the reference image's resolution, up to (ADE) and at (FDE)",
         "1, 2, 3 and 4 s; 1 s and 3 s fall between 0.4 s steps and are interpolated linearly. The paper's",
@@ -343,12 +377,12 @@ def sdd_paper_protocol_markdown(scores: Scores, k: int, fold: str = "paper") -> 
     ]
 
 
-def generic_markdown(all_scores: Scores, k: int, headline: str, unit: str) -> str:
+def generic_markdown(all_scores: Scores, k: int, headline: str, unit: str, settings: ReportSettings) -> str:
     """The report of the datasets of your own (benchmark ``generic``): per fold (one per dataset, named
     after it) every method on its test recordings, then the samplers compared."""
     scores, samplers = methods_only(all_scores), sampler_rows(all_scores)
     keys = ("ADE", "FDE", f"minADE_{k}", f"minFDE_{k}", *COLLISIONS, "kde_nll")
-    headers = ("ADE", "FDE", f"minADE_{k}", f"minFDE_{k}", "collision 0.2 m", "collision 0.5 m", "KDE NLL")
+    headers = ("ADE", "FDE", f"minADE_{k}", f"minFDE_{k}", *settings.collision_headers, "KDE NLL")
     sampler_keys = (f"minADE_{k}", f"minFDE_{k}", *SAMPLER_KEYS)
     sampler_headers = (f"minADE_{k}", f"minFDE_{k}", "KDE NLL", "coverage_50", "coverage_90")
     folds = list(dict.fromkeys(fold for per_fold in all_scores.values() for fold in per_fold))
@@ -369,18 +403,20 @@ def generic_markdown(all_scores: Scores, k: int, headline: str, unit: str) -> st
 
 
 def report_stage(
-    metrics_dir: Path, reports_dir: Path, folds: Mapping[str, Sequence[str]], k: int, headline: str, units: Mapping[str, str] | None = None
-) -> None:
+    metrics_dir: Path, reports_dir: Path, folds: Mapping[str, Sequence[str]], k: int, headline: str, settings: ReportSettings,
+    units: Mapping[str, str] | None = None,
+) -> None:  # fmt: skip
     """Write ``reports/<benchmark>.{json,md}`` from ``metrics/<benchmark>/<fold>.json``; ``headline``
-    names the sampler of ``pf`` (``sampler.name``), ``units`` each benchmark's unit."""
+    names the sampler of ``pf`` (``sampler.name``), ``settings`` the config values the text states,
+    ``units`` each benchmark's unit."""
     for benchmark, benchmark_folds in folds.items():
         scores = collect({fold: metrics_dir / benchmark / f"{fold}.json" for fold in benchmark_folds})
         if benchmark == "eth_ucy":
             scores = add_mean(scores, paper_results.ETH_UCY_SCENES)
-            markdown = eth_ucy_markdown(scores, k, headline)
+            markdown = eth_ucy_markdown(scores, k, headline, settings)
         elif benchmark == "sdd":
-            markdown = sdd_markdown(scores, k, headline)
+            markdown = sdd_markdown(scores, k, headline, settings)
         else:
-            markdown = generic_markdown(scores, k, headline, (units or {}).get(benchmark, "the benchmark's unit"))
+            markdown = generic_markdown(scores, k, headline, (units or {}).get(benchmark, "the benchmark's unit"), settings)
         write_json(scores, reports_dir / f"{benchmark}.json", sort_keys=False)  # scenes in table order
         write_text(markdown, reports_dir / f"{benchmark}.md")

@@ -1,1 +1,2 @@
-"""Predictors: the baselines now, the potential-field rollout later."""
+"""Predictors: the kinematic baselines, the potential-field rollout and its samplers, and predictions for
+tracks of your own (``predict``, also as an MLflow model)."""

@@ -1,1 +1,2 @@
-"""Lightning training of the five networks on the stored field tensors (stage ``train``)."""
+"""Lightning training on the stored field tensors: the five networks stage-wise (stage ``train``), then
+end to end through the rollout (stage ``finetune``)."""

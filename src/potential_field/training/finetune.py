@@ -20,7 +20,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import lightning as L
 import torch
 from matplotlib.figure import Figure
 from torch import nn
@@ -28,9 +27,9 @@ from torch import nn
 from potential_field.models import losses
 from potential_field.models.build import load_network
 from potential_field.models.motion import fuse_motion
+from potential_field.models.summary import count_parameters
 from potential_field.prediction.rollout import Fields, rollout, sample_noise, sample_rollouts
-from potential_field.samples.datasets import model_inputs
-from potential_field.training.modules import displacement_errors_m, field_panels, non_social_displacement
+from potential_field.training.modules import NetworkModule, displacement_errors_m, field_panels, non_social_displacement
 
 
 @dataclass(frozen=True)
@@ -50,8 +49,8 @@ VARIANTS: dict[str, Variant] = {
 FROZEN = ("env", "inertial")
 
 
-class FinetuneModule(L.LightningModule):
-    """One variant's tuned networks (``self.net``) over the frozen κ and φ (``self.frozen``)."""
+class FinetuneModule(NetworkModule):
+    """One variant's tuned networks (``self.net``, a module dict) over the frozen κ and φ (``self.upstream``)."""
 
     def __init__(
         self,
@@ -65,19 +64,23 @@ class FinetuneModule(L.LightningModule):
         metres_per_cell: float = 1.0,
         variant: str = "full",
     ) -> None:
-        super().__init__()
-        self.save_hyperparameters(ignore=["upstream_paths"])
         if variant not in VARIANTS:
             raise ValueError(f"unknown variant {variant!r} (known: {', '.join(VARIANTS)})")
         self.variant = VARIANTS[variant]
-        self.train_cfg = dict(train_cfg)
+        super().__init__(model_cfg, train_cfg, geometry_hw, agent_cr, obs_len, pred_len, upstream_paths, metres_per_cell)
+
+    def build_networks(
+        self, model_cfg: Mapping[str, Any], geometry_hw: tuple[int, int], obs_len: int, pred_len: int, upstream_paths: Mapping[str, str],
+    ) -> tuple[nn.Module, dict[str, nn.Module]]:  # fmt: skip
+        """The variant's tuned networks and the frozen κ and φ, all from their stage-wise checkpoints
+        (the frozen ones loaded first)."""
         load = lambda name: load_network(Path(upstream_paths[name]), name, model_cfg, geometry_hw, obs_len, pred_len)  # noqa: E731
-        self.frozen = nn.ModuleDict({name: load(name) for name in FROZEN}).requires_grad_(False)
-        self.net = nn.ModuleDict({name: load(name) for name in self.variant.tuned})
+        frozen = {name: load(name) for name in FROZEN}
+        return nn.ModuleDict({name: load(name) for name in self.variant.tuned}), frozen
 
     @property
     def parameter_count(self) -> int:
-        return sum(p.numel() for p in self.net.parameters() if p.requires_grad)
+        return count_parameters(self.net, trainable_only=True)
 
     def train(self, mode: bool = True) -> FinetuneModule:
         """Every network stays in eval mode: batch norms keep the stage-wise running statistics, so
@@ -87,17 +90,11 @@ class FinetuneModule(L.LightningModule):
         self.training = mode  # what the loss reads: the step-seeded sampling noise in training
         return self
 
-    def on_after_batch_transfer(self, batch: dict[str, torch.Tensor], dataloader_idx: int) -> dict[str, torch.Tensor]:
-        return model_inputs(batch)
-
-    def configure_optimizers(self) -> torch.optim.Optimizer:
-        return torch.optim.Adam(self.net.parameters(), lr=float(self.train_cfg["lr"]), weight_decay=float(self.train_cfg["weight_decay"]))
-
     def fields(self, batch: dict[str, torch.Tensor]) -> tuple[Fields, tuple]:
         """The variant's rollout fields and the motion fields its direction NLLs are taken on."""
         with torch.no_grad():
-            inertial_field = self.frozen["inertial"](batch["past_cells"])
-            env_field = self.frozen["env"](batch["image"]) if self.variant.environment else None
+            inertial_field = self.inertial_field(batch)
+            env_field = self.environment_field(batch) if self.variant.environment else None
         motion = self.net["motion"]
         o_x = motion["zeta_x"](inertial_field)
         if self.variant.environment:
@@ -124,8 +121,8 @@ class FinetuneModule(L.LightningModule):
         generator = torch.Generator().manual_seed(int(cfg["seed"]) * 100_003 + step)
         noise = sample_noise(len(start), k, generator).to(start.device)
         samples = sample_rollouts(fields, start, k, None, noise)  # (N, K, T, 2)
-        distance = (samples - future[:, None]).norm(dim=-1) * mpc
-        min_ade, min_fde = distance.mean(dim=2).min(dim=1).values.mean(), distance[..., -1].min(dim=1).values.mean()
+        best = displacement_errors_m(samples, future[:, None], mpc)
+        min_ade, min_fde = best["min_ade_m"], best["min_fde_m"]
         nll_args = (batch["step_start_cells"], batch["step_direction"], batch["step_moving"], float(cfg["nll_beta"]))
         stagewise = sum(losses.direction_nll(d.direction, d.angle_var, *nll_args) for d in directions)
         stagewise = stagewise + losses.speed_nll(speed.mean, speed.var, batch["step_speed_cells"], beta=float(cfg["nll_beta"]))
@@ -136,19 +133,8 @@ class FinetuneModule(L.LightningModule):
         loss = ade_fde + float(cfg["k_sample_weight"]) * min_ade + float(cfg["stagewise_weight"]) * stagewise
         return loss, {**single, "ade_fde_m": ade_fde, f"min_ade_{k}_m": min_ade, f"min_fde_{k}_m": min_fde, "stagewise": stagewise}
 
-    def training_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> torch.Tensor:
-        loss, _ = self.loss_and_metrics(batch)
-        self.log("train/loss", loss, on_step=True, on_epoch=True, prog_bar=True, batch_size=len(batch["past_cells"]))
-        return loss
-
-    def validation_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> None:
-        size = len(batch["past_cells"])
-        loss, metrics = self.loss_and_metrics(batch)
-        # sync_dist: under DDP each rank validates its share; the logged epoch number (which selects the
-        # checkpoint and stops early) is the mean over the ranks. One process: nothing to reduce.
-        self.log("val/loss", loss, on_epoch=True, prog_bar=True, batch_size=size, sync_dist=True)
-        for name, value in metrics.items():
-            self.log(f"val/{name}", value, on_epoch=True, batch_size=size, sync_dist=True)
+    def loss(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+        return self.loss_and_metrics(batch)[0]
 
     def figure(self, batch: dict[str, torch.Tensor]) -> Figure:
         """The first validation agent's tuned direction angle, its spread and, if any, the force."""

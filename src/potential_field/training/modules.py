@@ -50,13 +50,17 @@ class NetworkModule(L.LightningModule):
         super().__init__()
         self.save_hyperparameters(ignore=["upstream_paths"])
         self.train_cfg = dict(train_cfg)
-        self.net = build_network(self.net_name, model_cfg, geometry_hw, obs_len, pred_len)
-        upstream = {
-            name: load_network(Path(upstream_paths[name]), name, model_cfg, geometry_hw, obs_len, pred_len)
-            for name in UPSTREAM[self.net_name]
-        } if upstream_paths else {}  # fmt: skip
+        self.net, upstream = self.build_networks(model_cfg, geometry_hw, obs_len, pred_len, upstream_paths or {})
         self.upstream = nn.ModuleDict(upstream)
         self.upstream.requires_grad_(False)
+
+    def build_networks(
+        self, model_cfg: Mapping[str, Any], geometry_hw: tuple[int, int], obs_len: int, pred_len: int, upstream_paths: Mapping[str, str],
+    ) -> tuple[nn.Module, dict[str, nn.Module]]:  # fmt: skip
+        """The trained network (fresh) and the frozen upstream ones it reads (loaded, if paths are given)."""
+        net = build_network(self.net_name, model_cfg, geometry_hw, obs_len, pred_len)
+        load = lambda name: load_network(Path(upstream_paths[name]), name, model_cfg, geometry_hw, obs_len, pred_len)  # noqa: E731
+        return net, {name: load(name) for name in UPSTREAM[self.net_name]} if upstream_paths else {}
 
     @property
     def parameter_count(self) -> int:
@@ -180,10 +184,17 @@ def motion_fields(module: NetworkModule, motion: nn.Module, batch: dict[str, tor
 
 
 def displacement_errors_m(predicted_cr: torch.Tensor, future_cr: torch.Tensor, metres_per_cell: float) -> dict[str, torch.Tensor]:
-    """ADE and FDE in meters of predictions (N, T, 2) against the truth (N, T, 2), both agent-frame cells
-    (the agent frame is a similarity: one cell is ``metres_per_cell`` meters in every direction)."""
+    """The one torch ADE/FDE (evaluation.metrics is its numpy twin, on the same protocol), in meters,
+    from agent-frame cells (a similarity: one cell is ``metres_per_cell`` meters in every direction).
+
+    A single prediction (N, T, 2) against the truth (N, T, 2): ``ade_m`` and ``fde_m``. K samples
+    (N, K, T, 2) against the truth (N, 1, T, 2): ``min_ade_m`` and ``min_fde_m``, each the minimum
+    per agent over the samples, then the mean over agents. ``metres_per_cell=1`` gives cells.
+    """
     distance = (predicted_cr - future_cr).norm(dim=-1) * metres_per_cell
-    return {"ade_m": distance.mean(), "fde_m": distance[:, -1].mean()}
+    if distance.dim() == 2:
+        return {"ade_m": distance.mean(), "fde_m": distance[:, -1].mean()}
+    return {"min_ade_m": distance.mean(dim=2).min(dim=1).values.mean(), "min_fde_m": distance[..., -1].min(dim=1).values.mean()}
 
 
 def straight_ahead(start_cr: torch.Tensor, speed: torch.Tensor) -> torch.Tensor:
@@ -192,16 +203,12 @@ def straight_ahead(start_cr: torch.Tensor, speed: torch.Tensor) -> torch.Tensor:
     return start_cr[:, None] + torch.stack([travel, torch.zeros_like(travel)], dim=-1)
 
 
-def rollout_ade(fields: Fields, start_cr: torch.Tensor, future_cr: torch.Tensor) -> torch.Tensor:
-    """Mean distance (cells) from the truth (N, T, 2) of the single rollout through ``fields`` from
-    start_cr (N, 2): the ADE in cells, differentiable in the fields."""
-    return (rollout(fields, start_cr) - future_cr).norm(dim=-1).mean()
-
-
 def direction_rollout_ade(direction: torch.Tensor, true_speed: torch.Tensor, start_cr: torch.Tensor, future_cr: torch.Tensor) -> torch.Tensor:
-    """`rollout_ade` through a direction field (N, 2, H, W) at the true speeds (N, T): the
-    direction part of the ADE."""
-    return rollout_ade(Fields(direction, torch.ones_like(direction[:, :1]), true_speed, torch.ones_like(true_speed)), start_cr, future_cr)
+    """Mean distance (cells) from the truth (N, T, 2) of the single rollout from start_cr (N, 2) through
+    a direction field (N, 2, H, W) at the true speeds (N, T): the direction part of the ADE,
+    differentiable in the field."""
+    fields = Fields(direction, torch.ones_like(direction[:, :1]), true_speed, torch.ones_like(true_speed))
+    return displacement_errors_m(rollout(fields, start_cr), future_cr, 1.0)["ade_m"]
 
 
 def along_track_ade(mean_speed: torch.Tensor, true_speed: torch.Tensor) -> torch.Tensor:
@@ -320,7 +327,7 @@ class SocialModule(NetworkModule):
             return fit_weight * fit, {}
         fields = Fields(fused.direction, fused.angle_var, speed, torch.zeros_like(speed), force)
         predicted = rollout(fields, batch["past_cells"][:, -1])
-        ade = (predicted - batch["future_cells"]).norm(dim=-1).mean()
+        ade = displacement_errors_m(predicted, batch["future_cells"], 1.0)["ade_m"]
         metrics = {"fit": fit, "rollout_ade": ade, **displacement_errors_m(predicted, batch["future_cells"], self.hparams.metres_per_cell)}
         return fit_weight * fit + weight * ade, metrics
 
