@@ -7,6 +7,7 @@ from potential_field.geometry.frames import (
     PatchGeometry,
     agent_world_to_cell,
     cell_to_world_matrices,
+    constant_velocity_path,
     geometry_of,
     least_squares_velocity,
     least_squares_weights,
@@ -128,3 +129,13 @@ def test_bad_inputs() -> None:
         world_to_cell_matrices(np.zeros((2, 2)), np.zeros(3), GEOMETRY)
     with pytest.raises(ValueError):
         transform_points(np.eye(3)[None], np.zeros((2, 4, 2)))
+
+
+def test_constant_velocity_path_by_hand() -> None:
+    """p + s·v for s = first..first + steps - 1, over any leading axes (here 1 agent x 2 candidates)."""
+    position, velocity = np.array([[1.0, 2.0]]), np.array([[[0.5, -1.0], [0.0, 2.0]]])
+    path = constant_velocity_path(position[:, None], velocity, 3)
+    assert path.shape == (1, 2, 3, 2)
+    np.testing.assert_array_equal(path[0, 0], [[1.5, 1.0], [2.0, 0.0], [2.5, -1.0]])
+    np.testing.assert_array_equal(path[0, 1], [[1.0, 4.0], [1.0, 6.0], [1.0, 8.0]])
+    np.testing.assert_array_equal(constant_velocity_path(position, velocity[:, 0], 2, first=0)[0], [[1.0, 2.0], [1.5, 1.0]])

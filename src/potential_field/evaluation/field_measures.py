@@ -11,6 +11,7 @@ import numpy as np
 import torch
 from scipy.stats import rankdata, spearmanr
 
+from potential_field.geometry.frames import constant_velocity_path
 from potential_field.models.motion import signed_angle
 from potential_field.models.sampling import read_at
 
@@ -98,8 +99,7 @@ def bin_sums(distance_m: np.ndarray, values: np.ndarray, bin_m: float, max_m: fl
 
 def constant_velocity(states: np.ndarray, steps: int) -> np.ndarray:
     """(N, M, steps + 1, 2) neighbours' constant-velocity positions p + s·v, s = 0..steps, cells."""
-    s = np.arange(steps + 1)[None, None, :, None]
-    return states[..., None, :2] + s * states[..., None, 2:]
+    return constant_velocity_path(states[..., :2], states[..., 2:], steps + 1, first=0)
 
 
 def step_force_and_distance(

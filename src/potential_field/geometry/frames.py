@@ -103,6 +103,13 @@ def least_squares_velocity(past: np.ndarray, steps: int) -> np.ndarray:
     return (least_squares_weights(steps)[:, None] * past[:, -steps:]).sum(axis=1)
 
 
+def constant_velocity_path(position: np.ndarray, velocity: np.ndarray, steps: int, first: int = 1) -> np.ndarray:
+    """The one numpy constant-velocity path: position + s · velocity for s = first, ..., first + steps - 1,
+    (..., 2) each -> (..., steps, 2) (any length unit per step)."""
+    s = np.arange(first, first + steps, dtype=np.float64)
+    return position[..., None, :] + s[:, None] * velocity[..., None, :]
+
+
 def past_heading_rad(
     past_xy_world: np.ndarray, min_displacement_m: float = 1e-3, heading: str = "last_step", heading_steps: int = 2
 ) -> np.ndarray:

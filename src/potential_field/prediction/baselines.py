@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from potential_field.geometry.frames import constant_velocity_path
+
 
 def linear(observed: np.ndarray, pred_len: int) -> np.ndarray:
     """Least-squares straight line through all observed positions (position linear in time), extrapolated."""
@@ -23,9 +25,7 @@ def linear(observed: np.ndarray, pred_len: int) -> np.ndarray:
 
 def cvm(observed: np.ndarray, pred_len: int) -> np.ndarray:
     """Constant velocity: the last observed displacement repeated ``pred_len`` times."""
-    velocity = observed[:, -1] - observed[:, -2]  # (N, 2)
-    steps = np.arange(1, pred_len + 1, dtype=np.float64)
-    return observed[:, -1, None] + steps[None, :, None] * velocity[:, None]
+    return constant_velocity_path(observed[:, -1], observed[:, -1] - observed[:, -2], pred_len)
 
 
 def cvm_s(
@@ -39,5 +39,4 @@ def cvm_s(
         [cos * velocity[:, None, 0] - sin * velocity[:, None, 1], sin * velocity[:, None, 0] + cos * velocity[:, None, 1]],
         axis=-1,
     )  # (N, K, 2)
-    steps = np.arange(1, pred_len + 1, dtype=np.float64)
-    return observed[:, None, -1, None] + steps[None, None, :, None] * rotated[:, :, None]
+    return constant_velocity_path(observed[:, None, -1], rotated, pred_len)
