@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+import yaml
 
 import synthetic
 from potential_field.cli import main
@@ -15,8 +16,6 @@ from potential_field.models.build import NETWORKS
 @pytest.fixture
 def trained(trained_fold: dict) -> dict:
     """The tiny trained ETH fold and a tracks.csv of four walkers in the test's directory."""
-    import yaml
-
     tensors = trained_fold
     Path("params.yaml").write_text(yaml.safe_dump(tensors, sort_keys=False))
     rows = synthetic.walkers(4, 12, 0, 10, seed=7)  # 4 agents, 12 steps each, entering 2 steps apart
@@ -46,6 +45,19 @@ def test_predict_writes_k_futures_per_fully_observed_agent(trained: dict) -> Non
     gap = ((fast.x - result.x) ** 2 + (fast.y - result.y) ** 2) ** 0.5
     assert 0.0 < gap[result["sample"] == -1].mean() < 0.5  # meters: bf16 really ran, and stays close
 
+
+
+def test_predict_fills_patch_cells_outside_the_image_with_the_configured_border(trained: dict) -> None:
+    """``patches.<dataset>.border_value`` reaches the prediction's image patches, as it reaches the
+    patches stage's: a white border instead of a black one changes the environment field, so the mean."""
+    main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "black.parquet", "--k", "1"])
+    trained["patches"]["eth_ucy"]["border_value"] = 255
+    Path("params.yaml").write_text(yaml.safe_dump(trained, sort_keys=False))
+    main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "white.parquet", "--k", "1"])
+    black, white = (pd.read_parquet(f"{name}.parquet") for name in ("black", "white"))
+    assert black[["agent_id", "sample", "step"]].equals(white[["agent_id", "sample", "step"]])
+    moved = ((black.x - white.x) ** 2 + (black.y - white.y) ** 2) ** 0.5
+    assert moved[black["sample"] == -1].max() > 0.0
 
 def _set_cell(row: int, column: str, value: str) -> None:
     table = pd.read_csv("tracks.csv", dtype=str)

@@ -34,6 +34,7 @@ from potential_field.geometry.frames import geometry_of
 from potential_field.paths import readable_file
 from potential_field.prediction import baselines
 from potential_field.prediction.predictor import METHODS, STAGEWISE, FoldNetworks, Potentials, finetuned_path, predict_fields, to_world
+from potential_field.prediction.samplers import draw_noise
 from potential_field.samples.datasets import TargetDataset, model_inputs
 from potential_field.tracking import EVALUATE_EXPERIMENT, HASH_TAG, evaluation_metrics, log_run, metrics_hash
 from potential_field.windows.schema import fixed_list_to_numpy
@@ -242,7 +243,9 @@ def potential_field_predictions(
     sampled = {method: {name: ([], []) for name in samplers} for method, samplers in methods.items()}
     for batch, potentials in context.inputs():
         for method, fields in zip(methods, networks.switched_fields(batch, switches, potentials), strict=True):
-            single, drawn = predict_fields(fields, batch["past_cells"][:, -1], k, generators[method], methods[method])
+            start, steps = batch["past_cells"][:, -1], fields.speed_mean.shape[1]
+            noises = {name: draw_noise(cfg, len(start), k, steps, generators[method][name]) for name, cfg in methods[method].items()}
+            single, drawn = predict_fields(fields, start, k, methods[method], noises)
             singles[method].append(single)
             for name, (futures, density) in drawn.items():
                 sampled[method][name][0].append(futures)

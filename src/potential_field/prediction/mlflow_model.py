@@ -64,6 +64,7 @@ def prediction_config(params: Mapping[str, Any], dataset: str) -> dict[str, Any]
         "fields": {dataset: params["fields"][dataset]},
         "windows": {dataset: params["windows"][dataset]},
         "data": {dataset: {key: data[key] for key in ("limits", "scene_checks", "frames_per_step", "seconds_per_step")}},
+        "patches": {dataset: {"border_value": params["patches"][dataset]["border_value"]}},
         "eval": {key: params["eval"][key] for key in ("k_samples", "batch_size")},
         "predict": params["predict"],
         "sampler": params["sampler"],

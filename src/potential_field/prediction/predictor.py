@@ -23,7 +23,7 @@ from potential_field.models.build import NETWORKS, load_network
 from potential_field.models.motion import FusedMotion, MotionField, fuse_motion
 from potential_field.models.speed import SpeedDistribution
 from potential_field.prediction.rollout import Fields, rollout
-from potential_field.prediction.samplers import sample_futures
+from potential_field.prediction.samplers import SamplerNoise, draw_samples
 
 STAGEWISE = "stagewise"
 TUNED = ("motion", "speed", "social")  # the networks a fine-tuned checkpoint may hold (net.<name>.*)
@@ -195,14 +195,15 @@ def to_world(cells: np.ndarray, world_to_cell: np.ndarray) -> np.ndarray:
 
 
 def predict_fields(
-    fields: Fields, start: torch.Tensor, k: int, generators: Mapping[str, torch.Generator], samplers: Mapping[str, Mapping[str, Any]],
+    fields: Fields, start: torch.Tensor, k: int, samplers: Mapping[str, Mapping[str, Any]], noises: Mapping[str, SamplerNoise],
 ) -> tuple[np.ndarray, dict[str, tuple[np.ndarray, np.ndarray]]]:  # fmt: skip
     """The single prediction (N, T, 2) from ``start`` (N, 2) through ``fields`` and, per ``samplers``
-    entry (name -> ``conf/sampler`` config, drawn with ``generators[name]``), K futures and density
-    draws (N, K, T, 2), in agent-frame cells."""
+    entry (name -> ``conf/sampler`` config, drawn from ``noises[name]``: ``draw_noise``'s rows of
+    these agents), K futures and density draws (N, K, T, 2), in agent-frame cells. The one rollout
+    of ``evaluate`` and ``predict``."""
     single = rollout(fields, start).numpy().astype(np.float64)
     drawn = {}
     for name, cfg in samplers.items():
-        samples = sample_futures(fields, start, k, cfg, generators[name])
+        samples = draw_samples(fields, start, k, cfg, noises[name])
         drawn[name] = (samples.futures.numpy().astype(np.float64), samples.density.numpy().astype(np.float64))
     return single, drawn

@@ -7,7 +7,8 @@ frames; every agent present on the last frame is a possible neighbour for the so
 
 ``config`` below is a ``params.yaml``-shaped mapping holding at least what a prediction reads:
 ``model``, ``fields.<dataset>``, ``windows.<dataset>``, ``data.<dataset>`` (limits, scene_checks,
-frames_per_step, seconds_per_step), ``eval.k_samples``, ``eval.batch_size`` and ``predict``; the
+frames_per_step, seconds_per_step), ``patches.<dataset>.border_value``, ``eval.k_samples``,
+``eval.batch_size`` and ``predict``; the
 command line passes the whole ``params.yaml``, the MLflow model the part it was logged with. The
 command line and the MLflow model (``prediction/mlflow_model.py``) run the same checks
 (``check_sampling``, ``check_tracks``, ``checked_window``) and the same prediction (``predict_table``).
@@ -36,9 +37,8 @@ from potential_field.geometry.frames import PatchGeometry, agent_world_to_cell, 
 from potential_field.patches.stage import read_image
 from potential_field.patches.warp import warp_patches
 from potential_field.paths import readable_file
-from potential_field.prediction.predictor import FULL, FoldNetworks, to_world
-from potential_field.prediction.rollout import rollout
-from potential_field.prediction.samplers import draw_noise, draw_samples
+from potential_field.prediction.predictor import FULL, FoldNetworks, predict_fields, to_world
+from potential_field.prediction.samplers import draw_noise
 
 REQUIRED = ("frame", "agent_id", "x", "y")
 
@@ -185,13 +185,14 @@ def observed_window(tracks: pd.DataFrame, obs_len: int, frames_per_step: int, so
 def predict_tracks(
     window: Window, image: np.ndarray, image_to_world: np.ndarray,
     networks: FoldNetworks, geometry: PatchGeometry, fields_cfg: Mapping[str, Any], k: int, seed: int, batch_size: int,
-    seconds_per_step: float, max_neighbours: int, sampler: Mapping[str, Any], pred_len: int,
+    seconds_per_step: float, max_neighbours: int, sampler: Mapping[str, Any], pred_len: int, border_value: int,
 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """(agent ids (N,), futures (N, 1 + K, T, 2) world meters) of every fully observed agent of
     ``window`` (what ``observed_window`` returns): the mean prediction, then K samples. The
     networks' inputs are the label stage's (``fields_cfg``: the ``fields.<dataset>`` config;
     ``seconds_per_step``: ``data.<dataset>.seconds_per_step``), the observed features included, and
-    the neighbours stage's states (``max_neighbours``: ``model.social.max_neighbours``); ``pred_len``
+    the neighbours stage's states (``max_neighbours``: ``model.social.max_neighbours``), the patches
+    stage's image patches (``border_value``: ``patches.<dataset>.border_value``); ``pred_len``
     predicted steps.
 
     Agents go through the networks ``batch_size`` at a time, so memory follows the batch, not the
@@ -211,7 +212,7 @@ def predict_tracks(
         field, visited, _ = neighbours_field(observed, geometry, float(fields_cfg["width_cells"]))
         features = observed_features(observed, float(fields_cfg["stopped_speed_mps"]) * seconds_per_step)
         states, occupied = neighbour_states(observed, max_neighbours)
-        patches = warp_patches(image, image_to_world, world_to_cell, geometry.hw)
+        patches = warp_patches(image, image_to_world, world_to_cell, geometry.hw, border_value)
         batch = {
             "image": torch.from_numpy(patches).permute(0, 3, 1, 2).float() / 255.0,
             "past_cells": torch.from_numpy(transform_points(world_to_cell, xy[rows])).float(),
@@ -222,12 +223,11 @@ def predict_tracks(
             "observed_features": torch.from_numpy(features),
         }
         fields = networks.fields(batch, **FULL)
-        begin = batch["past_cells"][:, -1]
-        samples = draw_samples(fields, begin, k, sampler, noise.rows(slice(start, start + len(rows)))).futures
-        cells = torch.cat([rollout(fields, begin)[:, None], samples], 1)
+        single, drawn = predict_fields(fields, batch["past_cells"][:, -1], k, {"predict": sampler}, {"predict": noise.rows(slice(start, start + len(rows)))})
+        cells = np.concatenate([single[:, None], drawn["predict"][0]], axis=1)
         if not futures.size:
             futures = np.zeros((len(targets), *cells.shape[1:]))  # (N, 1 + K, T, 2)
-        futures[start : start + len(rows)] = to_world(cells.numpy().astype(np.float64), world_to_cell)
+        futures[start : start + len(rows)] = to_world(cells, world_to_cell)
     return agents[targets], futures
 
 
@@ -244,11 +244,12 @@ def predict_table(
     sampler: Mapping[str, Any],
 ) -> Prediction:  # fmt: skip
     """The futures of every fully observed agent of a checked ``window`` (``checked_window``) and their
-    ``prediction_table``: ``predict_tracks`` with the config's fields, batch, neighbours and windows."""
+    ``prediction_table``: ``predict_tracks`` with the config's fields, batch, neighbours, windows and patch border."""
     fields_cfg, data_cfg = config["fields"][dataset], config["data"][dataset]
     agent_ids, futures = predict_tracks(window, scene.image, scene.image_to_world, networks, geometry_of(fields_cfg), fields_cfg, k, seed,
                                         int(config["eval"]["batch_size"]), float(data_cfg["seconds_per_step"]),
-                                        int(config["model"]["social"]["max_neighbours"]), sampler, int(config["windows"][dataset]["pred_len"]))  # fmt: skip
+                                        int(config["model"]["social"]["max_neighbours"]), sampler, int(config["windows"][dataset]["pred_len"]),
+                                        int(config["patches"][dataset]["border_value"]))  # fmt: skip
     return Prediction(agent_ids, futures, prediction_table(agent_ids, futures, window.last_frame, int(data_cfg["frames_per_step"])))
 
 

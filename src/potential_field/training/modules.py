@@ -31,7 +31,8 @@ class NetworkModule(L.LightningModule):
     """Shared training logic: Adam on ``self.net``, frozen ``self.upstream``, train/val loss logging.
 
     Subclasses define ``net_name`` and ``loss(batch)``, and ``figure(batch)`` for the per-epoch
-    picture of predicted vs target field on a fixed validation sample.
+    picture of predicted vs target field on a fixed validation sample; fine-tuning, which tunes
+    several trained networks at once, overrides ``build_networks``.
     """
 
     net_name: str = ""
