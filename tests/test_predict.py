@@ -11,6 +11,8 @@ import yaml
 import synthetic
 from potential_field.cli import main
 from potential_field.models.build import NETWORKS
+from potential_field.patches.warp import warp_patches
+from potential_field.prediction import user_tracks
 
 
 @pytest.fixture
@@ -47,17 +49,20 @@ def test_predict_writes_k_futures_per_fully_observed_agent(trained: dict) -> Non
 
 
 
-def test_predict_fills_patch_cells_outside_the_image_with_the_configured_border(trained: dict) -> None:
+def test_predict_warps_its_patches_with_the_configured_border(trained: dict, monkeypatch: pytest.MonkeyPatch) -> None:
     """``patches.<dataset>.border_value`` reaches the prediction's image patches, as it reaches the
-    patches stage's: a white border instead of a black one changes the environment field, so the mean."""
-    main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "black.parquet", "--k", "1"])
+    patches stage's (the synthetic walkers' patches stay inside the image, so the fill is watched)."""
+    borders: list[int] = []
+
+    def watched(image, image_to_world, world_to_cell, shape, border_value=0):  # noqa: ANN001, ANN202
+        borders.append(border_value)
+        return warp_patches(image, image_to_world, world_to_cell, shape, border_value)
+
+    monkeypatch.setattr(user_tracks, "warp_patches", watched)
     trained["patches"]["eth_ucy"]["border_value"] = 255
     Path("params.yaml").write_text(yaml.safe_dump(trained, sort_keys=False))
-    main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "white.parquet", "--k", "1"])
-    black, white = (pd.read_parquet(f"{name}.parquet") for name in ("black", "white"))
-    assert black[["agent_id", "sample", "step"]].equals(white[["agent_id", "sample", "step"]])
-    moved = ((black.x - white.x) ** 2 + (black.y - white.y) ** 2) ** 0.5
-    assert moved[black["sample"] == -1].max() > 0.0
+    main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "pred.parquet", "--k", "1"])
+    assert borders and set(borders) == {255}
 
 def _set_cell(row: int, column: str, value: str) -> None:
     table = pd.read_csv("tracks.csv", dtype=str)
