@@ -6,17 +6,18 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+import yaml
 
 import synthetic
 from potential_field.cli import main
 from potential_field.models.build import NETWORKS
+from potential_field.patches.warp import warp_patches
+from potential_field.prediction import user_tracks
 
 
 @pytest.fixture
 def trained(trained_fold: dict) -> dict:
     """The tiny trained ETH fold and a tracks.csv of four walkers in the test's directory."""
-    import yaml
-
     tensors = trained_fold
     Path("params.yaml").write_text(yaml.safe_dump(tensors, sort_keys=False))
     rows = synthetic.walkers(4, 12, 0, 10, seed=7)  # 4 agents, 12 steps each, entering 2 steps apart
@@ -51,6 +52,22 @@ def test_predict_writes_k_futures_per_fully_observed_agent(trained: dict) -> Non
     mean_gap = gap[result["sample"] == -1]
     assert 0.0 < mean_gap.mean() < 0.03 and mean_gap.max() < 0.06  # meters: bf16 really ran, and stays close
 
+
+
+def test_predict_warps_its_patches_with_the_configured_border(trained: dict, monkeypatch: pytest.MonkeyPatch) -> None:
+    """``patches.<dataset>.border_value`` reaches the prediction's image patches, as it reaches the
+    patches stage's (the synthetic walkers' patches stay inside the image, so the fill is watched)."""
+    borders: list[int] = []
+
+    def watched(image, image_to_world, world_to_cell, shape, border_value=0):  # noqa: ANN001, ANN202
+        borders.append(border_value)
+        return warp_patches(image, image_to_world, world_to_cell, shape, border_value)
+
+    monkeypatch.setattr(user_tracks, "warp_patches", watched)
+    trained["patches"]["eth_ucy"]["border_value"] = 255
+    Path("params.yaml").write_text(yaml.safe_dump(trained, sort_keys=False))
+    main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "pred.parquet", "--k", "1"])
+    assert borders and set(borders) == {255}
 
 def _set_cell(row: int, column: str, value: str) -> None:
     table = pd.read_csv("tracks.csv", dtype=str)
