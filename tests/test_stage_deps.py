@@ -1,64 +1,21 @@
 """Every DVC stage declares the code it runs: the stage script and every module it imports.
 
 A module missing from a stage's ``deps`` is a silent reproducibility hole: editing it would change
-the stage's output without DVC rerunning the stage. The imports are read statically (``ast``) and
-followed through the ``potential_field`` and ``pipeline`` packages, functions' local imports included.
+the stage's output without DVC rerunning the stage. ``dvc.yaml`` is generated from
+``pipeline/stages.yaml`` by `pipeline.dvc_yaml`, which reads the imports statically (``ast``) and
+follows them through the ``potential_field`` and ``pipeline`` packages, functions' local imports included.
 """
 
-import ast
 import re
 from pathlib import Path
 
 import pytest
 import yaml
 
-ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = {"potential_field": ROOT / "src" / "potential_field", "pipeline": ROOT / "pipeline"}
+from pipeline import dvc_yaml
+from pipeline.dvc_yaml import code_closure, runs_code
 
-
-def module_file(name: str) -> Path | None:
-    """The file of a first-party module (package ``__init__`` or module file), else None."""
-    top, *rest = name.split(".")
-    if top not in PACKAGES:
-        return None
-    base = PACKAGES[top].joinpath(*rest)
-    for candidate in (base.with_suffix(".py"), base / "__init__.py"):
-        if candidate.is_file():
-            return candidate
-    return None
-
-
-def imported_modules(path: Path) -> set[str]:
-    """Dotted names a file imports (``from a.b import c`` yields a.b and a.b.c)."""
-    names = set()
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.Import):
-            names |= {alias.name for alias in node.names}
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            names.add(node.module)
-            names |= {f"{node.module}.{alias.name}" for alias in node.names}
-    return names
-
-
-def code_closure(entry: str) -> set[Path]:
-    """Files of ``entry`` and of every first-party module it reaches, parent packages included."""
-    seen: set[Path] = set()
-    todo = [entry]
-    while todo:
-        name = todo.pop()
-        parts = name.split(".")
-        for i in range(1, len(parts) + 1):
-            path = module_file(".".join(parts[:i]))
-            if path is not None and path not in seen:
-                seen.add(path)
-                todo.extend(imported_modules(path))
-    return seen
-
-
-def runs_code(path: Path) -> bool:
-    """False for a package marker that holds only its docstring."""
-    body = ast.parse(path.read_text()).body
-    return any(not (isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant)) for node in body)
+ROOT = dvc_yaml.ROOT
 
 
 def stages() -> list[tuple[str, str, list[str]]]:
@@ -83,3 +40,57 @@ def test_stage_deps_cover_imported_code(stage: str, entry: str, deps: list[str])
         if not any(path == dep or dep in path.parents for dep in covered)
     )
     assert not missing, f"stage {stage} runs code it does not declare in dvc.yaml deps: {missing}"
+
+
+def test_committed_dvc_yaml_is_what_the_spec_generates() -> None:
+    assert (ROOT / "dvc.yaml").read_text() == dvc_yaml.generate(dvc_yaml.SPEC.read_text()), (
+        "dvc.yaml is stale: run `python -m pipeline.dvc_yaml`"
+    )
+
+
+def tiny_packages(root: Path, init: str) -> dict[str, Path]:
+    """A ``pipeline`` package (``__init__`` holding ``init``, stage ``pipeline.go``) and a library ``lib``."""
+    (root / "pipeline").mkdir()
+    (root / "lib" / "sub").mkdir(parents=True)
+    (root / "pipeline" / "__init__.py").write_text(init)
+    (root / "pipeline" / "go.py").write_text("from lib.sub import used\n\ndef main():\n    import lib.late\n")
+    (root / "lib" / "__init__.py").write_text('"""Only a docstring."""\n')
+    (root / "lib" / "sub" / "__init__.py").write_text("from .used import thing\n")
+    for name in ("sub/used.py", "late.py", "early.py", "unused.py"):
+        (root / "lib" / name).write_text("thing = 1\n")
+    return {"pipeline": root / "pipeline", "lib": root / "lib"}
+
+
+SPEC = """\
+# a comment that stays
+stages:
+  go:
+    cmd: python -m pipeline.go
+    deps:
+      - data/in  # the input
+    outs:
+      - out
+"""
+
+
+def test_the_generator_follows_relative_local_and_package_imports(tmp_path: Path) -> None:
+    """Relative, function-local and ``pipeline/__init__.py``'s imports count; docstring-only markers and
+    modules nobody imports do not."""
+    packages = tiny_packages(tmp_path, '"""Stages."""\nimport lib.early\n')
+    text = dvc_yaml.generate(SPEC, tmp_path, packages)
+    assert text == dvc_yaml.HEADER + SPEC.replace(
+        "      - data/in  # the input\n",
+        "      - data/in  # the input\n"
+        f"      {dvc_yaml.CODE_COMMENT}\n"
+        "      - lib/early.py\n      - lib/late.py\n      - lib/sub/__init__.py\n      - lib/sub/used.py\n"
+        "      - pipeline/__init__.py\n      - pipeline/go.py\n",
+    )
+    assert yaml.safe_load(text)["stages"]["go"]["deps"][0] == "data/in"
+
+
+def test_the_generator_refuses_a_stage_without_deps_or_module(tmp_path: Path) -> None:
+    packages = tiny_packages(tmp_path, "")
+    with pytest.raises(ValueError, match="without a deps: list: go"):
+        dvc_yaml.generate(SPEC.replace("    deps:\n      - data/in  # the input\n", ""), tmp_path, packages)
+    with pytest.raises(ValueError, match="stage go: cmd must start"):
+        dvc_yaml.generate(SPEC.replace("python -m pipeline.go", "echo go"), tmp_path, packages)

@@ -1,7 +1,8 @@
 """Per-stage cost record (rows, bytes written, seconds, peak memory) -> ``records/stages/<stage>.json``.
 
-A record, not a DVC metric: its timings differ on every run, so ``dvc exp show`` and ``dvc metrics diff``
-would lead with them; dvc.yaml declares it as an uncached output instead (committed, hashed in dvc.lock).
+A record, neither a DVC metric nor a DVC output: its timings differ on every run, so ``dvc exp show`` and
+``dvc metrics diff`` would lead with them, and as an output it would change ``dvc.lock`` on every rerun of
+byte-identical models. The stage writes it into git-tracked ``records/`` (creating the folder if absent).
 """
 
 from __future__ import annotations
