@@ -1,6 +1,6 @@
 """The library's import graph reads like the pipeline: every subpackage (or top-level module) of
 ``potential_field`` imports only from the ones below it in ``LAYERS``, there is no cycle between
-them, and the library never imports the stage scripts in ``pipeline/``.
+them nor between any two modules, and the library never imports the stage scripts in ``pipeline/``.
 
 Imports are read statically (``ast``), top-level and function-local ones alike, relative ones resolved.
 """
@@ -84,8 +84,20 @@ def against_the_order(found: dict[tuple[str, str], set[str]], layers: list[str |
     )
 
 
+def module_edges() -> dict[tuple[str, str], set[str]]:
+    """(importing module, imported module) -> the importing file, for every first-party module a file
+    names (``from a import b`` counts a.b only where b is a module)."""
+    modules = {module_name(path): path for path in PACKAGE.rglob("*.py")}
+    found: dict[tuple[str, str], set[str]] = {}
+    for name, path in sorted(modules.items()):
+        for target in imports(path) & modules.keys():
+            if target != name:
+                found.setdefault((name, target), set()).add(str(path.relative_to(PACKAGE)))
+    return found
+
+
 def cycle(found: dict[tuple[str, str], set[str]]) -> list[str]:
-    """One import cycle between units, as the path around it, or [] when there is none."""
+    """One import cycle between units (or modules), as the path around it, or [] when there is none."""
     graph: dict[str, set[str]] = {}
     for source, target in found:
         graph.setdefault(source, set()).add(target)
@@ -125,6 +137,11 @@ def test_no_cycle_between_subpackages() -> None:
     assert not cycle(edges()), f"import cycle between subpackages: {' -> '.join(cycle(edges()))}"
 
 
+def test_no_cycle_between_modules() -> None:
+    """Also within a subpackage: a module cycle works only through function-local imports, in one order."""
+    assert not cycle(module_edges()), f"import cycle between modules: {' -> '.join(cycle(module_edges()))}"
+
+
 def test_imports_follow_the_layer_order() -> None:
     assert not against_the_order(edges(), LAYERS)
 
@@ -157,3 +174,19 @@ def test_the_reader_sees_local_and_relative_imports(
     monkeypatch.setitem(globals(), "PACKAGE", root)
     assert imports(root / "fields" / "label.py") == expected
     assert pipeline_imports() == (["fields/label.py: pipeline.train"] if "pipeline" in source else [])
+
+
+def test_the_module_check_sees_a_cycle_inside_a_subpackage(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Two modules of one subpackage importing each other (one inside a function) are a cycle; a name
+    imported from a module is not a module."""
+    root = tmp_path / "potential_field"
+    (root / "evaluation").mkdir(parents=True)
+    (root / "evaluation" / "__init__.py").write_text("")
+    (root / "evaluation" / "a.py").write_text("from potential_field.evaluation.b import helper\n")
+    (root / "evaluation" / "b.py").write_text("def helper():\n    from .a import other\n")
+    monkeypatch.setitem(globals(), "PACKAGE", root)
+    assert module_edges() == {("potential_field.evaluation.a", "potential_field.evaluation.b"): {"evaluation/a.py"},
+                              ("potential_field.evaluation.b", "potential_field.evaluation.a"): {"evaluation/b.py"}}  # fmt: skip
+    assert set(cycle(module_edges())) == {"potential_field.evaluation.a", "potential_field.evaluation.b"}
+    (root / "evaluation" / "b.py").write_text("def helper():\n    pass\n")
+    assert cycle(module_edges()) == []

@@ -24,10 +24,10 @@ from pydantic.fields import FieldInfo
 
 from conftest import REPO, compose_params
 from pipeline import compose, ingest, windows
-from potential_field import params_schema
+from potential_field import params_docs, params_schema
 from potential_field.config import load_params, run_stage, validate_params
 from potential_field.errors import InputError
-from potential_field.params_docs import _strip, conf_defaults, render
+from potential_field.params_docs import _strip, conf_defaults, description_of, descriptions, render, rows
 from potential_field.params_schema import Params
 
 COMMITTED = yaml.safe_load((REPO / "params.yaml").read_text())
@@ -545,3 +545,27 @@ def test_configuration_docs_are_generated_from_the_schema() -> None:
     )
     for path in ("windows.<dataset>.stride", "data.sdd_raw.split.test_fraction", "evaluations.<name>.dataset", "predict.max_k"):
         assert f"| `{path}` |" in committed
+
+
+def test_every_key_has_one_description_and_none_is_stale() -> None:
+    """params_descriptions.yaml describes every documented key (a sub-section has its class docstring)
+    and names only fields the schema defines, each in the class that defines it."""
+    texts = descriptions()
+    models = {name: cls for name, cls in vars(params_schema).items() if isinstance(cls, type) and issubclass(cls, BaseModel)}
+    defined = {(name, field) for name, cls in models.items() for field in cls.__dict__.get("__annotations__", {}) if field in cls.model_fields}
+    described = {(name, field) for name, fields in texts.items() for field in fields}
+    assert not described - defined, f"describes no field of the schema: {sorted(described - defined)}"
+    undescribed = [".".join(row.path) for row in rows(texts=texts) if not row.description]
+    assert not undescribed, f"no description in params_descriptions.yaml: {undescribed}"
+    assert all(isinstance(text, str) and text.strip() for fields in texts.values() for text in fields.values())
+    assert description_of(params_schema.SddRawData, "root", texts) == texts["DataBase"]["root"]  # from the base class
+
+
+def test_a_description_is_read_from_the_file_not_the_schema(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """An edited description reaches docs/configuration.md without any edit of the schema's code."""
+    texts = descriptions()
+    texts["Windows"]["stride"] = "EDITED stride text."
+    edited = tmp_path / "params_descriptions.yaml"
+    edited.write_text(yaml.safe_dump(texts))
+    monkeypatch.setattr(params_docs, "DESCRIPTIONS_FILE", edited)
+    assert "| EDITED stride text. |" in render(conf_defaults(REPO / "conf"))

@@ -1,4 +1,5 @@
-"""The schema of ``params.yaml``: every key's type, range and meaning, in one place (pydantic v2).
+"""The schema of ``params.yaml``: every key's type and range (pydantic v2); each key's meaning is in
+``params_descriptions.yaml``, which no stage reads, so editing a description reruns nothing.
 
 `potential_field.config.load_params` validates the composed configuration against `Params` at the
 start of every stage and in `make params`, so a bad value stops with one line naming the key before
@@ -7,8 +8,8 @@ integer), reject ``inf``/``nan``, and reject unknown keys: a misspelt key in ``p
 ``+new.key`` override is an error, not a silently ignored setting. Open maps (folds to evaluate,
 figures, scene prefixes, held-out files) are ``dict[str, Model]``. A rule that ties one key to
 another (the agent inside its patch, a horizon within the prediction) is a validator whose
-message starts with the key it blames. ``docs/configuration.md`` is generated from this module
-(`potential_field.params_docs`).
+message starts with the key it blames. ``docs/configuration.md`` is generated from this module and
+the descriptions (`potential_field.params_docs`).
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ class DatasetKey:
 
 
 DatasetName = Annotated[str, StringConstraints(pattern=r"^[A-Za-z0-9][A-Za-z0-9_-]*$"), DatasetKey()]
-Seed = Annotated[int, Field(ge=0, description="Random seed (NumPy and torch take non-negative seeds).")]
+Seed = Annotated[int, Field(ge=0)]
 # The folds each dataset's split file defines: ETH/UCY its configured folds, SDD one fixed name, a
 # generic dataset one fold named after the dataset.
 SDD_FOLDS = {"sdd_trajnet": "trajnet", "sdd_raw": "paper"}
@@ -55,43 +56,43 @@ class Section(BaseModel):
 class SceneEntry(Section):
     """One split-file name prefix of ETH/UCY."""
 
-    scene: Text = Field(description="Benchmark scene the file belongs to.")
-    view: Text = Field(description="Camera view folder under `root` (its image and homography).")
+    scene: Text
+    view: Text
 
 
 class Limits(Section):
     """Coordinates and step speeds beyond these stop ingest and predict."""
 
-    world_bound_m: float = Field(gt=0, description="Largest accepted |x| and |y|, meters (SDD raw: of every box corner).")
-    max_speed_mps: float = Field(gt=0, description="Largest accepted speed between two consecutive kept steps, m/s.")
+    world_bound_m: float = Field(gt=0)
+    max_speed_mps: float = Field(gt=0)
 
 
 class SceneChecks(Section):
     """Geometry that cannot be right stops ingest and predict."""
 
-    min_share_in_image: float = Field(gt=0, le=1, description="Share of each file's track points that must map into its scene image.")
-    min_image_px: int = Field(ge=1, description="Smallest accepted image side, pixels (a pixel per patch cell).")
+    min_share_in_image: float = Field(gt=0, le=1)
+    min_image_px: int = Field(ge=1)
 
 
 class DataBase(Section):
     """Settings every dataset reader has."""
 
-    root: Text = Field(description="Folder of the raw dataset, relative to the repository root.")
-    frames_per_step: int = Field(ge=1, description="Video frames between two trajectory steps.")
-    seconds_per_step: float = Field(gt=0, description="Seconds between two trajectory steps.")
+    root: Text
+    frames_per_step: int = Field(ge=1)
+    seconds_per_step: float = Field(gt=0)
     limits: Limits
     scene_checks: SceneChecks
-    regenerate_splits: bool = Field(description="true: ingest may rewrite a committed `_splits.json` that would change (false: that stops ingest).")
+    regenerate_splits: bool
 
 
 class EthUcyData(DataBase):
     """The ETH/UCY reader (Social-GAN leave-one-out split files)."""
 
-    splits_dir: Text = Field(description="Social-GAN leave-one-out split files: `<fold>/{train,val,test}/*.txt`.")
-    folds: list[Name] = Field(min_length=1, description="Leave-one-out folds to ingest (folders of `splits_dir`).")
-    image: Text = Field(description="Scene image file name inside each view folder.")
-    homography: Text = Field(description="Image-to-world homography file inside each view folder ([x, y, 1] ~ H [u, v, 1]).")
-    scenes: dict[Text, SceneEntry] = Field(min_length=1, description="Split-file name prefix -> benchmark scene and camera view folder.")
+    splits_dir: Text
+    folds: list[Name] = Field(min_length=1)
+    image: Text
+    homography: Text
+    scenes: dict[Text, SceneEntry] = Field(min_length=1)
 
     @model_validator(mode="after")
     def _unique_folds(self) -> EthUcyData:
@@ -115,13 +116,13 @@ def _image_pattern(pattern: str) -> str:
 class SddTrajnetData(DataBase):
     """The SDD TrajNet reader (one 8 + 12 step segment per track id)."""
 
-    split_dir: Text = Field(description="TrajNet split files `{train,test}/<scene>_<N>.txt`: frame id x y, meters = px * Ratio.")
-    splits: list[Name] = Field(min_length=1, description="Split folders of `split_dir` to read.")
-    ratio_file: Text = Field(description="TrajNet's table of meters per pixel of each video.")
-    ratio_version: Text = Field(description="Which Ratio column of `ratio_file` to use.")
-    image: Text = Field(description="Scene image path under `root`, with `{scene}` and `{video}` placeholders.")
-    agent_type: Text = Field(description="Agent type recorded for every TrajNet track.")
-    segment_steps: int = Field(ge=2, description="Steps of every TrajNet segment (windows' obs_len + pred_len).")
+    split_dir: Text
+    splits: list[Name] = Field(min_length=1)
+    ratio_file: Text
+    ratio_version: Text
+    image: Text
+    agent_type: Text
+    segment_steps: int = Field(ge=2)
 
     @model_validator(mode="after")
     def _checks(self) -> SddTrajnetData:
@@ -138,17 +139,17 @@ class VideoSplit(Section):
     The training share, (1 - test_fraction) * (1 - val_fraction), is then always above zero.
     """
 
-    test_fraction: float = Field(gt=0, lt=1, description="Share of the videos held out for testing.")
-    val_fraction: float = Field(gt=0, lt=1, description="Share of the remaining training videos held out for model selection.")
+    test_fraction: float = Field(gt=0, lt=1)
+    val_fraction: float = Field(gt=0, lt=1)
     seed: Seed
 
 
 class SddRawData(DataBase):
     """The raw SDD box annotations (the paper's protocol)."""
 
-    annotations_glob: Text = Field(description="Glob of the annotation files under `root`.")
-    scales_file: Text = Field(description="Meters per pixel of each video (equals TrajNet's Ratio A where that exists).")
-    image: Text = Field(description="Scene image path under `root`, with `{scene}` and `{video}` placeholders.")
+    annotations_glob: Text
+    scales_file: Text
+    image: Text
     split: VideoSplit
 
     @model_validator(mode="after")
@@ -165,7 +166,7 @@ class GenericData(DataBase):
     Its recordings' own rate is in `dataset.yaml`; ingest resamples every track onto this grid, so
     the ingested frames count steps of `seconds_per_step` and `frames_per_step` is 1."""
 
-    format: Literal["generic"] = Field(description="`generic`: read by `potential_field.data.generic` (a key of `data` other than the three built-in datasets).")
+    format: Literal["generic"]
 
     @model_validator(mode="after")
     def _one_frame_per_step(self) -> GenericData:
@@ -221,12 +222,12 @@ class Windows(Section):
     `segment` windows (SDD TrajNet) take each track as one segment and have neither.
     """
 
-    protocol: Literal["scene", "segment"] = Field(description="`scene`: windows slide over each file's frame grid; `segment`: every track is one window.")
-    obs_len: int = Field(ge=2, description="Observed steps (the inertial network needs two for a displacement).")
-    pred_len: int = Field(ge=1, description="Predicted steps.")
-    stride: int | None = Field(default=None, ge=1, description="Steps a scene window's start advances (scene protocol only).")
-    min_agents: int | None = Field(default=None, ge=1, description="Agents present in every step for a scene window to count (scene protocol only).")
-    target_types: list[Text] | None = Field(default=None, min_length=1, description="Agent types that can be targets; the others are neighbours only (scene protocol only; all types when absent).")
+    protocol: Literal["scene", "segment"]
+    obs_len: int = Field(ge=2)
+    pred_len: int = Field(ge=1)
+    stride: int | None = Field(default=None, ge=1)
+    min_agents: int | None = Field(default=None, ge=1)
+    target_types: list[Text] | None = Field(default=None, min_length=1)
 
     @model_validator(mode="after")
     def _protocol_keys(self) -> Windows:
@@ -246,15 +247,13 @@ class Windows(Section):
 class Geometry(Section):
     """The agent-frame patch: its grid, scale, and where the agent sits in it."""
 
-    height_cells: int = Field(ge=1, description="Patch height H, cells.")
-    width_cells: int = Field(ge=1, description="Patch width W, cells.")
-    metres_per_cell: float = Field(gt=0, description="Cell side, meters.")
-    agent_col: float = Field(ge=0, description="Column of the last observed position, cells; below width_cells.")
-    agent_row: float = Field(ge=0, description="Row of the last observed position, cells; below height_cells.")
-    heading: Literal["last_step", "net_past", "least_squares"] = Field(
-        description="Which past motion points along +u: the last observed step, last minus first position, or the least-squares velocity over the last heading_steps positions."
-    )
-    heading_steps: int = Field(ge=2, description="k: the observed positions the least_squares heading fits (2 = the last step; at most windows.<dataset>.obs_len).")
+    height_cells: int = Field(ge=1)
+    width_cells: int = Field(ge=1)
+    metres_per_cell: float = Field(gt=0)
+    agent_col: float = Field(ge=0)
+    agent_row: float = Field(ge=0)
+    heading: Literal["last_step", "net_past", "least_squares"]
+    heading_steps: int = Field(ge=2)
 
     @model_validator(mode="after")
     def _agent_inside(self) -> Geometry:
@@ -272,33 +271,33 @@ class Fields(Section):
     """Potential labels and dense fields of one dataset (stage `label`)."""
 
     geometry: Geometry
-    width_cells: float = Field(gt=0, description="Trajectory width w, cells: cells within w/2 of the polyline are visited.")
-    neighbour_radius_m: float = Field(gt=0, description="Neighbours within this distance of the target at the last observed step count, meters.")
-    stopped_speed_mps: float = Field(gt=0, description="Observed feature `stopped`: the last observed step slower than this, m/s (x data.<dataset>.seconds_per_step).")
-    chunk_targets: int = Field(ge=1, description="Targets per vectorised chunk (bounds memory; the unit of parallel work).")
-    workers: int = Field(ge=1, description="Labelling processes (1: in-process); the outputs do not depend on it.")
+    width_cells: float = Field(gt=0)
+    neighbour_radius_m: float = Field(gt=0)
+    stopped_speed_mps: float = Field(gt=0)
+    chunk_targets: int = Field(ge=1)
+    workers: int = Field(ge=1)
 
 
 class Environment(Section):
     """The environment training set: patches over the walked area and the pieces crossing them left to right."""
 
-    centre_grid_m: float = Field(gt=0, description="Candidate patch centres: squares of this side over the walked area, meters.")
-    min_points: int = Field(ge=1, description="Trajectory points a square needs to become a candidate centre.")
-    max_centres: int = Field(ge=1, description="Centres kept per source file, drawn with `seed`.")
-    rotations: int = Field(ge=1, description="Rotations of each patch, 360 / rotations degrees apart.")
-    max_angle_deg: float = Field(gt=0, le=180, description="A piece's net motion must be within this angle of +u, degrees.")
-    min_net_u_fraction: float = Field(ge=0, le=1, description="... and cover at least this share of the patch width along +u.")
-    require_entry_exit: bool = Field(description="Pieces must enter and leave the patch (false: tracks may start or end inside).")
-    min_inside_points: int = Field(ge=2, description="Track points a piece needs inside the patch.")
-    max_pieces_per_patch: int = Field(ge=1, description="Random (seeded) pieces kept per rotated patch: bounds disk use.")
+    centre_grid_m: float = Field(gt=0)
+    min_points: int = Field(ge=1)
+    max_centres: int = Field(ge=1)
+    rotations: int = Field(ge=1)
+    max_angle_deg: float = Field(gt=0, le=180)
+    min_net_u_fraction: float = Field(ge=0, le=1)
+    require_entry_exit: bool
+    min_inside_points: int = Field(ge=2)
+    max_pieces_per_patch: int = Field(ge=1)
     seed: Seed
 
 
 class Patches(Section):
     """Agent-frame image patches and the environment training set of one dataset (stage `patches`)."""
 
-    border_value: int = Field(ge=0, le=255, description="Fill (0-255, every channel) of patch cells outside the scene image.")
-    chunk_patches: int = Field(ge=1, description="Patches per warp batch (bounds memory).")
+    border_value: int = Field(ge=0, le=255)
+    chunk_patches: int = Field(ge=1)
     environment: Environment
 
 
@@ -308,35 +307,35 @@ class Patches(Section):
 class FieldFigure(Section):
     """One picture of the stored fields."""
 
-    kind: Literal["environment", "inertial", "social"] = Field(description="Which field the picture shows.")
-    dataset: DatasetName = Field(description="Dataset (a key of `data`) the source file belongs to.")
-    source_file: Text = Field(description="Source file (as in the dataset's split file) the example is drawn from.")
+    kind: Literal["environment", "inertial", "social"]
+    dataset: DatasetName
+    source_file: Text
 
 
 class PredictionExample(Section):
     """One picture of a trained fold's predictions."""
 
-    kind: Literal["long", "turn", "social"] = Field(description="Which target is drawn: the longest path, the sharpest turn, or the most neighbours (its force: stage `social_figure`).")
-    fold: Name = Field(description="Fold (a key of `evaluations`) whose networks predict.")
-    source_file: Text = Field(description="Test file the target is drawn from.")
+    kind: Literal["long", "turn", "social"]
+    fold: Name
+    source_file: Text
 
 
 class Predictions(Section):
     """Predictions of the trained networks (stage `prediction_figures`)."""
 
-    k_samples: int = Field(ge=1, description="Samples drawn per example.")
+    k_samples: int = Field(ge=1)
     seed: Seed
-    examples: dict[Name, PredictionExample] = Field(description="Name -> example; one picture (and DVC stage) each. Comes with the profile.")
+    examples: dict[Name, PredictionExample]
 
 
 class SocialFigure(Section):
     """The social force of a fold's trained rho (stage `social_figure`): a meeting and a following case, and |F| against neighbour distance."""
 
-    fold: Name = Field(description="ETH/UCY fold whose networks and test targets are drawn; its models must be trained (a key of `evaluations`).")
-    model: Literal["stagewise", "full"] = Field(description="The fine-tuned full model (`pf`) or the stage-wise one before fine-tuning (`pf_stagewise`).")
-    max_targets: int | None = Field(ge=1, description="Test targets through the model: all (null) or a sample of this many drawn with seed 0.")
-    bin_m: float = Field(gt=0, description="Width of the distance bins of the |F| curves, meters.")
-    max_distance_m: float = Field(gt=0, description="Where the curves' last distance bin ends, meters (a multiple of `bin_m`).")
+    fold: Name
+    model: Literal["stagewise", "full"]
+    max_targets: int | None = Field(ge=1)
+    bin_m: float = Field(gt=0)
+    max_distance_m: float = Field(gt=0)
 
     @model_validator(mode="after")
     def _whole_bins(self) -> SocialFigure:
@@ -350,7 +349,7 @@ class SocialFigure(Section):
 class Figures(Section):
     """Pictures of the representation and of trained predictions."""
 
-    fields: dict[Name, FieldFigure] = Field(min_length=1, description="Name -> example of the stage `figures` (docs/figures/fields/<name>.png).")
+    fields: dict[Name, FieldFigure] = Field(min_length=1)
     predictions: Predictions
     social: SocialFigure
 
@@ -361,31 +360,31 @@ class Figures(Section):
 class CvmS(Section):
     """CVM-S (Schoeller et al. 2020)."""
 
-    heading_sigma_deg: float = Field(gt=0, description="Sample headings are rotated by N(0, sigma), degrees.")
+    heading_sigma_deg: float = Field(gt=0)
 
 
 class Benchmark(Section):
     """How one benchmark measures errors."""
 
-    split: Name = Field(description="Split of the fold that is evaluated.")
-    coordinates: Literal["xy", "uv"] = Field(description="`xy`: world meters; `uv`: pixels of the full-resolution reference image.")
-    unit: Text = Field(description="Unit name of the reported errors.")
+    split: Name
+    coordinates: Literal["xy", "uv"]
+    unit: Text
 
 
 class EvalDataset(Section):
     """Per-dataset error scale and extra horizons."""
 
-    pixel_scale: float = Field(default=1.0, gt=0, description="Factor on the errors (SDD paper protocol: pixels at 1/5 resolution).")
-    horizons_s: list[Annotated[float, Field(gt=0)]] = Field(default=[], description="Horizons (seconds, within the prediction) of extra ADE/FDE columns.")
+    pixel_scale: float = Field(default=1.0, gt=0)
+    horizons_s: list[Annotated[float, Field(gt=0)]] = Field(default=[])
 
 
 class Subsets(Section):
     """Interaction subsets of the test targets, from observed data only (a neighbour: another member of the window present at the last observed step, and for velocities the step before it)."""
 
-    near_radius_m: float = Field(gt=0, description="`near_2m`: a neighbour within this distance of the target at the last observed step, meters.")
-    approach_min_distance_m: float = Field(gt=0, description="`approaching`: the neighbour is at least this far away at the last observed step, meters.")
-    closing_speed_mps: float = Field(ge=0, description="`approaching`: and closes in faster than this, -(r . v_rel) / |r|, meters per second.")
-    approach_radius_m: float = Field(gt=0, description="`approaching`: and its constant-velocity path comes this close to the target's within the predicted horizon, meters.")
+    near_radius_m: float = Field(gt=0)
+    approach_min_distance_m: float = Field(gt=0)
+    closing_speed_mps: float = Field(ge=0)
+    approach_radius_m: float = Field(gt=0)
 
 
 SamplerName = Literal["iid", "qmc", "mixture", "endpoint"]  # `potential_field.prediction.samplers.SAMPLERS` (a test keeps them equal)
@@ -395,12 +394,12 @@ SAMPLER_KEYS = {"iid": (), "qmc": (), "mixture": ("component_share", "heading_co
 class Sampler(Section):
     """How the K samples are drawn from the fields (conf/sampler/, `potential_field.prediction.samplers`); each sampler takes its own keys only."""
 
-    name: SamplerName = Field(description="The sampler: iid (one heading and one speed draw per sample), qmc (the same from scrambled Sobol points), mixture (a field per sample, AR(1) heading walk), endpoint (k-means reduction of many iid samples).")
-    component_share: float | None = Field(default=None, ge=0, le=1, description="mixture: share of samples driven by O_X or O_I (split by chi's weight Y) instead of the fused O.")
-    heading_correlation: float | None = Field(default=None, ge=0, le=1, description="mixture: rho of the heading noise's AR(1) walk over the steps (1: one constant angle).")
-    candidates: int | None = Field(default=None, ge=1, description="endpoint: iid samples drawn before the reduction to K (at least eval.k_samples).")
-    iterations: int | None = Field(default=None, ge=0, description="endpoint: Lloyd iterations of the k-means on the endpoints.")
-    representative: Literal["medoid", "mean"] | None = Field(default=None, description="endpoint: a cluster's path: its member nearest the centre, or its members' mean path.")
+    name: SamplerName
+    component_share: float | None = Field(default=None, ge=0, le=1)
+    heading_correlation: float | None = Field(default=None, ge=0, le=1)
+    candidates: int | None = Field(default=None, ge=1)
+    iterations: int | None = Field(default=None, ge=0)
+    representative: Literal["medoid", "mean"] | None = Field(default=None)
 
     @model_validator(mode="after")
     def _own_keys(self) -> Sampler:
@@ -418,17 +417,17 @@ class Sampler(Section):
 class Eval(Section):
     """Evaluation (stages `evaluate`, `report`): every method on the same test targets."""
 
-    methods: list[Method] = Field(min_length=1, description="Methods to evaluate, each once.")
-    k_samples: int = Field(ge=1, description="Best-of-K for minADE_K / minFDE_K, and the samples of the KDE NLL.")
+    methods: list[Method] = Field(min_length=1)
+    k_samples: int = Field(ge=1)
     cvm_s: CvmS
-    collision_radius_m: float = Field(gt=0, description="A predicted target collides when this close to another agent's true position, meters.")
-    group_collision_radius_m: float = Field(gt=0, description="The same at a second radius, for people walking in groups (`collision_rate_group`), meters.")
+    collision_radius_m: float = Field(gt=0)
+    group_collision_radius_m: float = Field(gt=0)
     subsets: Subsets
-    coverage_horizons_s: list[Annotated[float, Field(gt=0)]] = Field(min_length=1, description="Horizons (seconds) of the calibration shares coverage_50/coverage_90 (truths inside the samples' 50 %/90 % highest-density regions); the unsuffixed keys are the prediction's last step (4.8 s; 4 s on the SDD paper protocol), whatever the horizons.")
-    batch_size: int = Field(ge=1, description="Targets per batch of the potential-field methods.")
+    coverage_horizons_s: list[Annotated[float, Field(gt=0)]] = Field(min_length=1)
+    batch_size: int = Field(ge=1)
     seed: Seed
-    benchmarks: dict[Name, Benchmark] = Field(min_length=1, description="Benchmark name (of `evaluations.<fold>.benchmark`) -> how it measures errors.")
-    datasets: dict[DatasetName, EvalDataset] = Field(description="Per dataset: error unit scale and horizons (seconds) of extra ADE/FDE columns.")
+    benchmarks: dict[Name, Benchmark] = Field(min_length=1)
+    datasets: dict[DatasetName, EvalDataset]
 
     @model_validator(mode="after")
     def _unique_methods(self) -> Eval:
@@ -444,19 +443,19 @@ class Eval(Section):
 class UNetBlock(Section):
     """A U-Net; the patch sides must be divisible by stem_stride * 2**depth."""
 
-    base_width: int = Field(ge=1, description="Channels of the first level (doubled per level).")
-    depth: int = Field(ge=0, description="Down-sampling levels.")
-    stem_stride: Literal[1, 2] = Field(description="2: run the U-Net at half resolution and upsample the head.")
+    base_width: int = Field(ge=1)
+    depth: int = Field(ge=0)
+    stem_stride: Literal[1, 2]
 
 
 class SocialModel(UNetBlock):
     """rho: social input channels (from the neighbours' observed states) -> G force maps."""
 
-    inputs: list[SocialInput] = Field(min_length=1, description="Input channel families: field (B), mask (B's mask), velocity (neighbours' last observed velocities), occupancy (their constant-velocity positions at future_steps), own_velocity (the target's).")
-    future_steps: list[Annotated[int, Field(ge=0)]] = Field(min_length=1, description="Steps ahead of the last observed one at which the occupancy channels draw the neighbours (0: where they are).")
-    sigma_cells: float = Field(gt=0, description="Standard deviation of a neighbour's Gaussian splat, cells.")
-    max_neighbours: int = Field(ge=1, description="Nearest neighbours within r stored per target (stage neighbours).")
-    force_groups: int = Field(ge=1, description="Force maps over the predicted steps: step tau reads map floor(tau * G / T); 1 is one static force. At most windows.<dataset>.pred_len.")
+    inputs: list[SocialInput] = Field(min_length=1)
+    future_steps: list[Annotated[int, Field(ge=0)]] = Field(min_length=1)
+    sigma_cells: float = Field(gt=0)
+    max_neighbours: int = Field(ge=1)
+    force_groups: int = Field(ge=1)
 
     @model_validator(mode="after")
     def _unique_inputs(self) -> SocialModel:
@@ -469,17 +468,17 @@ class SocialModel(UNetBlock):
 class InertialModel(Section):
     """phi: observed past (agent frame) -> field of the full sample."""
 
-    hidden: list[Annotated[int, Field(ge=1)]] = Field(description="Hidden layer widths of the MLP.")
-    start_channels: int = Field(ge=1, description="Channels of the MLP's output grid.")
-    n_up: int = Field(ge=0, description="Doublings to the patch grid; the patch sides must be divisible by 2**n_up.")
-    min_width: int = Field(ge=1, description="Fewest channels of an up-sampling stage.")
+    hidden: list[Annotated[int, Field(ge=1)]]
+    start_channels: int = Field(ge=1)
+    n_up: int = Field(ge=0)
+    min_width: int = Field(ge=1)
 
 
 class Chi(Section):
     """chi: fusion of the environment and inertial direction fields."""
 
-    hidden: int = Field(ge=1, description="Hidden width.")
-    n_hidden_layers: int = Field(ge=1, description="Hidden layers.")
+    hidden: int = Field(ge=1)
+    n_hidden_layers: int = Field(ge=1)
 
 
 class MotionModel(Section):
@@ -492,11 +491,11 @@ class MotionModel(Section):
 class SpeedModel(UNetBlock):
     """psi: inertial field -> mean and variance of the speed per future step."""
 
-    pooled_size: int = Field(ge=1, description="Side of the pooled feature layout; at most the deepest map's side (patch / (stem_stride * 2**depth)).")
-    hidden: list[Annotated[int, Field(ge=1)]] = Field(description="Hidden layer widths of the head.")
-    relative_to_last_speed: bool = Field(description="mean = softplus(raw + softplus^-1(base speed)): raw 0 keeps that speed.")
-    base_speed_steps: int = Field(ge=2, description="k: the base speed is the length of the least-squares velocity over the last k observed positions (2 = the last step).")
-    features: list[ObservedFamily] = Field(description="Observed feature families (fields.observed) concatenated with the pooled features into the head; [] = none.")
+    pooled_size: int = Field(ge=1)
+    hidden: list[Annotated[int, Field(ge=1)]]
+    relative_to_last_speed: bool
+    base_speed_steps: int = Field(ge=2)
+    features: list[ObservedFamily]
 
     @model_validator(mode="after")
     def _unique_features(self) -> SpeedModel:
@@ -509,7 +508,7 @@ class SpeedModel(UNetBlock):
 class EnvModel(UNetBlock):
     """kappa: scene patch -> environment field."""
 
-    input_norm: Literal["none", "instance"] = Field(default="none", description="instance: standardise each channel of each patch over its pixels before the U-Net (insensitive to a camera's brightness and contrast); none: the patch as stored.")
+    input_norm: Literal["none", "instance"] = Field(default="none")
 
 
 class Model(Section):
@@ -526,61 +525,61 @@ class TrainCommon(Section):
     """Training settings of every network (a network's own block overrides them)."""
 
     seed: Seed
-    batch_size: int = Field(ge=1, description="Samples per training step.")
-    num_workers: int = Field(ge=0, description="DataLoader worker processes (0: in the training process).")
-    torch_threads: int = Field(ge=1, description="torch intra-op threads.")
-    lr: float = Field(gt=0, description="Adam learning rate.")
-    weight_decay: float = Field(ge=0, description="Adam weight decay.")
-    early_stopping_patience: int = Field(ge=0, description="Epochs without a better monitored validation number before stopping.")
-    monitor: Literal["val/loss"] = Field(description="What selects the kept checkpoint (and stops early) where a network sets none.")
-    nll_beta: float = Field(ge=0, le=1, description="beta-NLL exponent of the direction and speed losses (0: plain NLL).")
-    log_every_n_steps: int = Field(ge=1, description="Training steps between logged values.")
+    batch_size: int = Field(ge=1)
+    num_workers: int = Field(ge=0)
+    torch_threads: int = Field(ge=1)
+    lr: float = Field(gt=0)
+    weight_decay: float = Field(ge=0)
+    early_stopping_patience: int = Field(ge=0)
+    monitor: Literal["val/loss"]
+    nll_beta: float = Field(ge=0, le=1)
+    log_every_n_steps: int = Field(ge=1)
 
 
 class FieldTraining(Section):
     """A network trained on masked fields."""
 
-    unvisited_weight: float = Field(ge=0, description="lambda on cells no trajectory visits.")
+    unvisited_weight: float = Field(ge=0)
 
 
 class EnvTraining(FieldTraining):
     """The environment network."""
 
-    rotation_jitter_deg: float = Field(ge=0, le=180, description="Random patch rotation in training, degrees (test patches are not multiples of 45 degrees).")
+    rotation_jitter_deg: float = Field(ge=0, le=180)
 
 
 class RolloutTraining(Section):
     """A network selected on a rolled-out ADE."""
 
-    monitor: Literal["val/loss", "val/nll", "val/rollout_ade"] = Field(description="What selects the kept checkpoint (and stops early).")
-    rollout_weight: float = Field(ge=0, description="Weight of the rollout ADE (cells) in the loss.")
+    monitor: Literal["val/loss", "val/nll", "val/rollout_ade"]
+    rollout_weight: float = Field(ge=0)
 
 
 class SocialTraining(Section):
     """The social network."""
 
-    smoothness_weight: float = Field(ge=0, description="Weight of the force field's smoothness term.")
-    monitor: Literal["val/loss", "val/fit", "val/rollout_ade"] = Field(description="What selects the kept checkpoint (and stops early).")
-    fit_weight: float = Field(ge=0, description="Weight of the teacher-forced residual fit L_F in the loss.")
-    rollout_weight: float = Field(ge=0, description="Weight of the full single prediction's rollout ADE (cells) in the loss.")
+    smoothness_weight: float = Field(ge=0)
+    monitor: Literal["val/loss", "val/fit", "val/rollout_ade"]
+    fit_weight: float = Field(ge=0)
+    rollout_weight: float = Field(ge=0)
 
 
 class FinetuneTraining(Section):
     """End-to-end fine-tuning (stage `finetune@<fold>`) of zeta_I, zeta_X, chi, psi and rho through the rollout."""
 
-    lr: float = Field(gt=0, description="Adam learning rate (from the stage-wise weights).")
-    monitor: Literal["val/loss", "val/ade_m", "val/fde_m", "val/ade_fde_m"] = Field(description="What selects the kept checkpoint (and stops early).")
-    k_samples: int = Field(ge=1, description="Samples of the best-of-K term.")
-    k_sample_weight: float = Field(ge=0, description="Weight of minADE_K (m) next to the single prediction's ADE + FDE (m).")
-    stagewise_weight: float = Field(ge=0, description="Weight of the stage-wise losses (direction NLLs, speed NLL, force fit) kept as regularisers.")
-    smoothness_weight: float = Field(ge=0, description="Weight of the force field's smoothness term in the force fit.")
+    lr: float = Field(gt=0)
+    monitor: Literal["val/loss", "val/ade_m", "val/fde_m", "val/ade_fde_m"]
+    k_samples: int = Field(ge=1)
+    k_sample_weight: float = Field(ge=0)
+    stagewise_weight: float = Field(ge=0)
+    smoothness_weight: float = Field(ge=0)
 
 
 class Ablation(Section):
     """The fine-tuned models to train (`dvc exp run -S ablation=inertial`): each variant a model of its own."""
 
-    name: Name = Field(description="Name of the option (conf/ablation/).")
-    variants: list[Variant] = Field(min_length=1, description="Variants: full (every network), inertial (zeta_X and psi: O = O_X, F = 0), no_social (all but rho).")
+    name: Name
+    variants: list[Variant] = Field(min_length=1)
 
     @model_validator(mode="after")
     def _unique_variants(self) -> Ablation:
@@ -593,10 +592,10 @@ class Ablation(Section):
 class Budget(Section):
     """Training budget of one network."""
 
-    max_epochs: int = Field(ge=1, description="Epochs.")
-    train_samples_per_epoch: int = Field(ge=1, description="Training samples drawn per epoch (seeded).")
-    val_samples: int = Field(ge=1, description="Validation samples, at least (or all): every s-th val target in stored order, s = max(1, n // val_samples).")
-    early_stopping_patience: int | None = Field(default=None, ge=0, description="Epochs without a better monitored validation number before stopping (default: train.common's).")
+    max_epochs: int = Field(ge=1)
+    train_samples_per_epoch: int = Field(ge=1)
+    val_samples: int = Field(ge=1)
+    early_stopping_patience: int | None = Field(default=None, ge=0)
 
 
 class Budgets(Section):
@@ -614,7 +613,7 @@ class Train(Section):
     """Training (stages `train@<fold>` and `finetune@<fold>`)."""
 
     common: TrainCommon
-    held_out_val: dict[DatasetName, list[Text]] = Field(description="Datasets without val files: training files held out for model selection.")
+    held_out_val: dict[DatasetName, list[Text]]
     env: EnvTraining
     inertial: FieldTraining
     motion: RolloutTraining
@@ -627,46 +626,46 @@ class Train(Section):
 class Trainer(Section):
     """Lightning Trainer arguments."""
 
-    accelerator: Literal["cpu", "gpu", "cuda", "mps", "auto"] = Field(description="Device kind.")
-    devices: int = Field(ge=1, description="Processes (devices) per node.")
-    num_nodes: int = Field(ge=1, description="Nodes.")
-    strategy: Literal["auto", "ddp", "ddp_spawn", "ddp_notebook", "ddp_find_unused_parameters_true", "fsdp", "single_device"] = Field(description="Lightning strategy.")
-    precision: Literal["64-true", "32-true", "16-true", "bf16-true", "16-mixed", "bf16-mixed"] = Field(description="Lightning precision.")
-    deterministic: bool = Field(description="Deterministic kernels (bitwise reproducible on CPU).")
+    accelerator: Literal["cpu", "gpu", "cuda", "mps", "auto"]
+    devices: int = Field(ge=1)
+    num_nodes: int = Field(ge=1)
+    strategy: Literal["auto", "ddp", "ddp_spawn", "ddp_notebook", "ddp_find_unused_parameters_true", "fsdp", "single_device"]
+    precision: Literal["64-true", "32-true", "16-true", "bf16-true", "16-mixed", "bf16-mixed"]
+    deterministic: bool
 
 
 class Predict(Section):
     """Limits of one `potential-field predict` call (its `--k` and the agents of its `--tracks` file), so that
     one call stays within bounded memory whatever it is given."""
 
-    max_k: int = Field(ge=1, description="Largest accepted `--k`, samples per agent (the benchmarks use K = 20).")
-    max_agents: int = Field(ge=1, description="Most distinct agent ids in the `--tracks` file.")
+    max_k: int = Field(ge=1)
+    max_agents: int = Field(ge=1)
 
 
 class Evaluation(Section):
     """One fold to train and evaluate."""
 
-    benchmark: Name = Field(description="Benchmark (a key of `eval.benchmarks`) the fold reports under.")
-    dataset: DatasetName = Field(description="Dataset (a key of `data`) whose split file defines the fold.")
+    benchmark: Name
+    dataset: DatasetName
 
 
 class Transfer(Section):
     """One cross-dataset (zero-shot) evaluation: a trained fold's networks on another fold's test targets
     (stage `transfer@<pair>`). The four derived keys are interpolated from `evaluations` in conf/profile/."""
 
-    train: Name = Field(description="Fold (a key of `evaluations`) whose trained networks predict.")
-    test: Name = Field(description="Fold (a key of `evaluations`) whose evaluation split's targets they predict, under its benchmark's protocol.")
-    train_benchmark: Name = Field(description="`evaluations.<train>.benchmark` (where the networks are: models/<benchmark>/<train>).")
-    train_dataset: DatasetName = Field(description="`evaluations.<train>.dataset` (the networks' patch geometry and steps).")
-    test_benchmark: Name = Field(description="`evaluations.<test>.benchmark` (how errors are measured).")
-    test_dataset: DatasetName = Field(description="`evaluations.<test>.dataset` (whose windows, fields and patches are read).")
+    train: Name
+    test: Name
+    train_benchmark: Name
+    train_dataset: DatasetName
+    test_benchmark: Name
+    test_dataset: DatasetName
 
 
 class TransferEval(Section):
     """Cross-dataset evaluation (stages `transfer`, `report`)."""
 
-    methods: list[Method] = Field(min_length=1, description="Methods run on every pair (each once; the headline sampler only).")
-    pairs: dict[Name, Transfer] = Field(description="Pair name (`<train>-to-<test>`) -> the two folds; one `transfer@<pair>` each. Comes with the profile.")
+    methods: list[Method] = Field(min_length=1)
+    pairs: dict[Name, Transfer]
 
 
 # --- the whole file --------------------------------------------------------------------------------
@@ -676,7 +675,7 @@ class Params(Section):
     """The composed ``params.yaml``."""
 
     data: Data
-    datasets: list[DatasetName] = Field(description="The keys of `data` (composed: `${oc.dict.keys:data}`): the datasets of the per-dataset stages `ingest` ... `patches`.")
+    datasets: list[DatasetName]
     windows: PerDataset[Windows]
     fields: PerDataset[Fields]
     patches: PerDataset[Patches]
@@ -686,11 +685,11 @@ class Params(Section):
     train: Train
     trainer: Trainer
     predict: Predict
-    sampler: Sampler = Field(description="The headline sampler: method pf's samples (conf/sampler/; `dvc exp run -S sampler=qmc`).")
-    samplers: dict[Name, Sampler] = Field(min_length=1, description="Samplers evaluated side by side on method pf's fields, reported as pf:<name>.")
+    sampler: Sampler
+    samplers: dict[Name, Sampler] = Field(min_length=1)
     ablation: Ablation
-    profile_name: Name = Field(description="Name of the profile (conf/profile/) the sample budgets come from.")
-    evaluations: dict[Name, Evaluation] = Field(min_length=1, description="Fold -> benchmark and dataset; one `train@<fold>`, `finetune@<fold>` and `evaluate@<fold>` each.")
+    profile_name: Name
+    evaluations: dict[Name, Evaluation] = Field(min_length=1)
     transfer: TransferEval
 
     @model_validator(mode="after")

@@ -13,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import time
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -102,6 +103,18 @@ def metrics_hash(benchmark: str, fold: str, method: str, metrics: Mapping[str, f
     the same for the stage's values, the JSON it wrote, and the metrics an MLflow run holds."""
     content = {"benchmark": benchmark, "fold": fold, "method": method, "metrics": {k: float(v) for k, v in metrics.items()}}
     return hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()
+
+
+def log_finished_run(client: Any, experiment_id: str, run_name: str, tags: Mapping[str, str], metrics: Mapping[str, float], content_hash: str) -> str:
+    """One finished ``evaluate`` run of ``metrics``; returns its id. The metrics and the content hash go
+    in one batch: a run killed before it has no hash and does not count as present."""
+    from mlflow.entities import Metric, RunTag
+
+    run = client.create_run(experiment_id, run_name=run_name, tags=dict(tags))
+    now = int(time.time() * 1000)
+    client.log_batch(run.info.run_id, metrics=[Metric(key, value, now, 0) for key, value in metrics.items()], tags=[RunTag(HASH_TAG, content_hash)])
+    client.set_terminated(run.info.run_id)
+    return run.info.run_id
 
 
 def log_run(

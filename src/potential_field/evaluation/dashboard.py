@@ -22,7 +22,6 @@ import json
 import os
 import subprocess
 import sys
-import time
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,8 +30,8 @@ from typing import Any
 from potential_field.config import PARAMS_FILE, load_params, run_stage
 from potential_field.errors import InputError
 from potential_field.tracking import (
-    EVALUATE_EXPERIMENT, HASH_TAG, evaluation_metrics, metrics_hash, repository_root, tag_all_experiments, tracking_uri,
-    use_experiment,
+    EVALUATE_EXPERIMENT, HASH_TAG, evaluation_metrics, log_finished_run, metrics_hash, repository_root, tag_all_experiments,
+    tracking_uri, use_experiment,
 )  # fmt: skip
 
 SOURCE = "committed_metrics"  # tags.source of the runs logged here (the stage's runs have none)
@@ -161,18 +160,6 @@ def log_committed_metrics(root: Path, params: Mapping[str, Any]) -> list[str]:
         present.add(record.content_hash)
     log_committed_field_measures(root, params, records)
     return logged
-
-
-def log_finished_run(client: Any, experiment_id: str, run_name: str, tags: Mapping[str, str], metrics: Mapping[str, float], content_hash: str) -> str:
-    """One finished ``evaluate`` run of ``metrics``; returns its id. The metrics and the content hash go
-    in one batch: a run killed before it has no hash and does not count as present."""
-    from mlflow.entities import Metric, RunTag
-
-    run = client.create_run(experiment_id, run_name=run_name, tags=dict(tags))
-    now = int(time.time() * 1000)
-    client.log_batch(run.info.run_id, metrics=[Metric(key, value, now, 0) for key, value in metrics.items()], tags=[RunTag(HASH_TAG, content_hash)])
-    client.set_terminated(run.info.run_id)
-    return run.info.run_id
 
 
 def log_committed_field_measures(root: Path, params: Mapping[str, Any], records: list[EvaluationRecord]) -> list[str]:

@@ -8,9 +8,10 @@ from pathlib import Path
 from typing import Any
 
 from potential_field.errors import InputError
-from potential_field.evaluation.dashboard import log_finished_run
 from potential_field.paths import readable_file
-from potential_field.tracking import EVALUATE_EXPERIMENT, HASH_TAG, evaluation_metrics, metrics_hash, run_tags, tracking_uri, use_experiment
+from potential_field.tracking import (
+    EVALUATE_EXPERIMENT, HASH_TAG, evaluation_metrics, log_finished_run, metrics_hash, run_tags, tracking_uri, use_experiment,
+)  # fmt: skip
 
 FIELDS_PREFIX = "fields/"  # the measures' MLflow names on an evaluate run: fields/<path of the key>
 Row = tuple[str, str, Callable[[Mapping[str, Any]], float | None], str]  # label, reference or nominal, value, format
