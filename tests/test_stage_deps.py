@@ -94,3 +94,12 @@ def test_the_generator_refuses_a_stage_without_deps_or_module(tmp_path: Path) ->
         dvc_yaml.generate(SPEC.replace("    deps:\n      - data/in  # the input\n", ""), tmp_path, packages)
     with pytest.raises(ValueError, match="stage go: cmd must start"):
         dvc_yaml.generate(SPEC.replace("python -m pipeline.go", "echo go"), tmp_path, packages)
+
+
+@pytest.mark.parametrize("stage", ["ingest", "windows", "label", "neighbours", "patches", "report"])
+def test_stages_that_log_nothing_do_not_reach_mlflow(stage: str) -> None:
+    """Their outputs do not depend on MLflow, so neither its code (tracking.py) nor an edit of it reruns them."""
+    closure = code_closure(dvc_yaml.entries(dvc_yaml.SPEC.read_text())[stage])
+    assert ROOT / "src" / "potential_field" / "tracking.py" not in closure
+    reached = {name for path in closure for name in dvc_yaml.imported_modules(path, "") if name.split(".")[0] == "mlflow"}
+    assert not reached, f"stage {stage} imports {sorted(reached)}"
