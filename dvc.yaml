@@ -27,7 +27,6 @@ stages:
         - src/potential_field/data/split_guard.py
         - src/potential_field/data/text_table.py
         - src/potential_field/errors.py
-        - src/potential_field/params_schema.py
         - src/potential_field/paths.py
       params:
         - data.${item}
@@ -49,7 +48,6 @@ stages:
         - src/potential_field/data/atomic.py
         - src/potential_field/data/schema.py
         - src/potential_field/errors.py
-        - src/potential_field/params_schema.py
         - src/potential_field/paths.py
         - src/potential_field/windows/build.py
         - src/potential_field/windows/schema.py
@@ -80,7 +78,6 @@ stages:
         - src/potential_field/fields/store.py
         - src/potential_field/fields/targets.py
         - src/potential_field/geometry/frames.py
-        - src/potential_field/params_schema.py
         - src/potential_field/paths.py
         - src/potential_field/stage_records.py
         - src/potential_field/windows/schema.py
@@ -112,7 +109,6 @@ stages:
         - src/potential_field/fields/store.py
         - src/potential_field/fields/targets.py
         - src/potential_field/geometry/frames.py
-        - src/potential_field/params_schema.py
         - src/potential_field/paths.py
         - src/potential_field/stage_records.py
         - src/potential_field/windows/schema.py
@@ -153,7 +149,6 @@ stages:
         - src/potential_field/fields/raster.py
         - src/potential_field/fields/store.py
         - src/potential_field/geometry/frames.py
-        - src/potential_field/params_schema.py
         - src/potential_field/patches/stage.py
         - src/potential_field/patches/warp.py
         - src/potential_field/paths.py
@@ -183,7 +178,6 @@ stages:
       - src/potential_field/fields/store.py
       - src/potential_field/fields/targets.py
       - src/potential_field/geometry/frames.py
-      - src/potential_field/params_schema.py
       - src/potential_field/paths.py
       - src/potential_field/plotting/field_figures.py
       - src/potential_field/plotting/fields.py
@@ -227,7 +221,6 @@ stages:
         - src/potential_field/models/social.py
         - src/potential_field/models/speed.py
         - src/potential_field/models/summary.py
-        - src/potential_field/params_schema.py
         - src/potential_field/paths.py
         - src/potential_field/prediction/rollout.py
         - src/potential_field/samples/datasets.py
@@ -313,7 +306,6 @@ stages:
         - src/potential_field/models/social.py
         - src/potential_field/models/speed.py
         - src/potential_field/models/summary.py
-        - src/potential_field/params_schema.py
         - src/potential_field/paths.py
         - src/potential_field/prediction/rollout.py
         - src/potential_field/samples/datasets.py
@@ -348,7 +340,6 @@ stages:
       - pipeline/training_curves.py
       - src/potential_field/config.py
       - src/potential_field/errors.py
-      - src/potential_field/params_schema.py
       - src/potential_field/paths.py
       - src/potential_field/plotting/fields.py
       - src/potential_field/plotting/training_curves.py
@@ -409,7 +400,6 @@ stages:
         - src/potential_field/models/social.py
         - src/potential_field/models/speed.py
         - src/potential_field/models/summary.py
-        - src/potential_field/params_schema.py
         - src/potential_field/paths.py
         - src/potential_field/prediction/baselines.py
         - src/potential_field/prediction/predictor.py
@@ -483,7 +473,6 @@ stages:
         - src/potential_field/models/social.py
         - src/potential_field/models/speed.py
         - src/potential_field/models/summary.py
-        - src/potential_field/params_schema.py
         - src/potential_field/paths.py
         - src/potential_field/prediction/baselines.py
         - src/potential_field/prediction/predictor.py
@@ -541,7 +530,6 @@ stages:
         - src/potential_field/models/social.py
         - src/potential_field/models/speed.py
         - src/potential_field/models/summary.py
-        - src/potential_field/params_schema.py
         - src/potential_field/paths.py
         - src/potential_field/plotting/fields.py
         - src/potential_field/plotting/prediction_figures.py
@@ -597,7 +585,6 @@ stages:
       - src/potential_field/models/social.py
       - src/potential_field/models/speed.py
       - src/potential_field/models/summary.py
-      - src/potential_field/params_schema.py
       - src/potential_field/paths.py
       - src/potential_field/plotting/fields.py
       - src/potential_field/plotting/social_figures.py
@@ -627,7 +614,6 @@ stages:
       - src/potential_field/evaluation/paper_results.py
       - src/potential_field/evaluation/report.py
       - src/potential_field/evaluation/transfer_report.py
-      - src/potential_field/params_schema.py
       - src/potential_field/paths.py
     params:
       - eval.k_samples
@@ -705,7 +691,6 @@ stages:
       - src/potential_field/models/social.py
       - src/potential_field/models/speed.py
       - src/potential_field/models/summary.py
-      - src/potential_field/params_schema.py
       - src/potential_field/patches/stage.py
       - src/potential_field/patches/warp.py
       - src/potential_field/paths.py

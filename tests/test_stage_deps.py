@@ -103,3 +103,18 @@ def test_stages_that_log_nothing_do_not_reach_mlflow(stage: str) -> None:
     assert ROOT / "src" / "potential_field" / "tracking.py" not in closure
     reached = {name for path in closure for name in dvc_yaml.imported_modules(path, "") if name.split(".")[0] == "mlflow"}
     assert not reached, f"stage {stage} imports {sorted(reached)}"
+
+
+def test_the_schema_only_checks_what_the_stages_read() -> None:
+    """Why the schema is no stage's dep (``VALIDATION_ONLY``): only config.py (which returns params.yaml
+    as the file holds it) and the docs generator import it, so no stage computes with its code."""
+    from potential_field.config import load_params, read_params
+
+    importers = sorted(
+        str(path.relative_to(ROOT))
+        for path in [*(ROOT / "src").rglob("*.py"), *(ROOT / "pipeline").rglob("*.py")]
+        if any(name.split(".")[:2] == ["potential_field", "params_schema"] for name in dvc_yaml.imported_modules(path, ""))
+    )
+    assert importers == ["src/potential_field/config.py", "src/potential_field/params_docs.py"]
+    assert load_params(ROOT / "params.yaml") == read_params(ROOT / "params.yaml")
+    assert not any(path.name == "params_schema.py" for path in code_closure("pipeline.train"))

@@ -1,6 +1,7 @@
-"""What an edit reruns, on the tiny DVC project after `dvc repro report` (tests/tiny_dvc.py): a key's
-description (src/potential_field/params_descriptions.yaml) is no stage's dependency, so editing it
-changes no stage; an edit of the schema's code changes every stage that validates params.yaml."""
+"""What an edit reruns, on the tiny DVC project after `dvc repro report` (tests/tiny_dvc.py). A key's
+description (src/potential_field/params_descriptions.yaml) is no stage's dependency, and neither is the
+schema's code (it only checks params.yaml: pipeline/dvc_yaml.py, VALIDATION_ONLY): a new model key
+changes the stages that read `model` only. Code every stage runs (config.py) changes every stage."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ import json
 from pathlib import Path
 
 import pytest
+import yaml
 
 from tiny_dvc import STAGES, copy_project, reference, run  # noqa: F401 (fixture)
 
@@ -19,14 +21,26 @@ def changed_stages(project: Path) -> set[str]:
     return set(json.loads(run(project, "dvc", "status", "--json").stdout)) & set(STAGES)
 
 
-def test_a_description_edit_changes_no_stage_and_a_schema_edit_every_one(reference: Path, tmp_path: Path) -> None:
+def replace_once(path: Path, old: str, new: str) -> None:
+    text = path.read_text()
+    assert text.count(old) == 1, (path, old)
+    path.write_text(text.replace(old, new))
+
+
+def test_descriptions_and_schema_keys_rerun_only_what_reads_them(reference: Path, tmp_path: Path) -> None:
     project = copy_project(reference, tmp_path / "project")
+    code = project / "src" / "potential_field"
     assert changed_stages(project) == set()
-    descriptions = project / "src" / "potential_field" / "params_descriptions.yaml"
-    edited = descriptions.read_text().replace("Seconds between two trajectory steps.", "Seconds between two trajectroy steps.")
-    assert edited != descriptions.read_text()
-    descriptions.write_text(edited)
+    replace_once(code / "params_descriptions.yaml", "Seconds between two trajectory steps.", "Seconds between two trajectroy steps.")
     assert changed_stages(project) == set()
-    schema = project / "src" / "potential_field" / "params_schema.py"
-    schema.write_text(schema.read_text() + "\n# an edit of the schema's code\n")
+
+    replace_once(code / "params_schema.py", "    relative_to_last_speed: bool\n", "    relative_to_last_speed: bool\n    extra_key: int\n")
+    params = yaml.safe_load((project / "params.yaml").read_text())
+    params["model"]["speed"]["extra_key"] = 1
+    (project / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
+    check = "import sys; sys.path.insert(0, 'src'); from potential_field.config import load_params; load_params()"
+    run(project, "python", "-c", check)  # the project's schema accepts the new key
+    assert changed_stages(project) == {"train@eth", "finetune@eth", "evaluate@eth"}  # the stages with params model(.speed)
+
+    (code / "config.py").write_text((code / "config.py").read_text() + "\n# code every stage runs\n")
     assert changed_stages(project) == set(STAGES)
