@@ -1,12 +1,11 @@
 """DVC stage ``prediction_figures@<example>``: a Figure-4/5-style picture of the fine-tuned model's predictions
-and the same agent before and after fine-tuning -> docs/figures/predictions/<example>{,_finetuning}.png (and MLflow)."""
+and the same agent before and after fine-tuning -> docs/figures/predictions/<example>{,_finetuning}.png (the dashboard logs them into MLflow)."""
 
 import argparse
 from pathlib import Path
 
 from potential_field.config import load_params, run_stage, section
 from potential_field.plotting.prediction_figures import prediction_figures
-from potential_field.tracking import log_artifacts
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -17,7 +16,6 @@ def main(argv: list[str] | None = None) -> None:
     cfg = section(params, "figures.predictions")
     example = section(params, f"figures.predictions.examples.{args.example}")
     written = prediction_figures(params, {args.example: example}, Path("docs/figures/predictions"), int(cfg["k_samples"]), int(cfg["seed"]))
-    log_artifacts("figures", f"predictions/{args.example}", {"stage": "prediction_figures"}, written, "predictions")
     print("prediction figure: " + ", ".join(str(p) for p in written))
 
 

@@ -77,7 +77,7 @@ stages:
       outs:
         - data/patches/${item}
   figures:
-    desc: Figure-3-style pictures of the stored fields (docs/figures/fields/*.png), also logged to MLflow
+    desc: Figure-3-style pictures of the stored fields (docs/figures/fields/*.png); the dashboard logs them into MLflow
     cmd: python -m pipeline.figures
     deps:
       - data/fields
@@ -172,7 +172,7 @@ stages:
         - metrics/train/${key}/finetune.json:
             cache: false
   training_curves:
-    desc: each fold's learning curves from its training histories (docs/figures/training/<fold>.png), also logged to MLflow
+    desc: each fold's learning curves from its training histories (docs/figures/training/<fold>.png); the dashboard logs them into MLflow
     cmd: python -m pipeline.training_curves
     deps:
       - metrics/train
@@ -245,7 +245,7 @@ stages:
   prediction_figures:
     foreach: ${figures.predictions.examples}
     do:
-      desc: a Figure-4/5-style picture of a trained fold's predictions (docs/figures/predictions/<example>.png) and the same agent before and after fine-tuning (<example>_finetuning.png), also in MLflow
+      desc: a Figure-4/5-style picture of a trained fold's predictions (docs/figures/predictions/<example>.png) and the same agent before and after fine-tuning (<example>_finetuning.png); the dashboard logs them into MLflow
       cmd: python -m pipeline.prediction_figures --example ${key}
       deps:
         - data/fields/eth_ucy
@@ -271,7 +271,7 @@ stages:
         - docs/figures/predictions/${key}_finetuning.png:
             cache: false
   social_figure:
-    desc: what the social force F of a fold's rho does (docs/figures/predictions/social_<fold>.png, also in MLflow) - a meeting and a following test target with rho's input channels, F and the predictions with and without F, and mean |F| against the distance to the nearest neighbour over the fold's test targets
+    desc: what the social force F of a fold's rho does (docs/figures/predictions/social_<fold>.png; the dashboard logs it into MLflow) - a meeting and a following test target with rho's input channels, F and the predictions with and without F, and mean |F| against the distance to the nearest neighbour over the fold's test targets
     cmd: python -m pipeline.social_figure
     deps:
       - data/fields/eth_ucy

@@ -204,3 +204,19 @@ def test_serve_logs_the_committed_metrics_then_starts_the_ui(project: Path, monk
     assert started == [[sys.executable, "-m", "mlflow", "ui", "--backend-store-uri", uri, "--host", "127.0.0.1", "--port", "5123"]]
     experiment_id = mlflow.get_experiment_by_name("evaluate").experiment_id
     assert f"open http://127.0.0.1:5123/#/experiments/{experiment_id}/runs?workflowType=machine_learning" in capsys.readouterr().out
+
+
+def test_committed_figures_become_runs_once(project: Path) -> None:
+    """One `figures` run per picture folder the figure stages write (their pictures as artifacts); again:
+    nothing; a changed picture: a new run of its folder only; a folder without pictures: no run."""
+    for name in ("fields/a_environment.png", "fields/b_inertial.png", "training/eth.png"):
+        (project / "docs/figures" / name).parent.mkdir(parents=True, exist_ok=True)
+        (project / "docs/figures" / name).write_bytes(name.encode())
+    first = [mlflow.get_run(run_id) for run_id in dashboard.log_committed_figures(project)]
+    assert [run.info.run_name for run in first] == ["fields", "training"]
+    assert all(run.info.status == "FINISHED" and run.data.tags["source"] == "committed_figures" for run in first)
+    artifacts = mlflow.MlflowClient().list_artifacts(first[0].info.run_id, "fields")
+    assert sorted(Path(a.path).name for a in artifacts) == ["a_environment.png", "b_inertial.png"]
+    assert dashboard.log_committed_figures(project) == []
+    (project / "docs/figures/training/eth.png").write_bytes(b"redrawn")
+    assert [mlflow.get_run(run_id).info.run_name for run_id in dashboard.log_committed_figures(project)] == ["training"]

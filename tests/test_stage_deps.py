@@ -96,9 +96,13 @@ def test_the_generator_refuses_a_stage_without_deps_or_module(tmp_path: Path) ->
         dvc_yaml.generate(SPEC.replace("python -m pipeline.go", "echo go"), tmp_path, packages)
 
 
-@pytest.mark.parametrize("stage", ["ingest", "windows", "label", "neighbours", "patches", "report"])
+LOGGING_NOTHING = ["ingest", "windows", "label", "neighbours", "patches", "figures", "training_curves", "prediction_figures", "social_figure", "report"]
+
+
+@pytest.mark.parametrize("stage", LOGGING_NOTHING)
 def test_stages_that_log_nothing_do_not_reach_mlflow(stage: str) -> None:
-    """Their outputs do not depend on MLflow, so neither its code (tracking.py) nor an edit of it reruns them."""
+    """Their outputs do not depend on MLflow (the dashboard logs the figure stages' pictures afterwards),
+    so neither its code (tracking.py) nor an edit of it reruns them."""
     closure = code_closure(dvc_yaml.entries(dvc_yaml.SPEC.read_text())[stage])
     assert ROOT / "src" / "potential_field" / "tracking.py" not in closure
     reached = {name for path in closure for name in dvc_yaml.imported_modules(path, "") if name.split(".")[0] == "mlflow"}

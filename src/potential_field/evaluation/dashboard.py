@@ -7,7 +7,8 @@ benchmark, fold, method, dataset), plus the commit the file comes from and the m
 A finished run with the same hash, logged here or by the stage itself, counts as present, so a second
 call logs nothing. Every file is read and checked before the first run is written. The committed field
 measures (``reports/fields.json``) go onto each fold's ``pf`` run as ``fields/...`` metrics, as stage
-``fields_report`` logs them. Then every fold whose networks are trained is registered as an MLflow
+``fields_report`` logs them. The figure stages' pictures (``docs/figures/{fields,training,predictions}``)
+become one ``figures`` run per folder, once per content (the figure stages log nothing). Then every fold whose networks are trained is registered as an MLflow
 model, ``models:/potential-field-<fold>/<version>`` (``prediction/mlflow_model.py``; a new version only
 when its checkpoints or config changed).
 
@@ -18,6 +19,7 @@ when its checkpoints or config changed).
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import subprocess
@@ -30,12 +32,15 @@ from typing import Any
 from potential_field.config import PARAMS_FILE, load_params, run_stage
 from potential_field.errors import InputError
 from potential_field.tracking import (
-    EVALUATE_EXPERIMENT, HASH_TAG, evaluation_metrics, log_finished_run, metrics_hash, repository_root, tag_all_experiments,
-    tracking_uri, use_experiment,
+    EVALUATE_EXPERIMENT, HASH_TAG, evaluation_metrics, log_artifacts, log_finished_run, metrics_hash, repository_root,
+    tag_all_experiments, tracking_uri, use_experiment,
 )  # fmt: skip
 
 SOURCE = "committed_metrics"  # tags.source of the runs logged here (the stage's runs have none)
 FIELDS_REPORT = "reports/fields.json"  # stage fields_report's measures, added to the folds' pf runs
+# The figure stages' pictures (figures, training_curves, prediction_figures, social_figure), logged here
+# rather than by the stages, so that MLflow is no part of those stages' code: docs/figures/<folder>/*.png.
+FIGURES_EXPERIMENT, FIGURE_FOLDERS, FIGURES_HASH_TAG = "figures", ("fields", "training", "predictions"), "figures_sha256"
 
 
 @dataclass(frozen=True)
@@ -183,6 +188,37 @@ def log_committed_field_measures(root: Path, params: Mapping[str, Any], records:
     return ids
 
 
+def figures_hash(root: Path, files: list[Path]) -> str:
+    """SHA-256 of the pictures' names (relative to ``root``) and bytes."""
+    digest = hashlib.sha256()
+    for path in files:
+        digest.update(str(path.relative_to(root)).encode() + b"\0" + hashlib.sha256(path.read_bytes()).digest())
+    return digest.hexdigest()
+
+
+def log_committed_figures(root: Path) -> list[str]:
+    """Each folder of ``FIGURE_FOLDERS`` (``docs/figures/<folder>/*.png`` under ``root``) as one run of the
+    ``figures`` experiment holding its pictures, named after the folder and tagged ``source``,
+    ``git_commit`` and a hash of the pictures; a finished run with that hash counts as present (a run
+    killed while logging is still RUNNING). A folder without pictures is skipped. Returns the new runs' ids."""
+    import mlflow
+
+    experiment_id = use_experiment(FIGURES_EXPERIMENT)
+    logged = []
+    for folder in FIGURE_FOLDERS:
+        files = sorted((root / "docs" / "figures" / folder).glob("*.png"))
+        if not files:
+            continue
+        content = figures_hash(root, files)
+        found = mlflow.search_runs([experiment_id], filter_string=f"tags.{FIGURES_HASH_TAG} = '{content}' and attributes.status = 'FINISHED'",
+                                   max_results=1, output_format="list")  # fmt: skip
+        if found:
+            continue
+        tags = {"source": "committed_figures", "git_commit": git_commit(root, f"docs/figures/{folder}"), FIGURES_HASH_TAG: content}
+        logged.append(log_artifacts(FIGURES_EXPERIMENT, folder, tags, files, folder))
+    return logged
+
+
 def runs_table_url(port: int, experiment_id: str) -> str:
     """The experiment's runs table. MLflow 3.18's UI picks its view from the sidebar's GenAI / Model
     training switch (GenAI until a user flips it), not from the experiment's kind tag; the
@@ -211,6 +247,7 @@ def main(argv: list[str] | None = None) -> None:
     logged = log_committed_metrics(root, params)
     uri = tracking_uri()
     print(f"dashboard: {len(logged)} evaluate run(s) logged from metrics/ into {uri}")
+    print(f"dashboard: {len(log_committed_figures(root))} figures run(s) logged from docs/figures/")
     register_folds(params, root / "models")  # each trained fold as a registered model (a changed one only)
     if args.serve:
         print(f"dashboard: open {runs_table_url(args.port, use_experiment(EVALUATE_EXPERIMENT))}", flush=True)
