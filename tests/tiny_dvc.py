@@ -20,6 +20,7 @@ from omegaconf import OmegaConf
 
 import synthetic
 from conftest import REPO
+from potential_field.models.build import NETWORKS
 
 # Installed through PYTHONPATH in every process DVC starts; inert unless PF_TEST_KILL is set, and only
 # in stage processes (`python -m pipeline.<stage>`). It delivers SIGKILL to the stage itself at an
@@ -73,11 +74,20 @@ def ran_stages(output: str) -> set[str]:
     return {line.split("'")[1] for line in output.splitlines() if line.startswith("Running stage '")}
 
 
-def lock_outs(project: Path, timed: bool = False) -> dict[str, dict[str, str]]:
-    """Stage -> {output path: md5} from dvc.lock; without the records (records/, timings) unless ``timed``."""
+def lock_outs(project: Path) -> dict[str, dict[str, str]]:
+    """Stage -> {output path: md5} from dvc.lock."""
     stages = yaml.safe_load((project / "dvc.lock").read_text())["stages"]
-    keep = lambda path: timed or not path.startswith("records/")  # noqa: E731
-    return {s: {o["path"]: o["md5"] for o in e.get("outs", []) if keep(o["path"])} for s, e in stages.items()}
+    return {s: {o["path"]: o["md5"] for o in e.get("outs", [])} for s, e in stages.items()}
+
+
+def stage_records(stage: str) -> list[str]:
+    """The cost records ``stage`` writes beside its outputs (records/: no DVC outputs, so not in dvc.lock)."""
+    kind, _, item = stage.partition("@")
+    if kind in ("label", "neighbours", "patches"):
+        return [f"records/stages/{kind}-{item}.json"]
+    if kind == "train":
+        return [f"records/train/{item}/{net}.json" for net in NETWORKS]
+    return [f"records/train/{item}/finetune.json"] if kind == "finetune" else []
 
 
 def without_timings(record: object) -> object:
@@ -95,8 +105,8 @@ def comparable(path: Path) -> object:
 
 
 def assert_same_outputs(project: Path, reference: Path, stage: str) -> None:
-    """Every output of ``stage`` (files, or every file of a folder) equals the reference run's."""
-    outs = lock_outs(reference, timed=True)[stage]
+    """Every output of ``stage`` (files, or every file of a folder) and its records equal the reference run's."""
+    outs = [*lock_outs(reference)[stage], *stage_records(stage)]
     assert outs, stage
     for out in outs:
         ours, theirs = project / out, reference / out
