@@ -122,19 +122,20 @@ def test_missing_and_unparsable_files_are_named(tmp_path: Path) -> None:
 
 
 def test_the_stage_draws_each_fold_of_evaluations_and_a_bad_fold_writes_nothing(tmp_path: Path, monkeypatch, capsys) -> None:
-    """Through the entry point, in a scratch directory (MLflow left out): a figure per fold of
-    ``evaluations``; then one malformed file: one ``error:`` line naming it, exit code 2, no figure."""
+    """Through the entry point, in a scratch directory: a figure per fold of ``evaluations``, nothing
+    logged to MLflow (the dashboard logs the pictures); then one malformed file: one ``error:`` line
+    naming it, exit code 2, no figure."""
     monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{tmp_path / 'mlflow.db'}")
     params = compose_params(["profile=smoke"])
     Path("params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
-    logged: list[list[Path]] = []
-    monkeypatch.setattr(stage, "log_artifacts", lambda experiment, run, tags, paths, folder: logged.append(paths))
     folds = list(params["evaluations"])
     for fold in folds:
         write_fold(Path("metrics/train"), fold)
     run_stage(stage.main, [])
     expected = [Path("docs/figures/training") / f"{fold}.png" for fold in folds]
-    assert logged == [expected] and all(p.is_file() for p in expected)
+    assert capsys.readouterr().out == "training curves: " + ", ".join(map(str, expected)) + "\n"
+    assert all(p.is_file() for p in expected) and not Path("mlflow.db").exists()
     for path in expected:
         path.unlink()
     _break(Path("metrics/train") / folds[-1], "env.json", lambda d: d.pop("history"))
