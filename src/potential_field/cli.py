@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import potential_field.isa  # noqa: F401, I001  (first: pins the instruction set before numpy/torch load)
+
 import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING

@@ -5,7 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import cv2
+import numba
 import numpy as np
+from numba.core import types
+from numba.extending import intrinsic
 
 from potential_field.data.limits import check_frame_span, line_of
 from potential_field.data.scene_checks import SceneLimits, check_image_size, reject_truncated
@@ -73,6 +76,33 @@ def check_image(path: Path, limits: SceneLimits) -> tuple[int, int]:
 
 
 def apply_homography(matrix: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Map (R, 2) points through a 3x3 homography (with the perspective divide)."""
-    mapped = cv2.perspectiveTransform(points.reshape(-1, 1, 2).astype(np.float64), matrix)
-    return mapped.reshape(-1, 2)
+    """Map (R, 2) points through a 3x3 homography (with the perspective divide).
+
+    The bits of OpenCV's ``cv2.perspectiveTransform`` as its AVX2 build computes them (which wrote the
+    committed data), on any CPU: OpenCV's result depends on the build its CPU dispatch picks (the AVX2
+    one fuses multiply-adds, the SSE one does not), so the arithmetic is spelled out here with explicit
+    fused multiply-adds, correctly rounded everywhere (hardware FMA or libm's ``fma``).
+    """
+    flat = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 2))
+    return _perspective_kernel(flat, np.ascontiguousarray(matrix, dtype=np.float64).reshape(9))
+
+
+@intrinsic
+def _fma(typingctx, a, b, c):  # noqa: ANN001, ANN202, ARG001
+    """a * b + c rounded once (LLVM's llvm.fma: never split into a multiply and an add)."""
+    return types.float64(types.float64, types.float64, types.float64), lambda context, builder, signature, args: builder.fma(*args)
+
+
+@numba.njit(cache=True, nogil=True)
+def _perspective_kernel(points, m):  # noqa: ANN001, ANN202
+    """OpenCV's perspectiveTransform_64f as compiled with FMA: each row fma(x, m0, y * m1) + m2, the
+    reciprocal of w multiplied in; (0, 0) where |w| <= DBL_EPSILON or w is NaN."""
+    out = np.zeros_like(points)
+    for i in range(len(points)):
+        x, y = points[i, 0], points[i, 1]
+        w = _fma(x, m[6], y * m[7]) + m[8]
+        if abs(w) > 2.220446049250313e-16:
+            w = 1.0 / w
+            out[i, 0] = (_fma(x, m[0], y * m[1]) + m[2]) * w
+            out[i, 1] = (_fma(x, m[3], y * m[4]) + m[5]) * w
+    return out
