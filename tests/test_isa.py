@@ -123,7 +123,7 @@ def data_outputs(project: Path, env: dict[str, str]) -> dict[str, bytes]:
     """Every file the data stages write for eth_ucy in ``project``, run as DVC runs them, under ``env``."""
     for stage in DATA_STAGES:
         python("-m", f"pipeline.{stage}", "--dataset", "eth_ucy", env={**env, "PYTHONPATH": str(REPO)}, cwd=project)
-    files = sorted(p for p in (project / "data").rglob("*") if p.is_file() and "raw" not in p.relative_to(project / "data").parts[:1])
+    files = sorted(p for p in (project / "data").rglob("*") if p.is_file() and p.relative_to(project / "data").parts[0] != "raw")
     return {str(p.relative_to(project)): p.read_bytes() for p in files}
 
 

@@ -3,7 +3,7 @@
 numpy, OpenBLAS, MKL, PyTorch, oneDNN, numba and OpenCV each pick kernels for the CPU they run on at
 run time, and an AVX-512 kernel may round its last bits differently from the AVX2 one. Pinned to the
 AVX2 level, which every x86-64 CPU of the last decade has and which the committed ``dvc.lock`` was
-written on, a stage computes the same bits on any such CPU (README, "Reproducing"; docs/reproducibility.md).
+written on, a stage computes the same bits on any such CPU (RELIABILITY.md, "Determinism across CPUs").
 
 Importing this module sets environment variables, so it must run before numpy, torch, numba or cv2
 are imported: ``pipeline/__init__.py`` (every stage) and the ``potential-field`` command import it first.
