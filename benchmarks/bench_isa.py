@@ -1,12 +1,14 @@
 """Cost of the instruction-set pin (potential_field.isa): one command timed with and without it, in turns.
 
-"with": the pin as a stage sets it (none of its variables set). "without": each variable set to its
+"with": the variables of ``PINS`` set to their pinned values, as a stage sets them (a command that does
+not import the pin, such as benchmarks/bench_models.py, then runs pinned too). "without": each variable set to its
 library's own choice for the CPU (numpy: nothing disabled, MKL_CBWR=AUTO, oneDNN: ALL, numba: host,
 torch: the best it supports), so the libraries dispatch as if there were no pin. One untimed warm-up
 run each (numba compiles its kernels for a new CPU target once), then ``--repeats`` timed runs of each,
 alternating; prints every wall time and the medians.
 
     .venv/bin/python benchmarks/bench_isa.py [--repeats 3] -- python -m pipeline.label --dataset eth_ucy
+    .venv/bin/python benchmarks/bench_isa.py -- python benchmarks/bench_models.py --threads 2
 """
 
 import argparse
@@ -44,7 +46,7 @@ def main() -> None:
     command = [sys.executable if word == "python" else word for word in args.command if word != "--"]
     assert set(PINS) < set(UNPINNED)
     clean = {k: v for k, v in os.environ.items() if k not in UNPINNED}
-    envs = {"with pin": clean, "without pin": clean | UNPINNED}
+    envs = {"with pin": clean | PINS, "without pin": clean | UNPINNED}
     for env in envs.values():
         timed(command, env)
     seconds: dict[str, list[float]] = {name: [] for name in envs}

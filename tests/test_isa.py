@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -12,7 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import REPO, write_tiny_project
+from conftest import REPO
+from test_pipeline_e2e import dvc
+from test_reproduce import COPIED
+from tiny_dvc import lock_outs
 from potential_field.data.checks import apply_homography
 from potential_field.isa import PINS, cpu_flags, opencv_disabled
 
@@ -116,24 +120,23 @@ def test_homography_maps_w_near_zero_or_nan_to_origin_as_opencv() -> None:
     np.testing.assert_array_equal(apply_homography(matrix, points), [[0, 0], [0, 0], [0, 0], [1, -0.5]])
 
 
-DATA_STAGES = ("ingest", "windows", "label", "neighbours", "patches")
-
-
-def data_outputs(project: Path, env: dict[str, str]) -> dict[str, bytes]:
-    """Every file the data stages write for eth_ucy in ``project``, run as DVC runs them, under ``env``."""
-    for stage in DATA_STAGES:
-        python("-m", f"pipeline.{stage}", "--dataset", "eth_ucy", env={**env, "PYTHONPATH": str(REPO)}, cwd=project)
-    files = sorted(p for p in (project / "data").rglob("*") if p.is_file() and p.relative_to(project / "data").parts[0] != "raw")
-    return {str(p.relative_to(project)): p.read_bytes() for p in files}
+# The data stages of eth_ucy, the dataset whose pixel columns come through homographies.
+DATA_STAGES = [f"{stage}@eth_ucy" for stage in ("ingest", "windows", "label", "neighbours", "patches")]
 
 
 @pytest.mark.slow
-def test_data_stages_identical_below_the_pin(tmp_path: Path, tiny_params: dict) -> None:
-    outputs = {}
-    for name, env in (("pinned", clean_env()), ("forced_lower", clean_env(**FORCED_LOWER))):
-        write_tiny_project(tmp_path / name, tiny_params)
-        outputs[name] = data_outputs(tmp_path / name, {**env, "MLFLOW_TRACKING_URI": f"sqlite:///{tmp_path / name / 'mlflow.db'}"})
-    assert any(path.startswith("data/fields/") for path in outputs["pinned"]) and any(path.startswith("data/patches/") for path in outputs["pinned"])
-    assert outputs["pinned"].keys() == outputs["forced_lower"].keys()
-    differing = [path for path, data in outputs["pinned"].items() if outputs["forced_lower"][path] != data]
-    assert not differing, differing
+def test_data_stages_identical_below_the_pin(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The bundled data's eth_ucy stages, every library forced below the pin, give dvc.lock's committed
+    hashes (which tests/test_reproduce.py checks the pinned run gives)."""
+    for name, value in FORCED_LOWER.items():
+        monkeypatch.setenv(name, value)
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{tmp_path / 'mlflow.db'}")
+    project = tmp_path / "project"
+    for name in COPIED:
+        source, target = REPO / name, project / name
+        target.parent.mkdir(parents=True, exist_ok=True)
+        (shutil.copytree if source.is_dir() else shutil.copy)(source, target)
+    dvc(project, "init", "--no-scm", "-q")
+    dvc(project, "repro", "neighbours@eth_ucy", "patches@eth_ucy")
+    ours, committed = (lock_outs(root) for root in (project, REPO))
+    assert {stage: ours[stage] for stage in DATA_STAGES} == {stage: committed[stage] for stage in DATA_STAGES}
