@@ -22,8 +22,9 @@ from potential_field.isa import PINS, cpu_flags, opencv_disabled
 
 PINNED = (*PINS, "OPENCV_CPU_DISABLE")
 
-# Below the pin: no AVX2/FMA anywhere (numpy's x86-64-v2 baseline, OpenBLAS's Nehalem kernels, torch's
-# and oneDNN's SSE paths, OpenCV without AVX). A data stage must write the same bytes under it.
+# Below the pin: no AVX2/FMA in the pinned libraries (numpy's x86-64-v2 baseline, OpenBLAS's Nehalem
+# kernels, torch's and oneDNN's SSE paths, OpenCV without AVX). A data stage must write the same bytes
+# under it. glibc's libm keeps its FMA variants (outside the pin: RELIABILITY.md, "Determinism across CPUs").
 FORCED_LOWER = {
     "NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4 AVX512_ICL AVX512_SPR",
     "OPENBLAS_CORETYPE": "Nehalem",
