@@ -15,6 +15,7 @@ stages:
       deps:
         - data/raw
         # code: the closure of the stage's imports (pipeline/dvc_yaml.py)
+        - pipeline/__init__.py
         - pipeline/ingest.py
         - src/potential_field/config.py
         - src/potential_field/data/atomic.py
@@ -31,6 +32,7 @@ stages:
         - src/potential_field/data/split_guard.py
         - src/potential_field/data/text_table.py
         - src/potential_field/errors.py
+        - src/potential_field/isa.py
         - src/potential_field/paths.py
       params:
         - data.${item}
@@ -48,11 +50,13 @@ stages:
       deps:
         - data/trajectories/${item}.parquet
         # code: the closure of the stage's imports (pipeline/dvc_yaml.py)
+        - pipeline/__init__.py
         - pipeline/windows.py
         - src/potential_field/config.py
         - src/potential_field/data/atomic.py
         - src/potential_field/data/schema.py
         - src/potential_field/errors.py
+        - src/potential_field/isa.py
         - src/potential_field/paths.py
         - src/potential_field/windows/build.py
         - src/potential_field/windows/schema.py
@@ -71,6 +75,7 @@ stages:
       deps:
         - data/windows/${item}.parquet
         # code: the closure of the stage's imports (pipeline/dvc_yaml.py)
+        - pipeline/__init__.py
         - pipeline/label.py
         - src/potential_field/config.py
         - src/potential_field/data/atomic.py
@@ -83,6 +88,7 @@ stages:
         - src/potential_field/fields/store.py
         - src/potential_field/fields/targets.py
         - src/potential_field/geometry/frames.py
+        - src/potential_field/isa.py
         - src/potential_field/paths.py
         - src/potential_field/stage_records.py
         - src/potential_field/windows/schema.py
@@ -102,6 +108,7 @@ stages:
         - data/windows/${item}.parquet
         - data/fields/${item}
         # code: the closure of the stage's imports (pipeline/dvc_yaml.py)
+        - pipeline/__init__.py
         - pipeline/neighbours.py
         - src/potential_field/config.py
         - src/potential_field/data/atomic.py
@@ -114,6 +121,7 @@ stages:
         - src/potential_field/fields/store.py
         - src/potential_field/fields/targets.py
         - src/potential_field/geometry/frames.py
+        - src/potential_field/isa.py
         - src/potential_field/paths.py
         - src/potential_field/stage_records.py
         - src/potential_field/windows/schema.py
@@ -135,6 +143,7 @@ stages:
         - data/trajectories/${item}_splits.json
         - data/raw
         # code: the closure of the stage's imports (pipeline/dvc_yaml.py)
+        - pipeline/__init__.py
         - pipeline/patches.py
         - src/potential_field/config.py
         - src/potential_field/data/atomic.py
@@ -154,6 +163,7 @@ stages:
         - src/potential_field/fields/raster.py
         - src/potential_field/fields/store.py
         - src/potential_field/geometry/frames.py
+        - src/potential_field/isa.py
         - src/potential_field/patches/stage.py
         - src/potential_field/patches/warp.py
         - src/potential_field/paths.py
@@ -173,6 +183,7 @@ stages:
       - data/windows
       - data/trajectories
       # code: the closure of the stage's imports (pipeline/dvc_yaml.py)
+      - pipeline/__init__.py
       - pipeline/figures.py
       - src/potential_field/config.py
       - src/potential_field/errors.py
@@ -183,6 +194,7 @@ stages:
       - src/potential_field/fields/store.py
       - src/potential_field/fields/targets.py
       - src/potential_field/geometry/frames.py
+      - src/potential_field/isa.py
       - src/potential_field/paths.py
       - src/potential_field/plotting/field_figures.py
       - src/potential_field/plotting/fields.py
@@ -205,6 +217,7 @@ stages:
         - data/patches/${item.dataset}
         - data/trajectories/${item.dataset}_splits.json
         # code: the closure of the stage's imports (pipeline/dvc_yaml.py)
+        - pipeline/__init__.py
         - pipeline/train.py
         - src/potential_field/config.py
         - src/potential_field/data/atomic.py
@@ -214,6 +227,7 @@ stages:
         - src/potential_field/fields/potential.py
         - src/potential_field/fields/store.py
         - src/potential_field/geometry/frames.py
+        - src/potential_field/isa.py
         - src/potential_field/models/__init__.py
         - src/potential_field/models/blocks.py
         - src/potential_field/models/build.py
@@ -291,6 +305,7 @@ stages:
         - models/${item.benchmark}/${key}/speed.ckpt
         - models/${item.benchmark}/${key}/social.ckpt
         # code: the closure of the stage's imports (pipeline/dvc_yaml.py)
+        - pipeline/__init__.py
         - pipeline/finetune.py
         - src/potential_field/config.py
         - src/potential_field/data/atomic.py
@@ -300,6 +315,7 @@ stages:
         - src/potential_field/fields/potential.py
         - src/potential_field/fields/store.py
         - src/potential_field/geometry/frames.py
+        - src/potential_field/isa.py
         - src/potential_field/models/__init__.py
         - src/potential_field/models/blocks.py
         - src/potential_field/models/build.py
@@ -343,9 +359,11 @@ stages:
     deps:
       - metrics/train
       # code: the closure of the stage's imports (pipeline/dvc_yaml.py)
+      - pipeline/__init__.py
       - pipeline/training_curves.py
       - src/potential_field/config.py
       - src/potential_field/errors.py
+      - src/potential_field/isa.py
       - src/potential_field/paths.py
       - src/potential_field/plotting/fields.py
       - src/potential_field/plotting/training_curves.py
@@ -372,6 +390,7 @@ stages:
         - models/${item.benchmark}/${key}/social.ckpt
         - models/${item.benchmark}/${key}/finetuned
         # code: the closure of the stage's imports (pipeline/dvc_yaml.py)
+        - pipeline/__init__.py
         - pipeline/evaluate.py
         - src/potential_field/config.py
         - src/potential_field/data/atomic.py
@@ -395,6 +414,7 @@ stages:
         - src/potential_field/fields/potential.py
         - src/potential_field/fields/store.py
         - src/potential_field/geometry/frames.py
+        - src/potential_field/isa.py
         - src/potential_field/models/__init__.py
         - src/potential_field/models/blocks.py
         - src/potential_field/models/build.py
@@ -448,6 +468,7 @@ stages:
         - models/${item.train_benchmark}/${item.train}/social.ckpt
         - models/${item.train_benchmark}/${item.train}/finetuned
         # code: the closure of the stage's imports (pipeline/dvc_yaml.py)
+        - pipeline/__init__.py
         - pipeline/transfer.py
         - src/potential_field/config.py
         - src/potential_field/data/atomic.py
@@ -474,6 +495,7 @@ stages:
         - src/potential_field/fields/potential.py
         - src/potential_field/fields/store.py
         - src/potential_field/geometry/frames.py
+        - src/potential_field/isa.py
         - src/potential_field/models/__init__.py
         - src/potential_field/models/blocks.py
         - src/potential_field/models/build.py
@@ -523,6 +545,7 @@ stages:
         - models/eth_ucy/${item.fold}/social.ckpt
         - models/eth_ucy/${item.fold}/finetuned
         # code: the closure of the stage's imports (pipeline/dvc_yaml.py)
+        - pipeline/__init__.py
         - pipeline/prediction_figures.py
         - src/potential_field/config.py
         - src/potential_field/errors.py
@@ -532,6 +555,7 @@ stages:
         - src/potential_field/fields/potential.py
         - src/potential_field/fields/store.py
         - src/potential_field/geometry/frames.py
+        - src/potential_field/isa.py
         - src/potential_field/models/__init__.py
         - src/potential_field/models/blocks.py
         - src/potential_field/models/build.py
@@ -578,6 +602,7 @@ stages:
       - models/eth_ucy/${figures.social.fold}/social.ckpt
       - models/eth_ucy/${figures.social.fold}/finetuned
       # code: the closure of the stage's imports (pipeline/dvc_yaml.py)
+      - pipeline/__init__.py
       - pipeline/social_figure.py
       - src/potential_field/config.py
       - src/potential_field/errors.py
@@ -587,6 +612,7 @@ stages:
       - src/potential_field/fields/potential.py
       - src/potential_field/fields/store.py
       - src/potential_field/geometry/frames.py
+      - src/potential_field/isa.py
       - src/potential_field/models/__init__.py
       - src/potential_field/models/blocks.py
       - src/potential_field/models/build.py
@@ -618,6 +644,7 @@ stages:
     deps:
       - metrics  # every fold's metrics and every transfer pair's
       # code: the closure of the stage's imports (pipeline/dvc_yaml.py)
+      - pipeline/__init__.py
       - pipeline/report.py
       - src/potential_field/config.py
       - src/potential_field/data/atomic.py
@@ -625,6 +652,7 @@ stages:
       - src/potential_field/evaluation/paper_results.py
       - src/potential_field/evaluation/report.py
       - src/potential_field/evaluation/transfer_report.py
+      - src/potential_field/isa.py
       - src/potential_field/paths.py
     params:
       - eval.k_samples
@@ -667,6 +695,7 @@ stages:
       - metrics  # to find each fold's pf run of MLflow (its metrics' hash)
       - models
       # code: the closure of the stage's imports (pipeline/dvc_yaml.py)
+      - pipeline/__init__.py
       - pipeline/fields_report.py
       - src/potential_field/config.py
       - src/potential_field/data/atomic.py
@@ -696,6 +725,7 @@ stages:
       - src/potential_field/fields/raster.py
       - src/potential_field/fields/store.py
       - src/potential_field/geometry/frames.py
+      - src/potential_field/isa.py
       - src/potential_field/models/__init__.py
       - src/potential_field/models/blocks.py
       - src/potential_field/models/build.py
