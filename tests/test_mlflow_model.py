@@ -159,3 +159,16 @@ def test_register_command_and_the_dashboard(fold: dict, capsys: pytest.CaptureFi
     out = capsys.readouterr().out
     assert f"dashboard: {len(fold['evaluations'])} evaluate run(s) logged" in out and "register: models:/potential-field-eth/1" in out
     assert "register: skipped fold trajnet" in out
+
+
+def test_a_model_config_from_an_older_package_is_refused_in_one_line() -> None:
+    import yaml
+
+    params = yaml.safe_load((REPO / "params.yaml").read_text())
+    config = mlflow_model.prediction_config(params, "eth_ucy")
+    mlflow_model.check_prediction_config(config, "eth_ucy")  # today's config passes
+    del config["patches"]  # what a version registered before the patch border was recorded holds
+    with pytest.raises(InputError, match=r"^config artifact: has no 'patches.eth_ucy.border_value': .*register it again"):
+        mlflow_model.check_prediction_config(config, "eth_ucy")
+    with pytest.raises(InputError, match=r"has no 'fields.sdd_trajnet'"):
+        mlflow_model.check_prediction_config(mlflow_model.prediction_config(params, "eth_ucy"), "sdd_trajnet")

@@ -77,6 +77,21 @@ def prediction_config(params: Mapping[str, Any], dataset: str) -> dict[str, Any]
     }
 
 
+def check_prediction_config(config: Mapping[str, Any], dataset: str) -> None:
+    """Refuse a model's config that lacks a section ``prediction_config`` writes today: a version registered
+    by an older package (before ``patches`` was added, say) would otherwise fail with a bare KeyError."""
+    sections = {"model": (), "fields": (dataset,), "windows": (dataset,), "data": (dataset,), "patches": (dataset, "border_value"),
+                "eval": ("batch_size",), "predict": (), "sampler": ()}  # fmt: skip
+    for section, path in sections.items():
+        node: Any = config
+        for key in (section, *path):
+            if not isinstance(node, Mapping) or key not in node:
+                where = ".".join((section, *path))
+                raise InputError(f"{CONFIG_ARTIFACT} artifact", f"has no '{where}': the model was registered by an older potential-field; "
+                                 "register it again with `potential-field register`")  # fmt: skip
+            node = node[key]
+
+
 def network_files(fold_dir: Path) -> dict[str, Path]:
     """The checkpoints a fold's model holds, by their path inside its ``networks`` artifact."""
     files = {f"{name}.ckpt": fold_dir / f"{name}.ckpt" for name in NETWORKS}
@@ -127,6 +142,7 @@ class FoldModel(mlflow.pyfunc.PythonModel):
         artifacts = context.artifacts
         self.config = json.loads(Path(artifacts[CONFIG_ARTIFACT]).read_text())
         (self.dataset,) = self.config["data"]  # the one dataset the networks were trained on
+        check_prediction_config(self.config, self.dataset)
         self.networks = fold_networks(Path(artifacts[NETWORKS_ARTIFACT]), self.config, self.dataset)
         default = {"image": artifacts.get(IMAGE_ARTIFACT), "homography": artifacts.get(HOMOGRAPHY_ARTIFACT)}
         self.scene = _scene(context.model_config, "model_config", self.config, self.dataset) or _scene(default, "artifacts", self.config, self.dataset)
