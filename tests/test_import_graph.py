@@ -7,11 +7,12 @@ Imports are read statically (``ast``), top-level and function-local ones alike, 
 
 from __future__ import annotations
 
-import ast
 from graphlib import CycleError, TopologicalSorter
 from pathlib import Path
 
 import pytest
+
+from pipeline.dvc_yaml import imported_modules
 
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "potential_field"
 
@@ -41,21 +42,9 @@ def module_name(path: Path) -> str:
 
 
 def imports(path: Path) -> set[str]:
-    """Absolute dotted names a file imports: ``from a import b`` yields a and a.b, relative ones resolved."""
-    package = module_name(path).split(".")
-    if path.name != "__init__.py":
-        package = package[:-1]
-    names: set[str] = set()
-    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
-        if isinstance(node, ast.Import):
-            names |= {alias.name for alias in node.names}
-        elif isinstance(node, ast.ImportFrom):
-            base = node.module or ""
-            if node.level:  # relative: from the file's package, one level up per extra dot
-                base = ".".join([*package[: len(package) - node.level + 1], *filter(None, [node.module])])
-            names.add(base)
-            names |= {f"{base}.{alias.name}" for alias in node.names}
-    return names
+    """Absolute dotted names a file imports (``pipeline.dvc_yaml.imported_modules``, the reader that
+    writes dvc.yaml's code deps): ``from a import b`` yields a and a.b, relative ones resolved."""
+    return imported_modules(path, module_name(path))
 
 
 def unit(name: str) -> str | None:

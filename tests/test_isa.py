@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -15,7 +14,7 @@ import pytest
 
 from conftest import REPO
 from test_pipeline_e2e import dvc
-from test_reproduce import COPIED
+from test_reproduce import project_copy
 from tiny_dvc import lock_outs
 from potential_field.data.checks import apply_homography
 from potential_field.isa import PINS, cpu_flags, opencv_disabled
@@ -132,12 +131,7 @@ def test_data_stages_identical_below_the_pin(tmp_path: Path, monkeypatch: pytest
     for name, value in FORCED_LOWER.items():
         monkeypatch.setenv(name, value)
     monkeypatch.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{tmp_path / 'mlflow.db'}")
-    project = tmp_path / "project"
-    for name in COPIED:
-        source, target = REPO / name, project / name
-        target.parent.mkdir(parents=True, exist_ok=True)
-        (shutil.copytree if source.is_dir() else shutil.copy)(source, target)
-    dvc(project, "init", "--no-scm", "-q")
+    project = project_copy(tmp_path)
     dvc(project, "repro", "neighbours@eth_ucy", "patches@eth_ucy")
     ours, committed = (lock_outs(root) for root in (project, REPO))
     assert {stage: ours[stage] for stage in DATA_STAGES} == {stage: committed[stage] for stage in DATA_STAGES}

@@ -21,6 +21,17 @@ COPIED = ("dvc.yaml", "params.yaml", "pipeline", "src", "data/raw")
 PER_DATASET_STAGES = {"ingest", "windows", "label", "neighbours", "patches"}  # before training, one per dataset
 
 
+def project_copy(tmp_path: Path) -> Path:
+    """A DVC project in ``tmp_path`` holding the repository's pipeline, code, params and raw data."""
+    project = tmp_path / "project"
+    for name in COPIED:
+        source, target = REPO / name, project / name
+        target.parent.mkdir(parents=True, exist_ok=True)
+        (shutil.copytree if source.is_dir() else shutil.copy)(source, target)
+    dvc(project, "init", "--no-scm", "-q")
+    return project
+
+
 def data_stages() -> set[str]:
     """dvc.yaml's stages over ``${datasets}``, one per dataset of params.yaml, and ``figures``."""
     stages = yaml.safe_load((REPO / "dvc.yaml").read_text())["stages"]
@@ -47,13 +58,8 @@ def test_the_committed_lock_holds_every_data_stage() -> None:
 @pytest.mark.slow
 def test_data_pipeline_reproduces_committed_outputs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{tmp_path / 'mlflow.db'}")
-    project = tmp_path / "project"
-    for name in COPIED:
-        source, target = REPO / name, project / name
-        target.parent.mkdir(parents=True, exist_ok=True)
-        (shutil.copytree if source.is_dir() else shutil.copy)(source, target)
+    project = project_copy(tmp_path)
     expected = data_stages()
-    dvc(project, "init", "--no-scm", "-q")
     dvc(project, "repro", *sorted(expected))  # every data stage, neighbours too (figures does not need it)
     committed = sorted(p.relative_to(REPO) for p in (REPO / "docs/figures/fields").glob("*.png"))
     assert committed, "the field figures are committed"
