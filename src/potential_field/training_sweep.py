@@ -12,7 +12,7 @@ from typing import Any
 from potential_field.data.atomic import write_json
 from potential_field.errors import InputError
 from potential_field.evaluation.evaluate import evaluate_split
-from potential_field.evaluation.sweep import EXPERIMENT, job_metrics, mlflow_write_lock, parent_tags, scored_splits, write_job_results
+from potential_field.evaluation.sweep import EXPERIMENT, job_metrics, mlflow_write_lock, parent_tags, validation_and_test, write_job_results
 from potential_field.models.build import NETWORKS
 from potential_field.tracking import flatten, log_run
 from potential_field.training.run import train_network
@@ -52,14 +52,13 @@ def run_training_job(
                 models_dir=models_dir, metrics_path=None, record_path=None, resume_dir=output_dir / ".cache" / name, logger=False,
             )  # fmt: skip
             training[f"train/{name}/best_val"] = float(result["best_val"])
-    scores = [
-        evaluate_split(
+    results, test = validation_and_test(
+        lambda split: evaluate_split(
             benchmark=run["benchmark"], fold=fold, dataset=run["dataset"], split=split, params=params, data_root=Path("data"),
             models_dir=models_dir, methods=list(methods),
-        )  # fmt: skip
-        for split in scored_splits(report_test, run["benchmark"], params)
-    ]
-    results, test = scores[0], (scores[1] if report_test else None)
+        ),
+        report_test, run["benchmark"], params,
+    )  # fmt: skip
     write_json(training, output_dir / "training.json")
     write_job_results(output_dir, results, test)
     job_params = flatten({"train": params["train"], "model": params["model"], "trainer": params["trainer"]}) | {"train_sweep.nets": ",".join(nets)}

@@ -13,10 +13,10 @@ no lock: the server serialises the writes (docs/cluster.md).
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from filelock import FileLock
 from hydra.core.hydra_config import HydraConfig
@@ -26,6 +26,8 @@ from omegaconf import DictConfig, OmegaConf
 from potential_field.data.atomic import write_json
 from potential_field.evaluation.evaluate import evaluate_split, reported_split
 from potential_field.tracking import evaluation_metrics, flatten, log_run, repository_root, tracking_uri
+
+T = TypeVar("T")  # what one evaluation of a sweep job returns
 
 PARENT_FILE = "mlflow_parent_run_id"
 EXPERIMENT = "sweeps"
@@ -83,9 +85,9 @@ def job_metrics(val: Mapping[str, Any], test: Mapping[str, Any] | None) -> tuple
     return evaluation_metrics(val, "val") | evaluation_metrics(test, "test"), {"test_reported": "true"}
 
 
-def scored_splits(report_test: bool, benchmark: str, params: Mapping[str, Any]) -> list[str]:
-    """The splits a sweep job evaluates: validation, and the benchmark's test split only on request."""
-    return ["val", reported_split(params, benchmark)] if report_test else ["val"]
+def validation_and_test(evaluate: Callable[[str], T], report_test: bool, benchmark: str, params: Mapping[str, Any]) -> tuple[T, T | None]:
+    """``evaluate(split)`` on validation, and on the benchmark's test split only on request (else None)."""
+    return evaluate("val"), (evaluate(reported_split(params, benchmark)) if report_test else None)
 
 
 def write_job_results(output_dir: Path, val: Mapping[str, Any], test: Mapping[str, Any] | None) -> None:
@@ -103,14 +105,13 @@ def run_ablation_job(
     validation scores: the sweep's objective never sees a test file."""
     run = params["evaluations"][fold]
     eval_params = {**params, "eval": {**params["eval"], "methods": [method]}}
-    scores = [
-        evaluate_split(
+    results, test = validation_and_test(
+        lambda split: evaluate_split(
             benchmark=run["benchmark"], fold=fold, dataset=run["dataset"], split=split, params=eval_params, data_root=Path("data"),
             models_dir=Path("models") / run["benchmark"] / fold,
-        )[method]  # fmt: skip
-        for split in scored_splits(report_test, run["benchmark"], params)
-    ]
-    results, test = scores[0], (scores[1] if report_test else None)
+        )[method],
+        report_test, run["benchmark"], params,
+    )  # fmt: skip
     write_job_results(output_dir, results, test)
     metrics, split_tags = job_metrics(results, test)
     tags = {"benchmark": run["benchmark"], "fold": fold, "method": method, "switch": str(params["switch"]["name"])} | split_tags | parent_tags(sweep_dir)
