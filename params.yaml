@@ -483,6 +483,33 @@ samplers:
     candidates: 100
     iterations: 10
     representative: mean
+seeds:
+  training:
+  - 1
+  - 2
+  benchmark: eth_ucy
+  dataset: eth_ucy
+  folds:
+  - eth
+  - hotel
+  - univ
+  - zara1
+  - zara2
+  methods:
+  - cvm
+  - cvm_s
+  - pf
+  - pf_inertial
+  - pf_no_social
+  compare:
+  - - pf
+    - cvm
+  - - pf
+    - pf_no_social
+  - - pf
+    - pf_inertial
+  - - pf_no_social
+    - cvm
 profile_name: default
 evaluations:
   eth:

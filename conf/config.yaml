@@ -18,6 +18,7 @@ defaults:
   - sampler@samplers.qmc: qmc
   - sampler@samplers.mixture: mixture
   - sampler@samplers.endpoint: endpoint
+  - seeds: default
   - profile: default
   - _self_
 

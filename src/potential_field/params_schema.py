@@ -671,6 +671,30 @@ class TransferEval(Section):
 # --- the whole file --------------------------------------------------------------------------------
 
 
+class Seeds(Section):
+    """The training-seed spread (``seeds/dvc.yaml``): extra training seeds, the folds and methods they cover."""
+
+    training: list[Seed] = Field(min_length=1)
+    benchmark: Name
+    dataset: DatasetName
+    folds: list[Name] = Field(min_length=1)
+    methods: list[Method] = Field(min_length=1)
+    compare: list[Annotated[list[Method], Field(min_length=2, max_length=2)]]  # pairs (a, b)
+
+    @model_validator(mode="after")
+    def _distinct(self) -> Seeds:
+        """No seed, fold or method twice; every compared method is evaluated."""
+        for key in ("training", "folds", "methods"):
+            values = getattr(self, key)
+            if len(set(values)) != len(values):
+                raise ValueError(f"seeds.{key}: an entry appears twice ({values})")
+        for a, b in self.compare:
+            for method in (a, b):
+                if method not in self.methods:
+                    raise ValueError(f"seeds.compare: {method!r} is not one of seeds.methods ({', '.join(self.methods)})")
+        return self
+
+
 class Params(Section):
     """The composed ``params.yaml``."""
 
@@ -691,6 +715,7 @@ class Params(Section):
     profile_name: Name
     evaluations: dict[Name, Evaluation] = Field(min_length=1)
     transfer: TransferEval
+    seeds: Seeds
 
     @model_validator(mode="after")
     def _datasets_configured(self) -> Params:
@@ -823,6 +848,21 @@ class Params(Section):
                     f"model.speed.pooled_size: {self.model.speed.pooled_size} is above the side of psi's deepest map ({deepest} for the "
                     f"{grid.height_cells} x {grid.width_cells} patch of fields.{dataset}.geometry: patch / (stem_stride * 2**depth))"
                 )
+        return self
+
+    @model_validator(mode="after")
+    def _seeds_fit(self) -> Params:
+        """`seeds.folds` are keys of `evaluations` of the benchmark `seeds.benchmark` and dataset `seeds.dataset`; `seeds.training` leaves out
+        `train.common.seed` (the default pipeline's run, which the summary reads as the first seed)."""
+        for fold in self.seeds.folds:
+            if fold not in self.evaluations:
+                raise ValueError(f"seeds.folds: {fold!r} is not a key of evaluations ({', '.join(self.evaluations)})")
+            if self.evaluations[fold].benchmark != self.seeds.benchmark:
+                raise ValueError(f"seeds.folds: {fold!r} is a fold of {self.evaluations[fold].benchmark}, not of seeds.benchmark ({self.seeds.benchmark})")
+            if self.evaluations[fold].dataset != self.seeds.dataset:
+                raise ValueError(f"seeds.folds: {fold!r} is a fold of dataset {self.evaluations[fold].dataset}, not of seeds.dataset ({self.seeds.dataset})")
+        if self.train.common.seed in self.seeds.training:
+            raise ValueError(f"seeds.training: {self.train.common.seed} is train.common.seed, the default pipeline's run")
         return self
 
     @model_validator(mode="after")

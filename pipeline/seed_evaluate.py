@@ -1,0 +1,20 @@
+"""Stage ``evaluate@<seed>-<fold>`` of ``seeds/dvc.yaml``: ``seeds.methods`` on the fold's test targets with the
+seed's networks -> metrics/seeds/<seed>/<benchmark>/<fold>.json (``evaluation.seeds``)."""
+
+import argparse
+
+from potential_field.config import load_params, run_stage
+from potential_field.evaluation.seeds import evaluate_seed_fold
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--seed", type=int, required=True, help="one of seeds.training")
+    parser.add_argument("--fold", required=True, help="one of seeds.folds")
+    args = parser.parse_args(argv)
+    for method, values in evaluate_seed_fold(load_params(), args.seed, args.fold).items():
+        print(f"seed {args.seed} {args.fold} {method}: ADE {values['ADE']} FDE {values['FDE']}")
+
+
+if __name__ == "__main__":
+    run_stage(main)
