@@ -1,5 +1,5 @@
 """Stage ``evaluate@<seed>-<fold>`` of ``seeds/dvc.yaml``: ``seeds.methods`` on the fold's test targets with the
-seed's networks -> metrics/seeds/<seed>/<benchmark>/<fold>.json (``evaluation.seeds``)."""
+seed's networks -> seeds/metrics/<seed>/<benchmark>/<fold>.json (``evaluation.seeds``)."""
 
 import argparse
 

@@ -46,15 +46,15 @@ stages:
       - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/speed.ckpt
       - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/social.ckpt
     metrics:
-      - metrics/seeds/${item.seed}/train/${item.fold}/env.json:
+      - seeds/metrics/${item.seed}/train/${item.fold}/env.json:
           cache: false
-      - metrics/seeds/${item.seed}/train/${item.fold}/inertial.json:
+      - seeds/metrics/${item.seed}/train/${item.fold}/inertial.json:
           cache: false
-      - metrics/seeds/${item.seed}/train/${item.fold}/motion.json:
+      - seeds/metrics/${item.seed}/train/${item.fold}/motion.json:
           cache: false
-      - metrics/seeds/${item.seed}/train/${item.fold}/speed.json:
+      - seeds/metrics/${item.seed}/train/${item.fold}/speed.json:
           cache: false
-      - metrics/seeds/${item.seed}/train/${item.fold}/social.json:
+      - seeds/metrics/${item.seed}/train/${item.fold}/social.json:
           cache: false
   finetune:
     matrix:
@@ -89,7 +89,7 @@ stages:
     outs:
       - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/finetuned
     metrics:
-      - metrics/seeds/${item.seed}/train/${item.fold}/finetune.json:
+      - seeds/metrics/${item.seed}/train/${item.fold}/finetune.json:
           cache: false
   evaluate:
     matrix:
@@ -123,14 +123,14 @@ stages:
       - data
       - model
     metrics:
-      - metrics/seeds/${item.seed}/${seeds.benchmark}/${item.fold}.json:
+      - seeds/metrics/${item.seed}/${seeds.benchmark}/${item.fold}.json:
           cache: false
   summary:
     wdir: ..
     desc: every training seed's evaluation (the default pipeline's run and each seed's) -> mean ± sd per method, fold and metric
     cmd: python -m pipeline.seeds_report
     deps:
-      - metrics/seeds
+      - seeds/metrics
       - metrics/${seeds.benchmark}
     params:
       - seeds

@@ -1,5 +1,5 @@
 """Stage ``train@<seed>-<fold>`` of ``seeds/dvc.yaml``: the fold's five networks retrained with training
-seed ``<seed>`` -> models/seeds/<seed>/<benchmark>/<fold>/, metrics/seeds/<seed>/train/<fold>/ (``training.seeded``)."""
+seed ``<seed>`` -> models/seeds/<seed>/<benchmark>/<fold>/, seeds/metrics/<seed>/train/<fold>/ (``training.seeded``)."""
 
 import argparse
 

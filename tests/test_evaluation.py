@@ -11,7 +11,7 @@ import pytest
 from scipy.stats import gaussian_kde
 
 from potential_field.evaluation.collisions import WindowMembers, collided, collided_within
-from potential_field.evaluation.evaluate import FoldTargets, Protocol, evaluate_fold, evaluate_stage, score, to_eval_coordinates
+from potential_field.evaluation.evaluate import FoldTargets, Protocol, evaluate_fold, evaluate_stage, sample_scores, score, to_eval_coordinates
 from potential_field.evaluation.likelihood import kde_nll
 
 
@@ -91,7 +91,11 @@ def test_every_method_on_the_same_targets_of_a_trained_fold(trained_fold: dict) 
                              models_dir=Path("models/eth_ucy/eth"), out_path=Path("metrics/eth_ucy/eth.json"))  # fmt: skip
     methods = tensors["eval"]["methods"]
     compared = [f"pf:{name}" for name in tensors["samplers"]]  # pf with each sampler, next to pf (the headline sampler)
-    assert list(results) == [*methods[: methods.index("pf") + 1], *compared, *methods[methods.index("pf") + 1 :]]
+    cvm_s_compared = [f"cvm_s:{name}" for name, cfg in tensors["samplers"].items() if cfg["name"] in ("iid", "qmc")]  # next to cvm_s
+    assert cvm_s_compared == ["cvm_s:iid", "cvm_s:qmc"]
+    expected = [*methods[: methods.index("pf") + 1], *compared, *methods[methods.index("pf") + 1 :]]
+    at = expected.index("cvm_s") + 1
+    assert list(results) == [*expected[:at], *cvm_s_compared, *expected[at:]]
     assert len({r["targets"] for r in results.values()}) == 1
     for key in compared:
         assert {"minADE_20", "minFDE_20", "kde_nll", "coverage_50", "coverage_90"} <= set(results[key]) and "ADE" not in results[key]
@@ -110,4 +114,6 @@ def test_every_method_on_the_same_targets_of_a_trained_fold(trained_fold: dict) 
     assert results["pf"]["ADE"] != results["pf_stagewise"]["ADE"]  # fine-tuning changed the networks
     assert results["pf_no_social"]["ADE"] != results["pf_switch_no_social"]["ADE"]  # a model of its own, not a switch
     assert "kde_nll" not in results["cvm"] and "kde_nll" in results["cvm_s"]
+    assert results["cvm_s:iid"] == sample_scores(results["cvm_s"])  # the headline cvm_s is iid: the same samples
+    assert "ADE" not in results["cvm_s:qmc"] and results["cvm_s:qmc"]["minADE_20"] != results["cvm_s"]["minADE_20"]
     assert json.loads(Path("metrics/eth_ucy/eth.json").read_text()) == results

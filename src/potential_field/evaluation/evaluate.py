@@ -49,7 +49,7 @@ BASELINES: dict[str, Baseline] = {
     "cvm": lambda obs, pred_len, cfg, rng: (baselines.cvm(obs, pred_len), None),
     "cvm_s": lambda obs, pred_len, cfg, rng: (
         None,
-        baselines.cvm_s(obs, pred_len, int(cfg["k_samples"]), float(cfg["cvm_s"]["heading_sigma_deg"]), rng),
+        baselines.cvm_s(obs, pred_len, rng.standard_normal((len(obs), int(cfg["k_samples"]))), float(cfg["cvm_s"]["heading_sigma_deg"])),
     ),
 }
 KNOWN_METHODS = (*BASELINES, *METHODS)
@@ -295,6 +295,14 @@ def evaluate_fold(
         if name in BASELINES:
             single, samples = BASELINES[name](observed, truth.shape[1], cfg, np.random.default_rng(seed))
             results[name] = scores_with_subsets(truth, *evaluated(single, samples), collisions(single if single is not None else samples), subsets, protocol)
+            if name == "cvm_s":  # cvm_s:<sampler>: CVM-S with each compared sampler's heading noise (iid: cvm_s itself)
+                for key, sampler in cfg["samplers"].items():
+                    if sampler["name"] == "iid":
+                        results[f"cvm_s:{key}"] = sample_scores(results[name])
+                    elif sampler["name"] in baselines.CVM_S_SAMPLERS:
+                        normals = baselines.cvm_s_heading_normals(sampler["name"], len(observed), int(cfg["k_samples"]), seed)
+                        drawn = baselines.cvm_s(observed, truth.shape[1], normals, float(cfg["cvm_s"]["heading_sigma_deg"]))
+                        results[f"cvm_s:{key}"] = sample_scores(scores_with_subsets(truth, None, *evaluated(drawn), collisions(drawn), subsets, protocol))
             continue
         if name not in predicted:  # every method of this model at once: the networks run once per batch for all
             group = [m for m in cfg["methods"] if m in METHODS and METHODS[m].model == METHODS[name].model]

@@ -101,8 +101,9 @@ def methods_only(scores: Scores) -> Scores:
 
 
 def sampler_rows(scores: Scores) -> Scores:
-    """``pf`` (the headline sampler), ``pf:<sampler>`` for each compared sampler and ``cvm_s`` (the sampled baseline)."""
-    return {method: values for method, values in scores.items() if method.startswith("pf:") or method in ("pf", "cvm_s")}
+    """``pf`` (the headline sampler), ``pf:<sampler>`` for each compared sampler, ``cvm_s`` (the sampled
+    baseline) and ``cvm_s:<sampler>`` (its heading noise drawn by a compared sampler)."""
+    return {method: values for method, values in scores.items() if method.startswith(("pf:", "cvm_s:")) or method in ("pf", "cvm_s")}
 
 
 SAMPLER_KEYS = ("kde_nll", "coverage_50", "coverage_90")
@@ -119,7 +120,9 @@ def sampler_intro(headline: str, k: int) -> list[str]:
         "iid candidates reduced to K by k-means on their endpoints. KDE NLL as above; `coverage_50`/`coverage_90`:",
         "the share of true positions inside the samples' 50 %/90 % highest-density regions (a calibrated model:",
         "0.50/0.90) at the prediction's last step. For `endpoint` both are measured on K unreduced iid candidates,",
-        "so that the reduction cannot flatter them.",
+        "so that the reduction cannot flatter them. `cvm_s:<sampler>`: CVM-S with its one heading angle per sample",
+        "drawn by that sampler (`iid`, `qmc`; `cvm_s:iid` is `cvm_s`): `cvm_s` − `cvm_s:qmc` is what the sampler",
+        "alone gains, without the fields.",
     ]
 
 

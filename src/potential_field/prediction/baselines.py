@@ -7,8 +7,12 @@ single prediction or ``(N, K, T_pred, 2)`` for K samples, in the same units as t
 from __future__ import annotations
 
 import numpy as np
+import torch
 
 from potential_field.geometry.frames import constant_velocity_path
+from potential_field.prediction.samplers import qmc_noise
+
+CVM_S_SAMPLERS = ("iid", "qmc")  # the samplers (conf/sampler names) whose heading noise CVM-S can take: one angle per sample
 
 
 def linear(observed: np.ndarray, pred_len: int) -> np.ndarray:
@@ -28,15 +32,26 @@ def cvm(observed: np.ndarray, pred_len: int) -> np.ndarray:
     return constant_velocity_path(observed[:, -1], observed[:, -1] - observed[:, -2], pred_len)
 
 
-def cvm_s(
-    observed: np.ndarray, pred_len: int, k_samples: int, heading_sigma_deg: float, rng: np.random.Generator
-) -> np.ndarray:
-    """CVM-S (Schoeller et al., 2020): per sample, the last velocity rotated by one angle ~ N(0, sigma)."""
+def cvm_s(observed: np.ndarray, pred_len: int, heading_normals: np.ndarray, heading_sigma_deg: float) -> np.ndarray:
+    """CVM-S (Schoeller et al., 2020): per sample, the last velocity rotated by one angle sigma · z,
+    z the sample's standard normal draw (``heading_normals``, (N, K): ``cvm_s_heading_normals``)."""
     velocity = observed[:, -1] - observed[:, -2]  # (N, 2)
-    angle = np.deg2rad(heading_sigma_deg) * rng.standard_normal((observed.shape[0], k_samples))  # (N, K)
+    angle = np.deg2rad(heading_sigma_deg) * heading_normals  # (N, K)
     cos, sin = np.cos(angle), np.sin(angle)
     rotated = np.stack(
         [cos * velocity[:, None, 0] - sin * velocity[:, None, 1], sin * velocity[:, None, 0] + cos * velocity[:, None, 1]],
         axis=-1,
     )  # (N, K, 2)
     return constant_velocity_path(observed[:, None, -1], rotated, pred_len)
+
+
+def cvm_s_heading_normals(sampler: str, n: int, k: int, seed: int) -> np.ndarray:
+    """(N, K) standard normals for CVM-S, drawn by ``sampler``: ``iid`` independent draws (numpy,
+    seeded with ``seed``), ``qmc`` the heading component of the potential-field methods' qmc noise
+    (``prediction.samplers.qmc_noise``: K scrambled Sobol points shifted per agent), so a qmc CVM-S
+    isolates what the sampler alone gains."""
+    if sampler == "iid":
+        return np.random.default_rng(seed).standard_normal((n, k))
+    if sampler == "qmc":
+        return qmc_noise(n, k, torch.Generator().manual_seed(seed), dtype=torch.float64)[0].numpy()
+    raise ValueError(f"CVM-S takes the samplers {', '.join(CVM_S_SAMPLERS)}, not {sampler!r}")

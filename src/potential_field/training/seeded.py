@@ -23,7 +23,9 @@ from potential_field.training.run import train_network
 
 @dataclass(frozen=True)
 class SeedRoots:
-    """Where one (seed, fold) run writes: models, results (DVC metrics), timings (records) and its resume checkpoints."""
+    """Where one (seed, fold) run writes: models, results (DVC metrics), timings (records) and its resume
+    checkpoints. The results live in ``seeds/metrics/``, not ``metrics/``: the default pipeline's report
+    stage depends on ``metrics/`` as a whole, and a seed run must leave that pipeline up to date."""
 
     seed: int
     benchmark: str
@@ -35,7 +37,7 @@ class SeedRoots:
 
     @property
     def train_metrics_dir(self) -> Path:
-        return Path(f"metrics/seeds/{self.seed}/train/{self.fold}")
+        return Path(f"seeds/metrics/{self.seed}/train/{self.fold}")
 
     @property
     def records_dir(self) -> Path:
@@ -43,7 +45,7 @@ class SeedRoots:
 
     @property
     def evaluation_path(self) -> Path:
-        return Path(f"metrics/seeds/{self.seed}/{self.benchmark}/{self.fold}.json")
+        return Path(f"seeds/metrics/{self.seed}/{self.benchmark}/{self.fold}.json")
 
     def resume_dir(self, run: str) -> Path:
         return Path(f".cache/train/seeds/{self.seed}/{self.benchmark}/{self.fold}/{run}")
@@ -71,7 +73,7 @@ def seed_roots(params: Mapping[str, Any], seed: int, fold: str) -> SeedRoots:
 def train_seed_fold(params: Mapping[str, Any], seed: int, fold: str) -> dict[str, dict[str, Any]]:
     """The fold's five networks under ``seed``, in training order, as ``train@<fold>`` trains them
     (``training.fold.train_fold``) but into ``SeedRoots``. Not logged to MLflow: the seed runs share the
-    default runs' names, and their results are the committed ``metrics/seeds/`` files."""
+    default runs' names, and their results are the committed ``seeds/metrics/`` files."""
     seeded, roots = seeded_params(params, seed), seed_roots(params, seed, fold)
     run = seeded["evaluations"][fold]
     results: dict[str, dict[str, Any]] = {}
