@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install repro dashboard test test-slow test-ci-slow test-all params lock clean-venv
+.PHONY: install repro seeds dashboard test test-slow test-ci-slow test-all params lock clean-venv
 
 # Tests run in TEST_WORKERS pytest-xdist processes, one test file per process at a time; one torch
 # thread each (OMP_NUM_THREADS), so the processes share the cores instead of oversubscribing them;
@@ -25,6 +25,12 @@ install: $(STAMP)
 repro: $(STAMP)
 	PATH="$(abspath $(BIN)):$$PATH" dvc repro
 	$(BIN)/python -m potential_field.evaluation.dashboard
+
+# The training-seed spread (reports/seeds.md, seeds/dvc.yaml): every ETH/UCY fold retrained with the
+# seeds of conf/seeds/default.yaml, after `make repro` (whose run is the first seed); not part of it
+# (BENCHMARKS.md, Seeds: about 75 minutes here).
+seeds: $(STAMP)
+	PATH="$(abspath $(BIN)):$$PATH" dvc repro seeds/dvc.yaml
 
 # The MLflow UI on 127.0.0.1:$(MLFLOW_PORT), after logging the committed metrics it does not hold yet.
 MLFLOW_PORT ?= 5000

@@ -643,6 +643,7 @@ stages:
     cmd: python -m pipeline.report
     deps:
       - metrics  # every fold's metrics and every transfer pair's
+      - data/trajectories/sdd_raw_splits.json  # the paper fold's videos, which the SDD report counts
       # code: the closure of the stage's imports (pipeline/dvc_yaml.py)
       - pipeline/__init__.py
       - pipeline/report.py

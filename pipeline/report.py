@@ -2,11 +2,19 @@
 metrics/transfer/<pair>.json -> reports/transfer.{json,md}."""
 
 import argparse
+import json
 from pathlib import Path
 
 from potential_field.config import load_params, run_stage, section
 from potential_field.evaluation.report import ReportSettings, report_stage
 from potential_field.evaluation.transfer_report import transfer_report
+
+
+def paper_fold_videos(splits_path: Path) -> int | None:
+    """The number of videos the SDD paper fold's split holds (train, val and test), None before ingest."""
+    if not splits_path.is_file():
+        return None
+    return sum(len(files) for files in json.loads(splits_path.read_text())["paper"].values())
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -22,6 +30,7 @@ def main(argv: list[str] | None = None) -> None:
         group_collision_radius_m=float(section(params, "eval.group_collision_radius_m")),
         subsets={key: float(value) for key, value in section(params, "eval.subsets").items()},
         sdd_test_fraction=float(section(params, "data.sdd_raw.split.test_fraction")),  # the paper protocol's dataset
+        sdd_videos=paper_fold_videos(Path("data/trajectories/sdd_raw_splits.json")),
     )
     report_stage(Path("metrics"), Path("reports"), folds, k, str(section(params, "sampler.name")), settings, {b: benchmarks[b]["unit"] for b in folds})
     pairs = section(params, "transfer.pairs")

@@ -304,6 +304,7 @@ stages:
     cmd: python -m pipeline.report
     deps:
       - metrics  # every fold's metrics and every transfer pair's
+      - data/trajectories/sdd_raw_splits.json  # the paper fold's videos, which the SDD report counts
     params:
       - eval.k_samples
       - eval.benchmarks

@@ -198,3 +198,50 @@ def test_fold_batch_norms_keeps_every_network_s_outputs() -> None:
             torch.testing.assert_close(g, w, rtol=1e-4, atol=1e-5)
     with pytest.raises(ValueError, match="eval mode"):
         fold_batch_norms(build_network("env", params["model"], (32, 32), 8, 12).train())
+
+
+def test_predict_on_a_test_window_gives_evaluate_s_pf_prediction(trained_fold: dict) -> None:
+    """Parity: ``predict`` on the observed steps of a test window's members rebuilds, from the raw tracks,
+    the inputs the label, neighbours and patches stages stored for its target, and gives the mean
+    prediction ``evaluate`` scores as ``pf`` for it."""
+    import numpy as np
+    import pyarrow.parquet as pq
+
+    from potential_field.evaluation.evaluate import model_context, potential_field_predictions, split_files
+    from potential_field.geometry.frames import geometry_of
+
+    params = trained_fold
+    data_cfg, windows_cfg = params["data"]["eth_ucy"], params["windows"]["eth_ucy"]
+    obs_len, steps, frames_per_step = int(windows_cfg["obs_len"]), int(windows_cfg["obs_len"]) + int(windows_cfg["pred_len"]), int(data_cfg["frames_per_step"])
+    files = split_files(Path("data/trajectories/eth_ucy_splits.json"), "eth", "test", [])
+    data = Path("data")
+    context = model_context(Path("models/eth_ucy/eth"), data / "fields/eth_ucy", data / "patches/eth_ucy", data / "neighbours/eth_ucy", files, params, "eth_ucy", models=("full",))
+    single, _ = potential_field_predictions(context, {"pf": {"pf": params["sampler"]}}, 2, 0)["pf"]
+    table = pq.read_table("data/windows/eth_ucy.parquet", filters=[("source_file", "in", files)]).to_pandas()
+    targets = table[table.is_target].reset_index(drop=True)  # evaluate's order: the window table's targets
+    assert len(targets) == len(single) > 3
+    networks = user_tracks.fold_networks(Path("models/eth_ucy/eth"), params, "eth_ucy")  # the fine-tuned full model, as `predict` loads it
+    compared = 0
+    for row in np.linspace(0, len(targets) - 1, 4).astype(int):  # four targets across the file
+        target = targets.iloc[row]
+        members = table[(table.source_file == target.source_file) & (table.window_id == target.window_id)]
+        xy = np.stack(members.xy.to_numpy()).reshape(-1, steps, 2).astype(np.float64)[:, :obs_len]
+        present = np.stack(members.present.to_numpy())[:, :obs_len]
+        tracks = pd.DataFrame(
+            [(step * frames_per_step, agent, *xy[m, step]) for m, agent in enumerate(members.agent_id) for step in range(obs_len) if present[m, step]],
+            columns=["frame", "agent_id", "x", "y"],
+        )
+        scene = user_tracks.Scene.read(Path(data_cfg["root"]) / target.scene / data_cfg["image"],
+                                       Path(data_cfg["root"]) / target.scene / data_cfg["homography"], data_cfg, "eth_ucy")  # fmt: skip
+        window = user_tracks.observed_window(user_tracks.check_tracks(tracks, data_cfg, "eth_ucy", Path("window"), lines=False), obs_len, frames_per_step, Path("window"), False)
+        agents, futures = user_tracks.predict_tracks(
+            window, scene.image, scene.image_to_world, networks, geometry_of(params["fields"]["eth_ucy"]), params["fields"]["eth_ucy"], 2, 0,
+            8, float(data_cfg["seconds_per_step"]), int(params["model"]["social"]["max_neighbours"]), params["sampler"],
+            int(windows_cfg["pred_len"]), int(params["patches"]["eth_ucy"]["border_value"]),
+        )  # fmt: skip
+        mean = futures[list(agents).index(target.agent_id), 0]
+        # Measured on the tiny fold (2026-12-23): at most 1.4e-6 m apart, the float32 rounding of the stored
+        # inputs (windows, agent frames) against predict's float64; 1e-5 m still fails any real difference.
+        np.testing.assert_allclose(mean, single[row], rtol=0, atol=1e-5)
+        compared += 1
+    assert compared == 4

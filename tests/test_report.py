@@ -156,7 +156,7 @@ def test_the_text_states_the_configured_values(tmp_path: Path) -> None:
     """Collision radii, subset thresholds and the paper protocol's split come from the settings (the
     params), not from literals: other values give other text, and none of the defaults is left."""
     write_metrics(tmp_path / "metrics")
-    settings = ReportSettings(collision_radius_m=0.3, group_collision_radius_m=0.75, subsets={"near_radius_m": 2.5, "approach_min_distance_m": 1.5, "closing_speed_mps": 0.25, "approach_radius_m": 1.25}, sdd_test_fraction=0.25)
+    settings = ReportSettings(collision_radius_m=0.3, group_collision_radius_m=0.75, subsets={"near_radius_m": 2.5, "approach_min_distance_m": 1.5, "closing_speed_mps": 0.25, "approach_radius_m": 1.25}, sdd_test_fraction=0.25, sdd_videos=7)
     report_stage(tmp_path / "metrics", tmp_path / "reports", {"eth_ucy": list(SCENES), "sdd": ["trajnet"]}, 20, "qmc", settings)
     eth_ucy, sdd = ((tmp_path / "reports" / f"{name}.md").read_text() for name in ("eth_ucy", "sdd"))
     assert "same step: 0.3 m, `eval.collision_radius_m`, and 0.75 m, `eval.group_collision_radius_m`" in eth_ucy
@@ -165,3 +165,4 @@ def test_the_text_states_the_configured_values(tmp_path: Path) -> None:
     assert "at least 1.5 m away, closing in faster than 0.25 m/s, whose constant-velocity path comes within 1.25 m" in eth_ucy
     assert "| collision 0.3 m | collision 0.75 m |" in sdd and "0.5 m" not in sdd
     assert "a seeded random 3:1 train/test split by video" in sdd
+    assert "the raw SDD annotations that are present (7 of the 60 videos):" in sdd and "23 of" not in sdd

@@ -18,15 +18,19 @@ from pipeline.dvc_yaml import code_closure, runs_code
 ROOT = dvc_yaml.ROOT
 
 
+MAIN_SPEC = ROOT / "pipeline" / "stages.yaml"
+
+
 def stages() -> list[tuple[str, str, list[str]]]:
-    """(stage name, entry module, literal deps) of every stage of dvc.yaml."""
-    spec = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
+    """(stage name, entry module, literal deps) of every stage of dvc.yaml and seeds/dvc.yaml (named ``seeds:<stage>``)."""
     found = []
-    for name, stage in spec.items():
-        body = stage.get("do", stage)
-        match = re.match(r"python -m ([\w.]+)", body["cmd"])
-        if match:
-            found.append((name, match.group(1), [d for d in body.get("deps", []) if "${" not in str(d)]))
+    for target in dvc_yaml.SPECS.values():
+        prefix = "" if target == ROOT / "dvc.yaml" else "seeds:"
+        for name, stage in yaml.safe_load(target.read_text())["stages"].items():
+            body = stage.get("do", stage)
+            match = re.match(r"python -m ([\w.]+)", body["cmd"])
+            if match:
+                found.append((prefix + name, match.group(1), [d for d in body.get("deps", []) if "${" not in str(d)]))
     return found
 
 
@@ -42,10 +46,13 @@ def test_stage_deps_cover_imported_code(stage: str, entry: str, deps: list[str])
     assert not missing, f"stage {stage} runs code it does not declare in dvc.yaml deps: {missing}"
 
 
-def test_committed_dvc_yaml_is_what_the_spec_generates() -> None:
-    assert (ROOT / "dvc.yaml").read_text() == dvc_yaml.generate(dvc_yaml.SPEC.read_text()), (
-        "dvc.yaml is stale: run `python -m pipeline.dvc_yaml`"
+@pytest.mark.parametrize("spec", sorted(dvc_yaml.SPECS), ids=lambda p: p.name)
+def test_committed_dvc_yaml_is_what_the_spec_generates(spec: Path) -> None:
+    target, name = dvc_yaml.SPECS[spec], spec.relative_to(ROOT).as_posix()
+    assert target.read_text() == dvc_yaml.generate(spec.read_text(), spec_name=name), (
+        f"{target.relative_to(ROOT)} is stale: run `python -m pipeline.dvc_yaml`"
     )
+    assert dvc_yaml.HEADER.format(spec=name) == target.read_text().splitlines(keepends=True)[0]
 
 
 def tiny_packages(root: Path, init: str) -> dict[str, Path]:
@@ -78,7 +85,7 @@ def test_the_generator_follows_relative_local_and_package_imports(tmp_path: Path
     modules nobody imports do not."""
     packages = tiny_packages(tmp_path, '"""Stages."""\nimport lib.early\n')
     text = dvc_yaml.generate(SPEC, tmp_path, packages)
-    assert text == dvc_yaml.HEADER + SPEC.replace(
+    assert text == dvc_yaml.HEADER.format(spec="pipeline/stages.yaml") + SPEC.replace(
         "      - data/in  # the input\n",
         "      - data/in  # the input\n"
         f"      {dvc_yaml.CODE_COMMENT}\n"
@@ -103,7 +110,7 @@ LOGGING_NOTHING = ["ingest", "windows", "label", "neighbours", "patches", "figur
 def test_stages_that_log_nothing_do_not_reach_mlflow(stage: str) -> None:
     """Their outputs do not depend on MLflow (the dashboard logs the figure stages' pictures afterwards),
     so neither its code (tracking.py) nor an edit of it reruns them."""
-    closure = code_closure(dvc_yaml.entries(dvc_yaml.SPEC.read_text())[stage])
+    closure = code_closure(dvc_yaml.entries(MAIN_SPEC.read_text())[stage])
     assert ROOT / "src" / "potential_field" / "tracking.py" not in closure
     reached = {name for path in closure for name in dvc_yaml.imported_modules(path, "") if name.split(".")[0] == "mlflow"}
     assert not reached, f"stage {stage} imports {sorted(reached)}"

@@ -25,6 +25,7 @@ ETH_UCY: dict[str, dict[str, dict[str, float]]] = {
 
 # Paper protocol on SDD (Table 2): errors at 1, 2, 3, 4 s in pixels at 1/5 resolution, 60 videos.
 SDD_HORIZONS = ("1 s", "2 s", "3 s", "4 s")
+SDD_VIDEOS = 60  # the Stanford Drone Dataset's videos (Robicquet et al., ECCV 2016), all of which the paper's rows use
 
 
 def _per_horizon(metric_values: dict[str, list[float]]) -> dict[str, dict[str, float]]:

@@ -24,6 +24,7 @@ class ReportSettings:
     group_collision_radius_m: float  # eval.group_collision_radius_m
     subsets: Mapping[str, float]  # eval.subsets (the thresholds evaluation.subsets.SubsetRules reads)
     sdd_test_fraction: float  # data.<the paper fold's dataset>.split.test_fraction
+    sdd_videos: int | None = None  # the videos of the paper fold's split (data/trajectories/sdd_raw_splits.json), None if not ingested
 
     @property
     def radii(self) -> tuple[str, str]:
@@ -362,12 +363,13 @@ def sdd_paper_protocol_markdown(scores: Scores, k: int, settings: ReportSettings
     return [
         "## Paper protocol (8 observed + 10 predicted steps at 0.4 s, pixels at 1/5 resolution)",
         "",
-        "The paper's Table 2 protocol on the raw SDD annotations that are present (23 of the 60 videos):",
+        "The paper's Table 2 protocol on the raw SDD annotations that are present"
+        + (f" ({settings.sdd_videos} of the {paper_results.SDD_VIDEOS} videos):" if settings.sdd_videos is not None else ":"),
         f"a seeded random {settings.sdd_split_ratio} train/test split by video (`data/trajectories/sdd_raw_splits.json`, part of",
         "the training videos held out for model selection), pedestrian targets, every other agent a",
         "neighbour. Errors in pixels at 1/5 of the reference image's resolution, up to (ADE) and at (FDE)",
         "1, 2, 3 and 4 s; 1 s and 3 s fall between 0.4 s steps and are interpolated linearly. The paper's",
-        "rows are its published numbers on all 60 videos with its own split, so they compare in scale only.",
+        f"rows are its published numbers on all {paper_results.SDD_VIDEOS} videos with its own split, so they compare in scale only.",
         f"Target agents: {targets if targets is not None else 'none (fold not evaluated)'}.",
         "",
         "### Single prediction",
