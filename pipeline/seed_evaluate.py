@@ -5,6 +5,7 @@ import argparse
 
 from potential_field.config import load_params, run_stage
 from potential_field.evaluation.seeds import evaluate_seed_fold
+from potential_field.training.seeded import seed_roots, seeded_params
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -12,7 +13,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seed", type=int, required=True, help="one of seeds.training")
     parser.add_argument("--fold", required=True, help="one of seeds.folds")
     args = parser.parse_args(argv)
-    for method, values in evaluate_seed_fold(load_params(), args.seed, args.fold).items():
+    params = load_params()
+    roots = seed_roots(params, args.seed, args.fold)
+    for method, values in evaluate_seed_fold(seeded_params(params, args.seed), args.fold, roots.models_dir, roots.evaluation_path).items():
         print(f"seed {args.seed} {args.fold} {method}: ADE {values['ADE']} FDE {values['FDE']}")
 
 

@@ -1,12 +1,24 @@
 """Stage ``summary`` of ``seeds/dvc.yaml``: every training seed's evaluation (the default pipeline's and the
 seeds pipeline's) -> reports/seeds.json (mean ± sd per method, fold and metric) and reports/seeds.md."""
 
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 from potential_field.config import load_params, run_stage, section
 from potential_field.data.atomic import write_json, write_text
-from potential_field.evaluation.seeds import load_per_seed, seed_metric_files, summarise
+from potential_field.evaluation.seeds import load_per_seed, summarise
 from potential_field.evaluation.seeds_report import seeds_markdown
+from potential_field.training.seeded import seed_roots
+
+
+def seed_metric_files(params: Mapping[str, Any]) -> dict[int, dict[str, Path]]:
+    """Seed -> fold -> its metrics file: ``train.common.seed`` the default pipeline's, the others the seeds pipeline's."""
+    folds = list(section(dict(params), "seeds.folds"))
+    files = {int(section(dict(params), "train.common.seed")): {fold: Path(f"metrics/{params['evaluations'][fold]['benchmark']}/{fold}.json") for fold in folds}}
+    for seed in section(dict(params), "seeds.training"):
+        files[int(seed)] = {fold: seed_roots(params, int(seed), fold).evaluation_path for fold in folds}
+    return files
 
 
 def main(argv: list[str] | None = None) -> None:

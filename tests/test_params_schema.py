@@ -435,6 +435,7 @@ def test_an_unused_grid_is_not_held_to_the_networks() -> None:
     only_eth = _set(COMMITTED, ("evaluations",), {"eth": {"benchmark": "eth_ucy", "dataset": "eth_ucy"}})
     only_eth["figures"]["predictions"]["examples"] = {"eth_turn": COMMITTED["figures"]["predictions"]["examples"]["eth_turn"]}
     only_eth["transfer"]["pairs"] = {}
+    only_eth["seeds"]["folds"] = ["eth"]
     assert _rejects(_set(only_eth, ("fields", "sdd_raw", "geometry", "height_cells"), 24)) is None
 
 

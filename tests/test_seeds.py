@@ -10,11 +10,12 @@ from pathlib import Path
 import pytest
 
 from conftest import compose_params
+from pipeline.seeds_report import seed_metric_files
+from potential_field.config import validate_params
 from potential_field.errors import InputError
 from potential_field.evaluation.evaluate import evaluate_stage
-from potential_field.evaluation.seeds import evaluate_seed_fold, load_per_seed, seed_metric_files, spread, summarise, verdict
+from potential_field.evaluation.seeds import evaluate_seed_fold, load_per_seed, spread, summarise, verdict
 from potential_field.evaluation.seeds_report import seeds_markdown
-from potential_field.config import validate_params
 from potential_field.training.seeded import SeedRoots, finetune_seed_fold, seed_roots, seeded_params, train_seed_fold
 
 
@@ -99,8 +100,8 @@ def test_a_seed_is_trained_evaluated_and_summarised_beside_the_default_run(train
                              models_dir=Path("models/eth_ucy/eth"), out_path=Path("metrics/eth_ucy/eth.json"))  # fmt: skip
     trained = train_seed_fold(params, 1, "eth")
     finetune_seed_fold(params, 1, "eth")
-    seeded = evaluate_seed_fold(params, 1, "eth")
     roots = seed_roots(params, 1, "eth")
+    seeded = evaluate_seed_fold(seeded_params(params, 1), "eth", roots.models_dir, roots.evaluation_path)
     assert set(trained) == {"env", "inertial", "motion", "speed", "social"}
     assert {p.name for p in roots.models_dir.glob("*.ckpt")} == {f"{net}.ckpt" for net in trained}
     assert json.loads(roots.evaluation_path.read_text()) == seeded and list(seeded) == ["cvm", "pf", "pf:iid", "pf:qmc", "pf:mixture", "pf:endpoint"]

@@ -16,6 +16,8 @@ transfer:
       test_benchmark: ${evaluations.${.test}.benchmark}
       test_dataset: ${evaluations.${.test}.dataset}
     zara_generic-to-zara1: {<<: *pair, train: zara_generic, test: zara1}
+seeds:
+  folds: [zara1]                   # the seeds pipeline retrains the one ETH/UCY fold
 figures:
   predictions:
     examples:

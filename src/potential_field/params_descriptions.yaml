@@ -214,9 +214,16 @@ Transfer:
 TransferEval:
   methods: Methods run on every pair (each once; the headline sampler only).
   pairs: Pair name (`<train>-to-<test>`) -> the two folds; one `transfer@<pair>` each. Comes with the profile.
+Seeds:
+  training: 'Training seeds the seeds pipeline (`make seeds`, seeds/dvc.yaml) retrains each fold with; train.common.seed, the default pipeline''s run, is the first seed of the spread and not repeated here.'
+  benchmark: Benchmark (a key of `eval.benchmarks`) of every fold of `folds`.
+  dataset: Dataset (a key of `data`) of every fold of `folds`, whose fields, patches and neighbours the seed runs read.
+  folds: Folds (keys of `evaluations`) retrained with every seed; one `train@<seed>-<fold>`, `finetune@<seed>-<fold>` and `evaluate@<seed>-<fold>` each.
+  methods: Methods evaluated per seed and summarised as mean ± sd in reports/seeds.md (pf with every sampler of `samplers`).
+  compare: Pairs [a, b] of `methods` whose difference a - b is summarised per seed; a win only when one is lower on every seed, else a tie.
 Params:
   datasets: 'The keys of `data` (composed: `${oc.dict.keys:data}`): the datasets of the per-dataset stages `ingest` ... `patches`.'
   sampler: 'The headline sampler: method pf''s samples (conf/sampler/; `dvc exp run -S sampler=qmc`).'
-  samplers: Samplers evaluated side by side on method pf's fields, reported as pf:<name>.
+  samplers: Samplers evaluated side by side on method pf's fields, reported as pf:<name> (and, for iid and qmc, on CVM-S's heading as cvm_s:<name>).
   profile_name: Name of the profile (conf/profile/) the sample budgets come from.
   evaluations: Fold -> benchmark and dataset; one `train@<fold>`, `finetune@<fold>` and `evaluate@<fold>` each.

@@ -17,24 +17,24 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from potential_field.config import section
 from potential_field.data.atomic import write_json
 from potential_field.evaluation.evaluate import evaluate_split, reported_split
-from potential_field.training.seeded import seed_roots, seeded_params
 
 METRICS = ("ADE", "FDE", "minADE_20", "minFDE_20", "collision_rate")  # what the summary spreads, where a method has it
 
 
-def evaluate_seed_fold(params: Mapping[str, Any], seed: int, fold: str, data_root: Path = Path("data")) -> dict[str, dict[str, Any]]:
-    """``seeds.methods`` on the fold's reported split with the seed-``seed`` networks -> the fold's
-    ``SeedRoots.evaluation_path`` (not logged to MLflow: the default runs' names; see training.seeded)."""
-    seeded, roots = seeded_params(params, seed), seed_roots(params, seed, fold)
+def evaluate_seed_fold(
+    seeded: Mapping[str, Any], fold: str, models_dir: Path, out_path: Path, data_root: Path = Path("data")
+) -> dict[str, dict[str, Any]]:  # fmt: skip
+    """``seeds.methods`` on the fold's reported split with the networks in ``models_dir``, trained under
+    ``seeded`` (``training.seeded.seeded_params``) -> ``out_path`` (not logged to MLflow: the default runs'
+    names; see training.seeded)."""
     run = seeded["evaluations"][fold]
     results = evaluate_split(
         benchmark=run["benchmark"], fold=fold, dataset=run["dataset"], split=reported_split(seeded, run["benchmark"]), params=seeded,
-        data_root=data_root, models_dir=roots.models_dir, methods=list(section(seeded, "seeds.methods")),
+        data_root=data_root, models_dir=models_dir, methods=list(seeded["seeds"]["methods"]),
     )  # fmt: skip
-    write_json(results, roots.evaluation_path)
+    write_json(results, out_path)
     return results
 
 
@@ -79,16 +79,6 @@ def summarise(per_seed: Mapping[int, Mapping[str, Mapping[str, Mapping[str, Any]
         gaps = {m: spread([fold_mean(s, a, m) - fold_mean(s, b, m) for s in seeds]) for m in shared}
         summary["compare"][f"{a} - {b}"] = {m: {**gap, "verdict": verdict(gap["values"])} for m, gap in gaps.items()}
     return summary
-
-
-def seed_metric_files(params: Mapping[str, Any]) -> dict[int, dict[str, Path]]:
-    """Seed -> fold -> its metrics file: ``train.common.seed`` the default pipeline's, the others the seeds pipeline's."""
-    folds = list(section(dict(params), "seeds.folds"))
-    default_seed = int(section(dict(params), "train.common.seed"))
-    files = {default_seed: {fold: Path(f"metrics/{params['evaluations'][fold]['benchmark']}/{fold}.json") for fold in folds}}
-    for seed in section(dict(params), "seeds.training"):
-        files[int(seed)] = {fold: seed_roots(params, int(seed), fold).evaluation_path for fold in folds}
-    return files
 
 
 def load_per_seed(files: Mapping[int, Mapping[str, Path]]) -> dict[int, dict[str, dict[str, Any]]]:
