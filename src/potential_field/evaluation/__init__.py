@@ -1,1 +1,1 @@
-"""Metrics, leave-one-out evaluation and paper-style reports."""
+"""Metrics, leave-one-out evaluation, paper-style reports and the training-seed spread."""
