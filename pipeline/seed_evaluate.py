@@ -16,7 +16,8 @@ def main(argv: list[str] | None = None) -> None:
     params = load_params()
     roots = seed_roots(params, args.seed, args.fold)
     for method, values in evaluate_seed_fold(seeded_params(params, args.seed), args.fold, roots.models_dir, roots.evaluation_path).items():
-        print(f"seed {args.seed} {args.fold} {method}: ADE {values['ADE']} FDE {values['FDE']}")
+        shown = {key: values[key] for key in ("ADE", "FDE", "minADE_20", "minFDE_20") if key in values}
+        print(f"seed {args.seed} {args.fold} {method}: {shown}")
 
 
 if __name__ == "__main__":
