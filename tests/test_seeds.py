@@ -37,11 +37,13 @@ def _scores(ade: float, fde: float) -> dict:
 
 
 def test_the_summary_spreads_each_fold_and_the_fold_mean_taken_per_seed() -> None:
+    sampled = {"minADE_20": 0.5, "minFDE_20": 1.0}  # a sampled baseline (cvm_s): no single prediction
     per_seed = {
-        0: {"eth": {"pf": _scores(1.0, 2.0), "cvm": _scores(1.1, 2.2)}, "hotel": {"pf": _scores(0.2, 0.4), "cvm": _scores(0.3, 0.5)}},
-        1: {"eth": {"pf": _scores(1.2, 2.4), "cvm": _scores(1.1, 2.2)}, "hotel": {"pf": _scores(0.4, 0.6), "cvm": _scores(0.3, 0.5)}},
+        0: {"eth": {"pf": _scores(1.0, 2.0), "cvm": _scores(1.1, 2.2), "cvm_s": sampled}, "hotel": {"pf": _scores(0.2, 0.4), "cvm": _scores(0.3, 0.5), "cvm_s": sampled}},
+        1: {"eth": {"pf": _scores(1.2, 2.4), "cvm": _scores(1.1, 2.2), "cvm_s": sampled}, "hotel": {"pf": _scores(0.4, 0.6), "cvm": _scores(0.3, 0.5), "cvm_s": sampled}},
     }
-    summary = summarise(per_seed, ["pf", "cvm"], [["pf", "cvm"]])
+    summary = summarise(per_seed, ["pf", "cvm", "cvm_s"], [["pf", "cvm"]])
+    assert set(summary["methods"]["cvm_s"]["mean"]) == {"minADE_20", "minFDE_20"}
     assert summary["seeds"] == [0, 1] and summary["folds"] == ["eth", "hotel"]
     assert summary["methods"]["pf"]["eth"]["ADE"] == {"values": [1.0, 1.2], "mean": 1.1, "sd": round(0.02**0.5, 4)}
     # Fold means per seed: pf ADE (1.0 + 0.2) / 2 = 0.6 and (1.2 + 0.4) / 2 = 0.8, FDE 1.2 and 1.5; cvm 0.7 both times.
@@ -52,6 +54,8 @@ def test_the_summary_spreads_each_fold_and_the_fold_mean_taken_per_seed() -> Non
     text = seeds_markdown(summary, "eth_ucy")
     assert "| pf | 1.100 ± 0.141 / 2.200 ± 0.283 | 0.300 ± 0.141 / 0.500 ± 0.141 | 0.700 ± 0.141 / 1.350 ± 0.212 |" in text
     assert "| pf − cvm | ADE | -0.100, +0.100 | +0.000 ± 0.141 | tie (the sign differs between seeds) |" in text
+    assert "| cvm_s | 0.500 ± 0.000 / 1.000 ± 0.000 | 0.500 ± 0.000 / 1.000 ± 0.000 | 0.500 ± 0.000 / 1.000 ± 0.000 |" in text
+    assert "| cvm_s | – |" not in text and "| cvm_s | 0.500 / 1.000" not in text  # in the best-of-K table only
     with pytest.raises(ValueError, match="seed 1 has the folds"):
         summarise({**per_seed, 1: {"eth": per_seed[1]["eth"]}}, ["pf"], [])
 

@@ -37,6 +37,8 @@ def seeds_markdown(summary: Mapping[str, Any], benchmark: str) -> str:
         lines.append("")
     lines += ["## Each seed's fold mean (ADE / FDE, m)", "", "| method | " + " | ".join(f"seed {s}" for s in seeds) + " |", "|---" * (len(seeds) + 1) + "|"]
     for method, entry in summary["methods"].items():
+        if "ADE" not in entry["mean"]:  # a sampled baseline (cvm_s): no single prediction
+            continue
         ade, fde = entry["mean"]["ADE"]["values"], entry["mean"]["FDE"]["values"]
         lines.append(f"| {method} | " + " | ".join(f"{a:.3f} / {f:.3f}" for a, f in zip(ade, fde, strict=True)) + " |")
     lines += ["", "## Comparisons (fold mean of a − b, m; per seed, then mean ± sd)", "", "| a − b | metric | per seed | mean ± sd | verdict |", "|---|---|---|---|---|"]
