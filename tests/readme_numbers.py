@@ -8,8 +8,8 @@ those sentences must hold no decimal and no percentage, so a number nobody keyed
 The reports (and params.yaml, for the configured σ of CVM-S) are read as committed, ``git show
 HEAD:reports/<name>.json``, when the repository is a git checkout: after ``make repro`` on another machine changes some last digits in the working tree,
 ``make test`` still checks the README against the reports it was written from. Outside a git checkout
-(a source tarball) the working tree's reports are read. The lab notebook (docs/experiments.md) is a
-hand-written document like the README and is read from the working tree.
+(a source tarball) the working tree's reports are read. Seed-dependent sentences cite the training-seed
+summary (reports/seeds.json, the seeds pipeline's), never a commit outside the repository.
 """
 
 from __future__ import annotations
@@ -32,10 +32,11 @@ FIELDS_COLUMNS = {"eth": ("eth_ucy", "eth"), "hotel": ("eth_ucy", "hotel"), "uni
                   "paper": ("sdd", "paper")}  # fmt: skip
 TRANSFER_COLUMNS = {"eth → paper": "eth-to-paper", "trajnet → eth": "trajnet-to-eth", "→ hotel": "trajnet-to-hotel",
                     "→ univ": "trajnet-to-univ", "→ zara1": "trajnet-to-zara1", "→ zara2": "trajnet-to-zara2"}  # fmt: skip
+SEEDS_COLUMNS = ["ADE", "FDE", "minADE_20", "minFDE_20"]  # the seed-spread table's columns (reports/seeds.json)
 TABLE_TITLES = {*ETH_UCY_TITLES, "test scene", "transfer pair: ADE/FDE; minADE_20/minFDE_20"}
-SEED_ENTRY = "Issue 19: training seed 1"  # the docs/experiments.md entry of the seed-1 retraining
 RESULT_NUMBER = re.compile(r"\d+(?:\.\d+)?\s?%|(?<![\w.])\d+\.\d+(?![\w])")  # a decimal or a percentage
 NUMBER_WORDS = {2: "two", 3: "three", 4: "four", 5: "five", 6: "six"}
+VERDICT_WORDS = {"a": "lower on every seed", "b": "higher on every seed", "tie": "a tie: the sign differs between seeds"}
 
 
 def is_git_checkout(root: Path) -> bool:
@@ -59,7 +60,7 @@ def committed_text(root: Path, relative: str) -> str:
 
 
 class Sources:
-    """The reports (as committed) and the lab notebook of one repository root."""
+    """The reports (as committed) of one repository root."""
 
     def __init__(self, root: Path) -> None:
         self.root = root
@@ -73,22 +74,6 @@ class Sources:
     def params(self) -> dict[str, Any]:
         """params.yaml as committed, the configuration the reports were made with."""
         return yaml.safe_load(committed_text(self.root, "params.yaml"))
-
-    def notebook_cell(self, entry: str, row: str, column: str) -> str:
-        """One cell of a table row in the docs/experiments.md entry whose heading contains ``entry``."""
-        text = (self.root / "docs" / "experiments.md").read_text(encoding="utf-8")
-        sections = [s for s in re.split(r"^## ", text, flags=re.M) if entry in s.splitlines()[0]]
-        assert len(sections) == 1, f"docs/experiments.md: {len(sections)} entries titled {entry!r}"
-        header: list[str] = []
-        for line in sections[0].splitlines():
-            cells = [c.strip() for c in line.strip().strip("|").split("|")] if line.startswith("|") else []
-            if cells and not header:
-                header = cells
-            elif not cells:
-                header = []
-            elif cells[0] == row:
-                return cells[header.index(column)]
-        raise AssertionError(f"docs/experiments.md, entry {entry!r}: no row {row!r}")
 
 
 def results_section(readme: str) -> str:
@@ -137,6 +122,20 @@ def eth_ucy_table_cells(sources: Sources, title: str) -> dict[str, list[str]]:
     return expected
 
 
+def seeds_title(sources: Sources) -> str:
+    """The seed-spread table's title: its seeds, as reports/seeds.json holds them."""
+    seeds = sources.report("seeds")["seeds"]
+    return f"training seeds {', '.join(map(str, seeds[:-1]))} and {seeds[-1]}: fold mean ± sd (m)"
+
+
+@functools.cache
+def seeds_table_cells(sources: Sources) -> dict[str, list[str]]:
+    """Row label -> the expected cells of the seed-spread table: each method's fold mean ± sd over the seeds."""
+    methods = sources.report("seeds")["methods"]
+    cell = lambda mean, key: f"{mean[key]['mean']:.3f} ± {mean[key]['sd']:.3f}" if key in mean else "–"  # noqa: E731
+    return {method: [cell(entry["mean"], key) for key in SEEDS_COLUMNS] for method, entry in methods.items()}
+
+
 @functools.cache
 def fields_table_cells(sources: Sources) -> dict[str, list[str]]:
     """Row label -> the expected cells of the fields table (reports/fields.json), per FIELDS_COLUMNS."""
@@ -174,6 +173,8 @@ def table_errors(table: list[list[str]], sources: Sources) -> list[str]:
         columns, expected = list(FIELDS_COLUMNS), fields_table_cells(sources)
     elif title.startswith("transfer pair"):
         columns, expected = list(TRANSFER_COLUMNS), transfer_table_cells(sources)
+    elif title == seeds_title(sources):
+        columns, expected = SEEDS_COLUMNS, seeds_table_cells(sources)
     else:
         return [f"README table {title!r}: no source keyed for it (tests/readme_numbers.py)"]
     if header[1:] != columns:
@@ -197,16 +198,11 @@ def percent_change(new: float, old: float) -> float:
     return 100 * (new - old) / old
 
 
-def signed(value: float, digits: int = 1) -> str:
-    """A signed percentage as the README writes it: ``+19.3 %``, ``−14.2 %`` (a true minus sign)."""
-    return f"{value:+.{digits}f} %".replace("-", "−")
-
-
 @functools.cache
 def prose_claims(sources: Sources) -> list[str]:
     """The results prose's sentences that carry numbers, rebuilt from their sources."""
     eth, sdd, transfer = sources.report("eth_ucy"), sources.report("sdd"), sources.report("transfer")
-    seed1 = lambda row, column: sources.notebook_cell(SEED_ENTRY, row, column)  # noqa: E731
+    seeds = sources.report("seeds")
     approaching = lambda report, method, scene: report[method][scene]["subsets"]["approaching"]["ADE"]  # noqa: E731
     social = {scene: percent_change(approaching(eth, "pf", scene), approaching(eth, "pf_no_social", scene))
               for scene in paper_results.ETH_UCY_SCENES}  # fmt: skip
@@ -222,18 +218,18 @@ def prose_claims(sources: Sources) -> list[str]:
     assert all(v["pf_beats_cvm_s"] for v in transfer.values()), "the transfer sentence's shape changed"
     return [
         f"the baselines run in the same evaluation on the same {eth['pf']['mean']['targets']:,} targets",
-        f"with seed 1, `pf` is {seed1('pf, all, seed 1', 'mean')} m (eth {seed1('pf, all, seed 1', 'eth').split('/')[0]} m"
-        f" instead of {eth['pf']['eth']['ADE']:.3f}) and `pf_no_social` {seed1('pf_no_social, all, seed 1', 'mean')} m"
-        f" (eth {seed1('pf_no_social, all, seed 1', 'eth').split('/')[0]} instead of {eth['pf_no_social']['eth']['ADE']:.3f};",
+        *(f"`{name.replace(' - ', ' − ')}` in the mean single ADE is {gap['ADE']['mean']:+.3f} ± {gap['ADE']['sd']:.3f} m"
+          f" ({VERDICT_WORDS[gap['ADE']['verdict']]})" for name, gap in seeds["compare"].items()),
+        f"{eth['pf']['eth']['ADE']:.3f} m on eth with seed 0, {seeds['methods']['pf']['eth']['ADE']['mean']:.3f} ±"
+        f" {seeds['methods']['pf']['eth']['ADE']['sd']:.3f} m over the seeds",
         f"({pair(eth['pf']['mean'], 'ADE', 'FDE', 3)} against {pair(eth['cvm']['mean'], 'ADE', 'FDE', 3)} m)",
-        f"flips with the seed on eth ({signed(social['eth'])} with seed 0,"
-        f" {seed1('pf − pf_no_social ADE, approaching, seed 1', 'eth').replace('-', '−')} with seed 1)",
         f"`pf` is {min(better):.1f}–{max(better):.1f} % better in ADE than the retrained `pf_no_social` on"
         f" {NUMBER_WORDS[eth_ucy_better]} ETH/UCY scenes and both SDD protocols and {social['eth']:.0f} % worse on eth,"
         " never the 5 % aimed for",
         f"takes the mean best of 20 from {pair(eth['pf:iid']['mean'], 'minADE_20', 'minFDE_20')} (`iid`) to"
         f" {pair(eth['pf:qmc']['mean'], 'minADE_20', 'minFDE_20')} m and the KDE NLL from"
-        f" {eth['pf:iid']['mean']['kde_nll']:.2f} to {eth['pf:qmc']['mean']['kde_nll']:.2f}",
+        f" {eth['pf:iid']['mean']['kde_nll']:.2f} to {eth['pf:qmc']['mean']['kde_nll']:.2f}; the same noise takes CVM-S from"
+        f" {pair(eth['cvm_s']['mean'], 'minADE_20', 'minFDE_20', 3)} to {pair(eth['cvm_s:qmc']['mean'], 'minADE_20', 'minFDE_20', 3)} m",
         f"single ADE/FDE: pf {pair(trajnet('pf'), 'ADE', 'FDE')}, cvm {pair(trajnet('cvm'), 'ADE', 'FDE')}; best of 20:"
         f" pf {pair(trajnet('pf'), 'minADE_20', 'minFDE_20')} (`iid` {pair(trajnet('pf:iid'), 'minADE_20', 'minFDE_20')}),"
         f" cvm_s {pair(trajnet('cvm_s'), 'minADE_20', 'minFDE_20')}.",
@@ -255,7 +251,7 @@ def readme_number_errors(readme: str, sources: Sources) -> list[str]:
     tables, prose = split_tables(results_section(readme))
     errors = [error for table in tables for error in table_errors(table, sources)]
     titles = {table[0][0] for table in tables}
-    errors += [f"README results lack the table {title!r}" for title in sorted(TABLE_TITLES - titles)]
+    errors += [f"README results lack the table {title!r}" for title in sorted((TABLE_TITLES | {seeds_title(sources)}) - titles)]
     for claim in prose_claims(sources):
         if claim not in prose:
             errors.append(f"README results prose lacks (from its sources): {claim!r}")

@@ -21,7 +21,7 @@ from potential_field.training.seeded import SeedRoots, finetune_seed_fold, seed_
 
 def test_spread_is_the_mean_and_the_sample_sd() -> None:
     # Hand-computed: mean (0.4 + 0.5 + 0.9) / 3 = 0.6; squared deviations 0.04 + 0.01 + 0.09 = 0.14, / (3 - 1) -> sd √0.07.
-    assert spread([0.4, 0.5, 0.9]) == {"values": [0.4, 0.5, 0.9], "mean": 0.6, "sd": round(0.07**0.5, 4)}
+    assert spread([0.4, 0.5, 0.9]) == {"values": [0.4, 0.5, 0.9], "mean": 0.6, "sd": round(0.07**0.5, 6)}
     assert spread([0.3]) == {"values": [0.3], "mean": 0.3, "sd": 0.0}
 
 
@@ -45,7 +45,7 @@ def test_the_summary_spreads_each_fold_and_the_fold_mean_taken_per_seed() -> Non
     summary = summarise(per_seed, ["pf", "cvm", "cvm_s"], [["pf", "cvm"]])
     assert set(summary["methods"]["cvm_s"]["mean"]) == {"minADE_20", "minFDE_20"}
     assert summary["seeds"] == [0, 1] and summary["folds"] == ["eth", "hotel"]
-    assert summary["methods"]["pf"]["eth"]["ADE"] == {"values": [1.0, 1.2], "mean": 1.1, "sd": round(0.02**0.5, 4)}
+    assert summary["methods"]["pf"]["eth"]["ADE"] == {"values": [1.0, 1.2], "mean": 1.1, "sd": round(0.02**0.5, 6)}
     # Fold means per seed: pf ADE (1.0 + 0.2) / 2 = 0.6 and (1.2 + 0.4) / 2 = 0.8, FDE 1.2 and 1.5; cvm 0.7 both times.
     assert summary["methods"]["pf"]["mean"]["ADE"]["values"] == [0.6, 0.8]
     assert summary["methods"]["cvm"]["mean"]["ADE"] == {"values": [0.7, 0.7], "mean": 0.7, "sd": 0.0}
@@ -113,4 +113,4 @@ def test_a_seed_is_trained_evaluated_and_summarised_beside_the_default_run(train
     assert (roots.models_dir / "env.ckpt").read_bytes() != Path("models/eth_ucy/eth/env.ckpt").read_bytes()  # the seed changed the training
     assert seeded["cvm"] == default["cvm"]  # the same targets and sampling seed: a baseline does not move
     summary = summarise(load_per_seed(seed_metric_files(params)), ["cvm", "pf"], [["pf", "cvm"]])
-    assert summary["methods"]["pf"]["eth"]["ADE"]["values"] == [round(default["pf"]["ADE"], 4), round(seeded["pf"]["ADE"], 4)]
+    assert summary["methods"]["pf"]["eth"]["ADE"]["values"] == [default["pf"]["ADE"], seeded["pf"]["ADE"]]

@@ -39,10 +39,11 @@ def evaluate_seed_fold(
 
 
 def spread(values: Sequence[float]) -> dict[str, Any]:
-    """Each seed's value, their mean and sample standard deviation (n - 1; 0 for one value), rounded to 4 decimals."""
+    """Each seed's value, their mean and sample standard deviation (n - 1; 0 for one value), rounded to 6
+    decimals as the metrics files are (so a report's 3 decimals round once)."""
     mean = sum(values) / len(values)
     sd = math.sqrt(sum((v - mean) ** 2 for v in values) / (len(values) - 1)) if len(values) > 1 else 0.0
-    return {"values": [round(float(v), 4) + 0.0 for v in values], "mean": round(mean, 4) + 0.0, "sd": round(sd, 4)}  # + 0.0: no -0.0
+    return {"values": [round(float(v), 6) + 0.0 for v in values], "mean": round(mean, 6) + 0.0, "sd": round(sd, 6)}  # + 0.0: no -0.0
 
 
 def verdict(gaps: Sequence[float]) -> str:
