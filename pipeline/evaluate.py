@@ -4,7 +4,7 @@ import argparse
 from pathlib import Path
 
 from potential_field.config import load_params, run_stage
-from potential_field.evaluation.evaluate import evaluate_stage
+from potential_field.evaluation.evaluate import evaluate_stage, metrics_path
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -20,7 +20,7 @@ def main(argv: list[str] | None = None) -> None:
         params=load_params(),
         data_root=Path("data"),
         models_dir=Path(f"models/{args.benchmark}/{args.fold}"),
-        out_path=Path(f"metrics/{args.benchmark}/{args.fold}.json"),
+        out_path=metrics_path(args.benchmark, args.fold),
     )
     for method, values in results.items():
         print(f"{args.benchmark}/{args.fold} {method}: {values}")

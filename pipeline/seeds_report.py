@@ -7,6 +7,7 @@ from typing import Any
 
 from potential_field.config import load_params, run_stage, section
 from potential_field.data.atomic import write_json, write_text
+from potential_field.evaluation.evaluate import metrics_path
 from potential_field.evaluation.seeds import load_per_seed, summarise
 from potential_field.evaluation.seeds_report import seeds_markdown
 from potential_field.training.seeded import seed_roots
@@ -14,9 +15,9 @@ from potential_field.training.seeded import seed_roots
 
 def seed_metric_files(params: Mapping[str, Any]) -> dict[int, dict[str, Path]]:
     """Seed -> fold -> its metrics file: ``train.common.seed`` the default pipeline's, the others the seeds pipeline's."""
-    folds = list(section(dict(params), "seeds.folds"))
-    files = {int(section(dict(params), "train.common.seed")): {fold: Path(f"metrics/{params['evaluations'][fold]['benchmark']}/{fold}.json") for fold in folds}}
-    for seed in section(dict(params), "seeds.training"):
+    folds = list(section(params, "seeds.folds"))
+    files = {int(section(params, "train.common.seed")): {fold: metrics_path(params["evaluations"][fold]["benchmark"], fold) for fold in folds}}
+    for seed in section(params, "seeds.training"):
         files[int(seed)] = {fold: seed_roots(params, int(seed), fold).evaluation_path for fold in folds}
     return files
 

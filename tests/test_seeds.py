@@ -72,10 +72,30 @@ def test_a_seed_run_changes_only_the_seed_and_writes_under_its_own_roots() -> No
     files = seed_metric_files(params)
     assert sorted(files) == [0, 1, 2] and files[0]["eth"] == Path("metrics/eth_ucy/eth.json")
     assert files[1]["zara2"] == Path("seeds/metrics/1/eth_ucy/zara2.json")
-    with pytest.raises(ValueError, match="seed 0 is not one of seeds.training"):
+    with pytest.raises(InputError, match="--seed: seed 0 is not one of seeds.training"):
         seeded_params(params, 0)
-    with pytest.raises(ValueError, match="fold 'trajnet' is not one of seeds.folds"):
+    with pytest.raises(InputError, match="--fold: fold 'trajnet' is not one of seeds.folds"):
         seed_roots(params, 1, "trajnet")
+
+
+@pytest.mark.parametrize(("argv", "expected"), [
+    (["--seed", "0", "--fold", "eth"], "error: --seed: seed 0 is not one of seeds.training (1, 2)"),
+    (["--seed", "1", "--fold", "trajnet"], "error: --fold: fold 'trajnet' is not one of seeds.folds (eth, hotel, univ, zara1, zara2)"),
+])  # fmt: skip
+def test_a_seed_stage_given_a_seed_or_fold_outside_the_seeds_config_stops_with_one_error_line(
+    argv: list[str], expected: str, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import pipeline.seed_evaluate
+    import pipeline.seed_finetune
+    import pipeline.seed_train
+    from potential_field.config import run_stage
+
+    for stage in (pipeline.seed_train, pipeline.seed_finetune, pipeline.seed_evaluate):
+        monkeypatch.setattr(stage, "load_params", lambda: compose_params())
+        with pytest.raises(SystemExit) as stopped:
+            run_stage(stage.main, argv)
+        assert stopped.value.code == 2
+        assert capsys.readouterr().err.strip().splitlines() == [expected]
 
 
 @pytest.mark.parametrize(

@@ -271,3 +271,24 @@ def test_the_social_network_trains_only_on_targets_with_a_neighbour(tensors: dic
             assert batch["neighbour_present"].any(dim=1).all() == (net == "social")
     assert sizes["finetune"] == sizes["speed"]
     assert all(sizes["social"][split] < sizes["speed"][split] for split in sizes["speed"])
+
+
+def test_a_file_is_hashed_once_per_version_for_the_resume_keys(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # A fold's networks share their input files: the resume key hashes each version of a file once per
+    # process, and a rewritten file (a new version: another inode or modification time) is hashed again.
+    import hashlib
+    import os
+
+    from potential_field.training import resume
+
+    reads: list[str] = []
+    digest = hashlib.file_digest
+    monkeypatch.setattr(resume.hashlib, "file_digest", lambda file, name: reads.append(file.name) or digest(file, name))
+    shard = tmp_path / "shard.bin"
+    shard.write_bytes(b"first")
+    first = resume.file_sha256(shard)
+    assert resume.file_sha256(shard) == first == hashlib.sha256(b"first").hexdigest() and len(reads) == 1
+    stat = shard.stat()
+    shard.write_bytes(b"other")  # the same size, rewritten in place
+    os.utime(shard, ns=(stat.st_atime_ns, stat.st_mtime_ns + 1))
+    assert resume.file_sha256(shard) == hashlib.sha256(b"other").hexdigest() and len(reads) == 2

@@ -102,11 +102,11 @@ def known_keys(loc: Sequence[str | int]) -> list[str]:
     return list(node.model_fields) if isinstance(node, type) and issubclass(node, BaseModel) else []
 
 
-def section(params: dict[str, Any], dotted: str, source: Path = PARAMS_FILE) -> Any:
+def section(params: Mapping[str, Any], dotted: str, source: Path = PARAMS_FILE) -> Any:
     """``params["a"]["b"]`` for ``"a.b"``, with a clear error naming the missing key."""
     node: Any = params
     for part in dotted.split("."):
-        if not isinstance(node, dict) or part not in node:
+        if not isinstance(node, Mapping) or part not in node:
             raise InputError(source, f"missing key {dotted!r}")
         node = node[part]
     return node

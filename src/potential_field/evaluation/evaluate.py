@@ -42,15 +42,19 @@ from potential_field.tracking import EVALUATE_EXPERIMENT, HASH_TAG, evaluation_m
 from potential_field.windows.schema import fixed_list_to_numpy
 
 Prediction = tuple[np.ndarray | None, np.ndarray | None]  # (single (N, T, 2), samples (N, K, T, 2)), meters
-Baseline = Callable[[np.ndarray, int, Mapping[str, Any], np.random.Generator], Prediction]
+Baseline = Callable[[np.ndarray, int, Mapping[str, Any], int], Prediction]  # (observed, pred_len, eval config, seed)
+
+
+def cvm_s_samples(observed: np.ndarray, pred_len: int, cfg: Mapping[str, Any], seed: int, sampler: str = "iid") -> np.ndarray:
+    """CVM-S's K samples (N, K, T, 2) with its heading noise drawn by ``sampler`` (``baselines.CVM_S_SAMPLERS``)."""
+    normals = baselines.cvm_s_heading_normals(sampler, len(observed), int(cfg["k_samples"]), seed)
+    return baselines.cvm_s(observed, pred_len, normals, float(cfg["cvm_s"]["heading_sigma_deg"]))
+
 
 BASELINES: dict[str, Baseline] = {
-    "linear": lambda obs, pred_len, cfg, rng: (baselines.linear(obs, pred_len), None),
-    "cvm": lambda obs, pred_len, cfg, rng: (baselines.cvm(obs, pred_len), None),
-    "cvm_s": lambda obs, pred_len, cfg, rng: (
-        None,
-        baselines.cvm_s(obs, pred_len, rng.standard_normal((len(obs), int(cfg["k_samples"]))), float(cfg["cvm_s"]["heading_sigma_deg"])),
-    ),
+    "linear": lambda obs, pred_len, cfg, seed: (baselines.linear(obs, pred_len), None),
+    "cvm": lambda obs, pred_len, cfg, seed: (baselines.cvm(obs, pred_len), None),
+    "cvm_s": lambda obs, pred_len, cfg, seed: (None, cvm_s_samples(obs, pred_len, cfg, seed)),
 }
 KNOWN_METHODS = (*BASELINES, *METHODS)
 
@@ -293,15 +297,14 @@ def evaluate_fold(
     predicted: dict[str, tuple[np.ndarray, dict[str, tuple[np.ndarray, np.ndarray]]]] = {}
     for name in cfg["methods"]:
         if name in BASELINES:
-            single, samples = BASELINES[name](observed, truth.shape[1], cfg, np.random.default_rng(seed))
+            single, samples = BASELINES[name](observed, truth.shape[1], cfg, seed)
             results[name] = scores_with_subsets(truth, *evaluated(single, samples), collisions(single if single is not None else samples), subsets, protocol)
             if name == "cvm_s":  # cvm_s:<sampler>: CVM-S with each compared sampler's heading noise (iid: cvm_s itself)
                 for key, sampler in cfg["samplers"].items():
                     if sampler["name"] == "iid":
                         results[f"cvm_s:{key}"] = sample_scores(results[name])
                     elif sampler["name"] in baselines.CVM_S_SAMPLERS:
-                        normals = baselines.cvm_s_heading_normals(sampler["name"], len(observed), int(cfg["k_samples"]), seed)
-                        drawn = baselines.cvm_s(observed, truth.shape[1], normals, float(cfg["cvm_s"]["heading_sigma_deg"]))
+                        drawn = cvm_s_samples(observed, truth.shape[1], cfg, seed, sampler["name"])
                         results[f"cvm_s:{key}"] = sample_scores(scores_with_subsets(truth, None, *evaluated(drawn), collisions(drawn), subsets, protocol))
             continue
         if name not in predicted:  # every method of this model at once: the networks run once per batch for all
@@ -398,6 +401,11 @@ def evaluate_split(
     protocol = Protocol.of(eval_cfg, dataset, seconds_per_step)
     cfg = {**eval_cfg, "methods": methods, "sampler": params["sampler"], "samplers": params["samplers"] if samplers is None else samplers}
     return evaluate_fold(targets, obs_len, cfg, int(eval_cfg["seed"]), image_from_world, context, protocol)
+
+
+def metrics_path(benchmark: str, fold: str) -> Path:
+    """Where stage ``evaluate@<fold>`` writes the fold's metrics (a DVC metrics file)."""
+    return Path(f"metrics/{benchmark}/{fold}.json")
 
 
 def evaluate_stage(

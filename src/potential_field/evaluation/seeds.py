@@ -12,7 +12,7 @@ is a win only when one is lower on every seed; otherwise it is a tie.
 from __future__ import annotations
 
 import json
-import math
+import statistics
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -41,8 +41,8 @@ def evaluate_seed_fold(
 def spread(values: Sequence[float]) -> dict[str, Any]:
     """Each seed's value, their mean and sample standard deviation (n - 1; 0 for one value), rounded to 6
     decimals as the metrics files are (so a report's 3 decimals round once)."""
-    mean = sum(values) / len(values)
-    sd = math.sqrt(sum((v - mean) ** 2 for v in values) / (len(values) - 1)) if len(values) > 1 else 0.0
+    mean = statistics.fmean(values)
+    sd = statistics.stdev(values) if len(values) > 1 else 0.0
     return {"values": [round(float(v), 6) + 0.0 for v in values], "mean": round(mean, 6) + 0.0, "sd": round(sd, 6)}  # + 0.0: no -0.0
 
 

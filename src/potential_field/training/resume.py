@@ -10,6 +10,7 @@ reads; a checkpoint is resumed only under an equal key.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import shutil
@@ -28,7 +29,16 @@ def key_path(resume_dir: Path) -> Path:
 
 
 def file_sha256(path: Path) -> str:
-    """SHA-256 of a file's bytes (read in chunks: shards may be large)."""
+    """SHA-256 of a file's bytes, hashed once per process for each version of the file (a fold's
+    networks run in one process and read the same fields, patches and neighbours: about 580 MB a run
+    on ETH/UCY), since the version is named by the file's identity, size and modification time."""
+    stat = path.stat()
+    return _sha256_of_version(path.resolve(), stat.st_dev, stat.st_ino, stat.st_size, stat.st_mtime_ns)
+
+
+@functools.cache
+def _sha256_of_version(path: Path, device: int, inode: int, size: int, mtime_ns: int) -> str:
+    """SHA-256 of one version of a file (read in chunks: shards may be large)."""
     with path.open("rb") as file:
         return hashlib.file_digest(file, "sha256").hexdigest()
 

@@ -9,6 +9,7 @@ of the default pipeline is touched. ``evaluation.seeds`` scores them and reports
 
 from __future__ import annotations
 
+import argparse
 import copy
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -17,6 +18,7 @@ from typing import Any
 
 from potential_field.config import section
 from potential_field.data.atomic import write_json
+from potential_field.errors import InputError
 from potential_field.models.build import NETWORKS
 from potential_field.training.run import train_network
 
@@ -51,12 +53,22 @@ class SeedRoots:
         return Path(f".cache/train/seeds/{self.seed}/{self.benchmark}/{self.fold}/{run}")
 
 
+def seed_fold_arguments(description: str, argv: list[str] | None) -> tuple[int, str]:
+    """The ``--seed`` and ``--fold`` of a seeds-pipeline stage's command line (checked against the
+    params by ``seeded_params`` and ``seed_roots``)."""
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--seed", type=int, required=True, help="one of seeds.training")
+    parser.add_argument("--fold", required=True, help="one of seeds.folds")
+    args = parser.parse_args(argv)
+    return int(args.seed), str(args.fold)
+
+
 def seeded_params(params: Mapping[str, Any], seed: int) -> dict[str, Any]:
     """``params`` with ``train.common.seed`` replaced by ``seed`` (every network and the fine-tuning read it);
     ``seed`` must be one of ``seeds.training``."""
-    training = [int(s) for s in section(dict(params), "seeds.training")]
+    training = [int(s) for s in section(params, "seeds.training")]
     if seed not in training:
-        raise ValueError(f"seed {seed} is not one of seeds.training ({', '.join(map(str, training))})")
+        raise InputError("--seed", f"seed {seed} is not one of seeds.training ({', '.join(map(str, training))})")
     seeded = copy.deepcopy(dict(params))
     seeded["train"]["common"]["seed"] = seed
     return seeded
@@ -64,10 +76,10 @@ def seeded_params(params: Mapping[str, Any], seed: int) -> dict[str, Any]:
 
 def seed_roots(params: Mapping[str, Any], seed: int, fold: str) -> SeedRoots:
     """The roots of ``fold`` (a key of ``seeds.folds``) under ``seed``."""
-    folds = list(section(dict(params), "seeds.folds"))
+    folds = list(section(params, "seeds.folds"))
     if fold not in folds:
-        raise ValueError(f"fold {fold!r} is not one of seeds.folds ({', '.join(folds)})")
-    return SeedRoots(seed, str(section(dict(params), f"evaluations.{fold}.benchmark")), fold)
+        raise InputError("--fold", f"fold {fold!r} is not one of seeds.folds ({', '.join(folds)})")
+    return SeedRoots(seed, str(section(params, f"evaluations.{fold}.benchmark")), fold)
 
 
 def train_seed_fold(params: Mapping[str, Any], seed: int, fold: str) -> dict[str, dict[str, Any]]:
