@@ -762,6 +762,7 @@ stages:
       - train.held_out_val
       - figures.social.bin_m
       - figures.social.max_distance_m
+      - fields_report
     outs:
       - reports/fields.md:
           cache: false

@@ -235,6 +235,8 @@ figures:
     max_targets: null
     bin_m: 0.25
     max_distance_m: 5.0
+fields_report:
+  walking_step_m: 0.1
 eval:
   methods:
   - linear

@@ -6,6 +6,7 @@ defaults:
   - fields: default
   - patches: default
   - figures: default
+  - fields_report: default
   - eval: default
   - predict: default
   - transfer: default

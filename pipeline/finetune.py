@@ -7,7 +7,7 @@ from pathlib import Path
 
 from potential_field.config import load_params, run_stage, section
 from potential_field.data.atomic import write_json
-from potential_field.training.run import train_network
+from potential_field.training.run import TIMING, train_network
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -24,7 +24,7 @@ def main(argv: list[str] | None = None) -> None:
             models_dir=models_dir, metrics_path=None, record_path=None,
             resume_dir=Path(f".cache/train/{run['benchmark']}/{args.fold}/finetune-{variant}"),
         )  # fmt: skip
-        timing[variant] = {key: result.pop(key) for key in ("wall_seconds", "samples_per_second")}
+        timing[variant] = {key: result.pop(key) for key in TIMING}
         metrics[variant] = result
         print(f"finetune {variant}@{args.fold}: best {result['monitor']} {result['best_val']} at epoch {result['best_epoch']}")
     write_json(metrics, Path(f"metrics/train/{args.fold}/finetune.json"))

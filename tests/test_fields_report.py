@@ -117,6 +117,7 @@ def _arrays() -> dict[str, np.ndarray]:
     deg = np.radians
     return {
         "moving": np.array([[True, True, True], [True, True, False]]),
+        "step_m": np.array([[0.5, 0.05, 0.4], [0.3, 0.2, 0.0]]),
         "error_O_I": deg(np.array([[10.0, 20.0, 30.0], [40.0, 50.0, 0.0]])),
         "error_O_X": deg(np.array([[5.0, 5.0, 5.0], [60.0, 5.0, 0.0]])),
         "error_O": deg(np.array([[6.0, 4.0, 10.0], [45.0, 4.0, 0.0]])),
@@ -132,8 +133,12 @@ def _arrays() -> dict[str, np.ndarray]:
 
 
 def test_direction_summary_by_hand() -> None:
-    out = direction_summary(_arrays())
+    out = direction_summary(_arrays(), walking_step_m=0.1)
     assert out["steps"] == 5
+    # walking (>= 0.1 m): four steps, the first target's second (0.05 m) left out: O_I 10 30 40 50 (median 35), O 6 10 45 4 (8)
+    assert out["walking_steps"] == 4 and out["walking_step_m"] == 0.1
+    assert out["angular_error_median_deg_walking"]["O_I"] == pytest.approx(35.0)
+    assert out["angular_error_median_deg_walking"]["O"] == pytest.approx(8.0)
     # five moving steps each: O_I 10 20 30 40 50 (median 30), O 4 4 6 10 45 (median 6)
     assert out["angular_error_median_deg"]["O_I"] == pytest.approx(30.0)
     assert out["angular_error_median_deg"]["O"] == pytest.approx(6.0)

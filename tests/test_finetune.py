@@ -50,7 +50,7 @@ def test_finetuning_is_deterministic_and_keeps_a_history(trained_fold: dict) -> 
                                   params=json.loads(json.dumps(trained_fold)), models_dir=target, metrics_path=None, record_path=None,
                                   resume_dir=Path(".cache") / name, logger=False))  # fmt: skip
     assert finetuned_path(Path("a"), "no_social").read_bytes() == finetuned_path(Path("b"), "no_social").read_bytes()
-    first, second = ({k: v for k, v in r.items() if k not in ("wall_seconds", "samples_per_second")} for r in runs)
+    first, second = ({k: v for k, v in r.items() if k not in ("wall_seconds", "validation_seconds", "samples_per_second")} for r in runs)
     assert first == second and first["monitor"] == "val/ade_fde_m"
     for entry in first["history"]:
         assert entry["val/ade_fde_m"] == round(entry["val/ade_m"] + entry["val/fde_m"], 6) or abs(entry["val/ade_fde_m"] - entry["val/ade_m"] - entry["val/fde_m"]) < 1e-5

@@ -190,7 +190,9 @@ def test_every_constrained_key_rejects_a_value_its_constraint_forbids() -> None:
     from potential_field.fields.observed import OBSERVED_FAMILIES
 
     base = _set(COMMITTED, ("model", "speed", "features"), list(OBSERVED_FAMILIES))  # the default [] has no item to break
-    base = _set(base, ("model", "env", "input_norm"), "none")  # optional, so absent from params.yaml
+    for path, value in [(("model", "env", "input_norm"), "none"), (("model", "motion", "zeta", "heading"), "vector"),
+                        (("train", "common", "direction_min_step_m"), 0.0)]:  # fmt: skip
+        base = _set(base, path, value)  # optional, so absent from params.yaml
     cases = list(constrained_cases(Params, base))
     failures = []
     for _, constraint, path, bad in cases:

@@ -64,7 +64,7 @@ def assert_metrics_are_results(project: Path) -> None:
     assert not any(key.startswith("records/") for key in keys)
     assert {"seconds", "peak_rss_mb", "rows"} <= set(json.loads((project / "records/stages/label-eth_ucy.json").read_text()))
     for net in NETWORKS:
-        assert set(json.loads((project / f"records/train/eth/{net}.json").read_text())) == {"wall_seconds", "samples_per_second"}
+        assert set(json.loads((project / f"records/train/eth/{net}.json").read_text())) == {"wall_seconds", "validation_seconds", "samples_per_second"}
 
 
 def with_generic_dataset(params: dict) -> dict:

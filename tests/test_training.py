@@ -16,7 +16,7 @@ from potential_field.training.data import stride_subset
 from potential_field.training.modules import MODULES, along_track_ade, direction_rollout_ade, displacement_errors_m, straight_ahead
 from potential_field.training.run import best_epoch, export_checkpoint, train_config, train_network
 
-TIMING = ("wall_seconds", "samples_per_second")  # the record's fields, apart from the results
+TIMING = ("wall_seconds", "validation_seconds", "samples_per_second")  # the record's fields, apart from the results
 
 
 def train(params: dict, net: str, fold: str = "eth", root: Path = Path("models")) -> dict:
@@ -32,6 +32,7 @@ def test_every_network_trains_in_order_and_writes_metrics(tensors: dict) -> None
         metrics = train(tensors, net)
         assert set(metrics) == {"monitor", "best_val", "best_epoch", "epochs", "parameters", "train_samples", "val_samples", "history", *TIMING}
         assert metrics["epochs"] == 2 and metrics["parameters"] > 1000
+        assert 0 < metrics["validation_seconds"] < metrics["wall_seconds"]  # the sanity check and two epochs' validation, summed
         history = metrics["history"]
         assert [entry["epoch"] for entry in history] == [0, 1] and all("train/loss" in e and "val/loss" in e for e in history)
         assert history[metrics["best_epoch"]][metrics["monitor"]] == metrics["best_val"]
@@ -201,7 +202,7 @@ def test_ddp_on_cpu_with_two_processes(tensors: dict) -> None:
     assert "world_size=2" in done.stdout + done.stderr or "distributed_backend=gloo" in done.stdout + done.stderr
     metrics = json.loads(Path("metrics/train/eth/inertial.json").read_text())
     assert metrics["epochs"] == 1 and Path("models/eth_ucy/eth/inertial.ckpt").is_file()
-    assert set(json.loads(Path("records/train/eth/inertial.json").read_text())) == {"wall_seconds", "samples_per_second"}
+    assert set(json.loads(Path("records/train/eth/inertial.json").read_text())) == {"wall_seconds", "validation_seconds", "samples_per_second"}
 
 
 def test_rollout_selection_metrics_hand_case() -> None:

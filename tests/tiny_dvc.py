@@ -50,7 +50,7 @@ if _spec and any(arg.startswith("pipeline.") for arg in sys.orig_argv):
 '''
 
 GIT_IDENTITY = {"GIT_AUTHOR_NAME": "test", "GIT_AUTHOR_EMAIL": "test@example.com", "GIT_COMMITTER_NAME": "test", "GIT_COMMITTER_EMAIL": "test@example.com"}
-TIMINGS = {"wall_seconds", "samples_per_second", "seconds", "peak_rss_mb"}  # differ between runs by nature: records/ only
+TIMINGS = {"wall_seconds", "validation_seconds", "samples_per_second", "seconds", "peak_rss_mb"}  # differ between runs by nature: records/ only
 
 # Every stage `dvc repro report` runs on the tiny project: each kind once (ETH/UCY, fold eth: its five
 # networks in one stage, fine-tuning one variant: the e2e test, tests/test_pipeline_e2e.py, trains and

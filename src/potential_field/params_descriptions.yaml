@@ -54,6 +54,7 @@ Geometry:
   agent_row: Row of the last observed position, cells; below height_cells.
   heading: 'Which past motion points along +u: the last observed step, last minus first position, or the least-squares velocity over the last heading_steps positions.'
   heading_steps: 'k: the observed positions the least_squares heading fits (2 = the last step; at most windows.<dataset>.obs_len).'
+  world_y: 'Direction of the world''s y axis seen from above: up (x right, y up: +90° turns left, ETH/UCY''s meters) or down (image rows: SDD''s pixels x ratio). down mirrors the agent frame''s rows, so that +v is the agent''s left in every dataset.'
 Fields:
   width_cells: 'Trajectory width w, cells: cells within w/2 of the polyline are visited.'
   neighbour_radius_m: Neighbours within this distance of the target at the last observed step count, meters.
@@ -149,6 +150,9 @@ SpeedModel:
   relative_to_last_speed: 'mean = softplus(raw + softplus^-1(base speed)): raw 0 keeps that speed.'
   base_speed_steps: 'k: the base speed is the length of the least-squares velocity over the last k observed positions (2 = the last step).'
   features: Observed feature families (fields.observed) concatenated with the pooled features into the head; [] = none.
+  zero_head: 'The head''s last layer starts at zero: an untrained psi predicts the base speed (with relative_to_last_speed, constant velocity''s).'
+ZetaModel:
+  heading: 'vector: a raw 2-vector normalised per cell; angle: the angle from +u (the observed heading), its 1x1 head zero-initialised, so an untrained zeta is the constant-velocity heading.'
 EnvModel:
   input_norm: 'instance: standardise each channel of each patch over its pixels before the U-Net (insensitive to a camera''s brightness and contrast); none: the patch as stored.'
 TrainCommon:
@@ -162,6 +166,7 @@ TrainCommon:
   monitor: What selects the kept checkpoint (and stops early) where a network sets none.
   nll_beta: 'beta-NLL exponent of the direction and speed losses (0: plain NLL).'
   log_every_n_steps: Training steps between logged values.
+  direction_min_step_m: 'Future steps shorter than this (meters) are no direction target in the motion and fine-tuning losses (standing jitter); 0: every step with a defined direction.'
 FieldTraining:
   unvisited_weight: lambda on cells no trajectory visits.
 EnvTraining:
@@ -227,3 +232,5 @@ Params:
   samplers: Samplers evaluated side by side on method pf's fields, reported as pf:<name> (and, for iid and qmc, on CVM-S's heading as cvm_s:<name>).
   profile_name: Name of the profile (conf/profile/) the sample budgets come from.
   evaluations: Fold -> benchmark and dataset; one `train@<fold>`, `finetune@<fold>` and `evaluate@<fold>` each.
+FieldsReport:
+  walking_step_m: 'The report''s walking steps: future steps at least this long (meters); their angular errors are reported beside those of every step with a defined direction.'

@@ -254,6 +254,7 @@ class Geometry(Section):
     agent_row: float = Field(ge=0)
     heading: Literal["last_step", "net_past", "least_squares"]
     heading_steps: int = Field(ge=2)
+    world_y: Literal["up", "down"] = Field(default="up")
 
     @model_validator(mode="after")
     def _agent_inside(self) -> Geometry:
@@ -481,10 +482,16 @@ class Chi(Section):
     n_hidden_layers: int = Field(ge=1)
 
 
+class ZetaModel(UNetBlock):
+    """zeta_I, zeta_X: field -> unit direction + angle variance."""
+
+    heading: Literal["vector", "angle"] = Field(default="vector")
+
+
 class MotionModel(Section):
     """zeta_I, zeta_X: field -> unit direction + angle variance; chi: fusion."""
 
-    zeta: UNetBlock
+    zeta: ZetaModel
     chi: Chi
 
 
@@ -496,6 +503,7 @@ class SpeedModel(UNetBlock):
     relative_to_last_speed: bool
     base_speed_steps: int = Field(ge=2)
     features: list[ObservedFamily]
+    zero_head: bool = Field(default=False)
 
     @model_validator(mode="after")
     def _unique_features(self) -> SpeedModel:
@@ -534,6 +542,7 @@ class TrainCommon(Section):
     monitor: Literal["val/loss"]
     nll_beta: float = Field(ge=0, le=1)
     log_every_n_steps: int = Field(ge=1)
+    direction_min_step_m: float = Field(default=0.0, ge=0, le=2)
 
 
 class FieldTraining(Section):
@@ -695,6 +704,12 @@ class Seeds(Section):
         return self
 
 
+class FieldsReport(Section):
+    """The fields report (stage ``fields_report``)."""
+
+    walking_step_m: float = Field(gt=0, le=2)
+
+
 class Params(Section):
     """The composed ``params.yaml``."""
 
@@ -704,6 +719,7 @@ class Params(Section):
     fields: PerDataset[Fields]
     patches: PerDataset[Patches]
     figures: Figures
+    fields_report: FieldsReport
     eval: Eval
     model: Model
     train: Train

@@ -133,6 +133,7 @@ def target_arrays(
     heading = constant_velocity_direction(past)[:, None].expand_as(truth)
     out["error_cvm"] = signed_angle(heading, truth).abs().numpy()
     out["moving"] = batch["step_moving"].numpy()
+    out["step_m"] = batch["step_speed_cells"].numpy().astype(np.float64) * metres_per_cell
     out["speed_residual"] = (batch["step_speed_cells"] - fields.speed_mean).numpy()
     out["speed_var"] = fields.speed_var.numpy()
     out["weight"] = read_at(weight, start)[..., 0].numpy()
@@ -173,15 +174,23 @@ def _agent_mean(values: np.ndarray, moving: np.ndarray) -> np.ndarray:
     return np.where(count > 0, np.where(moving, values, 0.0).sum(axis=1) / np.maximum(count, 1), np.nan)
 
 
-def direction_summary(arrays: Mapping[str, np.ndarray]) -> dict[str, Any]:
-    """Angular errors, the fusion's gains, the calibration shares and Y of a fold's ``target_arrays``."""
+def direction_summary(arrays: Mapping[str, np.ndarray], walking_step_m: float) -> dict[str, Any]:
+    """Angular errors, the fusion's gains, the calibration shares and Y of a fold's ``target_arrays``.
+    The angular errors count every step with a defined direction and, labelled ``_walking``, only the
+    steps at least ``walking_step_m`` long (``fields_report.walking_step_m``): shorter ones are mostly
+    the jitter of people standing still, whose direction no field can know."""
     moving = arrays["moving"]
+    walking = moving & (arrays["step_m"] >= walking_step_m)
     errors = {name: arrays[f"error_{name}"][moving] for name in (*FIELDS, "cvm")}
+    walking_errors = {name: arrays[f"error_{name}"][walking] for name in (*FIELDS, "cvm")}
     out: dict[str, Any] = {
         "steps": int(moving.sum()),
         "angular_error_median_deg": {name: _deg(e, 0.5) for name, e in errors.items()},
         "angular_error_p90_deg": {name: _deg(e, 0.9) for name, e in errors.items()},
         "fused_closer_than": {name: _share(errors["O"] < errors[name]) for name in ("O_X", "O_I")},
+        "walking_step_m": walking_step_m,
+        "walking_steps": int(walking.sum()),
+        "angular_error_median_deg_walking": {name: _deg(e, 0.5) for name, e in walking_errors.items()},
     }
     coverage = {name: within_sigmas(errors[name], arrays[f"var_{name}"][moving]) for name in FIELDS}
     out["angle_coverage"] = {name: {f"{k}sigma": _share(hits[i]) for i, k in enumerate(SIGMA_LEVELS)} for name, hits in coverage.items()}
@@ -345,7 +354,7 @@ def example_views(networks: FoldNetworks, batch: Mapping[str, torch.Tensor]) -> 
 
 
 def fold_measures(
-    spec: FoldSpec, params: Mapping[str, Any], data_root: Path, bin_m: float, max_m: float
+    spec: FoldSpec, params: Mapping[str, Any], data_root: Path, bin_m: float, max_m: float, walking_step_m: float
 ) -> tuple[dict[str, Any], list[Example]]:  # fmt: skip
     """A fold's measures (``reports/fields.json``'s scene entry) and its best and worst agent by mean
     fused angular error."""
@@ -367,7 +376,7 @@ def fold_measures(
     tracks = {source: file_environment(networks, spec, source, params, data_root, train_mean, environment) for source in spec.files}
     env = environment_summary(environment)
     measures: dict[str, Any] = {"targets": len(context.dataset), "environment": env, "walkability_auc": env["walkability_auc"][WALKABILITY_SCORE]}
-    measures |= {"inertial": inertial_summary(arrays), **direction_summary(arrays), "force": force_summary(arrays, bin_m, max_m)}
+    measures |= {"inertial": inertial_summary(arrays), **direction_summary(arrays, walking_step_m), "force": force_summary(arrays, bin_m, max_m)}
     return measures, examples(spec, context, networks, arrays, tracks, geometry, width, fields_dir)
 
 
@@ -405,7 +414,9 @@ def fields_report(params: Mapping[str, Any], data_root: Path, models_root: Path)
     report: dict[str, dict[str, Any]] = {}
     candidates: dict[str, list[Example]] = {}
     for spec in specs:
-        measures, chosen = fold_measures(spec, params, data_root, float(social["bin_m"]), float(social["max_distance_m"]))
+        measures, chosen = fold_measures(
+            spec, params, data_root, float(social["bin_m"]), float(social["max_distance_m"]), float(params["fields_report"]["walking_step_m"])
+        )  # fmt: skip
         report.setdefault(spec.benchmark, {})[spec.fold] = measures
         candidates.setdefault(spec.benchmark, []).extend(chosen)
     agents = {benchmark: [min(found, key=lambda e: e.error_deg), max(found, key=lambda e: e.error_deg)] for benchmark, found in candidates.items() if found}

@@ -61,6 +61,9 @@ ROWS: list[Row] = [
     ("  constant-velocity field", "reference", _get("inertial", "mse", "cvm"), "3f"),
     *((f"angular error median, {name} (°)", "" if name != "cvm" else "reference", _get("angular_error_median_deg", name), "1f")
       for name in ("O_I", "O_X", "O", "cvm")),
+    ("steps at least fields_report.walking_step_m long (walking)", "", _get("walking_steps"), "d"),
+    *((f"angular error median, walking steps only, {name} (°)", "" if name != "cvm" else "reference",
+       _get("angular_error_median_deg_walking", name), "1f") for name in ("O_I", "O_X", "O", "cvm")),
     *((f"angular error 90th percentile, {name} (°)", "" if name != "cvm" else "reference", _get("angular_error_p90_deg", name), "1f")
       for name in ("O_I", "O_X", "O", "cvm")),
     ("O closer to the truth than O_X", "share of steps", _get("fused_closer_than", "O_X"), "%"),

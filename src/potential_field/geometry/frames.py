@@ -9,10 +9,13 @@ heading θ (radians, world angle from +x towards +y):
     row = row_0 + (-sin θ (x - o_x) + cos θ (y - o_y)) / metres_per_cell
 so the heading points along +u (+col, left -> right) and +v (+row) is the heading turned by
 +90° (from world +x towards world +y). The linear part is a rotation times a positive scale
-(determinant > 0): the map keeps the world's handedness, never mirrors. In a world whose y axis
-points up in the scene image (UCY, for instance) +row is the agent's left, and a patch drawn with
-row 0 at the top is a mirror image of the scene photo; in a y-down world (SDD, meters = pixels x
-ratio) +row is the agent's right and the patch looks like the rotated photo.
+(determinant > 0): the map keeps the world's handedness. In a y-up world (x right, y up seen from
+above: ETH/UCY's meters) +90° is a left turn, so +row is the agent's left. In a y-down world (y
+pointing down the image: SDD's meters = pixels x ratio) +90° is a right turn; ``world_y: down``
+(``fields.<dataset>.geometry.world_y``) then negates the row, a mirror (determinant < 0), so that
++row is the agent's left in every dataset: the same left/right asymmetries (passing side, keeping
+to one side, scene layout) look the same to the networks whatever dataset they come from. Every
+map from and back to the world goes through these matrices, so predictions mirror back exactly.
 
 The heading θ of an agent is, by default (``heading: last_step``), the direction of its last
 observed step: +u is then exactly the constant-velocity direction, and the networks learn the
@@ -38,6 +41,8 @@ import numpy as np
 
 # How the agent frame's heading (+u) is taken from the observed past (see `past_heading_rad`).
 HEADINGS = ("last_step", "net_past", "least_squares")
+# The world's y axis seen from above: up (right-handed with x to the right: +90° turns left) or down.
+WORLD_Y = ("up", "down")
 
 
 @dataclass(frozen=True)
@@ -49,6 +54,8 @@ class PatchGeometry:
     e.g. (W / 2, H / 2) for the patch centre (see `centred`), or a smaller col to leave room ahead.
     heading: which past motion points along +u, one of `HEADINGS` (see `past_heading_rad`).
     heading_steps: k, the observed positions the ``least_squares`` heading fits (>= 2; 2 = the last step).
+    world_y: ``up`` or ``down``, the direction of the world's y axis seen from above (`WORLD_Y`):
+    ``down`` mirrors the row so that +v is the agent's left (module docstring).
     """
 
     height_cells: int
@@ -57,12 +64,15 @@ class PatchGeometry:
     agent_col_row: tuple[float, float]
     heading: str = "last_step"
     heading_steps: int = 2
+    world_y: str = "up"
 
     def __post_init__(self) -> None:
         if self.heading not in HEADINGS:
             raise ValueError(f"heading must be one of {HEADINGS}, got {self.heading!r}")
         if self.heading_steps < 2:
             raise ValueError(f"heading_steps must be >= 2, got {self.heading_steps}")
+        if self.world_y not in WORLD_Y:
+            raise ValueError(f"world_y must be one of {WORLD_Y}, got {self.world_y!r}")
 
     @property
     def hw(self) -> tuple[int, int]:
@@ -80,7 +90,7 @@ def geometry_of(cfg: Mapping[str, Any]) -> PatchGeometry:
     g = cfg["geometry"]
     return PatchGeometry(
         int(g["height_cells"]), int(g["width_cells"]), float(g["metres_per_cell"]),
-        (float(g["agent_col"]), float(g["agent_row"])), str(g["heading"]), int(g["heading_steps"]),
+        (float(g["agent_col"]), float(g["agent_row"])), str(g["heading"]), int(g["heading_steps"]), str(g.get("world_y", "up")),
     )  # fmt: skip
 
 
@@ -150,7 +160,8 @@ def past_heading_rad(
 def world_to_cell_matrices(
     origin_xy_world: np.ndarray, heading_rad: np.ndarray, geometry: PatchGeometry
 ) -> np.ndarray:
-    """Similarity transforms placing each origin at geometry.agent_col_row, heading along +u.
+    """Similarity transforms placing each origin at geometry.agent_col_row, heading along +u (and,
+    in a ``world_y: down`` world, mirrored so that +v is the agent's left).
 
     origin_xy_world: (N, 2) world meters. heading_rad: (N,) world radians.
     Returns (N, 3, 3) float64 world meters -> patch cells (col, row).
@@ -166,6 +177,8 @@ def world_to_cell_matrices(
     scale = 1.0 / geometry.metres_per_cell
     cos, sin = np.cos(heading_rad) * scale, np.sin(heading_rad) * scale
     linear = np.stack([np.stack([cos, sin], -1), np.stack([-sin, cos], -1)], -2)  # (N, 2, 2)
+    if geometry.world_y == "down":
+        linear[:, 1] = -linear[:, 1]
     matrices = np.zeros((len(heading_rad), 3, 3))
     matrices[:, :2, :2] = linear
     matrices[:, :2, 2] = np.asarray(geometry.agent_col_row) - np.einsum(

@@ -7,7 +7,7 @@ angle(O) + ε·σ with ε ~ N(0, 1), so the sampling of DESIGN §4 (A7, "directi
 angle between predicted and true direction (`potential_field.models.losses.direction_nll`).
 """
 
-from typing import NamedTuple
+from typing import Literal, NamedTuple
 
 import torch
 import torch.nn.functional as F
@@ -55,11 +55,18 @@ def signed_angle(from_dir: torch.Tensor, to_dir: torch.Tensor, dim: int = -1) ->
     return torch.atan2(a_col * b_row - a_row * b_col, a_col * b_col + a_row * b_row)
 
 
+Heading = Literal["vector", "angle"]
+
+
 class MotionNet(nn.Module):
     """ζ: U-Net from a potential field to a unit direction field and its angle variance.
 
-    Three output channels: a raw 2-vector, normalised to unit length, and a raw variance,
-    mapped to softplus(raw) + min_variance (rad²). Used twice: ζ_I on P̂_I and ζ_X on P̂_X.
+    ``heading="vector"``: three output channels, a raw 2-vector normalised to unit length and a raw
+    variance. ``heading="angle"``: two, the direction's angle from +u (the agent frame's observed
+    heading: direction (cos a, sin a)) and the raw variance, with the 1x1 head zero-initialised, so an
+    untrained ζ points every cell straight ahead: the constant-velocity heading, which training then
+    bends only where the data says so. The variance is softplus(raw) + min_variance (rad²). Used
+    twice: ζ_I on P̂_I and ζ_X on P̂_X.
     forward: field (N, in_channels, H, W) -> MotionField.
     """
 
@@ -72,17 +79,27 @@ class MotionNet(nn.Module):
         stem_stride: int = 2,
         min_variance: float = 1e-3,
         norm: Norm = "batch",
+        heading: Heading = "vector",
     ) -> None:
         super().__init__()
         if min_variance <= 0:
             raise ValueError(f"min_variance must be > 0, got {min_variance}")
-        self.min_variance = min_variance
-        self.unet = UNet(in_channels, 3, base_width, depth, max_width, stem_stride, norm)
+        if heading not in ("vector", "angle"):
+            raise ValueError(f"heading must be 'vector' or 'angle', got {heading!r}")
+        self.min_variance, self.heading = min_variance, heading
+        self.unet = UNet(in_channels, 3 if heading == "vector" else 2, base_width, depth, max_width, stem_stride, norm)
+        if heading == "angle":
+            nn.init.zeros_(self.unet.head.weight)
+            nn.init.zeros_(self.unet.head.bias)
 
     def forward(self, field: torch.Tensor) -> MotionField:
         raw = self.unet(field)
-        direction = unit_vectors(raw[:, :2])
-        angle_var = F.softplus(raw[:, 2:]) + self.min_variance
+        if self.heading == "vector":
+            direction = unit_vectors(raw[:, :2])
+        else:
+            angle = raw[:, :1]
+            direction = torch.cat([torch.cos(angle), torch.sin(angle)], dim=1)
+        angle_var = F.softplus(raw[:, -1:]) + self.min_variance
         return MotionField(direction, angle_var)
 
 

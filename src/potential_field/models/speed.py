@@ -47,7 +47,8 @@ class SpeedNet(nn.Module):
     pooled_size layout (where along +u the field falls off carries the speed), at most the deepest
     map's side: ValueError for a larger one on ``grid_hw`` (checked again on each input), whose
     extra cells would be copies. ``features``: observed feature families (``obs_len`` observed
-    steps) whose columns join the pooled features; () is the field-only network.
+    steps) whose columns join the pooled features; () is the field-only network. ``zero_head``: the
+    head's last layer starts at zero, so an untrained ψ predicts the base speed at every step.
     forward: field (N, in_channels, H, W), past_cr (N, T_obs, 2) agent-frame cells, observed
     (N, F) the stored ``observed_features`` (all columns; needed when ``features`` is not empty) ->
     SpeedDistribution over pred_len steps.
@@ -70,6 +71,7 @@ class SpeedNet(nn.Module):
         features: Sequence[str] = (),
         obs_len: int = 8,
         grid_hw: tuple[int, int] | None = None,
+        zero_head: bool = False,
     ) -> None:
         super().__init__()
         if pred_len < 1:
@@ -95,6 +97,9 @@ class SpeedNet(nn.Module):
         self.register_buffer("base_weights", torch.from_numpy(least_squares_weights(base_speed_steps)).float(), persistent=False)
         self.pool = nn.AdaptiveAvgPool2d(pooled_size)
         self.head = MLP(self.encoder.widths[-1] * pooled_size**2 + len(columns), hidden, 2 * pred_len)
+        if zero_head:  # raw 0: with relative_to_last_speed the mean starts at the base speed (constant velocity's)
+            nn.init.zeros_(self.head[-1].weight)
+            nn.init.zeros_(self.head[-1].bias)
 
     def _check_pool(self, height: int, width: int) -> None:
         """ValueError when pooled_size exceeds the deepest map's side for an (height, width) input."""

@@ -29,7 +29,7 @@ from potential_field.models.build import load_network
 from potential_field.models.motion import fuse_motion
 from potential_field.models.summary import count_parameters
 from potential_field.prediction.rollout import Fields, rollout, sample_noise, sample_rollouts
-from potential_field.training.modules import NetworkModule, displacement_errors_m, field_panels, non_social_displacement
+from potential_field.training.modules import NetworkModule, direction_target_steps, displacement_errors_m, field_panels, non_social_displacement
 
 
 @dataclass(frozen=True)
@@ -123,7 +123,8 @@ class FinetuneModule(NetworkModule):
         samples = sample_rollouts(fields, start, k, None, noise)  # (N, K, T, 2)
         best = displacement_errors_m(samples, future[:, None], mpc)
         min_ade, min_fde = best["min_ade_m"], best["min_fde_m"]
-        nll_args = (batch["step_start_cells"], batch["step_direction"], batch["step_moving"], float(cfg["nll_beta"]))
+        moving = direction_target_steps(batch, cfg, mpc)
+        nll_args = (batch["step_start_cells"], batch["step_direction"], moving, float(cfg["nll_beta"]))
         stagewise = sum(losses.direction_nll(d.direction, d.angle_var, *nll_args) for d in directions)
         stagewise = stagewise + losses.speed_nll(speed.mean, speed.var, batch["step_speed_cells"], beta=float(cfg["nll_beta"]))
         if force is not None:

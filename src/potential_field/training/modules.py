@@ -184,6 +184,16 @@ def motion_fields(module: NetworkModule, motion: nn.Module, batch: dict[str, tor
     return o_i, o_x, motion["chi"](o_x, o_i)
 
 
+def direction_target_steps(batch: dict[str, torch.Tensor], train_cfg: Mapping[str, Any], metres_per_cell: float) -> torch.Tensor:
+    """The future steps (N, T) bool whose direction is a training target: those with a defined direction
+    (``step_moving``) and at least ``direction_min_step_m`` long (train config; absent or 0: all of them),
+    since the steps of a person standing still are jitter and carry no heading to learn."""
+    min_step_m = float(train_cfg.get("direction_min_step_m", 0.0))
+    if min_step_m == 0.0:
+        return batch["step_moving"]
+    return batch["step_moving"] & (batch["step_speed_cells"].float() * metres_per_cell >= min_step_m)
+
+
 def displacement_errors_m(predicted_cr: torch.Tensor, future_cr: torch.Tensor, metres_per_cell: float) -> dict[str, torch.Tensor]:
     """The one torch ADE/FDE (evaluation.metrics is its numpy twin, on the same protocol), in meters,
     from agent-frame cells (a similarity: one cell is ``metres_per_cell`` meters in every direction).
@@ -231,7 +241,8 @@ class MotionModule(NetworkModule):
         rollout at the true speeds from the truth, the direction part of the single prediction's ADE
         (computed in training only when it is weighted into the loss)."""
         fields = motion_fields(self, self.net, batch)
-        args = (batch["step_start_cells"], batch["step_direction"], batch["step_moving"], float(self.train_cfg["nll_beta"]))
+        moving = direction_target_steps(batch, self.train_cfg, float(self.hparams.metres_per_cell))
+        args = (batch["step_start_cells"], batch["step_direction"], moving, float(self.train_cfg["nll_beta"]))
         nll = sum(losses.direction_nll(field.direction, field.angle_var, *args) for field in fields)
         weight = float(self.train_cfg["rollout_weight"])
         if self.training and weight == 0.0:

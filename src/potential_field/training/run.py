@@ -44,6 +44,25 @@ class FieldPictures(Callback):
         plt.close(fig)
 
 
+TIMING = ("wall_seconds", "validation_seconds", "samples_per_second")  # a run's cost: its record, never its results
+
+
+class ValidationClock(Callback):
+    """Seconds a fit spends in its validation loops (the sanity check included), summed: what the
+    validation of every epoch costs next to the training (Lightning's ``Timer`` keeps only a stage's
+    last interval, not their sum)."""
+
+    def __init__(self) -> None:
+        self.seconds = 0.0
+        self._started = 0.0
+
+    def on_validation_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        self._started = time.perf_counter()
+
+    def on_validation_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        self.seconds += time.perf_counter() - self._started
+
+
 class EpochHistory(Callback):
     """One entry per finished epoch: the epoch's mean training loss and every validation number.
 
@@ -150,7 +169,7 @@ def train_network(
     inputs = data.input_dirs() | {f"upstream/{name}": models_dir / f"{name}.ckpt" for name in upstream_of(net)}
     resume = resumable_checkpoint(resume_dir, resume_key(settings, inputs), run_name, writer=rank_zero_only.rank == 0)
     resume_dir.mkdir(parents=True, exist_ok=True)
-    history = EpochHistory()
+    history, validation_clock = EpochHistory(), ValidationClock()
     monitor = str(cfg["monitor"])  # the validation number that selects the checkpoint
     best = ModelCheckpoint(dirpath=resume_dir, filename="best", monitor=monitor, mode="min", save_top_k=1, enable_version_counter=False)
     last = ModelCheckpoint(dirpath=resume_dir, filename="last", save_top_k=1, enable_version_counter=False)
@@ -170,7 +189,7 @@ def train_network(
         max_epochs=int(cfg["max_epochs"]),
         callbacks=[
             best, last, EarlyStopping(monitor=monitor, mode="min", patience=int(cfg["early_stopping_patience"])),
-            history, FieldPictures(), *(callbacks or []),
+            history, validation_clock, FieldPictures(), *(callbacks or []),
         ],  # fmt: skip
         logger=mlflow_logger,
         default_root_dir=resume_dir,
@@ -198,7 +217,8 @@ def train_network(
             "val_samples": len(data.val_dataloader().sampler),
             "history": history.history,
         }
-        timing = {"wall_seconds": round(wall, 1), "samples_per_second": round(samples / wall, 1)}
+        timing = {"wall_seconds": round(wall, 1), "validation_seconds": round(validation_clock.seconds, 1), "samples_per_second": round(samples / wall, 1)}
+        print(f"{run_name}: {wall:.0f} s, of which validation {validation_clock.seconds:.0f} s")
         results = {**metrics, **timing}
         if mlflow_logger:  # MLflow keeps both: its run pages are where a run's cost is looked up
             mlflow_logger.log_metrics({f"final/{k}": float(v) for k, v in results.items() if isinstance(v, int | float)})

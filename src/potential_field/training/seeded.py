@@ -20,7 +20,7 @@ from potential_field.config import section
 from potential_field.data.atomic import write_json
 from potential_field.errors import InputError
 from potential_field.models.build import NETWORKS
-from potential_field.training.run import train_network
+from potential_field.training.run import TIMING, train_network
 
 
 @dataclass(frozen=True)
@@ -114,7 +114,7 @@ def finetune_seed_fold(params: Mapping[str, Any], seed: int, fold: str) -> dict[
         )  # fmt: skip
         if result is None:
             continue
-        timing[variant] = {key: result.pop(key) for key in ("wall_seconds", "samples_per_second")}
+        timing[variant] = {key: result.pop(key) for key in TIMING}
         metrics[variant] = result
         print(f"seed {seed} finetune {variant}@{fold}: best {result['monitor']} {result['best_val']} at epoch {result['best_epoch']}")
     if metrics:
