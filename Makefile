@@ -22,8 +22,10 @@ install: $(STAMP)
 
 # Stage commands call `python`, so the environment's bin/ goes first on PATH. DVC skips the evaluations
 # whose committed metrics are current, so these are then logged into MLflow (once; see docs/mlflow.md).
+# The target is the default pipeline's dvc.yaml: a bare `dvc repro` collects every dvc.yaml of the
+# repository, so in a fresh clone it would run seeds/dvc.yaml's 75 minutes as well.
 repro: $(STAMP)
-	PATH="$(abspath $(BIN)):$$PATH" dvc repro
+	PATH="$(abspath $(BIN)):$$PATH" dvc repro dvc.yaml
 	$(BIN)/python -m potential_field.evaluation.dashboard
 
 # The training-seed spread (reports/seeds.md, seeds/dvc.yaml): every ETH/UCY fold retrained with the

@@ -125,6 +125,7 @@ fields:
       agent_row: 16.0
       heading: last_step
       heading_steps: 2
+      world_y: down
     width_cells: 1.5
     neighbour_radius_m: 5.0
     stopped_speed_mps: 0.2
@@ -139,6 +140,7 @@ fields:
       agent_row: 16.0
       heading: last_step
       heading_steps: 2
+      world_y: down
     width_cells: 1.5
     neighbour_radius_m: 5.0
     stopped_speed_mps: 0.2

@@ -360,6 +360,8 @@ def test_a_transfer_pair_must_fit_its_networks() -> None:
     assert _rejects(_set(COMMITTED, ("fields", "sdd_raw", "geometry", "metres_per_cell"), 0.5)) == (
         "params.yaml: transfer.pairs.eth-to-paper: fields.eth_ucy.geometry and fields.sdd_raw.geometry differ (the networks read the test patches as they are)"
     )
+    assert COMMITTED["fields"]["sdd_raw"]["geometry"]["world_y"] == "down" and "world_y" not in COMMITTED["fields"]["eth_ucy"]["geometry"]
+    assert _rejects(COMMITTED) is None  # the world's handedness may differ: both frames put the agent's left on +v
 
 
 def test_open_maps_take_any_name_but_type_their_entries() -> None:

@@ -9,6 +9,7 @@ eth_ucy:
     agent_row: 16.0
     heading: last_step             # +u = the last observed step (net_past: last minus first position; least_squares: see heading_steps)
     heading_steps: 2               # k: least_squares fits the last k observed positions (k = 2 is the last step)
+                                   # world_y (optional, default up): ETH/UCY's meters are y-up, so +v is the agent's left
   width_cells: 1.5                 # trajectory width w (1.125 m): cells within w/2 of the polyline are visited
   neighbour_radius_m: 5.0          # r: neighbours within r of the target at the last observed step
   stopped_speed_mps: 0.2           # observed feature `stopped`: the last observed step slower than this
@@ -23,6 +24,7 @@ sdd_trajnet:
     agent_row: 16.0
     heading: last_step
     heading_steps: 2
+    world_y: down                  # pixels x ratio: y points down the image, so +v is mirrored to the agent's left
   width_cells: 1.5
   neighbour_radius_m: 5.0
   stopped_speed_mps: 0.2
@@ -37,6 +39,7 @@ sdd_raw:                           # the paper's SDD protocol: meters = pixels x
     agent_row: 16.0
     heading: last_step
     heading_steps: 2
+    world_y: down                  # pixels x ratio: y points down the image, so +v is mirrored to the agent's left
   width_cells: 1.5
   neighbour_radius_m: 5.0
   stopped_speed_mps: 0.2

@@ -899,7 +899,9 @@ class Params(Section):
             train, test = cfg.train_dataset, cfg.test_dataset
             if train not in self.data.names() or test not in self.data.names():
                 continue  # _datasets_configured names it
-            if getattr(self.fields, train).geometry != getattr(self.fields, test).geometry:
+            # world_y may differ: it is how each dataset's world maps onto the same agent frame (+v the agent's left)
+            patch_of = lambda name: getattr(self.fields, name).geometry.model_dump(exclude={"world_y"})  # noqa: E731
+            if patch_of(train) != patch_of(test):
                 raise ValueError(f"transfer.pairs.{pair}: fields.{train}.geometry and fields.{test}.geometry differ (the networks read the test patches as they are)")
             train_windows, test_windows = getattr(self.windows, train), getattr(self.windows, test)
             if train_windows.obs_len != test_windows.obs_len:

@@ -4,7 +4,7 @@ another fold's evaluation split, every configured method and baseline on the sam
 The targets, their labelled inputs and patches, and the error protocol (units, horizons, subsets) are
 the test fold's, exactly as its own ``evaluate`` stage reads them; only the networks come from the
 training fold (built with its steps and patch geometry, which the schema checks agree with the test
-side's). Networks that predict more steps than the test's ``pred_len`` are scored on their first
+side's; ``world_y`` may differ, since each dataset's frames already put the agent's left on +v). Networks that predict more steps than the test's ``pred_len`` are scored on their first
 ``pred_len`` (the ETH/UCY networks' 12 on SDD's 10-step paper protocol). pf samples with the headline
 sampler only. A pair whose test rows the training fold learned from stops first (`check_transfer_pair`).
 """
