@@ -1,5 +1,5 @@
 """Stage ``finetune@<seed>-<fold>`` of ``seeds/dvc.yaml``: every variant of ``ablation.variants`` tuned end to
-end from the seed's networks -> models/seeds/<seed>/<benchmark>/<fold>/finetuned/ (``training.seeded``)."""
+end from the seed's networks -> seeds/models/<seed>/<benchmark>/<fold>/finetuned/ (``training.seeded``)."""
 
 from potential_field.config import load_params, run_stage
 from potential_field.training.seeded import finetune_seed_fold, seed_fold_arguments

@@ -40,11 +40,11 @@ stages:
       - windows
       - model
     outs:
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/env.ckpt
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/inertial.ckpt
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/motion.ckpt
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/speed.ckpt
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/social.ckpt
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/env.ckpt
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/inertial.ckpt
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/motion.ckpt
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/speed.ckpt
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/social.ckpt
     metrics:
       - seeds/metrics/${item.seed}/train/${item.fold}/env.json:
           cache: false
@@ -68,11 +68,11 @@ stages:
       - data/neighbours/${seeds.dataset}
       - data/patches/${seeds.dataset}
       - data/trajectories/${seeds.dataset}_splits.json
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/env.ckpt
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/inertial.ckpt
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/motion.ckpt
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/speed.ckpt
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/social.ckpt
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/env.ckpt
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/inertial.ckpt
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/motion.ckpt
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/speed.ckpt
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/social.ckpt
     params:
       - seeds.training
       - seeds.folds
@@ -87,7 +87,7 @@ stages:
       - windows
       - model
     outs:
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/finetuned
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/finetuned
     metrics:
       - seeds/metrics/${item.seed}/train/${item.fold}/finetune.json:
           cache: false
@@ -104,12 +104,12 @@ stages:
       - data/fields/${seeds.dataset}
       - data/neighbours/${seeds.dataset}
       - data/patches/${seeds.dataset}
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/env.ckpt
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/inertial.ckpt
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/motion.ckpt
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/speed.ckpt
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/social.ckpt
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/finetuned
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/env.ckpt
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/inertial.ckpt
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/motion.ckpt
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/speed.ckpt
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/social.ckpt
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/finetuned
     params:
       - seeds
       - evaluations

@@ -1,5 +1,5 @@
 """Stage ``train@<seed>-<fold>`` of ``seeds/dvc.yaml``: the fold's five networks retrained with training
-seed ``<seed>`` -> models/seeds/<seed>/<benchmark>/<fold>/, seeds/metrics/<seed>/train/<fold>/ (``training.seeded``)."""
+seed ``<seed>`` -> seeds/models/<seed>/<benchmark>/<fold>/, seeds/metrics/<seed>/train/<fold>/ (``training.seeded``)."""
 
 from potential_field.config import load_params, run_stage
 from potential_field.training.seeded import train_seed_fold, seed_fold_arguments

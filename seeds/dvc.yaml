@@ -75,11 +75,11 @@ stages:
       - windows
       - model
     outs:
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/env.ckpt
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/inertial.ckpt
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/motion.ckpt
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/speed.ckpt
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/social.ckpt
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/env.ckpt
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/inertial.ckpt
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/motion.ckpt
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/speed.ckpt
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/social.ckpt
     metrics:
       - seeds/metrics/${item.seed}/train/${item.fold}/env.json:
           cache: false
@@ -103,11 +103,11 @@ stages:
       - data/neighbours/${seeds.dataset}
       - data/patches/${seeds.dataset}
       - data/trajectories/${seeds.dataset}_splits.json
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/env.ckpt
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/inertial.ckpt
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/motion.ckpt
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/speed.ckpt
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/social.ckpt
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/env.ckpt
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/inertial.ckpt
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/motion.ckpt
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/speed.ckpt
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/social.ckpt
       # code: the closure of the stage's imports (pipeline/dvc_yaml.py)
       - pipeline/__init__.py
       - pipeline/seed_finetune.py
@@ -156,7 +156,7 @@ stages:
       - windows
       - model
     outs:
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/finetuned
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/finetuned
     metrics:
       - seeds/metrics/${item.seed}/train/${item.fold}/finetune.json:
           cache: false
@@ -173,12 +173,12 @@ stages:
       - data/fields/${seeds.dataset}
       - data/neighbours/${seeds.dataset}
       - data/patches/${seeds.dataset}
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/env.ckpt
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/inertial.ckpt
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/motion.ckpt
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/speed.ckpt
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/social.ckpt
-      - models/seeds/${item.seed}/${seeds.benchmark}/${item.fold}/finetuned
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/env.ckpt
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/inertial.ckpt
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/motion.ckpt
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/speed.ckpt
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/social.ckpt
+      - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/finetuned
       # code: the closure of the stage's imports (pipeline/dvc_yaml.py)
       - pipeline/__init__.py
       - pipeline/seed_evaluate.py

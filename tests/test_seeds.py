@@ -67,7 +67,7 @@ def test_a_seed_run_changes_only_the_seed_and_writes_under_its_own_roots() -> No
     seeded["train"]["common"]["seed"] = 0
     assert seeded == params
     assert seed_roots(params, 2, "hotel") == SeedRoots(2, "eth_ucy", "hotel")
-    assert SeedRoots(2, "eth_ucy", "hotel").models_dir == Path("models/seeds/2/eth_ucy/hotel")
+    assert SeedRoots(2, "eth_ucy", "hotel").models_dir == Path("seeds/models/2/eth_ucy/hotel")
     assert SeedRoots(2, "eth_ucy", "hotel").evaluation_path == Path("seeds/metrics/2/eth_ucy/hotel.json")
     files = seed_metric_files(params)
     assert sorted(files) == [0, 1, 2] and files[0]["eth"] == Path("metrics/eth_ucy/eth.json")

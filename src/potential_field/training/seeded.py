@@ -26,8 +26,10 @@ from potential_field.training.run import TIMING, train_network
 @dataclass(frozen=True)
 class SeedRoots:
     """Where one (seed, fold) run writes: models, results (DVC metrics), timings (records) and its resume
-    checkpoints. The results live in ``seeds/metrics/``, not ``metrics/``: the default pipeline's report
-    stage depends on ``metrics/`` as a whole, and a seed run must leave that pipeline up to date."""
+    checkpoints. The results live in ``seeds/metrics/``, not ``metrics/``, and the networks in ``seeds/models/``,
+    not ``models/``: the default pipeline's report stage depends on ``metrics/`` and its fields_report on
+    ``models/`` as a whole. So a seed run leaves that pipeline up to date, and the default pipeline's
+    ``dvc repro dvc.yaml`` never pulls the seeds stages in as its upstream."""
 
     seed: int
     benchmark: str
@@ -35,7 +37,7 @@ class SeedRoots:
 
     @property
     def models_dir(self) -> Path:
-        return Path(f"models/seeds/{self.seed}/{self.benchmark}/{self.fold}")
+        return Path(f"seeds/models/{self.seed}/{self.benchmark}/{self.fold}")
 
     @property
     def train_metrics_dir(self) -> Path:
