@@ -207,9 +207,9 @@ def prose_claims(sources: Sources) -> list[str]:
     social = {scene: percent_change(approaching(eth, "pf", scene), approaching(eth, "pf_no_social", scene))
               for scene in paper_results.ETH_UCY_SCENES}  # fmt: skip
     sdd_social = [percent_change(approaching(sdd, "pf", p), approaching(sdd, "pf_no_social", p)) for p in ("trajnet", "paper")]
-    better = [-v for v in [*social.values(), *sdd_social] if v < 0]
+    better = [-v for v in social.values() if v < 0]
     eth_ucy_better = sum(v < 0 for v in social.values())
-    assert all(v < 0 for v in sdd_social) and social["eth"] > 0, "the social-term sentence's shape changed"
+    assert all(v > 0 for v in sdd_social) and social["eth"] > 0 and eth_ucy_better == 4, "the social-term sentence's shape changed"
     trajnet, paper = (lambda m: sdd[m]["trajnet"]), (lambda m: sdd[m]["paper"])
     paper_single = paper_results.SDD_PAPER_SINGLE["Potential Field (paper)"]["4 s"]
     paper_multi = paper_results.SDD_PAPER_MULTI["Potential Field (paper)"]["4 s"]
@@ -224,8 +224,8 @@ def prose_claims(sources: Sources) -> list[str]:
         f" {seeds['methods']['pf']['eth']['ADE']['sd']:.3f} m over the seeds",
         f"({pair(eth['pf']['mean'], 'ADE', 'FDE', 3)} against {pair(eth['cvm']['mean'], 'ADE', 'FDE', 3)} m)",
         f"`pf` is {min(better):.1f}–{max(better):.1f} % better in ADE than the retrained `pf_no_social` on"
-        f" {NUMBER_WORDS[eth_ucy_better]} ETH/UCY scenes and both SDD protocols and {social['eth']:.0f} % worse on eth,"
-        " never the 5 % aimed for",
+        f" {NUMBER_WORDS[eth_ucy_better]} ETH/UCY scenes, {social['eth']:.0f} % worse on eth and {sdd_social[0]:.1f} and"
+        f" {sdd_social[1]:.1f} % worse on SDD TrajNet and the paper protocol, never the 5 % aimed for",
         f"takes the mean best of 20 from {pair(eth['pf:iid']['mean'], 'minADE_20', 'minFDE_20')} (`iid`) to"
         f" {pair(eth['pf:qmc']['mean'], 'minADE_20', 'minFDE_20')} m and the KDE NLL from"
         f" {eth['pf:iid']['mean']['kde_nll']:.2f} to {eth['pf:qmc']['mean']['kde_nll']:.2f}; the same noise takes CVM-S from"

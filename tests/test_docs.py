@@ -218,11 +218,11 @@ def test_a_changed_table_cell_and_prose_number_are_named() -> None:
     assert cell in readme
     errors = readme_number_errors(readme.replace(cell, "| pf | 0.96/2.12 |"), sources)
     assert errors == ["README table 'method (ADE/FDE, m)', pf eth: 0.96/2.12 (source: 0.96/2.11)"]
-    prose = "single ADE/FDE: pf 18.61/37.15"
+    prose = "single ADE/FDE: pf 18.12/36.51"
     assert prose in readme
-    errors = readme_number_errors(readme.replace(prose, "single ADE/FDE: pf 18.61/37.16"), sources)
-    assert errors[0].startswith("README results prose lacks (from its sources): 'single ADE/FDE: pf 18.61/37.15, cvm")
-    assert "README results prose: '37.16' is keyed to no source (tests/readme_numbers.py)" in errors
+    errors = readme_number_errors(readme.replace(prose, "single ADE/FDE: pf 18.12/36.52"), sources)
+    assert errors[0].startswith("README results prose lacks (from its sources): 'single ADE/FDE: pf 18.12/36.51, cvm")
+    assert "README results prose: '36.52' is keyed to no source (tests/readme_numbers.py)" in errors
 
 
 def git(cwd: Path, *args: str) -> None:
