@@ -32,7 +32,7 @@ def test_every_network_trains_in_order_and_writes_metrics(tensors: dict) -> None
         metrics = train(tensors, net)
         assert set(metrics) == {"monitor", "best_val", "best_epoch", "epochs", "parameters", "train_samples", "val_samples", "history", *TIMING}
         assert metrics["epochs"] == 2 and metrics["parameters"] > 1000
-        assert 0 < metrics["validation_seconds"] < metrics["wall_seconds"]  # the sanity check and two epochs' validation, summed
+        assert 0 <= metrics["validation_seconds"] < metrics["wall_seconds"]  # rounded to 0.1 s: a tiny net's validation may round to 0
         history = metrics["history"]
         assert [entry["epoch"] for entry in history] == [0, 1] and all("train/loss" in e and "val/loss" in e for e in history)
         assert history[metrics["best_epoch"]][metrics["monitor"]] == metrics["best_val"]
@@ -293,3 +293,16 @@ def test_a_file_is_hashed_once_per_version_for_the_resume_keys(tmp_path: Path, m
     shard.write_bytes(b"other")  # the same size, rewritten in place
     os.utime(shard, ns=(stat.st_atime_ns, stat.st_mtime_ns + 1))
     assert resume.file_sha256(shard) == hashlib.sha256(b"other").hexdigest() and len(reads) == 2
+
+
+def test_the_validation_clock_sums_every_validation_loop(monkeypatch: pytest.MonkeyPatch) -> None:
+    # Lightning's Timer keeps only a stage's last interval; the clock adds them up: 0.5 s + 1.25 s.
+    from potential_field.training import run
+
+    ticks = iter([10.0, 10.5, 20.0, 21.25])
+    monkeypatch.setattr(run.time, "perf_counter", lambda: next(ticks))
+    clock = run.ValidationClock()
+    for _ in range(2):
+        clock.on_validation_start(None, None)  # type: ignore[arg-type]
+        clock.on_validation_end(None, None)  # type: ignore[arg-type]
+    assert clock.seconds == 1.75
