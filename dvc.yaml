@@ -216,16 +216,32 @@ stages:
         - data/neighbours/${item.dataset}
         - data/patches/${item.dataset}
         - data/trajectories/${item.dataset}_splits.json
+        - data/trajectories/${item.dataset}.parquet  # with train.common.time_scales: the training files' time-scaled copies are built from it
+        - data/raw  # and the copies' patches from the scene images
         # code: the closure of the stage's imports (pipeline/dvc_yaml.py)
         - pipeline/__init__.py
         - pipeline/train.py
         - src/potential_field/config.py
         - src/potential_field/data/atomic.py
+        - src/potential_field/data/checks.py
+        - src/potential_field/data/eth_ucy.py
+        - src/potential_field/data/generic.py
+        - src/potential_field/data/limits.py
+        - src/potential_field/data/scene_checks.py
+        - src/potential_field/data/scenes.py
+        - src/potential_field/data/schema.py
+        - src/potential_field/data/sdd.py
+        - src/potential_field/data/text_table.py
         - src/potential_field/errors.py
         - src/potential_field/fields/__init__.py
+        - src/potential_field/fields/environment.py
+        - src/potential_field/fields/label.py
+        - src/potential_field/fields/neighbours.py
         - src/potential_field/fields/observed.py
         - src/potential_field/fields/potential.py
+        - src/potential_field/fields/raster.py
         - src/potential_field/fields/store.py
+        - src/potential_field/fields/targets.py
         - src/potential_field/geometry/frames.py
         - src/potential_field/isa.py
         - src/potential_field/models/__init__.py
@@ -239,10 +255,13 @@ stages:
         - src/potential_field/models/social.py
         - src/potential_field/models/speed.py
         - src/potential_field/models/summary.py
+        - src/potential_field/patches/stage.py
+        - src/potential_field/patches/warp.py
         - src/potential_field/paths.py
         - src/potential_field/prediction/rollout.py
         - src/potential_field/samples/datasets.py
         - src/potential_field/samples/folds.py
+        - src/potential_field/samples/time_scaled.py
         - src/potential_field/tracking.py
         - src/potential_field/training/data.py
         - src/potential_field/training/finetune.py
@@ -250,6 +269,9 @@ stages:
         - src/potential_field/training/modules.py
         - src/potential_field/training/resume.py
         - src/potential_field/training/run.py
+        - src/potential_field/windows/build.py
+        - src/potential_field/windows/schema.py
+        - src/potential_field/windows/stage.py
       params:
         - train.common
         - train.held_out_val
@@ -299,6 +321,8 @@ stages:
         - data/neighbours/${item.dataset}
         - data/patches/${item.dataset}
         - data/trajectories/${item.dataset}_splits.json
+        - data/trajectories/${item.dataset}.parquet  # with train.common.time_scales (as train)
+        - data/raw
         - models/${item.benchmark}/${key}/env.ckpt
         - models/${item.benchmark}/${key}/inertial.ckpt
         - models/${item.benchmark}/${key}/motion.ckpt
@@ -309,11 +333,25 @@ stages:
         - pipeline/finetune.py
         - src/potential_field/config.py
         - src/potential_field/data/atomic.py
+        - src/potential_field/data/checks.py
+        - src/potential_field/data/eth_ucy.py
+        - src/potential_field/data/generic.py
+        - src/potential_field/data/limits.py
+        - src/potential_field/data/scene_checks.py
+        - src/potential_field/data/scenes.py
+        - src/potential_field/data/schema.py
+        - src/potential_field/data/sdd.py
+        - src/potential_field/data/text_table.py
         - src/potential_field/errors.py
         - src/potential_field/fields/__init__.py
+        - src/potential_field/fields/environment.py
+        - src/potential_field/fields/label.py
+        - src/potential_field/fields/neighbours.py
         - src/potential_field/fields/observed.py
         - src/potential_field/fields/potential.py
+        - src/potential_field/fields/raster.py
         - src/potential_field/fields/store.py
+        - src/potential_field/fields/targets.py
         - src/potential_field/geometry/frames.py
         - src/potential_field/isa.py
         - src/potential_field/models/__init__.py
@@ -327,16 +365,22 @@ stages:
         - src/potential_field/models/social.py
         - src/potential_field/models/speed.py
         - src/potential_field/models/summary.py
+        - src/potential_field/patches/stage.py
+        - src/potential_field/patches/warp.py
         - src/potential_field/paths.py
         - src/potential_field/prediction/rollout.py
         - src/potential_field/samples/datasets.py
         - src/potential_field/samples/folds.py
+        - src/potential_field/samples/time_scaled.py
         - src/potential_field/tracking.py
         - src/potential_field/training/data.py
         - src/potential_field/training/finetune.py
         - src/potential_field/training/modules.py
         - src/potential_field/training/resume.py
         - src/potential_field/training/run.py
+        - src/potential_field/windows/build.py
+        - src/potential_field/windows/schema.py
+        - src/potential_field/windows/stage.py
       params:
         - ablation
         - train.common
@@ -529,6 +573,88 @@ stages:
       metrics:
         - metrics/transfer/${key}.json:
             cache: false
+  robustness:
+    desc: each fold's networks on its validation files read at other time scales (speeds times the factor, the same paths), every method of robustness.methods on the same targets -> metrics/robustness.json, reports/robustness.md
+    cmd: python -m pipeline.robustness
+    deps:
+      - data/trajectories/${robustness.dataset}.parquet
+      - data/trajectories/${robustness.dataset}_splits.json
+      - data/raw  # the scene images of the copies' patches
+      - models/${robustness.benchmark}
+      # code: the closure of the stage's imports (pipeline/dvc_yaml.py)
+      - pipeline/__init__.py
+      - pipeline/robustness.py
+      - src/potential_field/config.py
+      - src/potential_field/data/atomic.py
+      - src/potential_field/data/checks.py
+      - src/potential_field/data/eth_ucy.py
+      - src/potential_field/data/generic.py
+      - src/potential_field/data/limits.py
+      - src/potential_field/data/scene_checks.py
+      - src/potential_field/data/scenes.py
+      - src/potential_field/data/schema.py
+      - src/potential_field/data/sdd.py
+      - src/potential_field/data/text_table.py
+      - src/potential_field/errors.py
+      - src/potential_field/evaluation/collisions.py
+      - src/potential_field/evaluation/evaluate.py
+      - src/potential_field/evaluation/likelihood.py
+      - src/potential_field/evaluation/metrics.py
+      - src/potential_field/evaluation/robustness.py
+      - src/potential_field/evaluation/subsets.py
+      - src/potential_field/fields/__init__.py
+      - src/potential_field/fields/environment.py
+      - src/potential_field/fields/label.py
+      - src/potential_field/fields/neighbours.py
+      - src/potential_field/fields/observed.py
+      - src/potential_field/fields/potential.py
+      - src/potential_field/fields/raster.py
+      - src/potential_field/fields/store.py
+      - src/potential_field/fields/targets.py
+      - src/potential_field/geometry/frames.py
+      - src/potential_field/isa.py
+      - src/potential_field/models/__init__.py
+      - src/potential_field/models/blocks.py
+      - src/potential_field/models/build.py
+      - src/potential_field/models/environment.py
+      - src/potential_field/models/inertial.py
+      - src/potential_field/models/motion.py
+      - src/potential_field/models/sampling.py
+      - src/potential_field/models/social.py
+      - src/potential_field/models/speed.py
+      - src/potential_field/models/summary.py
+      - src/potential_field/patches/stage.py
+      - src/potential_field/patches/warp.py
+      - src/potential_field/paths.py
+      - src/potential_field/prediction/baselines.py
+      - src/potential_field/prediction/predictor.py
+      - src/potential_field/prediction/rollout.py
+      - src/potential_field/prediction/samplers.py
+      - src/potential_field/samples/datasets.py
+      - src/potential_field/samples/folds.py
+      - src/potential_field/samples/time_scaled.py
+      - src/potential_field/tracking.py
+      - src/potential_field/windows/build.py
+      - src/potential_field/windows/schema.py
+      - src/potential_field/windows/stage.py
+    params:
+      - robustness
+      - evaluations
+      - train.held_out_val
+      - ablation.variants
+      - eval
+      - sampler
+      - data.${robustness.dataset}
+      - windows.${robustness.dataset}
+      - fields.${robustness.dataset}
+      - patches.${robustness.dataset}
+      - model
+    metrics:
+      - metrics/robustness.json:
+          cache: false
+    outs:
+      - reports/robustness.md:
+          cache: false
   prediction_figures:
     foreach: ${figures.predictions.examples}
     do:

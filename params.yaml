@@ -239,6 +239,24 @@ figures:
     max_distance_m: 5.0
 fields_report:
   walking_step_m: 0.1
+robustness:
+  benchmark: eth_ucy
+  dataset: eth_ucy
+  folds:
+  - eth
+  - hotel
+  - univ
+  - zara1
+  - zara2
+  time_scales:
+  - 0.6
+  - 1.0
+  - 1.67
+  methods:
+  - cvm
+  - linear
+  - pf
+  every_nth_window: 1
 eval:
   methods:
   - linear

@@ -7,6 +7,7 @@ defaults:
   - patches: default
   - figures: default
   - fields_report: default
+  - robustness: default
   - eval: default
   - predict: default
   - transfer: default

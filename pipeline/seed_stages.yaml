@@ -19,6 +19,8 @@ stages:
       - data/neighbours/${seeds.dataset}
       - data/patches/${seeds.dataset}
       - data/trajectories/${seeds.dataset}_splits.json
+      - data/trajectories/${seeds.dataset}.parquet  # with train.common.time_scales (as stage train)
+      - data/raw
     params:
       - seeds.training
       - seeds.folds
@@ -68,6 +70,8 @@ stages:
       - data/neighbours/${seeds.dataset}
       - data/patches/${seeds.dataset}
       - data/trajectories/${seeds.dataset}_splits.json
+      - data/trajectories/${seeds.dataset}.parquet
+      - data/raw
       - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/env.ckpt
       - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/inertial.ckpt
       - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/motion.ckpt

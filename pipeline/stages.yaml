@@ -104,6 +104,8 @@ stages:
         - data/neighbours/${item.dataset}
         - data/patches/${item.dataset}
         - data/trajectories/${item.dataset}_splits.json
+        - data/trajectories/${item.dataset}.parquet  # with train.common.time_scales: the training files' time-scaled copies are built from it
+        - data/raw  # and the copies' patches from the scene images
       params:
         - train.common
         - train.held_out_val
@@ -153,6 +155,8 @@ stages:
         - data/neighbours/${item.dataset}
         - data/patches/${item.dataset}
         - data/trajectories/${item.dataset}_splits.json
+        - data/trajectories/${item.dataset}.parquet  # with train.common.time_scales (as train)
+        - data/raw
         - models/${item.benchmark}/${key}/env.ckpt
         - models/${item.benchmark}/${key}/inertial.ckpt
         - models/${item.benchmark}/${key}/motion.ckpt
@@ -248,6 +252,32 @@ stages:
       metrics:
         - metrics/transfer/${key}.json:
             cache: false
+  robustness:
+    desc: each fold's networks on its validation files read at other time scales (speeds times the factor, the same paths), every method of robustness.methods on the same targets -> metrics/robustness.json, reports/robustness.md
+    cmd: python -m pipeline.robustness
+    deps:
+      - data/trajectories/${robustness.dataset}.parquet
+      - data/trajectories/${robustness.dataset}_splits.json
+      - data/raw  # the scene images of the copies' patches
+      - models/${robustness.benchmark}
+    params:
+      - robustness
+      - evaluations
+      - train.held_out_val
+      - ablation.variants
+      - eval
+      - sampler
+      - data.${robustness.dataset}
+      - windows.${robustness.dataset}
+      - fields.${robustness.dataset}
+      - patches.${robustness.dataset}
+      - model
+    metrics:
+      - metrics/robustness.json:
+          cache: false
+    outs:
+      - reports/robustness.md:
+          cache: false
   prediction_figures:
     foreach: ${figures.predictions.examples}
     do:

@@ -20,16 +20,32 @@ stages:
       - data/neighbours/${seeds.dataset}
       - data/patches/${seeds.dataset}
       - data/trajectories/${seeds.dataset}_splits.json
+      - data/trajectories/${seeds.dataset}.parquet  # with train.common.time_scales (as stage train)
+      - data/raw
       # code: the closure of the stage's imports (pipeline/dvc_yaml.py)
       - pipeline/__init__.py
       - pipeline/seed_train.py
       - src/potential_field/config.py
       - src/potential_field/data/atomic.py
+      - src/potential_field/data/checks.py
+      - src/potential_field/data/eth_ucy.py
+      - src/potential_field/data/generic.py
+      - src/potential_field/data/limits.py
+      - src/potential_field/data/scene_checks.py
+      - src/potential_field/data/scenes.py
+      - src/potential_field/data/schema.py
+      - src/potential_field/data/sdd.py
+      - src/potential_field/data/text_table.py
       - src/potential_field/errors.py
       - src/potential_field/fields/__init__.py
+      - src/potential_field/fields/environment.py
+      - src/potential_field/fields/label.py
+      - src/potential_field/fields/neighbours.py
       - src/potential_field/fields/observed.py
       - src/potential_field/fields/potential.py
+      - src/potential_field/fields/raster.py
       - src/potential_field/fields/store.py
+      - src/potential_field/fields/targets.py
       - src/potential_field/geometry/frames.py
       - src/potential_field/isa.py
       - src/potential_field/models/__init__.py
@@ -43,10 +59,13 @@ stages:
       - src/potential_field/models/social.py
       - src/potential_field/models/speed.py
       - src/potential_field/models/summary.py
+      - src/potential_field/patches/stage.py
+      - src/potential_field/patches/warp.py
       - src/potential_field/paths.py
       - src/potential_field/prediction/rollout.py
       - src/potential_field/samples/datasets.py
       - src/potential_field/samples/folds.py
+      - src/potential_field/samples/time_scaled.py
       - src/potential_field/tracking.py
       - src/potential_field/training/data.py
       - src/potential_field/training/finetune.py
@@ -54,6 +73,9 @@ stages:
       - src/potential_field/training/resume.py
       - src/potential_field/training/run.py
       - src/potential_field/training/seeded.py
+      - src/potential_field/windows/build.py
+      - src/potential_field/windows/schema.py
+      - src/potential_field/windows/stage.py
     params:
       - seeds.training
       - seeds.folds
@@ -103,6 +125,8 @@ stages:
       - data/neighbours/${seeds.dataset}
       - data/patches/${seeds.dataset}
       - data/trajectories/${seeds.dataset}_splits.json
+      - data/trajectories/${seeds.dataset}.parquet
+      - data/raw
       - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/env.ckpt
       - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/inertial.ckpt
       - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/motion.ckpt
@@ -113,11 +137,25 @@ stages:
       - pipeline/seed_finetune.py
       - src/potential_field/config.py
       - src/potential_field/data/atomic.py
+      - src/potential_field/data/checks.py
+      - src/potential_field/data/eth_ucy.py
+      - src/potential_field/data/generic.py
+      - src/potential_field/data/limits.py
+      - src/potential_field/data/scene_checks.py
+      - src/potential_field/data/scenes.py
+      - src/potential_field/data/schema.py
+      - src/potential_field/data/sdd.py
+      - src/potential_field/data/text_table.py
       - src/potential_field/errors.py
       - src/potential_field/fields/__init__.py
+      - src/potential_field/fields/environment.py
+      - src/potential_field/fields/label.py
+      - src/potential_field/fields/neighbours.py
       - src/potential_field/fields/observed.py
       - src/potential_field/fields/potential.py
+      - src/potential_field/fields/raster.py
       - src/potential_field/fields/store.py
+      - src/potential_field/fields/targets.py
       - src/potential_field/geometry/frames.py
       - src/potential_field/isa.py
       - src/potential_field/models/__init__.py
@@ -131,10 +169,13 @@ stages:
       - src/potential_field/models/social.py
       - src/potential_field/models/speed.py
       - src/potential_field/models/summary.py
+      - src/potential_field/patches/stage.py
+      - src/potential_field/patches/warp.py
       - src/potential_field/paths.py
       - src/potential_field/prediction/rollout.py
       - src/potential_field/samples/datasets.py
       - src/potential_field/samples/folds.py
+      - src/potential_field/samples/time_scaled.py
       - src/potential_field/tracking.py
       - src/potential_field/training/data.py
       - src/potential_field/training/finetune.py
@@ -142,6 +183,9 @@ stages:
       - src/potential_field/training/resume.py
       - src/potential_field/training/run.py
       - src/potential_field/training/seeded.py
+      - src/potential_field/windows/build.py
+      - src/potential_field/windows/schema.py
+      - src/potential_field/windows/stage.py
     params:
       - seeds.training
       - seeds.folds
@@ -201,9 +245,14 @@ stages:
       - src/potential_field/evaluation/seeds.py
       - src/potential_field/evaluation/subsets.py
       - src/potential_field/fields/__init__.py
+      - src/potential_field/fields/environment.py
+      - src/potential_field/fields/label.py
+      - src/potential_field/fields/neighbours.py
       - src/potential_field/fields/observed.py
       - src/potential_field/fields/potential.py
+      - src/potential_field/fields/raster.py
       - src/potential_field/fields/store.py
+      - src/potential_field/fields/targets.py
       - src/potential_field/geometry/frames.py
       - src/potential_field/isa.py
       - src/potential_field/models/__init__.py
@@ -217,6 +266,8 @@ stages:
       - src/potential_field/models/social.py
       - src/potential_field/models/speed.py
       - src/potential_field/models/summary.py
+      - src/potential_field/patches/stage.py
+      - src/potential_field/patches/warp.py
       - src/potential_field/paths.py
       - src/potential_field/prediction/baselines.py
       - src/potential_field/prediction/predictor.py
@@ -224,6 +275,7 @@ stages:
       - src/potential_field/prediction/samplers.py
       - src/potential_field/samples/datasets.py
       - src/potential_field/samples/folds.py
+      - src/potential_field/samples/time_scaled.py
       - src/potential_field/tracking.py
       - src/potential_field/training/data.py
       - src/potential_field/training/finetune.py
@@ -231,7 +283,9 @@ stages:
       - src/potential_field/training/resume.py
       - src/potential_field/training/run.py
       - src/potential_field/training/seeded.py
+      - src/potential_field/windows/build.py
       - src/potential_field/windows/schema.py
+      - src/potential_field/windows/stage.py
     params:
       - seeds
       - evaluations
@@ -277,9 +331,14 @@ stages:
       - src/potential_field/evaluation/seeds_report.py
       - src/potential_field/evaluation/subsets.py
       - src/potential_field/fields/__init__.py
+      - src/potential_field/fields/environment.py
+      - src/potential_field/fields/label.py
+      - src/potential_field/fields/neighbours.py
       - src/potential_field/fields/observed.py
       - src/potential_field/fields/potential.py
+      - src/potential_field/fields/raster.py
       - src/potential_field/fields/store.py
+      - src/potential_field/fields/targets.py
       - src/potential_field/geometry/frames.py
       - src/potential_field/isa.py
       - src/potential_field/models/__init__.py
@@ -293,6 +352,8 @@ stages:
       - src/potential_field/models/social.py
       - src/potential_field/models/speed.py
       - src/potential_field/models/summary.py
+      - src/potential_field/patches/stage.py
+      - src/potential_field/patches/warp.py
       - src/potential_field/paths.py
       - src/potential_field/prediction/baselines.py
       - src/potential_field/prediction/predictor.py
@@ -300,6 +361,7 @@ stages:
       - src/potential_field/prediction/samplers.py
       - src/potential_field/samples/datasets.py
       - src/potential_field/samples/folds.py
+      - src/potential_field/samples/time_scaled.py
       - src/potential_field/tracking.py
       - src/potential_field/training/data.py
       - src/potential_field/training/finetune.py
@@ -307,7 +369,9 @@ stages:
       - src/potential_field/training/resume.py
       - src/potential_field/training/run.py
       - src/potential_field/training/seeded.py
+      - src/potential_field/windows/build.py
       - src/potential_field/windows/schema.py
+      - src/potential_field/windows/stage.py
     params:
       - seeds
       - evaluations

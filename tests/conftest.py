@@ -42,6 +42,7 @@ TINY_OVERRIDES = [
     "~evaluations.hotel",  # the hotel fold is ingested, but only eth and SDD TrajNet are trained and evaluated
     "figures.social.fold=eth",
     "seeds.folds=[eth]",  # the seeds pipeline covers the folds the tiny config trains
+    "robustness.folds=[eth]",  # and so does the robustness check
     "~transfer.pairs",
     "+transfer.pairs={}",  # the default pairs name folds the tiny config does not train; the e2e tests set their own
 ]

@@ -191,7 +191,7 @@ def test_every_constrained_key_rejects_a_value_its_constraint_forbids() -> None:
 
     base = _set(COMMITTED, ("model", "speed", "features"), list(OBSERVED_FAMILIES))  # the default [] has no item to break
     for path, value in [(("model", "env", "input_norm"), "none"), (("model", "motion", "zeta", "heading"), "vector"),
-                        (("train", "common", "direction_min_step_m"), 0.0)]:  # fmt: skip
+                        (("train", "common", "direction_min_step_m"), 0.0), (("train", "common", "time_scales"), [0.6])]:  # fmt: skip
         base = _set(base, path, value)  # optional, so absent from params.yaml
     cases = list(constrained_cases(Params, base))
     failures = []
@@ -411,6 +411,13 @@ def test_open_maps_take_any_name_but_type_their_entries() -> None:
         (("model", "speed", "pooled_size"), 4, "model.speed.pooled_size: 4 is above the side of psi's deepest map (2 for the 32 x 32 patch"),
         (("fields", "eth_ucy", "geometry", "heading_steps"), 1, "fields.eth_ucy.geometry.heading_steps: must be greater than or equal to 2"),
         (("fields", "eth_ucy", "geometry", "heading_steps"), 3, "fields.eth_ucy.geometry.heading_steps: only the least_squares heading uses it"),
+        (("train", "common", "time_scales"), [0.6, 1.0], "train.common.time_scales: factors must be distinct and none 1"),
+        (("train", "common", "time_scales"), [0.6, 0.6], "train.common.time_scales: factors must be distinct and none 1"),
+        (("train", "common", "time_scales"), [5.0], "train.common.time_scales[0]: must be less than or equal to 4"),
+        (("robustness", "folds"), ["eth", "trajnet"], "robustness.folds: 'trajnet' is a fold of sdd on sdd_trajnet, not of robustness.benchmark"),
+        (("robustness", "folds"), ["eth", "mars"], "robustness.folds: 'mars' is not a key of evaluations"),
+        (("robustness", "time_scales"), [1.0, 1.0], "robustness.time_scales: an entry appears twice"),
+        (("robustness", "time_scales"), [0.1], "robustness.time_scales[0]: must be greater than or equal to 0.25"),
     ],
     ids=lambda v: None,
 )
@@ -440,6 +447,7 @@ def test_an_unused_grid_is_not_held_to_the_networks() -> None:
     only_eth["figures"]["predictions"]["examples"] = {"eth_turn": COMMITTED["figures"]["predictions"]["examples"]["eth_turn"]}
     only_eth["transfer"]["pairs"] = {}
     only_eth["seeds"]["folds"] = ["eth"]
+    only_eth["robustness"]["folds"] = ["eth"]
     assert _rejects(_set(only_eth, ("fields", "sdd_raw", "geometry", "height_cells"), 24)) is None
 
 
@@ -574,3 +582,11 @@ def test_a_description_is_read_from_the_file_not_the_schema(tmp_path: Path, monk
     edited.write_text(yaml.safe_dump(texts))
     monkeypatch.setattr(params_docs, "DESCRIPTIONS_FILE", edited)
     assert "| EDITED stride text. |" in render(conf_defaults(REPO / "conf"))
+
+
+def test_the_robustness_check_needs_a_dataset_of_the_scene_protocol() -> None:
+    # A TrajNet segment is a fixed 20-step track: it cannot be read at another time scale.
+    trajnet = _set(COMMITTED, ("robustness",), {**COMMITTED["robustness"], "benchmark": "sdd", "dataset": "sdd_trajnet", "folds": ["trajnet"]})
+    assert _rejects(trajnet) == "params.yaml: robustness.dataset: 'sdd_trajnet' is windowed by the segment protocol; time scaling needs the scene protocol"
+    paper = _set(COMMITTED, ("robustness",), {**COMMITTED["robustness"], "benchmark": "sdd", "dataset": "sdd_raw", "folds": ["paper"]})
+    assert _rejects(paper) is None  # SDD raw is windowed by the scene protocol

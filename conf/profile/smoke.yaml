@@ -18,6 +18,8 @@ transfer:
     zara_generic-to-zara1: {<<: *pair, train: zara_generic, test: zara1}
 seeds:
   folds: [zara1]                   # the seeds pipeline retrains the one ETH/UCY fold
+robustness:
+  folds: [zara1]                   # and the robustness check reads its validation files
 figures:
   predictions:
     examples:

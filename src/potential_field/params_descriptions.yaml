@@ -167,6 +167,7 @@ TrainCommon:
   nll_beta: 'beta-NLL exponent of the direction and speed losses (0: plain NLL).'
   log_every_n_steps: Training steps between logged values.
   direction_min_step_m: 'Future steps shorter than this (meters) are no direction target in the motion and fine-tuning losses (standing jitter); 0: every step with a defined direction.'
+  time_scales: 'Time-scale augmentation: every network but κ also trains on the fold''s training files read at each of these factors (samples/time_scaled.py: speeds times the factor, the same paths; never a test file); [] (the default): the stored files only.'
 FieldTraining:
   unvisited_weight: lambda on cells no trajectory visits.
 EnvTraining:
@@ -232,5 +233,12 @@ Params:
   samplers: Samplers evaluated side by side on method pf's fields, reported as pf:<name> (and, for iid and qmc, on CVM-S's heading as cvm_s:<name>).
   profile_name: Name of the profile (conf/profile/) the sample budgets come from.
   evaluations: Fold -> benchmark and dataset; one `train@<fold>`, `finetune@<fold>` and `evaluate@<fold>` each.
+Robustness:
+  benchmark: Benchmark (a key of `eval.benchmarks`) of every fold of `folds`.
+  dataset: Dataset (a key of `data`, windowed by the scene protocol) of every fold of `folds`, whose validation files are read at each time scale.
+  folds: Folds (keys of `evaluations`) whose networks (seed 0, `models/`) are checked on their validation files.
+  time_scales: 'Factors the validation files are read at (samples/time_scaled.py: each track resampled at the factor''s multiple of its steps, speeds times the factor); 1: the stored files.'
+  methods: Methods scored at every factor (pf with the headline sampler only).
+  every_nth_window: 'Every n-th window of each file is scored (1: all): a cheaper check.'
 FieldsReport:
   walking_step_m: 'The report''s walking steps: future steps at least this long (meters); their angular errors are reported beside those of every step with a defined direction.'

@@ -39,6 +39,7 @@ class DatasetKey:
 
 DatasetName = Annotated[str, StringConstraints(pattern=r"^[A-Za-z0-9][A-Za-z0-9_-]*$"), DatasetKey()]
 Seed = Annotated[int, Field(ge=0)]
+TimeScale = Annotated[float, Field(ge=0.25, le=4.0)]  # a time-scaled copy's factor (samples/time_scaled.py): speeds times it
 # The folds each dataset's split file defines: ETH/UCY its configured folds, SDD one fixed name, a
 # generic dataset one fold named after the dataset.
 SDD_FOLDS = {"sdd_trajnet": "trajnet", "sdd_raw": "paper"}
@@ -543,6 +544,13 @@ class TrainCommon(Section):
     nll_beta: float = Field(ge=0, le=1)
     log_every_n_steps: int = Field(ge=1)
     direction_min_step_m: float = Field(default=0.0, ge=0, le=2)
+    time_scales: list[TimeScale] = Field(default=[])  # pydantic copies a mutable default per instance
+
+    @model_validator(mode="after")
+    def _distinct_scales(self) -> TrainCommon:
+        if len(set(self.time_scales)) != len(self.time_scales) or 1.0 in self.time_scales:
+            raise ValueError(f"time_scales: factors must be distinct and none 1 (the stored files are always trained on), found {self.time_scales}")
+        return self
 
 
 class FieldTraining(Section):
@@ -710,6 +718,26 @@ class FieldsReport(Section):
     walking_step_m: float = Field(gt=0, le=2)
 
 
+class Robustness(Section):
+    """The robustness check (stage ``robustness``): validation files read at other time scales."""
+
+    benchmark: Name
+    dataset: DatasetName
+    folds: list[Name] = Field(min_length=1)
+    time_scales: list[TimeScale] = Field(min_length=1)
+    methods: list[Method] = Field(min_length=1)
+    every_nth_window: int = Field(ge=1)
+
+    @model_validator(mode="after")
+    def _distinct(self) -> Robustness:
+        """No fold, factor or method twice."""
+        for key in ("folds", "time_scales", "methods"):
+            values = getattr(self, key)
+            if len(set(values)) != len(values):
+                raise ValueError(f"{key}: an entry appears twice ({values})")
+        return self
+
+
 class Params(Section):
     """The composed ``params.yaml``."""
 
@@ -720,6 +748,7 @@ class Params(Section):
     patches: PerDataset[Patches]
     figures: Figures
     fields_report: FieldsReport
+    robustness: Robustness
     eval: Eval
     model: Model
     train: Train
@@ -879,6 +908,21 @@ class Params(Section):
                 raise ValueError(f"seeds.folds: {fold!r} is a fold of dataset {self.evaluations[fold].dataset}, not of seeds.dataset ({self.seeds.dataset})")
         if self.train.common.seed in self.seeds.training:
             raise ValueError(f"seeds.training: {self.train.common.seed} is train.common.seed, the default pipeline's run")
+        return self
+
+    @model_validator(mode="after")
+    def _robustness_fits(self) -> Params:
+        """`robustness.folds` are keys of `evaluations` of the benchmark `robustness.benchmark` and dataset
+        `robustness.dataset`, a dataset windowed by the scene protocol (a TrajNet segment cannot be resampled)."""
+        cfg = self.robustness
+        for fold in cfg.folds:
+            if fold not in self.evaluations:
+                raise ValueError(f"robustness.folds: {fold!r} is not a key of evaluations ({', '.join(self.evaluations)})")
+            run = self.evaluations[fold]
+            if (run.benchmark, run.dataset) != (cfg.benchmark, cfg.dataset):
+                raise ValueError(f"robustness.folds: {fold!r} is a fold of {run.benchmark} on {run.dataset}, not of robustness.benchmark and dataset ({cfg.benchmark} on {cfg.dataset})")
+        if cfg.dataset in self.data.names() and getattr(self.windows, cfg.dataset).protocol != "scene":
+            raise ValueError(f"robustness.dataset: {cfg.dataset!r} is windowed by the {getattr(self.windows, cfg.dataset).protocol} protocol; time scaling needs the scene protocol")
         return self
 
     @model_validator(mode="after")

@@ -376,10 +376,20 @@ def evaluate_split(
     for tuning, ``reported_split(params, benchmark)`` for the reported results; ``split_files``), pf also
     with every sampler of ``params["samplers"]`` (or ``samplers``). ``models_dir`` holds networks
     trained on ``model_dataset`` (default: ``dataset``, the fold's own)."""
-    eval_cfg, windows_cfg = params["eval"], params["windows"][dataset]
-    bench_cfg = eval_cfg["benchmarks"][benchmark]
     splits_path = data_root / "trajectories" / f"{dataset}_splits.json"
     files = split_files(splits_path, fold, split, list(params["train"]["held_out_val"].get(dataset, [])))
+    return evaluate_files(benchmark=benchmark, dataset=dataset, files=files, params=params, data_root=data_root, models_dir=models_dir,
+                          model_dataset=model_dataset, methods=methods, samplers=samplers)  # fmt: skip
+
+
+def evaluate_files(
+    *, benchmark: str, dataset: str, files: list[str], params: Mapping[str, Any], data_root: Path, models_dir: Path,
+    model_dataset: str | None = None, methods: list[str] | None = None, samplers: Mapping[str, Any] | None = None,
+) -> dict[str, dict[str, Any]]:  # fmt: skip
+    """`evaluate_split` on the targets of ``files``, read from ``data_root``'s windows, fields, patches
+    and neighbours of ``dataset`` (the stored ones, or time-scaled copies: `samples.time_scaled`)."""
+    eval_cfg, windows_cfg = params["eval"], params["windows"][dataset]
+    bench_cfg = eval_cfg["benchmarks"][benchmark]
     obs_len = int(windows_cfg["obs_len"])
     seconds_per_step = float(params["data"][dataset]["seconds_per_step"])
     targets = load_fold_targets(data_root / "windows" / f"{dataset}.parquet", files, obs_len, obs_len + int(windows_cfg["pred_len"]), seconds_per_step)

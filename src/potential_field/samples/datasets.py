@@ -137,3 +137,30 @@ class EnvironmentDataset(ShardRows):
 
     def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
         return {k: v[0] for k, v in self.__getitems__([index]).items()}
+
+
+class ConcatTargets(Dataset):
+    """Several `TargetDataset` one after the other (the stored training files, then their time-scaled
+    copies), read a batch at a time: torch's ConcatDataset has no ``__getitems__``."""
+
+    def __init__(self, parts: list[TargetDataset]):
+        self.parts = parts
+        self.ends = np.cumsum([len(part) for part in parts])
+
+    def __len__(self) -> int:
+        return int(self.ends[-1]) if len(self.ends) else 0
+
+    def __getitems__(self, indices: list[int]) -> dict[str, torch.Tensor]:
+        idx = np.asarray(indices)
+        part = np.searchsorted(self.ends, idx, side="right")
+        starts = np.r_[0, self.ends[:-1]]
+        batches, order = [], []
+        for p in np.unique(part):
+            chosen = np.flatnonzero(part == p)
+            batches.append(self.parts[p].__getitems__((idx[chosen] - starts[p]).tolist()))
+            order.append(chosen)
+        restore = np.argsort(np.concatenate(order))
+        return {name: torch.cat([b[name] for b in batches])[restore] for name in batches[0]}
+
+    def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
+        return {k: v[0] for k, v in self.__getitems__([index]).items()}

@@ -12,7 +12,7 @@ import torch
 from torch.utils.data import DataLoader, Dataset, Sampler
 
 from potential_field.errors import InputError
-from potential_field.samples.datasets import EnvironmentDataset, TargetDataset
+from potential_field.samples.datasets import ConcatTargets, EnvironmentDataset, TargetDataset
 from potential_field.samples.folds import fold_files
 
 
@@ -54,7 +54,14 @@ class FieldDataModule(L.LightningDataModule):
         self.patches_dir = data_root / "patches" / dataset
         self.neighbours_dir = data_root / "neighbours" / dataset if net in ("social", "finetune") else None
         self.files = fold_files(data_root / "trajectories" / f"{dataset}_splits.json", fold, held_out_val, f"train.held_out_val.{dataset}")
+        self.dataset, self.time_scaled_roots = dataset, []
         self.datasets: dict[str, Dataset] = {}
+
+    def add_time_scaled(self, roots: Sequence[Path]) -> None:
+        """Train also on the targets of these data roots: the training files' time-scaled copies
+        (`samples.time_scaled`). Every network but κ, whose pieces are paths (the same at any speed);
+        validation stays on the stored files."""
+        self.time_scaled_roots = list(roots) if self.net != "env" else []
 
     def input_dirs(self) -> dict[str, Path]:
         """The stored folders ``setup`` and the loaders read, by role (a resume is keyed on their content)."""
@@ -78,6 +85,18 @@ class FieldDataModule(L.LightningDataModule):
             if rows.empty:
                 raise InputError(self.fields_dir, f"no {self.net} samples in the {split} files {files}")
             self.datasets[split] = make(rows)
+        if self.time_scaled_roots:
+            self.datasets["train"] = ConcatTargets([self.datasets["train"], *(self._time_scaled(root) for root in self.time_scaled_roots)])
+
+    def _time_scaled(self, root: Path) -> TargetDataset:
+        """The targets of one factor's copies of the training files (`samples.time_scaled`)."""
+        index = pq.read_table(root / "fields" / self.dataset / "index.parquet").to_pandas()
+        if self.net == "social":
+            index = index[index.neighbour_count > 0]
+        rows = index[index.source_file.isin(self.files["train"])].reset_index(drop=True)
+        with_image = self.net in ("motion", "social", "finetune")
+        neighbours = root / "neighbours" / self.dataset if self.neighbours_dir is not None else None
+        return TargetDataset(rows, root / "fields" / self.dataset, root / "patches" / self.dataset, with_image, neighbours)
 
     def _loader(self, dataset: Dataset, sampler: Sampler[int] | list[int]) -> DataLoader:
         return DataLoader(

@@ -18,6 +18,7 @@ from lightning.pytorch.utilities import rank_zero_only
 from potential_field.data.atomic import atomic_path, write_json
 from potential_field.geometry.frames import geometry_of
 from potential_field.models.build import NETWORKS, UPSTREAM
+from potential_field.samples.time_scaled import copy_settings, training_copies
 from potential_field.tracking import flatten, run_tags, tracking_uri, use_experiment
 from potential_field.training.data import FieldDataModule
 from potential_field.training.finetune import FinetuneModule
@@ -151,6 +152,9 @@ def train_network(
         dataset=dataset, fold=fold, net=net, data_root=data_root, cfg=cfg,
         held_out_val=params["train"]["held_out_val"].get(dataset, []),
     )  # fmt: skip
+    time_scales = [float(factor) for factor in cfg.get("time_scales", [])]
+    if time_scales and net != "env":
+        data.add_time_scaled(training_copies(dataset=dataset, files=data.files["train"], factors=time_scales, params=params, data_root=data_root))
     module_args = (
         params["model"], cfg, geometry.hw, geometry.agent_col_row, int(windows["obs_len"]), int(windows["pred_len"]),
         {name: str(models_dir / f"{name}.ckpt") for name in upstream_of(net)}, geometry.metres_per_cell,
@@ -167,6 +171,9 @@ def train_network(
         "variant": variant, "files": data.files,
     }  # fmt: skip
     inputs = data.input_dirs() | {f"upstream/{name}": models_dir / f"{name}.ckpt" for name in upstream_of(net)}
+    if data.time_scaled_roots:  # the copies are rebuilt from these, with these settings
+        settings["time_scaled"] = copy_settings(params, dataset)
+        inputs["trajectories"] = data_root / "trajectories" / f"{dataset}.parquet"
     resume = resumable_checkpoint(resume_dir, resume_key(settings, inputs), run_name, writer=rank_zero_only.rank == 0)
     resume_dir.mkdir(parents=True, exist_ok=True)
     history, validation_clock = EpochHistory(), ValidationClock()
