@@ -574,7 +574,7 @@ stages:
         - metrics/transfer/${key}.json:
             cache: false
   robustness:
-    desc: each fold's networks on its validation files read at other time scales (speeds times the factor, the same paths), every method of robustness.methods on the same targets -> metrics/robustness.json, reports/robustness.md
+    desc: each fold's networks on its validation files read at other time scales (speeds times the factor, the same paths), every method of robustness.methods on the same targets -> reports/robustness.json, reports/robustness.md
     cmd: python -m pipeline.robustness
     deps:
       - data/trajectories/${robustness.dataset}.parquet
@@ -649,8 +649,8 @@ stages:
       - fields.${robustness.dataset}
       - patches.${robustness.dataset}
       - model
-    metrics:
-      - metrics/robustness.json:
+    metrics:  # in reports/, not metrics/: report and fields_report read the whole metrics/ folder
+      - reports/robustness.json:
           cache: false
     outs:
       - reports/robustness.md:

@@ -1,5 +1,5 @@
 """DVC stage ``robustness``: each fold's networks on its validation files read at other time scales ->
-metrics/robustness.json and reports/robustness.md (evaluation/robustness.py)."""
+reports/robustness.json and reports/robustness.md (evaluation/robustness.py)."""
 
 import argparse
 from pathlib import Path
@@ -15,9 +15,9 @@ def main(argv: list[str] | None = None) -> None:
     argparse.ArgumentParser(description=__doc__).parse_args(argv)
     params = load_params()
     report = robustness_report(params, Path("data"), Path("models"))
-    write_json(report, Path("metrics/robustness.json"))
+    write_json(report, Path("reports/robustness.json"))
     write_text(robustness_markdown(report, COMMAND) + "\n", Path("reports/robustness.md"))
-    print("robustness: metrics/robustness.json, reports/robustness.md")
+    print("robustness: reports/robustness.json, reports/robustness.md")
 
 
 if __name__ == "__main__":

@@ -17,6 +17,7 @@ from __future__ import annotations
 import functools
 import json
 import re
+import statistics
 import subprocess
 from pathlib import Path
 from typing import Any
@@ -216,7 +217,13 @@ def prose_claims(sources: Sources) -> list[str]:
     beats_cvm = [key.split("-to-")[1] for key, v in transfer.items() if v["pf_beats_cvm"]]
     loses_cvm = [key.split("-to-")[1] for key, v in transfer.items() if not v["pf_beats_cvm"]]
     assert all(v["pf_beats_cvm_s"] for v in transfer.values()), "the transfer sentence's shape changed"
+    robustness = sources.report("robustness")
+    factors = [f"{float(f):g}" for f in sources.params()["robustness"]["time_scales"]]
+    gaps = [statistics.fmean(fold[f]["methods"]["pf"]["ADE"] - fold[f]["methods"]["cvm"]["ADE"] for fold in robustness.values()) for f in factors]
+    assert gaps == sorted(gaps, reverse=True) and gaps[0] > 0 > gaps[-1], "the robustness sentence's shape changed"
     return [
+        f"read at {names([f + '×' for f in factors])} the recorded speed, `pf − cvm` in mean ADE is"
+        f" {names([f'{g:+.3f}'.replace('-', '−') for g in gaps])} m",
         f"the baselines run in the same evaluation on the same {eth['pf']['mean']['targets']:,} targets",
         *(f"`{name.replace(' - ', ' − ')}` in the mean single ADE is {gap['ADE']['mean']:+.3f} ± {gap['ADE']['sd']:.3f} m"
           f" ({VERDICT_WORDS[gap['ADE']['verdict']]})" for name, gap in seeds["compare"].items()),

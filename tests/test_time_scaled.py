@@ -63,7 +63,8 @@ def test_the_robustness_check_at_factor_one_is_the_normal_validation_number(trai
     # A faster read needs more of the recording per window: fewer windows at 1.25, more at 0.5.
     assert report["0.5"]["targets"] > report["1"]["targets"] > report["1.25"]["targets"] > 0
     assert report["0.5"]["median_observed_step_m"] < report["1"]["median_observed_step_m"]
-    assert report["4"] == {"median_observed_step_m": None, "targets": 0, "methods": {}}  # 40-step tracks: no 20-step window at 4
+    assert report["0.5"]["mean_observed_step_m"] < report["1"]["mean_observed_step_m"] < report["1.25"]["mean_observed_step_m"]
+    assert report["4"] == {"median_observed_step_m": None, "mean_observed_step_m": None, "targets": 0, "methods": {}}  # 40-step tracks: no 20-step window at 4
     assert not Path("work/eth-x1.25").exists()  # each factor's copies are removed once scored
     table = robustness_markdown({"eth": report}, "Reproduce: `dvc repro robustness`.")
     assert "| eth | 0.5 |" in table and "| eth | 1 |" in table and table.count("\n| eth |") == 4

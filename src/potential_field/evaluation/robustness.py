@@ -29,15 +29,17 @@ from potential_field.windows.schema import fixed_list_to_numpy
 HEADLINE = ("ADE", "FDE", "minADE_20", "minFDE_20")
 
 
-def median_observed_step(windows_path: Path, obs_len: int, steps: int) -> float:
-    """The median length (m) of the targets' observed steps: the speed regime a factor gives."""
+def observed_steps(windows_path: Path, obs_len: int, steps: int) -> dict[str, float]:
+    """The median and mean length (m) of the targets' observed steps: the speed regime a factor gives
+    (the median falls where standing agents are many, the mean follows the walkers)."""
     table = pq.read_table(windows_path, columns=["is_target", "xy"])
     xy = fixed_list_to_numpy(table["xy"], (steps, 2))[table["is_target"].to_numpy(zero_copy_only=False)]
-    return float(np.median(np.linalg.norm(np.diff(xy[:, :obs_len], axis=1), axis=-1)))
+    length = np.linalg.norm(np.diff(xy[:, :obs_len], axis=1), axis=-1)
+    return {"median_observed_step_m": round(float(np.median(length)), 6), "mean_observed_step_m": round(float(length.mean()), 6)}
 
 
 def robustness_fold(params: Mapping[str, Any], fold: str, data_root: Path, models_dir: Path, work_dir: Path) -> dict[str, Any]:
-    """Factor (``"0.6"``, ``"1"``, ...) -> the median observed step, the target count and each method's
+    """Factor (``"0.6"``, ``"1"``, ...) -> the median and mean observed step, the target count and each method's
     headline errors on the fold's validation files read at that factor (no target and no method where
     the recordings are too short for one window at that factor); ``work_dir`` holds each factor's
     copies while they are scored."""
@@ -53,13 +55,13 @@ def robustness_fold(params: Mapping[str, Any], fold: str, data_root: Path, model
         )  # fmt: skip
         windows_path = root / "windows" / f"{dataset}.parquet"
         if pq.read_metadata(windows_path).num_rows == 0:  # recordings too short for one window at this factor
-            report[f"{factor:g}"] = {"median_observed_step_m": None, "targets": 0, "methods": {}}
+            report[f"{factor:g}"] = {"median_observed_step_m": None, "mean_observed_step_m": None, "targets": 0, "methods": {}}
         else:
             scores = evaluate_files(benchmark=benchmark, dataset=dataset, files=files, params=params, data_root=root, models_dir=models_dir,
                                     methods=list(cfg["methods"]), samplers={})  # fmt: skip
             obs_len = int(windows["obs_len"])
             report[f"{factor:g}"] = {
-                "median_observed_step_m": round(median_observed_step(windows_path, obs_len, obs_len + int(windows["pred_len"])), 6),
+                **observed_steps(windows_path, obs_len, obs_len + int(windows["pred_len"])),
                 "targets": int(next(iter(scores.values()))["targets"]),
                 "methods": {method: {key: values[key] for key in HEADLINE if key in values} for method, values in scores.items()},
             }
@@ -89,7 +91,7 @@ def robustness_markdown(report: Mapping[str, Any], command: str) -> str:
         "",
         command,
         "",
-        "| fold | time scale | median observed step (m) | targets | " + " | ".join(f"{m} ADE/FDE" for m in methods) + " | pf − cvm ADE |",
+        "| fold | time scale | observed step, median/mean (m) | targets | " + " | ".join(f"{m} ADE/FDE" for m in methods) + " | pf − cvm ADE |",
         "|---|---|---|---|" + "---|" * len(methods) + "---|",
     ]
     for fold, factors in report.items():
@@ -97,6 +99,6 @@ def robustness_markdown(report: Mapping[str, Any], command: str) -> str:
             cells = [f"{row['methods'][m]['ADE']:.3f}/{row['methods'][m]['FDE']:.3f}" if "ADE" in row["methods"].get(m, {}) else "–" for m in methods]
             scored = {"pf", "cvm"} <= set(row["methods"])
             gap = f"{row['methods']['pf']['ADE'] - row['methods']['cvm']['ADE']:+.3f}" if scored else "–"
-            step = "–" if row["median_observed_step_m"] is None else f"{row['median_observed_step_m']:.3f}"
+            step = "–" if row["median_observed_step_m"] is None else f"{row['median_observed_step_m']:.3f}/{row['mean_observed_step_m']:.3f}"
             lines.append(f"| {fold} | {factor} | {step} | {row['targets']} | " + " | ".join(cells) + f" | {gap} |")
     return "\n".join(lines)
