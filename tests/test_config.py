@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -18,7 +19,9 @@ def test_params_yaml_matches_conf() -> None:
     assert committed == compose_params(), "params.yaml drifted from conf/: run `make params` (or `dvc exp run`)"
 
 
-def _declared_params(stage: dict, item: object, key: str | None) -> list[str]:
+def _declared_params(stage: dict, item: object, key: str | None, params: dict) -> list[str]:
+    """The stage's params keys with ``${item...}``, ``${key}`` and any other ``${a.b}`` (a value of
+    params.yaml, e.g. ``${robustness.dataset}``) filled in, as DVC fills them."""
     names = []
     for entry in stage.get("params", []):
         text = str(entry)
@@ -26,7 +29,7 @@ def _declared_params(stage: dict, item: object, key: str | None) -> list[str]:
             for field, value in item.items():
                 text = text.replace(f"${{item.{field}}}", str(value))
         text = text.replace("${item}", str(item)).replace("${key}", str(key))
-        names.append(text)
+        names.append(re.sub(r"\$\{([^}]+)\}", lambda match: str(section(params, match.group(1))), text))
     return names
 
 
@@ -41,11 +44,11 @@ def test_every_declared_param_key_exists() -> None:
                 items = section(params, items.strip("${}"))
             pairs = items.items() if isinstance(items, dict) else [(None, i) for i in items]
             for key, item in pairs:
-                for dotted in _declared_params(stage["do"], item, key):
+                for dotted in _declared_params(stage["do"], item, key, params):
                     section(params, dotted)
                     checked += 1
         else:
-            for dotted in _declared_params(stage, None, None):
+            for dotted in _declared_params(stage, None, None, params):
                 section(params, dotted)
                 checked += 1
     assert checked > 20

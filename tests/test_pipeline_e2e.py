@@ -116,7 +116,7 @@ def test_dvc_repro_on_tiny_config(tiny_project: Path, tiny_params: dict) -> None
     per_fold = {f"{stage}@{fold}" for stage in ("train", "finetune", "evaluate") for fold in ("eth", DATASET)}
     assert ran_stages(first) == {
         *per_dataset, *per_fold, "figures", "report", "prediction_figures@eth_long", "training_curves", "social_figure", "fields_report",
-        f"transfer@eth-to-{DATASET}", f"transfer@{DATASET}-to-eth",
+        f"transfer@eth-to-{DATASET}", f"transfer@{DATASET}-to-eth", "robustness",
     }  # fmt: skip
     assert_generic_dataset_and_transfers(tiny_project)
     report = json.loads((tiny_project / "reports/eth_ucy.json").read_text())
@@ -146,4 +146,5 @@ def test_dvc_repro_on_tiny_config(tiny_project: Path, tiny_params: dict) -> None
     params["eval"]["cvm_s"]["heading_sigma_deg"] = 10.0
     (tiny_project / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     evaluations = {"evaluate@eth", f"evaluate@{DATASET}", f"transfer@eth-to-{DATASET}", f"transfer@{DATASET}-to-eth"}
-    assert ran_stages(dvc(tiny_project, "repro")) == {*evaluations, "report", "fields_report"}  # its measures go onto the new pf runs
+    # fields_report: its measures go onto the new pf runs; robustness scores with the evaluation's settings
+    assert ran_stages(dvc(tiny_project, "repro")) == {*evaluations, "report", "fields_report", "robustness"}
