@@ -10,6 +10,7 @@ from potential_field.models.losses import (
     direction_nll,
     force_smoothness,
     masked_field_loss,
+    relative_field_loss,
     social_loss,
     speed_nll,
 )
@@ -41,6 +42,27 @@ def test_masked_field_loss_hand_case() -> None:
     assert masked_field_loss(pred, target, visited, unvisited_weight=0.0).item() == pytest.approx(
         (0.25 + 4.0) / 2
     )
+
+
+def test_relative_field_loss_hand_case() -> None:
+    # Visited cells 0-2 of one row, target [1, 0, -1]: centred it stays so, its spread is sqrt(2/3),
+    # rescaled to the even ramp's 1/sqrt(3) it is [1, 0, -1]/sqrt(2). The prediction [3, 2, 2] loses
+    # its mean 7/3: [2/3, -1/3, -1/3]. Cell 3 is unvisited: 0.01·(0.5 − 0)².
+    pred, target = field([3.0, 2.0, 2.0, 0.5]), field([1.0, 0.0, -1.0, 0.0])
+    visited = mask([True, True, True, False])
+    r = 1 / math.sqrt(2)
+    expected = (2 / 3 - r) ** 2 + (1 / 3) ** 2 + (-1 / 3 + r) ** 2 + 0.01 * 0.25
+    assert relative_field_loss(pred, target, visited, 0.01).item() == pytest.approx(expected, rel=1e-6)
+    # An offset of the prediction, and an offset and positive scale of the target, on the visited cells change nothing.
+    shifted = torch.where(visited, pred + 5.0, pred)
+    rescaled = torch.where(visited, 3.0 * target - 0.4, target)
+    assert relative_field_loss(shifted, rescaled, visited, 0.01).item() == pytest.approx(expected, rel=1e-6)
+    # A reversed piece (the same cells walked the other way) is a different target.
+    reversed_target = torch.where(visited, -target, target)
+    assert relative_field_loss(pred, reversed_target, visited, 0.01).item() > expected + 0.5
+    # A constant target: only the prediction's spread on the visited cells, and no division by zero.
+    flat = relative_field_loss(pred, torch.where(visited, 0.7, 0.0), visited, 0.0)
+    assert flat.item() == pytest.approx((2 / 3) ** 2 + 2 * (1 / 3) ** 2, rel=1e-6)
 
 
 def test_masked_field_loss_accepts_float16_targets() -> None:

@@ -191,7 +191,10 @@ def test_every_constrained_key_rejects_a_value_its_constraint_forbids() -> None:
 
     base = _set(COMMITTED, ("model", "speed", "features"), list(OBSERVED_FAMILIES))  # the default [] has no item to break
     for path, value in [(("model", "env", "input_norm"), "none"), (("model", "motion", "zeta", "heading"), "vector"),
-                        (("train", "common", "direction_min_step_m"), 0.0), (("train", "common", "time_scales"), [0.6])]:  # fmt: skip
+                        (("train", "common", "direction_min_step_m"), 0.0), (("train", "common", "time_scales"), [0.6]),
+                        (("train", "common", "lr_schedule"), "cosine"), (("train", "common", "ema_decay"), 0.98),
+                        (("train", "common", "val_epoch_samples"), 1000), (("train", "common", "final_candidates"), 2),
+                        (("train", "common", "env_dropout"), 0.25), (("train", "env", "piece_target"), "relative")]:  # fmt: skip
         base = _set(base, path, value)  # optional, so absent from params.yaml
     cases = list(constrained_cases(Params, base))
     failures = []

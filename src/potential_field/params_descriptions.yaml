@@ -168,10 +168,16 @@ TrainCommon:
   log_every_n_steps: Training steps between logged values.
   direction_min_step_m: 'Future steps shorter than this (meters) are no direction target in the motion and fine-tuning losses (standing jitter); 0: every step with a defined direction.'
   time_scales: 'Time-scale augmentation: every network but κ also trains on the fold''s training files read at each of these factors (samples/time_scaled.py: speeds times the factor, the same paths; never a test file); [] (the default): the stored files only.'
+  lr_schedule: 'Learning rate over the run: constant, or cosine (annealed per step from lr to 0 over max_epochs).'
+  ema_decay: 'Exponential moving average of the weights (Lightning''s WeightAveraging, updated every step): validation, the kept checkpoint and the exported network use the average; null (the default): the raw weights.'
+  val_epoch_samples: 'Validation samples of each epoch (every s-th, as val_samples): the epochs are ranked on this subset, and its final_candidates best checkpoints are scored again on all val_samples, which choose the kept one; null (the default): every epoch on all val_samples.'
+  final_candidates: 'With val_epoch_samples: how many of the best epochs on the subset are scored on all val_samples for the final choice.'
+  env_dropout: 'Share of the training samples of the motion networks and of fine-tuning whose environment field is swapped for another sample''s of the batch (an environment field as wrong as an unseen scene''s can be, so that χ learns how far to trust O_I); 0 (the default): none.'
 FieldTraining:
   unvisited_weight: lambda on cells no trajectory visits.
 EnvTraining:
   rotation_jitter_deg: Random patch rotation in training, degrees (test patches are not multiples of 45 degrees).
+  piece_target: 'What κ fits on a piece''s visited cells: absolute, Eq. 7''s values (+1 where the piece starts, −1 where it ends); relative, the potential up to its offset and scale (both centred on the piece, the target rescaled to an even ramp''s spread), since only the gradient drives the motion.'
 RolloutTraining:
   monitor: What selects the kept checkpoint (and stops early).
   rollout_weight: Weight of the rollout ADE (cells) in the loss.

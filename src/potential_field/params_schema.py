@@ -545,6 +545,11 @@ class TrainCommon(Section):
     log_every_n_steps: int = Field(ge=1)
     direction_min_step_m: float = Field(default=0.0, ge=0, le=2)
     time_scales: list[TimeScale] = Field(default=[])  # pydantic copies a mutable default per instance
+    lr_schedule: Literal["constant", "cosine"] = "constant"
+    ema_decay: float | None = Field(default=None, gt=0, lt=1)
+    val_epoch_samples: int | None = Field(default=None, ge=1)
+    final_candidates: int = Field(default=2, ge=1)
+    env_dropout: float = Field(default=0.0, ge=0, le=1)
 
     @model_validator(mode="after")
     def _distinct_scales(self) -> TrainCommon:
@@ -563,6 +568,7 @@ class EnvTraining(FieldTraining):
     """The environment network."""
 
     rotation_jitter_deg: float = Field(ge=0, le=180)
+    piece_target: Literal["absolute", "relative"] = "absolute"
 
 
 class RolloutTraining(Section):

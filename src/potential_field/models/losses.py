@@ -56,6 +56,39 @@ def masked_field_loss(
     return _weighted_squared_error(pred, target, visited, unvisited_weight).mean()
 
 
+RAMP_SPREAD = 3**-0.5  # standard deviation of a potential falling evenly from +1 to -1 (uniform on [-1, 1])
+
+
+def relative_field_loss(
+    pred: torch.Tensor,
+    target: torch.Tensor,
+    visited: torch.Tensor,
+    unvisited_weight: float = 0.01,
+) -> torch.Tensor:
+    """L_X with each sample's potential compared up to its offset and scale, averaged over the batch.
+
+    Eq. 7 pins each piece at +1 where it starts and −1 where it ends, so a cell gets contradictory
+    targets from pieces that start or end at different places, and a short or fast piece falls more
+    steeply than a long one. Only the potential's gradient drives the motion. So, on each sample's
+    visited cells, both the prediction and the target lose their mean, and the target is rescaled to
+    the spread of an even ramp from +1 to −1 (``RAMP_SPREAD``). What remains is the potential's shape
+    along the piece: Σ_visited ((P̂ − mean P̂) − s·(P − mean P))² with s = RAMP_SPREAD / std(P),
+    plus λ·(P̂ − P)² on the unvisited cells, as in `masked_field_loss`. A sample whose target is
+    constant on its visited cells (std 0) contributes only the spread of P̂ there.
+    """
+    _weighted_squared_error(pred, target, visited, unvisited_weight)  # the shape and dtype checks
+    target = target.to(pred.dtype)
+    weight = visited.to(pred.dtype)
+    count = weight.flatten(1).sum(dim=1).clamp(min=1)[:, None, None, None]
+    centred = lambda x: (x - (x * weight).flatten(1).sum(dim=1)[:, None, None, None] / count) * weight  # noqa: E731
+    target_centred = centred(target)
+    spread = (target_centred.square().flatten(1).sum(dim=1)[:, None, None, None] / count).sqrt()
+    scaled = target_centred * (RAMP_SPREAD / spread.clamp(min=1e-6))
+    visited_error = (centred(pred) - scaled).square()
+    unvisited_error = unvisited_weight * (pred - target).square()
+    return torch.where(visited, visited_error, unvisited_error).flatten(1).sum(dim=1).mean()
+
+
 def beta_weighted(nll: torch.Tensor, var: torch.Tensor, beta: float) -> torch.Tensor:
     """β-NLL (Seitzer et al., ICLR 2022): each term times σ^(2β), the variance detached.
 

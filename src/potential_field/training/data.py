@@ -109,8 +109,17 @@ class FieldDataModule(L.LightningDataModule):
         return self._loader(train, EpochSampler(len(train), int(self.cfg["train_samples_per_epoch"]), int(self.cfg["seed"])))
 
     def val_dataloader(self) -> DataLoader:
+        """Each epoch's validation: ``val_epoch_samples`` of the val targets where set, else ``val_samples``."""
+        per_epoch = self.cfg.get("val_epoch_samples")
+        return self.full_val_dataloader() if per_epoch is None else self._val_loader(int(per_epoch))
+
+    def full_val_dataloader(self) -> DataLoader:
+        """The final choice's validation: ``val_samples`` of the val targets."""
+        return self._val_loader(int(self.cfg["val_samples"]))
+
+    def _val_loader(self, at_least: int) -> DataLoader:
         val = self.datasets["val"]
-        return self._loader(val, stride_subset(len(val), int(self.cfg["val_samples"])))
+        return self._loader(val, stride_subset(len(val), at_least))
 
 
 def stride_subset(size: int, at_least: int) -> list[int]:

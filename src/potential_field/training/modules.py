@@ -75,8 +75,13 @@ class NetworkModule(L.LightningModule):
     def on_after_batch_transfer(self, batch: dict[str, torch.Tensor], dataloader_idx: int) -> dict[str, torch.Tensor]:
         return model_inputs(batch)
 
-    def configure_optimizers(self) -> torch.optim.Optimizer:
-        return torch.optim.Adam(self.net.parameters(), lr=float(self.train_cfg["lr"]), weight_decay=float(self.train_cfg["weight_decay"]))
+    def configure_optimizers(self) -> torch.optim.Optimizer | dict[str, Any]:
+        """Adam on ``self.net``; under ``lr_schedule: cosine`` its rate annealed per step to 0 over ``max_epochs``."""
+        optimizer = torch.optim.Adam(self.net.parameters(), lr=float(self.train_cfg["lr"]), weight_decay=float(self.train_cfg["weight_decay"]))
+        if self.train_cfg.get("lr_schedule", "constant") == "constant":
+            return optimizer
+        cosine = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=max(1, int(self.trainer.estimated_stepping_batches)))
+        return {"optimizer": optimizer, "lr_scheduler": {"scheduler": cosine, "interval": "step"}}
 
     def loss(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
         raise NotImplementedError
@@ -155,7 +160,11 @@ class EnvironmentModule(NetworkModule):
         }
 
     def loss(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
-        return losses.masked_field_loss(self.net(batch["image"]), batch["field"], batch["visited"], float(self.train_cfg["unvisited_weight"]))
+        """``piece_target: absolute`` (Eq. 7's values, `losses.masked_field_loss`) or ``relative`` (each
+        piece's potential up to its offset and scale, `losses.relative_field_loss`)."""
+        relative = self.train_cfg.get("piece_target", "absolute") == "relative"
+        loss = losses.relative_field_loss if relative else losses.masked_field_loss
+        return loss(self.net(batch["image"]), batch["field"], batch["visited"], float(self.train_cfg["unvisited_weight"]))
 
     def figure(self, batch: dict[str, torch.Tensor]) -> Figure:
         pred = self.net(batch["image"][:1])[0, 0]
@@ -177,9 +186,26 @@ class InertialModule(NetworkModule):
         return field_panels([("target P_X", target, (-1, 1)), ("predicted", pred, (-1, 1))], "inertial field")
 
 
-def motion_fields(module: NetworkModule, motion: nn.Module, batch: dict[str, torch.Tensor]) -> tuple:
-    """(O_I, O_X, fused O) from the frozen env and inertial estimates."""
-    o_i = motion["zeta_i"](module.environment_field(batch))
+def environment_dropout(field: torch.Tensor, rate: float, seed: int, step: int) -> torch.Tensor:
+    """κ's fields (N, 1, H, W) with each sample's replaced, at ``rate``, by its batch neighbour's (the
+    batch rolled by one: another agent's scene and heading). On training scenes κ is in-domain, so χ
+    and ζ_I would learn to trust P̂_I more than they may on an unseen scene; the swapped fields are
+    environment fields as wrong as an out-of-domain κ's can be. The draw is seeded by the training
+    step, so a resumed run swaps the same samples."""
+    if rate == 0.0:
+        return field
+    generator = torch.Generator().manual_seed((seed + 1) * 1_000_003 + step)
+    swapped = torch.rand(len(field), generator=generator).to(field.device) < rate
+    return torch.where(swapped[:, None, None, None], field.roll(1, dims=0), field)
+
+
+def motion_fields(module: NetworkModule, motion: nn.Module, batch: dict[str, torch.Tensor], env_dropout: float = 0.0) -> tuple:
+    """(O_I, O_X, fused O) from the frozen env and inertial estimates; in training, κ's fields dropped
+    at ``env_dropout`` (``environment_dropout``)."""
+    env_field = module.environment_field(batch)
+    if module.training:
+        env_field = environment_dropout(env_field, env_dropout, int(module.train_cfg["seed"]), module.global_step)
+    o_i = motion["zeta_i"](env_field)
     o_x = motion["zeta_x"](module.inertial_field(batch))
     return o_i, o_x, motion["chi"](o_x, o_i)
 
@@ -240,7 +266,7 @@ class MotionModule(NetworkModule):
         """nll: the summed direction NLLs; rollout_ade: mean distance (cells) of the fused field's
         rollout at the true speeds from the truth, the direction part of the single prediction's ADE
         (computed in training only when it is weighted into the loss)."""
-        fields = motion_fields(self, self.net, batch)
+        fields = motion_fields(self, self.net, batch, float(self.train_cfg.get("env_dropout", 0.0)))
         moving = direction_target_steps(batch, self.train_cfg, float(self.hparams.metres_per_cell))
         args = (batch["step_start_cells"], batch["step_direction"], moving, float(self.train_cfg["nll_beta"]))
         nll = sum(losses.direction_nll(field.direction, field.angle_var, *args) for field in fields)

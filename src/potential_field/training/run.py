@@ -11,9 +11,10 @@ from typing import Any
 import lightning as L
 import matplotlib.pyplot as plt
 import torch
-from lightning.pytorch.callbacks import Callback, EarlyStopping, ModelCheckpoint
+from lightning.pytorch.callbacks import Callback, EarlyStopping, ModelCheckpoint, WeightAveraging
 from lightning.pytorch.loggers import MLFlowLogger
 from lightning.pytorch.utilities import rank_zero_only
+from torch.optim.swa_utils import get_ema_multi_avg_fn
 
 from potential_field.data.atomic import atomic_path, write_json
 from potential_field.geometry.frames import geometry_of
@@ -88,6 +89,43 @@ class EpochHistory(Callback):
         self.history = list(state_dict["history"])
 
 
+class ExponentialAveraging(WeightAveraging):
+    """Lightning's weight averaging with an exponential moving average, updated after every step.
+
+    Lightning's own ``EMAWeightAveraging`` averages element by element (``decay·a + (1 − decay)·w``),
+    which moves a frozen weight by rounding; torch's multi-tensor EMA is a ``lerp``, which leaves the
+    frozen upstream networks (part of the module, equal in the model and the average) bit-exact."""
+
+    def __init__(self, decay: float) -> None:
+        super().__init__(use_buffers=True, multi_avg_fn=get_ema_multi_avg_fn(decay))
+
+
+def weight_averaging(cfg: Mapping[str, Any]) -> list[Callback]:
+    """The averaging callback of ``ema_decay`` (none where it is absent or null)."""
+    decay = cfg.get("ema_decay")
+    return [] if decay is None else [ExponentialAveraging(float(decay))]
+
+
+def final_choice(
+    candidates: Mapping[str, Any], module: L.LightningModule, data: FieldDataModule, trainer_settings: Mapping[str, Any], monitor: str
+) -> tuple[Path, float, int, dict[str, float]]:  # fmt: skip
+    """The candidate checkpoint (path: its score on the epochs' subset) with the lowest ``monitor`` on
+    all ``val_samples``, the first epoch of ties: its path, score and epoch, and every candidate's
+    score by epoch. Scored by a
+    bare trainer: no averaging callback, so each checkpoint's weights (the averaged ones, if averaging)
+    are validated as saved. Leaves ``module`` with the last candidate's weights."""
+    scorer = L.Trainer(**trainer_settings, logger=False, enable_checkpointing=False, enable_progress_bar=False, enable_model_summary=False)
+    scored: list[tuple[float, int, Path]] = []
+    for path in map(Path, candidates):
+        checkpoint = torch.load(path, map_location="cpu", weights_only=False)
+        module.load_state_dict(checkpoint["state_dict"])  # loaded by hand: Lightning's ckpt_path would also restore the fit's loops
+        epoch = int(checkpoint["epoch"])
+        result = scorer.validate(module, dataloaders=data.full_val_dataloader(), verbose=False)
+        scored.append((round(float(result[0][monitor]), 6), epoch, path))
+    score, epoch, path = min(scored)
+    return path, score, epoch, {str(epoch): value for value, epoch, _ in sorted(scored, key=lambda entry: entry[1])}
+
+
 def best_epoch(history: list[dict[str, float | int]], monitor: str) -> int:
     """The first epoch with the lowest monitored value (ModelCheckpoint keeps the first of ties)."""
     scored = [(float(e[monitor]), int(e["epoch"])) for e in history if monitor in e]
@@ -130,7 +168,8 @@ def train_network(
     logger: bool = True, callbacks: list[Callback] | None = None, variant: str | None = None,
 ) -> dict[str, Any] | None:  # fmt: skip
     """Train ``net`` on ``fold`` and write ``<models_dir>/<net>.ckpt`` (the best monitored validation
-    number), its results to ``metrics_path`` (a DVC metric: the per-epoch ``history`` and the
+    number; with ``val_epoch_samples``, the best on all val samples of the epochs best on that subset:
+    ``final_choice``), its results to ``metrics_path`` (a DVC metric: the per-epoch ``history`` and the
     ``best_epoch`` among them) and its timing to ``record_path`` (a record: it differs on every run,
     so it stays out of the files ``dvc exp show`` and ``dvc metrics diff`` compare). Either path may
     be None (the caller writes the returned dict). ``net="finetune"`` tunes ``variant`` (a key of
@@ -178,7 +217,11 @@ def train_network(
     resume_dir.mkdir(parents=True, exist_ok=True)
     history, validation_clock = EpochHistory(), ValidationClock()
     monitor = str(cfg["monitor"])  # the validation number that selects the checkpoint
-    best = ModelCheckpoint(dirpath=resume_dir, filename="best", monitor=monitor, mode="min", save_top_k=1, enable_version_counter=False)
+    rescored = cfg.get("val_epoch_samples") is not None  # epochs ranked on a subset, the final choice on all val_samples
+    best = ModelCheckpoint(
+        dirpath=resume_dir, filename="best-{epoch}" if rescored else "best", monitor=monitor, mode="min",
+        save_top_k=int(cfg.get("final_candidates", 2)) if rescored else 1, enable_version_counter=False,
+    )  # fmt: skip
     last = ModelCheckpoint(dirpath=resume_dir, filename="last", save_top_k=1, enable_version_counter=False)
     if logger:
         rank_zero_only(use_experiment)("train")  # created tagged as model development (docs/mlflow.md)
@@ -196,7 +239,7 @@ def train_network(
         max_epochs=int(cfg["max_epochs"]),
         callbacks=[
             best, last, EarlyStopping(monitor=monitor, mode="min", patience=int(cfg["early_stopping_patience"])),
-            history, validation_clock, FieldPictures(), *(callbacks or []),
+            history, validation_clock, FieldPictures(), *weight_averaging(cfg), *(callbacks or []),
         ],  # fmt: skip
         logger=mlflow_logger,
         default_root_dir=resume_dir,
@@ -208,22 +251,29 @@ def train_network(
         mlflow_logger.log_hyperparams(flatten({"train": cfg, "model": model_cfg, "trainer": params["trainer"]}))
     start = time.perf_counter()
     trainer.fit(module, datamodule=data, ckpt_path=None if resume is None else str(resume))
+    kept, kept_score, kept_epoch, final_scores = Path(best.best_model_path), float(best.best_model_score), None, None
+    if rescored:  # every rank: the scorer's validation is collective under DDP
+        choice_start = time.perf_counter()
+        kept, kept_score, kept_epoch, final_scores = final_choice(best.best_k_models, module, data, params["trainer"], monitor)
+        validation_clock.seconds += time.perf_counter() - choice_start
     wall = time.perf_counter() - start
     results: dict[str, Any] | None = None
     if trainer.is_global_zero:
-        export_checkpoint(Path(best.best_model_path), target, keep)
+        export_checkpoint(kept, target, keep)
         epochs = trainer.current_epoch
         samples = epochs * min(int(cfg["train_samples_per_epoch"]), len(data.datasets["train"]))
         metrics = {
             "monitor": monitor,
-            "best_val": round(float(best.best_model_score), 6),  # the monitored number of the kept checkpoint
-            "best_epoch": best_epoch(history.history, monitor),
+            "best_val": round(kept_score, 6),  # the monitored number of the kept checkpoint (on all val_samples)
+            "best_epoch": best_epoch(history.history, monitor) if kept_epoch is None else kept_epoch,
             "epochs": int(epochs),
             "parameters": module.parameter_count,
             "train_samples": len(data.datasets["train"]),
-            "val_samples": len(data.val_dataloader().sampler),
+            "val_samples": len(data.full_val_dataloader().sampler),
             "history": history.history,
         }
+        if final_scores is not None:  # the epochs' subset, and each candidate's score on all val_samples
+            metrics |= {"val_epoch_samples": len(data.val_dataloader().sampler), "final_scores": final_scores}
         timing = {"wall_seconds": round(wall, 1), "validation_seconds": round(validation_clock.seconds, 1), "samples_per_second": round(samples / wall, 1)}
         print(f"{run_name}: {wall:.0f} s, of which validation {validation_clock.seconds:.0f} s")
         results = {**metrics, **timing}
