@@ -417,6 +417,8 @@ train:
     monitor: val/loss
     nll_beta: 0.0
     log_every_n_steps: 20
+    val_epoch_samples: 1000
+    final_candidates: 2
   held_out_val:
     sdd_trajnet:
     - train/bookstore_3.txt
@@ -427,6 +429,7 @@ train:
   env:
     unvisited_weight: 0.01
     rotation_jitter_deg: 22.5
+    piece_target: relative
   inertial:
     unvisited_weight: 0.01
   motion:

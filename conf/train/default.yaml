@@ -10,11 +10,15 @@ common:
   monitor: val/loss                # what selects the kept checkpoint (and stops early)
   nll_beta: 0.0                    # beta-NLL exponent of the direction and speed losses (0: plain NLL)
   log_every_n_steps: 20
+  val_epoch_samples: 1000          # each epoch ranked on every s-th val target; the best final_candidates rescored on all
+  final_candidates: 2              # (eth/univ val, 2 seeds: ties the full per-epoch validation, which took 45 % more time on eth)
 held_out_val:                      # datasets without val files: training videos held out for model selection
   sdd_trajnet: [train/bookstore_3.txt, train/deathCircle_4.txt, train/gates_8.txt, train/hyang_9.txt, train/nexus_9.txt]
 env:
   unvisited_weight: 0.01           # lambda on cells no trajectory visits
   rotation_jitter_deg: 22.5        # random patch rotation in training (test patches are not multiples of 45 degrees)
+  piece_target: relative           # each piece's potential up to offset and scale (inner held-out hotel, zara: walkability AUC
+                                   # +0.02 to +0.05 on every scene and seed; stage-wise ADE lower on both, fine-tuned a tie)
 inertial:
   unvisited_weight: 0.01
 motion:

@@ -170,7 +170,7 @@ TrainCommon:
   time_scales: 'Time-scale augmentation: every network but κ also trains on the fold''s training files read at each of these factors (samples/time_scaled.py: speeds times the factor, the same paths; never a test file); [] (the default): the stored files only.'
   lr_schedule: 'Learning rate over the run: constant, or cosine (annealed per step from lr to 0 over max_epochs).'
   ema_decay: 'Exponential moving average of the weights (Lightning''s WeightAveraging, updated every step): validation, the kept checkpoint and the exported network use the average; null (the default): the raw weights.'
-  val_epoch_samples: 'Validation samples of each epoch (every s-th, as val_samples): the epochs are ranked on this subset, and its final_candidates best checkpoints are scored again on all val_samples, which choose the kept one; null (the default): every epoch on all val_samples.'
+  val_epoch_samples: 'Validation samples of each epoch (every s-th, as val_samples): the epochs are ranked on this subset, and its final_candidates best checkpoints are scored again on all val_samples, which choose the kept one; null: every epoch on all val_samples.'
   final_candidates: 'With val_epoch_samples: how many of the best epochs on the subset are scored on all val_samples for the final choice.'
   env_dropout: 'Share of the training samples of the motion networks and of fine-tuning whose environment field is swapped for another sample''s of the batch (an environment field as wrong as an unseen scene''s can be, so that χ learns how far to trust O_I); 0 (the default): none.'
 FieldTraining:

@@ -24,10 +24,8 @@ def _masked_mean(values: torch.Tensor, mask: torch.Tensor | None) -> torch.Tenso
     return torch.where(mask, values, 0.0).sum() / mask.sum().clamp(min=1)
 
 
-def _weighted_squared_error(
-    pred: torch.Tensor, target: torch.Tensor, visited: torch.Tensor, unvisited_weight: float
-) -> torch.Tensor:
-    """Per sample Σ_cells w·(pred − target)², w = 1 on visited, unvisited_weight elsewhere: (S,)."""
+def _check_field_inputs(pred: torch.Tensor, target: torch.Tensor, visited: torch.Tensor) -> None:
+    """A field loss's inputs: one shape for all three, and a bool mask."""
     if not pred.shape == target.shape == visited.shape:
         raise ValueError(
             f"pred {tuple(pred.shape)}, target {tuple(target.shape)} and visited "
@@ -35,6 +33,13 @@ def _weighted_squared_error(
         )
     if visited.dtype != torch.bool:
         raise TypeError(f"visited must be a bool mask, got {visited.dtype}")
+
+
+def _weighted_squared_error(
+    pred: torch.Tensor, target: torch.Tensor, visited: torch.Tensor, unvisited_weight: float
+) -> torch.Tensor:
+    """Per sample Σ_cells w·(pred − target)², w = 1 on visited, unvisited_weight elsewhere: (S,)."""
+    _check_field_inputs(pred, target, visited)
     weight = torch.where(visited, 1.0, unvisited_weight)
     # Targets may be stored as float16 (CONVENTIONS: float16 fields); compare in pred's dtype.
     squared_error = F.mse_loss(pred, target.to(pred.dtype), reduction="none")
@@ -76,7 +81,7 @@ def relative_field_loss(
     plus λ·(P̂ − P)² on the unvisited cells, as in `masked_field_loss`. A sample whose target is
     constant on its visited cells (std 0) contributes only the spread of P̂ there.
     """
-    _weighted_squared_error(pred, target, visited, unvisited_weight)  # the shape and dtype checks
+    _check_field_inputs(pred, target, visited)
     target = target.to(pred.dtype)
     weight = visited.to(pred.dtype)
     count = weight.flatten(1).sum(dim=1).clamp(min=1)[:, None, None, None]
