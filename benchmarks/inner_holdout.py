@@ -8,10 +8,13 @@ trusts κ, fares on an unseen scene (issue 34, causes 1 and 6). This benchmark t
 training files minus the scene's (the files whose names start with ``--scene``), selects on its
 validation files minus the scene's, and scores on the scene's training and validation files: never
 a test file. It reads the stored data through a scratch data root (links to ``data/``) whose splits
-file is the fold's minus the scene, so the training and evaluation code run unchanged.
+file is the fold's minus the scene, so the training and evaluation code run unchanged. An override of
+``patches.<dataset>.environment`` (for example a higher ``max_pieces_per_patch``) rebuilds κ's
+environment set in that root with the patches stage's code; the target patches stay linked.
 
 ``--kappa-only`` trains κ alone and prints the fields report's κ measures (walkability AUCs, masked
-MSE beside the flat and training-mean fields). Otherwise it trains all five networks and the
+MSE beside the flat and training-mean fields), always on the pieces the stored patches settings give,
+so that runs with other patches overrides are scored on the same cells. Otherwise it trains all five networks and the
 ``full`` fine-tuning and prints the single and best-of-20 scores of ``pf``, ``pf_stagewise`` and
 ``cvm``. Overrides are dotted params keys with YAML values, checked by the schema. Outputs go under
 ``outputs/inner_holdout/`` (ignored by git).
@@ -26,13 +29,18 @@ import shutil
 from pathlib import Path
 from typing import Any
 
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
 import yaml
 
 from potential_field.config import load_params, validate_params
+from potential_field.data.atomic import write_parquet
 from potential_field.evaluation.evaluate import evaluate_files
 from potential_field.evaluation.fields_report import EnvironmentArrays, FoldSpec, environment_summary, file_environment, training_mean_field
 from potential_field.geometry.frames import geometry_of
 from potential_field.models.build import NETWORKS, load_network
+from potential_field.patches.stage import environment_set, training_files
 from potential_field.prediction.predictor import FoldNetworks
 from potential_field.training.run import train_network
 
@@ -54,9 +62,30 @@ def with_overrides(params: dict[str, Any], overrides: list[str]) -> dict[str, An
     return changed
 
 
-def scratch_root(root: Path, dataset: str, fold: str, scene: str) -> tuple[list[str], list[str]]:
+def rebuilt_patches(patches: Path, dataset: str, params: dict[str, Any]) -> int:
+    """A patches folder with the stored target patches and an environment set rebuilt by
+    ``patches.<dataset>`` of ``params``, from the same files as the stored one; returns its piece count."""
+    stored = DATA / "patches"
+    patches.mkdir()
+    for other in stored.iterdir():
+        if other.name != dataset:
+            (patches / other.name).symlink_to(other.resolve(), target_is_directory=True)
+    own = patches / dataset
+    own.mkdir()
+    (own / "targets").symlink_to((stored / dataset / "targets").resolve(), target_is_directory=True)
+    fields_cfg = params["fields"][dataset]
+    pieces = environment_set(
+        pq.read_table(DATA / "trajectories" / f"{dataset}.parquet"), training_files(DATA / "trajectories" / f"{dataset}_splits.json"),
+        dataset, params["data"][dataset], geometry_of(fields_cfg), float(fields_cfg["width_cells"]), params["patches"][dataset], own,
+    )  # fmt: skip
+    write_parquet(pieces, own / "environment.parquet")
+    return pieces.num_rows
+
+
+def scratch_root(root: Path, dataset: str, fold: str, scene: str, params: dict[str, Any] | None = None) -> tuple[list[str], list[str]]:
     """A data root under ``root`` that reads the stored tensors and whose splits leave the scene out of
-    ``fold``; returns the scene's files (held out) and the remaining training files."""
+    ``fold``; returns the scene's files (held out) and the remaining training files. With ``params``,
+    its environment set is rebuilt from them (``rebuilt_patches``) instead of linked."""
     splits = json.loads((DATA / "trajectories" / f"{dataset}_splits.json").read_text())
     files = splits[fold]
     held = sorted(f for f in files["train"] + files.get("val", []) if f.startswith(scene))
@@ -65,8 +94,10 @@ def scratch_root(root: Path, dataset: str, fold: str, scene: str) -> tuple[list[
     splits[fold] = {split: [f for f in names if not f.startswith(scene)] for split, names in files.items()}
     shutil.rmtree(root, ignore_errors=True)
     (root / "trajectories").mkdir(parents=True)
-    for part in ("windows", "fields", "patches", "neighbours"):
+    for part in ("windows", "fields", "neighbours", *([] if params else ["patches"])):
         (root / part).symlink_to((DATA / part).resolve(), target_is_directory=True)
+    if params:
+        rebuilt_patches(root / "patches", dataset, params)
     (root / "trajectories" / f"{dataset}.parquet").symlink_to((DATA / "trajectories" / f"{dataset}.parquet").resolve())
     (root / "trajectories" / f"{dataset}_splits.json").write_text(json.dumps(splits, indent=2))
     return held, splits[fold]["train"]
@@ -78,7 +109,7 @@ def kappa_measures(params: dict[str, Any], spec: FoldSpec, root: Path, train_fil
     windows = params["windows"][spec.dataset]
     env = load_network(spec.models_dir / "env.ckpt", "env", params["model"], geometry.hw, int(windows["obs_len"]), int(windows["pred_len"]))
     networks = FoldNetworks({"env": env})
-    train_mean = training_mean_field(DATA / "patches" / spec.dataset, train_files, geometry.hw)
+    train_mean = training_mean_field(root / "patches" / spec.dataset, train_files, geometry.hw)
     arrays = EnvironmentArrays({}, 0, 0, 0, {}, [])
     for source in spec.files:
         file_environment(networks, spec, source, params, root, train_mean, arrays)
@@ -94,14 +125,16 @@ def main() -> None:
     parser.add_argument("--name", default=None, help="output folder under outputs/inner_holdout (default: from the arguments)")
     parser.add_argument("overrides", nargs="*", help="dotted params keys with YAML values, e.g. train.common.env_dropout=0.25")
     args = parser.parse_args()
-    params = with_overrides(load_params(), args.overrides)
+    stored = load_params()
+    params = with_overrides(stored, args.overrides)
     params["train"]["common"]["seed"] = args.seed  # after the schema: seeds.training may hold it, which is fine here
     run = params["evaluations"][args.fold]
     benchmark, dataset = run["benchmark"], run["dataset"]
     name = args.name or "-".join([args.fold, args.scene, f"s{args.seed}", *(["kappa"] if args.kappa_only else []), *args.overrides])
     out = Path("outputs/inner_holdout") / name
     root, models = out / "data", out / "models"
-    held, train_files = scratch_root(root, dataset, args.fold, args.scene)
+    rebuild = any(item.startswith(f"patches.{dataset}.") for item in args.overrides)
+    held, train_files = scratch_root(root, dataset, args.fold, args.scene, params if rebuild else None)
     trained = ["env"] if args.kappa_only else [*NETWORKS, "finetune"]
     best = {}
     for net in trained:
@@ -111,9 +144,14 @@ def main() -> None:
         )  # fmt: skip
         best[net] = {key: result[key] for key in ("monitor", "best_val", "best_epoch")}
     spec = FoldSpec(args.fold, benchmark, dataset, held, models)
-    report: dict[str, Any] = {"fold": args.fold, "scene": args.scene, "held_out_files": held, "seed": args.seed, "overrides": args.overrides, "training": best}
+    piece_files = pq.read_table(root / "patches" / dataset / "environment.parquet", columns=["source_file"])["source_file"]
+    report: dict[str, Any] = {
+        "fold": args.fold, "scene": args.scene, "held_out_files": held, "seed": args.seed, "overrides": args.overrides,
+        "environment_pieces": int(pc.sum(pc.is_in(piece_files, pa.array(train_files))).as_py() or 0), "training": best,
+    }  # fmt: skip
     if args.kappa_only:
-        report["kappa"] = kappa_measures(params, spec, root, train_files)
+        # scored on the pieces the fields report scores (the stored patches settings), whatever the overrides
+        report["kappa"] = kappa_measures({**params, "patches": stored["patches"]}, spec, root, train_files)
     else:
         scores = evaluate_files(benchmark=benchmark, dataset=dataset, files=held, params=params, data_root=root, models_dir=models, methods=METHODS)
         report["scores"] = {m: {k: scores[m][k] for k in ("ADE", "FDE", "minADE_20", "minFDE_20", "targets") if k in scores[m]} for m in METHODS}

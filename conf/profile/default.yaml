@@ -45,8 +45,8 @@ figures:
 # samples took zara1's val single prediction from 0.441/0.958 to 0.431/0.924 m, still falling, the
 # largest gain per minute. So fine-tuning gets the biggest share (three variants per fold), kappa and phi
 # more epochs than before, and motion, psi and rho their earlier budgets with a longer patience. Every
-# network validates on all its val targets (at least 8,000: every s-th in stored order, which for
-# ETH/UCY is all of them).
+# network's final choice is made on all its val targets (at least 8,000: every s-th in stored order,
+# which for ETH/UCY is all of them); each epoch is ranked on 1,000 of them (train.common.val_epoch_samples).
 train:
   budget:
     env: {max_epochs: 8, train_samples_per_epoch: 6144, val_samples: 8000, early_stopping_patience: 3}
