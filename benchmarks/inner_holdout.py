@@ -1,7 +1,7 @@
 """One scene held out of a fold's training and validation files: what a change does on a scene the networks never saw.
 
-    .venv/bin/python benchmarks/inner_holdout.py --fold eth --scene biwi_hotel --seed 0 --kappa-only train.env.piece_target=relative
-    .venv/bin/python benchmarks/inner_holdout.py --fold eth --scene biwi_hotel --seed 0 train.common.env_dropout=0.25
+    .venv/bin/python benchmarks/inner_holdout.py --fold eth --scene biwi_hotel --seed 0 --kappa-only train.env.piece_target=absolute
+    .venv/bin/python benchmarks/inner_holdout.py --fold eth --scene biwi_hotel --seed 0 +train.common.env_dropout=0.25
 
 A fold's validation files come from its training scenes, so they cannot show how κ, or how far χ
 trusts κ, fares on an unseen scene (issue 34, causes 1 and 6). This benchmark trains on the fold's
@@ -14,27 +14,29 @@ environment set in that root with the patches stage's code; the target patches s
 
 ``--kappa-only`` trains κ alone and prints the fields report's κ measures (walkability AUCs, masked
 MSE beside the flat and training-mean fields), always on the pieces the stored patches settings give,
-so that runs with other patches overrides are scored on the same cells. Otherwise it trains all five networks and the
-``full`` fine-tuning and prints the single and best-of-20 scores of ``pf``, ``pf_stagewise`` and
-``cvm``. Overrides are dotted params keys with YAML values, checked by the schema. Outputs go under
+so that runs with other patches overrides are scored on the same cells. Otherwise it trains all five
+networks and the ``full`` fine-tuning and prints the single and best-of-20 scores of ``pf``, ``pf_stagewise`` and
+``cvm``. Overrides are Hydra overrides of ``conf/``, as for ``dvc exp run -S`` (``+key=value`` for a
+key the configs leave to the schema's default), composed and checked by ``pipeline.compose``. Outputs go under
 ``outputs/inner_holdout/`` (ignored by git).
 """
 
 from __future__ import annotations
 
 import argparse
-import copy
 import json
 import shutil
+import subprocess
+import sys
+import tempfile
 from pathlib import Path
 from typing import Any
 
 import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
-import yaml
 
-from potential_field.config import load_params, validate_params
+from potential_field.config import read_params
 from potential_field.data.atomic import write_parquet
 from potential_field.evaluation.evaluate import evaluate_files
 from potential_field.evaluation.fields_report import EnvironmentArrays, FoldSpec, environment_summary, file_environment, training_mean_field
@@ -48,18 +50,15 @@ DATA = Path("data")
 METHODS = ["pf", "pf_stagewise", "cvm"]
 
 
-def with_overrides(params: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
-    """``params`` with each ``a.b.c=value`` (a YAML value) set, then checked by the schema."""
-    changed = copy.deepcopy(params)
-    for item in overrides:
-        key, _, value = item.partition("=")
-        *parents, leaf = key.split(".")
-        node = changed
-        for part in parents:
-            node = node.setdefault(part, {})
-        node[leaf] = yaml.safe_load(value)
-    validate_params(changed, "overrides")
-    return changed
+def composed_params(overrides: list[str]) -> dict[str, Any]:
+    """conf/ composed with Hydra ``overrides`` (as for ``dvc exp run -S``) by ``pipeline.compose``, which
+    checks them and the result against the schema; a bad one is its ``error:`` line and exit code."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "params.yaml"
+        composed = subprocess.run([sys.executable, "-m", "pipeline.compose", *overrides, "--out", str(out)], check=False)
+        if composed.returncode:
+            raise SystemExit(composed.returncode)
+        return read_params(out)
 
 
 def rebuilt_patches(patches: Path, dataset: str, params: dict[str, Any]) -> int:
@@ -123,17 +122,17 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0, help="train.common.seed")
     parser.add_argument("--kappa-only", action="store_true", help="train and score κ alone")
     parser.add_argument("--name", default=None, help="output folder under outputs/inner_holdout (default: from the arguments)")
-    parser.add_argument("overrides", nargs="*", help="dotted params keys with YAML values, e.g. train.common.env_dropout=0.25")
+    parser.add_argument("overrides", nargs="*", help="Hydra overrides of conf/, as for `dvc exp run -S`, e.g. +train.common.env_dropout=0.25")
     args = parser.parse_args()
-    stored = load_params()
-    params = with_overrides(stored, args.overrides)
+    stored = composed_params([])
+    params = composed_params(args.overrides)
     params["train"]["common"]["seed"] = args.seed  # after the schema: seeds.training may hold it, which is fine here
     run = params["evaluations"][args.fold]
     benchmark, dataset = run["benchmark"], run["dataset"]
     name = args.name or "-".join([args.fold, args.scene, f"s{args.seed}", *(["kappa"] if args.kappa_only else []), *args.overrides])
     out = Path("outputs/inner_holdout") / name
     root, models = out / "data", out / "models"
-    rebuild = any(item.startswith(f"patches.{dataset}.") for item in args.overrides)
+    rebuild = params["patches"][dataset] != stored["patches"][dataset]
     held, train_files = scratch_root(root, dataset, args.fold, args.scene, params if rebuild else None)
     trained = ["env"] if args.kappa_only else [*NETWORKS, "finetune"]
     best = {}
