@@ -319,3 +319,21 @@ def test_count_parameters_hand_case() -> None:
     layer.bias.requires_grad_(False)
     assert count_parameters(layer) == 8
     assert count_parameters(layer, trainable_only=True) == 6
+
+
+def test_speed_net_reads_the_smoothed_speeds_it_is_given() -> None:
+    """Last four positions 0, 1, 2, 4 along +col: k = 2 -> the last step, 2; k = 4 -> the least-squares
+    slope over t = 0..3, Σ(t - 1.5)(x - 1.75) / Σ(t - 1.5)² = 6.5 / 5 = 1.3. They join the head's
+    input after the pooled field."""
+    torch.manual_seed(0)
+    net = SpeedNet(pred_len=3, smoothed_speed_steps=(2, 4), grid_hw=(32, 32)).eval()
+    assert net.head[0].in_features == 64 * 2 * 2 + 2
+    assert count_parameters(net) == count_parameters(SpeedNet(pred_len=3)) + 2 * 64
+    past = torch.zeros(1, 8, 2)
+    past[0, -4:, 0] = torch.tensor([0.0, 1.0, 2.0, 4.0])
+    seen = []
+    net.head.register_forward_hook(lambda module, inputs, output: seen.append(inputs[0]))
+    net(torch.rand(1, 1, 32, 32), past)
+    torch.testing.assert_close(seen[0][0, -2:], torch.tensor([2.0, 1.3]))
+    with pytest.raises(ValueError, match="smoothed_speed_steps"):
+        SpeedNet(smoothed_speed_steps=(9,), obs_len=8)

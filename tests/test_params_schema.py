@@ -194,7 +194,8 @@ def test_every_constrained_key_rejects_a_value_its_constraint_forbids() -> None:
                         (("train", "common", "direction_min_step_m"), 0.0), (("train", "common", "time_scales"), [0.6]),
                         (("train", "common", "lr_schedule"), "cosine"), (("train", "common", "ema_decay"), 0.98),
                         (("train", "common", "val_epoch_samples"), 1000), (("train", "common", "final_candidates"), 2),
-                        (("train", "common", "env_dropout"), 0.25), (("train", "env", "piece_target"), "relative")]:  # fmt: skip
+                        (("train", "common", "env_dropout"), 0.25), (("train", "env", "piece_target"), "relative"),
+                        (("model", "speed", "smoothed_speed_steps"), [2, 4]), (("model", "motion", "unit_directions"), True)]:  # fmt: skip
         base = _set(base, path, value)  # optional, so absent from params.yaml
     cases = list(constrained_cases(Params, base))
     failures = []

@@ -186,6 +186,8 @@ CONFIG_CASES = [
     ("compose_unknown_sampler", None, (compose.main, ["sampler=best"]), "Could not find 'sampler/best'", "conf:"),
     ("compose_foreign_sampler_key", None, (compose.main, ["+sampler.candidates=100"]), "sampler.candidates: not a key of the qmc sampler", "conf:"),
     ("compose_sampler_key_missing", None, (compose.main, ["~samplers.mixture.component_share"]), "samplers.mixture.component_share: the mixture sampler needs it", "conf:"),
+    ("compose_smoothed_k_above_obs", None, (compose.main, ["+model.speed.smoothed_speed_steps=[2,9]"]), "model.speed.smoothed_speed_steps: [2, 9] has a k above windows.eth_ucy.obs_len (8)", "conf:"),
+    ("compose_smoothed_k_twice", None, (compose.main, ["+model.speed.smoothed_speed_steps=[2,2]"]), "model.speed.smoothed_speed_steps: lists a k twice: [2, 2]", "conf:"),
     ("compose_too_few_candidates", None, (compose.main, ["samplers.endpoint.candidates=5"]), "samplers.endpoint.candidates: 5 is below eval.k_samples (20)", "conf:"),
     ("stage_wrong_type", ("data.eth_ucy.frames_per_step", "ten"), (ingest.main, ["--dataset", "eth_ucy"]),
      "data.eth_ucy.frames_per_step: must be a valid integer, found 'ten'", "params.yaml:"),

@@ -36,6 +36,20 @@ def test_direction_is_read_where_the_agent_is() -> None:
     torch.testing.assert_close(path[0], torch.tensor([[7.0, 4.5], [8.0, 4.5], [8.5, 5.0], [8.5, 6.0]]))
 
 
+def test_unit_directions_read_at_unit_length() -> None:
+    # Columns < 8 point right, columns >= 8 down. At col 8.0 the bilinear read is (0.5, 0.5), of length
+    # 1/√2: the plain rollout steps 1/√2 cells there, the unit one 1 cell along (1, 1)/√2.
+    fields = uniform(1, (1.0, 0.0), 1.0, steps=3)
+    fields.direction[:, :, :, 8:] = torch.tensor([0.0, 1.0]).view(1, 2, 1, 1)
+    unit = Fields(fields.direction, fields.angle_var, fields.speed_mean, fields.speed_var, unit_directions=True)
+    plain_path, unit_path = rollout(fields, torch.tensor([[7.0, 4.5]])), rollout(unit, torch.tensor([[7.0, 4.5]]))
+    torch.testing.assert_close(plain_path[0, 1], torch.tensor([8.5, 5.0]))
+    half = 1.0 / math.sqrt(2.0)
+    torch.testing.assert_close(unit_path[0, 1], torch.tensor([8.0 + half, 4.5 + half]))
+    torch.testing.assert_close(unit_path[0, 0], plain_path[0, 0])  # a unit read (cell 6.5-7.5, rightward) is unchanged
+    assert unit.map(torch.Tensor.double).unit_directions
+
+
 def test_positions_outside_the_patch_read_the_border() -> None:
     path = rollout(uniform(1, (0.0, -1.0), 3.0, steps=4), torch.tensor([[8.0, 2.0]]))
     torch.testing.assert_close(path[0, :, 1], torch.tensor([-1.0, -4.0, -7.0, -10.0]))  # keeps going with the border value
@@ -80,3 +94,14 @@ def test_each_sample_is_its_agents_rollout_with_its_own_noise() -> None:
     torch.testing.assert_close(samples, expected, rtol=0, atol=1e-5)
     certain = Fields(fields.direction, torch.zeros_like(fields.angle_var), fields.speed_mean, torch.zeros_like(fields.speed_var), fields.force)
     torch.testing.assert_close(sample_rollouts(certain, start, 2, gen)[:, 0], rollout(fields, start))  # no variance: the mean
+
+
+def test_the_fold_networks_pass_the_unit_read_to_their_fields() -> None:
+    from potential_field.models.motion import FusedMotion, MotionField
+    from potential_field.models.speed import SpeedDistribution
+    from potential_field.prediction.predictor import FoldNetworks, _Parts
+
+    field = MotionField(torch.ones(1, 2, 4, 4), torch.ones(1, 1, 4, 4))
+    parts = _Parts(field, field, FusedMotion(field.direction, field.angle_var, torch.ones(1, 1, 4, 4)), SpeedDistribution(torch.ones(1, 3), torch.ones(1, 3)), None)
+    assert FoldNetworks({}, unit_directions=True)._assemble(parts, True, False).unit_directions
+    assert not FoldNetworks({})._assemble(parts, True, False).unit_directions

@@ -144,6 +144,8 @@ InertialModel:
 Chi:
   hidden: Hidden width.
   n_hidden_layers: Hidden layers.
+MotionModel:
+  unit_directions: 'Each bilinear read of a direction field (rollout, teacher-forced displacements) is scaled back to unit length, so that cells whose directions disagree do not slow the step; false (the default): the interpolated vector as read.'
 SpeedModel:
   pooled_size: Side of the pooled feature layout; at most the deepest map's side (patch / (stem_stride * 2**depth)).
   hidden: Hidden layer widths of the head.
@@ -151,6 +153,7 @@ SpeedModel:
   base_speed_steps: 'k: the base speed is the length of the least-squares velocity over the last k observed positions (2 = the last step).'
   features: Observed feature families (fields.observed) concatenated with the pooled features into the head; [] = none.
   zero_head: 'The head''s last layer starts at zero: an untrained psi predicts the base speed (with relative_to_last_speed, constant velocity''s).'
+  smoothed_speed_steps: 'For each k, the least-squares speed over the last k observed positions joins the head''s inputs (cells per step), so that psi can learn when to smooth the observed speed; [] (the default): none.'
 ZetaModel:
   heading: 'vector: a raw 2-vector normalised per cell; angle: the angle from +u (the observed heading), its 1x1 head zero-initialised, so an untrained zeta is the constant-velocity heading.'
 EnvModel:

@@ -494,6 +494,7 @@ class MotionModel(Section):
 
     zeta: ZetaModel
     chi: Chi
+    unit_directions: bool = Field(default=False)
 
 
 class SpeedModel(UNetBlock):
@@ -505,12 +506,15 @@ class SpeedModel(UNetBlock):
     base_speed_steps: int = Field(ge=2)
     features: list[ObservedFamily]
     zero_head: bool = Field(default=False)
+    smoothed_speed_steps: list[Annotated[int, Field(ge=2)]] = Field(default=[])  # pydantic copies a mutable default per instance
 
     @model_validator(mode="after")
     def _unique_features(self) -> SpeedModel:
-        """`model.speed.features` lists each family once."""
+        """`model.speed.features` lists each family once, and `smoothed_speed_steps` each k once."""
         if len(set(self.features)) != len(self.features):
             raise ValueError(f"features: lists a family twice: {self.features}")
+        if len(set(self.smoothed_speed_steps)) != len(self.smoothed_speed_steps):
+            raise ValueError(f"smoothed_speed_steps: lists a k twice: {self.smoothed_speed_steps}")
         return self
 
 
@@ -866,7 +870,7 @@ class Params(Section):
     @model_validator(mode="after")
     def _steps_fit_the_past(self) -> Params:
         """`fields.<dataset>.geometry.heading_steps` is at most `windows.<dataset>.obs_len`, and so is
-        `model.speed.base_speed_steps` for every dataset in `evaluations`."""
+        `model.speed.base_speed_steps` and each of `model.speed.smoothed_speed_steps` for every dataset in `evaluations`."""
         for dataset in self.data.names():
             steps, obs_len = getattr(self.fields, dataset).geometry.heading_steps, getattr(self.windows, dataset).obs_len
             if steps > obs_len:
@@ -875,6 +879,8 @@ class Params(Section):
             steps, obs_len = self.model.speed.base_speed_steps, getattr(self.windows, dataset).obs_len
             if steps > obs_len:
                 raise ValueError(f"model.speed.base_speed_steps: {steps} is above windows.{dataset}.obs_len ({obs_len})")
+            if any(k > obs_len for k in self.model.speed.smoothed_speed_steps):
+                raise ValueError(f"model.speed.smoothed_speed_steps: {self.model.speed.smoothed_speed_steps} has a k above windows.{dataset}.obs_len ({obs_len})")
         return self
 
     @model_validator(mode="after")

@@ -7,6 +7,11 @@ speed does not (zara1 / univ folds' validation files, 32 x 32 fields: single ADE
 and 0.379 -> 0.362 m). The base speed may instead be the least-squares velocity's length over the
 last k observed positions (``base_speed_steps``; k = 2 is the last step).
 
+The head may also see the least-squares speeds over the last k observed positions for several k
+(``smoothed_speed_steps``), so that it can learn when to smooth the observed speed (issue 34: a
+constant velocity from the last 4-8 positions is 0.07 m better on hotel). φ needs no such input:
+its first layer is linear in every observed position, and a least-squares velocity is linear in them.
+
 Besides the field, the head may see explicit observed features (``features``: families of
 `potential_field.fields.observed`, the stored ``observed_features`` columns), each through a fixed
 transform, no statistic of the data: counts and distances (``neighbour_count``,
@@ -47,7 +52,9 @@ class SpeedNet(nn.Module):
     pooled_size layout (where along +u the field falls off carries the speed), at most the deepest
     map's side: ValueError for a larger one on ``grid_hw`` (checked again on each input), whose
     extra cells would be copies. ``features``: observed feature families (``obs_len`` observed
-    steps) whose columns join the pooled features; () is the field-only network. ``zero_head``: the
+    steps) whose columns join the pooled features; () is the field-only network.
+    ``smoothed_speed_steps``: for each k, the least-squares speed over the last k observed positions
+    (cells per step) joins them too. ``zero_head``: the
     head's last layer starts at zero, so an untrained ψ predicts the base speed at every step.
     forward: field (N, in_channels, H, W), past_cr (N, T_obs, 2) agent-frame cells, observed
     (N, F) the stored ``observed_features`` (all columns; needed when ``features`` is not empty) ->
@@ -72,6 +79,7 @@ class SpeedNet(nn.Module):
         obs_len: int = 8,
         grid_hw: tuple[int, int] | None = None,
         zero_head: bool = False,
+        smoothed_speed_steps: Sequence[int] = (),
     ) -> None:
         super().__init__()
         if pred_len < 1:
@@ -80,6 +88,8 @@ class SpeedNet(nn.Module):
             raise ValueError(f"min_variance must be > 0, got {min_variance}")
         if not 2 <= base_speed_steps <= obs_len:
             raise ValueError(f"base_speed_steps must be in [2, obs_len = {obs_len}], got {base_speed_steps}")
+        if any(not 2 <= k <= obs_len for k in smoothed_speed_steps):
+            raise ValueError(f"smoothed_speed_steps must each be in [2, obs_len = {obs_len}], got {list(smoothed_speed_steps)}")
         self.pred_len = pred_len
         self.min_variance = min_variance
         self.relative_to_last_speed = relative_to_last_speed
@@ -95,8 +105,11 @@ class SpeedNet(nn.Module):
         self.register_buffer("columns", torch.tensor(columns, dtype=torch.long), persistent=False)
         self.register_buffer("log1p_columns", torch.tensor([names[c] in LOG1P_COLUMNS for c in columns]), persistent=False)
         self.register_buffer("base_weights", torch.from_numpy(least_squares_weights(base_speed_steps)).float(), persistent=False)
+        for k in smoothed_speed_steps:
+            self.register_buffer(f"smoothed_weights_{k}", torch.from_numpy(least_squares_weights(k)).float(), persistent=False)
+        self.smoothed_speed_steps = tuple(smoothed_speed_steps)
         self.pool = nn.AdaptiveAvgPool2d(pooled_size)
-        self.head = MLP(self.encoder.widths[-1] * pooled_size**2 + len(columns), hidden, 2 * pred_len)
+        self.head = MLP(self.encoder.widths[-1] * pooled_size**2 + len(columns) + len(self.smoothed_speed_steps), hidden, 2 * pred_len)
         if zero_head:  # raw 0: with relative_to_last_speed the mean starts at the base speed (constant velocity's)
             nn.init.zeros_(self.head[-1].weight)
             nn.init.zeros_(self.head[-1].bias)
@@ -127,6 +140,9 @@ class SpeedNet(nn.Module):
         pooled = self.pool(self.encoder(field)[-1]).flatten(1)
         if len(self.features):
             pooled = torch.cat([pooled, self.observed_inputs(observed).to(pooled.dtype)], dim=1)
+        if self.smoothed_speed_steps:
+            smoothed = [base_speed(past_cr, getattr(self, f"smoothed_weights_{k}")) for k in self.smoothed_speed_steps]
+            pooled = torch.cat([pooled, torch.stack(smoothed, dim=1).to(pooled.dtype)], dim=1)
         raw = self.head(pooled)
         mean_raw, var_raw = raw.split(self.pred_len, dim=1)
         if self.relative_to_last_speed:

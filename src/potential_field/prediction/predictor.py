@@ -95,6 +95,7 @@ class FoldNetworks:
     nets: dict[str, nn.Module]
     precision: str = "fp32"
     compiled: bool = False
+    unit_directions: bool = False  # model.motion.unit_directions: the rollout's direction reads at unit length
 
     def __post_init__(self) -> None:
         if self.precision not in PRECISIONS:
@@ -117,7 +118,7 @@ class FoldNetworks:
                 tuned = load_network(path, name, model_cfg, geometry_hw, obs_len, pred_len, prefix=f"net.{name}.", required=False)
                 if tuned is not None:
                     nets[name] = tuned
-        return cls(nets, precision, compiled)
+        return cls(nets, precision, compiled, bool(model_cfg["motion"].get("unit_directions", False)))
 
     @torch.inference_mode()
     def fields(self, batch: Mapping[str, torch.Tensor], environment: bool, social: bool) -> Fields:
@@ -158,15 +159,14 @@ class FoldNetworks:
         speed = self.nets["speed"](inertial_field, batch["past_cells"], batch.get("observed_features"))
         return _Parts(o_x, o_i, fused, speed, self.nets["social"](batch) if social else None)
 
-    @staticmethod
-    def _assemble(parts: _Parts, environment: bool, social: bool) -> Fields:
+    def _assemble(self, parts: _Parts, environment: bool, social: bool) -> Fields:
         o_x, o_i, fused, speed, force = parts
         components = None
         if environment:
             components = (torch.cat([o_x.direction, o_i.direction], dim=1), torch.cat([o_x.angle_var, o_i.angle_var], dim=1), fused.weight)
         else:
             fused = fuse_motion(o_x, o_x, torch.ones_like(o_x.angle_var))  # Y = 1: O = O_X
-        return Fields(fused.direction, fused.angle_var, speed.mean, speed.var, force if social else None, components)
+        return Fields(fused.direction, fused.angle_var, speed.mean, speed.var, force if social else None, components, self.unit_directions)
 
 
 class Potentials(NamedTuple):

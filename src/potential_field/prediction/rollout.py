@@ -2,7 +2,8 @@
 
 D_tau = O * S(tau) + F_tau;  x_{tau+1} = x_tau + D_tau(x_tau), every map read bilinearly at the current
 sub-cell position (``models.sampling.read_at``, i.e. ``F.grid_sample``; positions that leave the
-patch read the border value). Positions are agent-frame cells (col, row). The force holds G maps
+patch read the border value; with ``Fields.unit_directions`` the direction read is scaled back to
+unit length). Positions are agent-frame cells (col, row). The force holds G maps
 (``models.social.SocialNet``); step tau reads map floor(tau * G / T) (G = 1: one static force).
 
 K samples (DESIGN §4, A7): per sample j one draw eps_j ~ N(0, 1) for the heading and one eps'_j for
@@ -34,12 +35,21 @@ class Fields:
     # (``prediction.samplers``): directions (N, 2C, H, W) and angle variances (N, C, H, W) of O_X then
     # O_I, and χ's weight Y of O_X (N, 1, H, W); None where O is a single field.
     components: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
+    # Whether each bilinear read of a direction is scaled back to unit length (model.motion.unit_directions):
+    # between cells whose directions disagree the interpolated vector is shorter, which would slow the step.
+    unit_directions: bool = False
 
     def map(self, function: Callable[[torch.Tensor], torch.Tensor]) -> Fields:
         """The fields with ``function`` applied to each tensor (the absent force stays absent)."""
         apply = lambda t: None if t is None else function(t)  # noqa: E731
         components = None if self.components is None else tuple(function(t) for t in self.components)
-        return Fields(apply(self.direction), apply(self.angle_var), apply(self.speed_mean), apply(self.speed_var), apply(self.force), components)
+        return Fields(apply(self.direction), apply(self.angle_var), apply(self.speed_mean), apply(self.speed_var), apply(self.force), components,
+                      self.unit_directions)  # fmt: skip
+
+
+def unit_length(vectors: torch.Tensor) -> torch.Tensor:
+    """Vectors (..., 2) scaled to length 1 (a zero vector stays zero)."""
+    return vectors / vectors.norm(dim=-1, keepdim=True).clamp_min(1e-6)
 
 
 def _rotate(vectors: torch.Tensor, angle: torch.Tensor) -> torch.Tensor:
@@ -114,6 +124,8 @@ def rollouts(
         else:
             direction, angle_var = _read_motion(fields, position, component)
             sigma = angle_var.sqrt()
+        if fields.unit_directions:
+            direction = unit_length(direction)
         if heading_noise is not None:
             noise = heading_noise if heading_noise.ndim == 2 else heading_noise[..., tau]
             direction = _rotate(direction, noise * sigma)

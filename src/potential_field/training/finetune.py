@@ -110,7 +110,7 @@ class FinetuneModule(NetworkModule):
             directions = (o_x,)
         speed = self.net["speed"](inertial_field, batch["past_cells"], batch.get("observed_features"))
         force = self.net["social"](batch) if self.variant.social else None
-        return Fields(fused.direction, fused.angle_var, speed.mean, speed.var, force), (directions, fused, speed, force)
+        return Fields(fused.direction, fused.angle_var, speed.mean, speed.var, force, unit_directions=self.unit_directions), (directions, fused, speed, force)
 
     def loss_and_metrics(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """ADE + FDE (m) of the single prediction, + k_sample_weight · minADE_K (m) of K samples,
@@ -132,7 +132,7 @@ class FinetuneModule(NetworkModule):
         stagewise = sum(losses.direction_nll(d.direction, d.angle_var, *nll_args) for d in directions)
         stagewise = stagewise + losses.speed_nll(speed.mean, speed.var, batch["step_speed_cells"], beta=float(cfg["nll_beta"]))
         if force is not None:
-            residual = future - batch["step_start_cells"] - non_social_displacement(fused, speed.mean, batch["step_start_cells"])
+            residual = future - batch["step_start_cells"] - non_social_displacement(fused, speed.mean, batch["step_start_cells"], self.unit_directions)
             stagewise = stagewise + losses.social_loss(force, batch["step_start_cells"], residual.detach(), float(cfg["smoothness_weight"]))
         ade_fde = single["ade_m"] + single["fde_m"]
         loss = ade_fde + float(cfg["k_sample_weight"]) * min_ade + float(cfg["stagewise_weight"]) * stagewise

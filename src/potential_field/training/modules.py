@@ -23,7 +23,7 @@ from potential_field.models.motion import FusedMotion  # noqa: E402
 from potential_field.models.sampling import read_at  # noqa: E402
 from potential_field.models.speed import last_step_speed  # noqa: E402
 from potential_field.models.summary import count_parameters  # noqa: E402
-from potential_field.prediction.rollout import Fields, rollout  # noqa: E402
+from potential_field.prediction.rollout import Fields, rollout, unit_length  # noqa: E402
 from potential_field.samples.datasets import model_inputs  # noqa: E402
 
 
@@ -51,6 +51,7 @@ class NetworkModule(L.LightningModule):
         super().__init__()
         self.save_hyperparameters(ignore=["upstream_paths"])
         self.train_cfg = dict(train_cfg)
+        self.unit_directions = bool(model_cfg["motion"].get("unit_directions", False))  # as the rollout of predict reads O
         self.net, upstream = self.build_networks(model_cfg, geometry_hw, obs_len, pred_len, upstream_paths or {})
         self.upstream = nn.ModuleDict(upstream)
         self.upstream.requires_grad_(False)
@@ -240,11 +241,13 @@ def straight_ahead(start_cr: torch.Tensor, speed: torch.Tensor) -> torch.Tensor:
     return start_cr[:, None] + torch.stack([travel, torch.zeros_like(travel)], dim=-1)
 
 
-def direction_rollout_ade(direction: torch.Tensor, true_speed: torch.Tensor, start_cr: torch.Tensor, future_cr: torch.Tensor) -> torch.Tensor:
+def direction_rollout_ade(
+    direction: torch.Tensor, true_speed: torch.Tensor, start_cr: torch.Tensor, future_cr: torch.Tensor, unit_directions: bool = False,
+) -> torch.Tensor:  # fmt: skip
     """Mean distance (cells) from the truth (N, T, 2) of the single rollout from start_cr (N, 2) through
     a direction field (N, 2, H, W) at the true speeds (N, T): the direction part of the ADE,
     differentiable in the field."""
-    fields = Fields(direction, torch.ones_like(direction[:, :1]), true_speed, torch.ones_like(true_speed))
+    fields = Fields(direction, torch.ones_like(direction[:, :1]), true_speed, torch.ones_like(true_speed), unit_directions=unit_directions)
     return displacement_errors_m(rollout(fields, start_cr), future_cr, 1.0)["ade_m"]
 
 
@@ -274,11 +277,11 @@ class MotionModule(NetworkModule):
         if self.training and weight == 0.0:
             return nll, {}
         start = batch["past_cells"][:, -1]
-        ade = direction_rollout_ade(fields[2].direction, batch["step_speed_cells"], start, batch["future_cells"])
+        ade = direction_rollout_ade(fields[2].direction, batch["step_speed_cells"], start, batch["future_cells"], self.unit_directions)
         metrics = {"nll": nll, "rollout_ade": ade}
         if not self.training:  # the fused field at the constant observed speed: a single prediction, meters
             speed = last_step_speed(batch["past_cells"])[:, None].expand_as(batch["step_speed_cells"])
-            fields = Fields(fields[2].direction, fields[2].angle_var, speed, torch.zeros_like(speed))
+            fields = Fields(fields[2].direction, fields[2].angle_var, speed, torch.zeros_like(speed), unit_directions=self.unit_directions)
             metrics |= displacement_errors_m(rollout(fields, start), batch["future_cells"], self.hparams.metres_per_cell)
         return nll + weight * ade, metrics
 
@@ -332,9 +335,11 @@ class SpeedModule(NetworkModule):
         return fig
 
 
-def non_social_displacement(fused: FusedMotion, speed_mean: torch.Tensor, positions_cr: torch.Tensor) -> torch.Tensor:
-    """O(x_tau) * S(tau): the fused unit direction read at each position times that step's mean speed."""
-    return read_at(fused.direction, positions_cr) * speed_mean[..., None]
+def non_social_displacement(fused: FusedMotion, speed_mean: torch.Tensor, positions_cr: torch.Tensor, unit_directions: bool = False) -> torch.Tensor:
+    """O(x_tau) * S(tau): the fused unit direction read at each position (scaled back to unit length
+    with ``unit_directions``, as the rollout reads it) times that step's mean speed."""
+    direction = read_at(fused.direction, positions_cr)
+    return (unit_length(direction) if unit_directions else direction) * speed_mean[..., None]
 
 
 class SocialModule(NetworkModule):
@@ -358,12 +363,12 @@ class SocialModule(NetworkModule):
         full single prediction (fused field, mean speeds, this force) from the truth."""
         force = self.net(batch)
         fused, speed = self.frozen_motion(batch)
-        residual = batch["future_cells"] - batch["step_start_cells"] - non_social_displacement(fused, speed, batch["step_start_cells"])
+        residual = batch["future_cells"] - batch["step_start_cells"] - non_social_displacement(fused, speed, batch["step_start_cells"], self.unit_directions)
         fit = losses.social_loss(force, batch["step_start_cells"], residual, float(self.train_cfg["smoothness_weight"]))
         fit_weight, weight = float(self.train_cfg["fit_weight"]), float(self.train_cfg["rollout_weight"])
         if self.training and weight == 0.0:
             return fit_weight * fit, {}
-        fields = Fields(fused.direction, fused.angle_var, speed, torch.zeros_like(speed), force)
+        fields = Fields(fused.direction, fused.angle_var, speed, torch.zeros_like(speed), force, unit_directions=self.unit_directions)
         predicted = rollout(fields, batch["past_cells"][:, -1])
         ade = displacement_errors_m(predicted, batch["future_cells"], 1.0)["ade_m"]
         metrics = {"fit": fit, "rollout_ade": ade, **displacement_errors_m(predicted, batch["future_cells"], self.hparams.metres_per_cell)}
