@@ -44,7 +44,7 @@ class Fields:
         apply = lambda t: None if t is None else function(t)  # noqa: E731
         components = None if self.components is None else tuple(function(t) for t in self.components)
         return Fields(apply(self.direction), apply(self.angle_var), apply(self.speed_mean), apply(self.speed_var), apply(self.force), components,
-                      self.unit_directions)  # fmt: skip
+                      unit_directions=self.unit_directions)  # fmt: skip
 
 
 def unit_length(vectors: torch.Tensor) -> torch.Tensor:
