@@ -16,6 +16,7 @@ from potential_field.prediction.samplers import (
     endpoint_clusters,
     heading_walk,
     mixture_components,
+    profile_noise,
     qmc_noise,
     sample_futures,
 )
@@ -51,21 +52,60 @@ def largest_cdf_gap(uniform: torch.Tensor) -> torch.Tensor:
     return torch.maximum(rank / k - ordered, ordered - (rank - 1) / k).amax(dim=-1)
 
 
-def test_qmc_points_are_standard_normal_and_evenly_spread_per_agent() -> None:
+@pytest.mark.parametrize("dimensions", [2, 4])
+def test_qmc_points_are_standard_normal_and_evenly_spread_per_agent(dimensions: int) -> None:
     # K = 20 (eval.k_samples) is no power of two: in each dimension the first 16 scrambled Sobol points hold
     # one point per 1/16 interval and the next 4 one per 1/4 interval. Any interval of length L then holds
     # 16 L ± <2 of the 16 (whole cells inside, two partial end cells) and 4 L ± <2 of the 4, so 20 L ± <4 in
     # all; the agent's shift mod 1 turns [0, x) into such an interval, so every agent's empirical CDF stays
     # within 4/20 = 0.2 of the uniform one. 20 iid uniforms pass that bound only two times in three.
     k = 20
-    noise = qmc_noise(500, k, torch.Generator().manual_seed(0), torch.float64)
-    assert noise.shape == (2, 500, k)
+    # The bound holds in each dimension of a Sobol sequence (every one-dimensional projection is such a net).
+    noise = qmc_noise(500, k, torch.Generator().manual_seed(0), torch.float64, dimensions)
+    assert noise.shape == (dimensions, 500, k)
     uniform = torch.special.ndtr(noise)
     assert largest_cdf_gap(uniform).max() < 4 / k
-    iid = torch.rand((2, 500, k), generator=torch.Generator().manual_seed(0), dtype=torch.float64)
+    iid = torch.rand((dimensions, 500, k), generator=torch.Generator().manual_seed(0), dtype=torch.float64)
     assert (largest_cdf_gap(iid) >= 4 / k).float().mean() > 0.25  # the bound tells the two apart
     assert abs(noise.mean().item()) < 0.02 and abs(noise.std().item() - 1.0) < 0.02
     assert not torch.equal(noise[:, 0], noise[:, 1])  # each agent its own shift
+
+
+def test_profile_noise_adds_a_growing_turn_and_a_centred_speed_tilt() -> None:
+    # T = 4: the turn reaches 1/4, 2/4, 3/4, 4/4 of omega; the tilt runs -3/4, -1/4, 1/4, 3/4 of a.
+    heading, speed, turn, tilt = qmc_noise(3, 5, torch.Generator().manual_seed(7), dimensions=4)
+    noise = profile_noise(3, 5, 4, 2.0, 0.5, torch.Generator().manual_seed(7))
+    assert noise.heading.shape == noise.speed.shape == (3, 5, 4)
+    for tau, (grow, centre) in enumerate(zip([0.25, 0.5, 0.75, 1.0], [-0.75, -0.25, 0.25, 0.75])):
+        torch.testing.assert_close(noise.heading[..., tau], heading + 2.0 * turn * grow)
+        torch.testing.assert_close(noise.speed[..., tau], speed + 0.5 * tilt * centre)
+    flat = profile_noise(3, 5, 4, 0.0, 0.0, torch.Generator().manual_seed(7))
+    assert torch.equal(flat.heading, heading[..., None].expand(3, 5, 4)) and torch.equal(flat.speed, speed[..., None].expand(3, 5, 4))
+
+
+def test_a_profile_sample_turns_at_a_constant_rate_and_tilts_its_speed() -> None:
+    # O along +col with angle sd 0.2 rad, speed 1 ± 0.1 cells per step (uniform_fields). Heading offset
+    # h = 0, turn omega = 1, scale 1: the heading at step tau is 0.2 * (tau + 1) / T rad; speed offset 0,
+    # tilt a = 2, scale 1: step tau's length is 1 + 0.1 * 2 * (2 tau + 1 - T) / T.
+    steps = 4
+    fields = uniform_fields(1, steps)
+    tau = torch.arange(steps, dtype=torch.float32)
+    heading = (0.0 + 1.0 * 1.0 * (tau + 1) / steps)[None, None]
+    speed = (0.0 + 1.0 * 2.0 * (2 * tau + 1 - steps) / steps)[None, None]
+    path = rollouts(fields, torch.full((1, 1, 2), 8.0), heading, speed)[0, 0]
+    angle = 0.2 * (tau + 1) / steps
+    length = 1.0 + 0.1 * 2.0 * (2 * tau + 1 - steps) / steps
+    expected = 8.0 + torch.cumsum(torch.stack([length * angle.cos(), length * angle.sin()], dim=1), dim=0)
+    torch.testing.assert_close(path, expected)
+
+
+def test_the_profile_sampler_rolls_its_noise() -> None:
+    fields, start = uniform_fields(), torch.full((3, 2), 8.0)
+    cfg = {"name": "profile", "turn_scale": 1.5, "accel_scale": 0.5}
+    drawn = sample_futures(fields, start, 5, cfg, torch.Generator().manual_seed(2))
+    noise = profile_noise(3, 5, 4, 1.5, 0.5, torch.Generator().manual_seed(2))
+    torch.testing.assert_close(drawn.futures, rollouts(fields, start[:, None].expand(3, 5, 2), noise.heading, noise.speed), rtol=0, atol=0)
+    assert drawn.density is drawn.futures
 
 
 def test_the_heading_walk_is_an_ar1_process() -> None:

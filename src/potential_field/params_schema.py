@@ -389,8 +389,8 @@ class Subsets(Section):
     approach_radius_m: float = Field(gt=0)
 
 
-SamplerName = Literal["iid", "qmc", "mixture", "endpoint"]  # `potential_field.prediction.samplers.SAMPLERS` (a test keeps them equal)
-SAMPLER_KEYS = {"iid": (), "qmc": (), "mixture": ("component_share", "heading_correlation"), "endpoint": ("candidates", "iterations", "representative")}
+SamplerName = Literal["iid", "qmc", "profile", "mixture", "endpoint"]  # `potential_field.prediction.samplers.SAMPLERS` (a test keeps them equal)
+SAMPLER_KEYS = {"iid": (), "qmc": (), "profile": ("turn_scale", "accel_scale"), "mixture": ("component_share", "heading_correlation"), "endpoint": ("candidates", "iterations", "representative")}
 
 
 class Sampler(Section):
@@ -402,6 +402,8 @@ class Sampler(Section):
     candidates: int | None = Field(default=None, ge=1)
     iterations: int | None = Field(default=None, ge=0)
     representative: Literal["medoid", "mean"] | None = Field(default=None)
+    turn_scale: float | None = Field(default=None, ge=0, le=10)
+    accel_scale: float | None = Field(default=None, ge=0, le=10)
 
     @model_validator(mode="after")
     def _own_keys(self) -> Sampler:

@@ -97,14 +97,15 @@ def rollouts(
 ) -> torch.Tensor:  # fmt: skip
     """P trajectories per agent through the agent's fields: start (N, P, 2), noise (N, P) -> (N, P, T, 2).
 
-    heading_noise may also be (N, P, T), one draw per step; ``component`` (N, P) names the field
+    heading_noise and speed_noise may also be (N, P, T), one draw per step; ``component`` (N, P) names the field
     each trajectory follows (``_read_motion``), None the fused field O for all.
     """
     steps = fields.speed_mean.shape[1]
     position = start_cr
     speed = fields.speed_mean[:, None, :]  # (N, 1, T)
     if speed_noise is not None:
-        speed = (speed + speed_noise[..., None] * fields.speed_var.sqrt()[:, None, :]).clamp(min=0.0)  # (N, P, T)
+        per_step = speed_noise[..., None] if speed_noise.ndim == 2 else speed_noise
+        speed = (speed + per_step * fields.speed_var.sqrt()[:, None, :]).clamp(min=0.0)  # (N, P, T)
     out = []
     for tau in range(steps):  # a loop over the predicted steps only; agents and samples are batched
         if component is None:

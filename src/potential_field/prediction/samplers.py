@@ -9,6 +9,13 @@ the noise that drives them and in what is kept:
   (``torch.quasirandom.SobolEngine``), each agent's K points shifted by its own uniform draw
   (Cranley-Patterson rotation) and mapped through the normal quantile: the K samples cover the
   noise space evenly instead of clumping (the idea of Bae et al., CVPR 2022).
+- ``profile``: ``qmc``'s construction over four dimensions: a heading and a speed offset as ``qmc``,
+  a turn rate and a speed profile. Sample j's heading at step τ is rotated by
+  σ_O(x_τ) · (ε_j + ``turn_scale`` · ω_j · (τ + 1) / T), a turn that starts at the current heading and
+  grows linearly over the T steps (a constant turn rate); its speed is
+  max(0, S(τ) + σ_S(τ) · (ε'_j + ``accel_scale`` · a_j · (2τ + 1 − T) / T)), a tilt of the speed
+  profile around its middle (speeding up or slowing down, a stop). The scales are in units of the
+  networks' own standard deviations; both 0 give ``qmc``'s distribution (with other points).
 - ``mixture``: each sample first draws the field that drives it: the fused O with probability
   1 - ``component_share``, else O_X or O_I in the proportion of χ's weight Y at the agent (where
   the two disagree there is more than one way to go). Its heading noise is a stationary AR(1)
@@ -34,7 +41,7 @@ import torch.nn.functional as F
 from potential_field.models.sampling import read_at
 from potential_field.prediction.rollout import Fields, rollouts, sample_noise
 
-SAMPLERS = ("iid", "qmc", "mixture", "endpoint")
+SAMPLERS = ("iid", "qmc", "profile", "mixture", "endpoint")
 UNIFORM_EPS = 1e-6  # uniform draws are clamped to [eps, 1 - eps] before the normal quantile
 
 
@@ -51,7 +58,7 @@ class SampleSet:
 class SamplerNoise:
     """A sampler's random draws for N agents, drawn before the fields so that a slice of the agents
     (``rows``) gets the same samples whatever the batching. heading: (N, P) or (N, P, T) standard
-    normals (P = K, or the endpoint sampler's candidates); speed: (N, P); uniform: (N, P) in [0, 1),
+    normals (P = K, or the endpoint sampler's candidates); speed: (N, P) or (N, P, T); uniform: (N, P) in [0, 1),
     the mixture sampler's field choice (None for the others)."""
 
     heading: torch.Tensor
@@ -63,13 +70,24 @@ class SamplerNoise:
         return SamplerNoise(self.heading[index], self.speed[index], None if self.uniform is None else self.uniform[index])
 
 
-def qmc_noise(n: int, k: int, generator: torch.Generator, dtype: torch.dtype = torch.float32) -> torch.Tensor:
-    """(2, N, K) standard-normal heading and speed noise from K scrambled Sobol points, shifted per agent."""
+def qmc_noise(n: int, k: int, generator: torch.Generator, dtype: torch.dtype = torch.float32, dimensions: int = 2) -> torch.Tensor:
+    """(D, N, K) standard normals from K scrambled Sobol points in D dimensions, shifted per agent
+    (default D = 2: ``qmc``'s heading and speed noise)."""
     seed = int(torch.randint(0, 2**31 - 1, (1,), generator=generator))
-    points = torch.quasirandom.SobolEngine(dimension=2, scramble=True, seed=seed).draw(k, dtype=torch.float64)  # (K, 2)
-    shift = torch.rand((n, 1, 2), generator=generator, dtype=torch.float64)
-    uniform = torch.remainder(points[None] + shift, 1.0).clamp(UNIFORM_EPS, 1.0 - UNIFORM_EPS)  # (N, K, 2)
+    points = torch.quasirandom.SobolEngine(dimension=dimensions, scramble=True, seed=seed).draw(k, dtype=torch.float64)  # (K, D)
+    shift = torch.rand((n, 1, dimensions), generator=generator, dtype=torch.float64)
+    uniform = torch.remainder(points[None] + shift, 1.0).clamp(UNIFORM_EPS, 1.0 - UNIFORM_EPS)  # (N, K, D)
     return torch.special.ndtri(uniform).permute(2, 0, 1).to(dtype)
+
+
+def profile_noise(n: int, k: int, steps: int, turn_scale: float, accel_scale: float, generator: torch.Generator) -> SamplerNoise:
+    """The ``profile`` sampler's (N, K, T) heading and speed noise (module docstring) from four
+    ``qmc_noise`` dimensions: heading offset, speed offset, turn rate, speed tilt."""
+    heading, speed, turn, tilt = qmc_noise(n, k, generator, dimensions=4)
+    tau = torch.arange(steps, dtype=heading.dtype)
+    growing = (tau + 1.0) / steps  # 1/T .. 1: the turn's share reached at step τ
+    centred = (2.0 * tau + 1.0 - steps) / steps  # -(T-1)/T .. (T-1)/T: the speed profile's tilt
+    return SamplerNoise(heading[..., None] + turn_scale * turn[..., None] * growing, speed[..., None] + accel_scale * tilt[..., None] * centred)
 
 
 def heading_walk(innovations: torch.Tensor, correlation: float) -> torch.Tensor:
@@ -88,6 +106,8 @@ def draw_noise(cfg: Mapping[str, Any], n: int, k: int, steps: int, generator: to
         return SamplerNoise(*sample_noise(n, k, generator))
     if name == "qmc":
         return SamplerNoise(*qmc_noise(n, k, generator))
+    if name == "profile":
+        return profile_noise(n, k, steps, float(cfg["turn_scale"]), float(cfg["accel_scale"]), generator)
     if name == "mixture":
         uniform = torch.rand((n, k), generator=generator)
         innovations = torch.randn((steps, n, k), generator=generator)
@@ -142,7 +162,7 @@ def draw_samples(fields: Fields, start_cr: torch.Tensor, k: int, cfg: Mapping[st
     n, p = start_cr.shape[0], noise.speed.shape[1]
     start = start_cr[:, None].expand(n, p, 2)
     heading, speed = noise.heading.to(start_cr.dtype), noise.speed.to(start_cr.dtype)
-    if name in ("iid", "qmc"):
+    if name in ("iid", "qmc", "profile"):
         futures = rollouts(fields, start, heading, speed)
         return SampleSet(futures, futures)
     if name == "mixture":

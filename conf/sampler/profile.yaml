@@ -1,0 +1,4 @@
+# qmc over four dimensions: heading and speed offsets, a turn rate and a speed tilt (prediction.samplers).
+name: profile
+turn_scale: 1.0
+accel_scale: 1.0
