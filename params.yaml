@@ -494,20 +494,28 @@ ablation:
   - no_social
 sampler:
   name: qmc
+  social_force: true
 samplers:
   iid:
     name: iid
+    social_force: true
   qmc:
     name: qmc
+    social_force: true
   mixture:
     name: mixture
+    social_force: true
     component_share: 0.5
     heading_correlation: 0.9
   endpoint:
     name: endpoint
+    social_force: true
     candidates: 100
     iterations: 10
     representative: mean
+    temperature: 1.0
+    turn_scale: 0.0
+    accel_scale: 0.0
 seeds:
   training:
   - 1

@@ -1,10 +1,13 @@
 """The samplers of ``conf/sampler`` on a fold's validation files: best-of-K, KDE NLL and calibration.
 
     .venv/bin/python benchmarks/sampler_validation.py --fold zara1 \
-        --sampler '{name: iid}' --sampler '{name: mixture, component_share: 0.5, heading_correlation: 0.8}'
+        --sampler '{name: iid, social_force: true}' \
+        --sampler '{name: profile, social_force: true, turn_scale: 1.0, accel_scale: 0.5}'
+    .venv/bin/python benchmarks/sampler_validation.py --fold zara1 --models seeds/models/1 --sampler ...
 
-Each ``--sampler`` is a YAML mapping (a ``conf/sampler`` entry; default: every entry of ``samplers``
-in params.yaml). The fold's fine-tuned full model (method ``pf``) gives the fields once per batch;
+Each ``--sampler`` is a YAML mapping (a ``conf/sampler`` entry, checked by the schema; default: every
+entry of ``samplers`` in params.yaml). The fold's fine-tuned full model (method ``pf``) of ``--models``
+(the pipeline's ``models``, or a training seed's ``seeds/models/<seed>``) gives the fields once per batch;
 every sampler draws K = ``eval.k_samples`` futures from them with its own generator seeded by
 ``eval.seed``. Prints one JSON line per sampler: minADE/minFDE_K (m; SDD too: the agent frame's
 meters, not the report's pixels), the KDE NLL (nats, meters) and
@@ -17,27 +20,41 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pyarrow.parquet as pq
 import torch
 import yaml
+from pydantic import ValidationError
 
 from potential_field.config import load_params
 from potential_field.evaluation import metrics
 from potential_field.evaluation.evaluate import COVERAGE_LEVELS, Protocol
 from potential_field.evaluation.likelihood import hdr_inside, kde_nll_per_target
 from potential_field.geometry.frames import geometry_of
+from potential_field.params_schema import Sampler
 from potential_field.prediction.predictor import FULL, FoldNetworks
 from potential_field.prediction.samplers import sample_futures
 from potential_field.samples.datasets import TargetDataset, model_inputs
 from potential_field.samples.folds import fold_files
 
 
+def sampler_config(text: str) -> dict[str, Any]:
+    """A ``--sampler`` value: a YAML mapping the schema's ``Sampler`` accepts (argparse's error line otherwise)."""
+    cfg = yaml.safe_load(text)
+    try:
+        Sampler.model_validate(cfg)
+    except ValidationError as exc:
+        raise argparse.ArgumentTypeError(f"{text!r}: " + "; ".join(f"{'.'.join(map(str, e['loc'])) or 'sampler'}: {e['msg']}" for e in exc.errors())) from None
+    return cfg
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--fold", default="zara1", help="a key of evaluations (an ETH/UCY scene, or trajnet: SDD's held-out training videos)")
-    parser.add_argument("--sampler", action="append", default=[], type=yaml.safe_load)
+    parser.add_argument("--sampler", action="append", default=[], type=sampler_config, help="a conf/sampler entry as a YAML mapping")
+    parser.add_argument("--models", type=Path, default=Path("models"), help="the models folder (a training seed's: seeds/models/<seed>)")
     parser.add_argument("--batch", type=int, default=256)
     parser.add_argument("--seed", type=int, default=None, help="the samplers' seed (default: eval.seed)")
     args = parser.parse_args()
@@ -55,7 +72,7 @@ def main() -> None:
     index = pq.read_table(f"data/fields/{dataset}/index.parquet").to_pandas()
     rows = index[index.source_file.isin(files)].reset_index(drop=True)
     data = TargetDataset(rows, Path(f"data/fields/{dataset}"), Path(f"data/patches/{dataset}"), True, Path(f"data/neighbours/{dataset}"))
-    networks = FoldNetworks.load(Path("models") / benchmark / args.fold, params["model"], geometry.hw, int(windows["obs_len"]), int(windows["pred_len"]))
+    networks = FoldNetworks.load(args.models / benchmark / args.fold, params["model"], geometry.hw, int(windows["obs_len"]), int(windows["pred_len"]))
     generators = [torch.Generator().manual_seed(seed) for _ in samplers]
     futures: list[list[np.ndarray]] = [[] for _ in samplers]
     density: list[list[np.ndarray]] = [[] for _ in samplers]

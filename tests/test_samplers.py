@@ -40,7 +40,7 @@ def test_the_schema_names_every_sampler() -> None:
 
 def test_iid_is_the_paper_sampler() -> None:
     fields, start = uniform_fields(), torch.full((3, 2), 8.0)
-    drawn = sample_futures(fields, start, 5, {"name": "iid"}, torch.Generator().manual_seed(3))
+    drawn = sample_futures(fields, start, 5, {"name": "iid", "social_force": True}, torch.Generator().manual_seed(3))
     torch.testing.assert_close(drawn.futures, sample_rollouts(fields, start, 5, torch.Generator().manual_seed(3)), rtol=0, atol=0)
     assert drawn.density is drawn.futures
 
@@ -101,7 +101,7 @@ def test_a_profile_sample_turns_at_a_constant_rate_and_tilts_its_speed() -> None
 
 def test_the_profile_sampler_rolls_its_noise() -> None:
     fields, start = uniform_fields(), torch.full((3, 2), 8.0)
-    cfg = {"name": "profile", "turn_scale": 1.5, "accel_scale": 0.5}
+    cfg = {"name": "profile", "social_force": True, "turn_scale": 1.5, "accel_scale": 0.5}
     drawn = sample_futures(fields, start, 5, cfg, torch.Generator().manual_seed(2))
     noise = profile_noise(3, 5, 4, 1.5, 0.5, torch.Generator().manual_seed(2))
     torch.testing.assert_close(drawn.futures, rollouts(fields, start[:, None].expand(3, 5, 2), noise.heading, noise.speed), rtol=0, atol=0)
@@ -146,17 +146,34 @@ def test_endpoint_reduction_finds_the_groups() -> None:
         endpoint_clusters(candidates, 7, 5, "mean")
 
 
-def test_endpoint_density_is_its_unreduced_iid_candidates() -> None:
+@pytest.mark.parametrize("temperature", [1.0, 2.0])
+def test_endpoint_density_is_its_first_candidates_at_temperature_one(temperature: float) -> None:
     fields, start = uniform_fields(), torch.full((3, 2), 8.0)
-    cfg = {"name": "endpoint", "candidates": 30, "iterations": 3, "representative": "mean"}
+    cfg = {"name": "endpoint", "social_force": True, "candidates": 30, "iterations": 3, "representative": "mean",
+           "temperature": temperature, "turn_scale": 0.5, "accel_scale": 0.0}  # fmt: skip
     drawn = sample_futures(fields, start, 4, cfg, torch.Generator().manual_seed(1))
-    candidates = sample_rollouts(fields, start, 30, torch.Generator().manual_seed(1))
+    noise = profile_noise(3, 30, 4, 0.5, 0.0, torch.Generator().manual_seed(1))
+    first = rollouts(fields, start[:, None].expand(3, 4, 2), noise.heading[:, :4], noise.speed[:, :4])
     assert drawn.futures.shape == (3, 4, 4, 2)
-    torch.testing.assert_close(drawn.density, candidates[:, :4], rtol=0, atol=0)
+    torch.testing.assert_close(drawn.density, first, rtol=0, atol=0)
+    reduced_from = rollouts(fields, start[:, None].expand(3, 30, 2), temperature * noise.heading, temperature * noise.speed)
+    torch.testing.assert_close(drawn.futures, endpoint_clusters(reduced_from, 4, 3, "mean"), rtol=0, atol=0)
+
+
+def test_a_sampler_without_the_social_force_rolls_its_samples_without_it() -> None:
+    # A force of +1 row per step: the samples of social_force false follow the fields without it.
+    plain = uniform_fields()
+    pushed = Fields(plain.direction, plain.angle_var, plain.speed_mean, plain.speed_var, torch.zeros(3, 2, H, W).index_fill_(1, torch.tensor([1]), 1.0), plain.components)
+    start = torch.full((3, 2), 8.0)
+    without = sample_futures(pushed, start, 5, {"name": "qmc", "social_force": False}, torch.Generator().manual_seed(4))
+    reference = sample_futures(plain, start, 5, {"name": "qmc", "social_force": True}, torch.Generator().manual_seed(4))
+    with_force = sample_futures(pushed, start, 5, {"name": "qmc", "social_force": True}, torch.Generator().manual_seed(4))
+    torch.testing.assert_close(without.futures, reference.futures, rtol=0, atol=0)
+    torch.testing.assert_close(with_force.futures[..., -1, 1] - reference.futures[..., -1, 1], torch.full((3, 5), 4.0))
 
 
 def test_noise_drawn_for_all_agents_slices_into_batches() -> None:
-    cfg = {"name": "mixture", "component_share": 0.5, "heading_correlation": 0.9}
+    cfg = {"name": "mixture", "social_force": True, "component_share": 0.5, "heading_correlation": 0.9}
     noise = draw_noise(cfg, 6, 5, 4, torch.Generator().manual_seed(0))
     assert noise.heading.shape == (6, 5, 4) and noise.speed.shape == (6, 5) and noise.uniform.shape == (6, 5)
     part = noise.rows(slice(2, 4))

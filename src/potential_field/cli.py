@@ -36,7 +36,7 @@ def _parser() -> argparse.ArgumentParser:
     predict.add_argument("--plot", type=Path, help="optional image of the predictions over the scene image (.png, .pdf, .svg, .jpg, ...)")
     predict.add_argument("--k", type=int, default=None, help="samples per agent (default: eval.k_samples)")
     predict.add_argument("--seed", type=int, default=0)
-    predict.add_argument("--sampler", help="how the K samples are drawn: a key of samplers in params.yaml (iid, qmc, mixture, endpoint; default: the headline sampler)")
+    predict.add_argument("--sampler", help="how the K samples are drawn: a key of samplers in params.yaml (default: the headline sampler)")
     predict.add_argument("--precision", choices=PRECISIONS, default="fp32",
                          help="network arithmetic: fp32 (as evaluated) or bf16 (faster on CPUs with AMX / AVX-512 BF16)")
     predict.add_argument("--params", type=Path, default=Path("params.yaml"))

@@ -113,11 +113,13 @@ Sampler:
   name: 'The sampler: iid (one heading and one speed draw per sample), qmc (the same from scrambled Sobol points), profile (qmc over four dimensions: heading, speed, a turn rate and a speed tilt), mixture (a field per sample, AR(1) heading walk), endpoint (k-means reduction of many iid samples).'
   component_share: 'mixture: share of samples driven by O_X or O_I (split by chi''s weight Y) instead of the fused O.'
   heading_correlation: 'mixture: rho of the heading noise''s AR(1) walk over the steps (1: one constant angle).'
-  candidates: 'endpoint: iid samples drawn before the reduction to K (at least eval.k_samples).'
+  social_force: 'Whether the social force F drives the samples (the single prediction is the method''s own).'
+  candidates: 'endpoint: samples of the profile construction (its turn_scale and accel_scale) drawn before the reduction to K (at least eval.k_samples).'
   iterations: 'endpoint: Lloyd iterations of the k-means on the endpoints.'
   representative: 'endpoint: a cluster''s path: its member nearest the centre, or its members'' mean path.'
-  turn_scale: 'profile: sd of the turn at the last step, in units of the fused field''s angle sd sigma_O (the heading offset grows linearly over the T steps, from the current heading); 0: no turn.'
-  accel_scale: 'profile: sd of the speed tilt at the ends of the horizon, in units of psi''s speed sd (the speed offset runs linearly from -a to +a, a ~ N(0, accel_scale^2), about the middle step); 0: no tilt.'
+  temperature: 'endpoint: factor on every noise dimension of the candidates (above 1: a wider spread to reduce from); the likelihood and calibration are measured at 1.'
+  turn_scale: 'profile, endpoint: sd of the turn at the last step, in units of the fused field''s angle sd sigma_O (the heading offset grows linearly over the T steps, from the current heading); 0: no turn.'
+  accel_scale: 'profile, endpoint: sd of the speed tilt at the ends of the horizon, in units of psi''s speed sd (the speed offset runs linearly from -a to +a, a ~ N(0, accel_scale^2), about the middle step); 0: no tilt.'
 Eval:
   methods: Methods to evaluate, each once.
   k_samples: Best-of-K for minADE_K / minFDE_K, and the samples of the KDE NLL.

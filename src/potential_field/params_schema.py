@@ -390,13 +390,14 @@ class Subsets(Section):
 
 
 SamplerName = Literal["iid", "qmc", "profile", "mixture", "endpoint"]  # `potential_field.prediction.samplers.SAMPLERS` (a test keeps them equal)
-SAMPLER_KEYS = {"iid": (), "qmc": (), "profile": ("turn_scale", "accel_scale"), "mixture": ("component_share", "heading_correlation"), "endpoint": ("candidates", "iterations", "representative")}
+SAMPLER_KEYS = {"iid": (), "qmc": (), "profile": ("turn_scale", "accel_scale"), "mixture": ("component_share", "heading_correlation"), "endpoint": ("candidates", "iterations", "representative", "temperature", "turn_scale", "accel_scale")}
 
 
 class Sampler(Section):
     """How the K samples are drawn from the fields (conf/sampler/, `potential_field.prediction.samplers`); each sampler takes its own keys only."""
 
     name: SamplerName
+    social_force: bool
     component_share: float | None = Field(default=None, ge=0, le=1)
     heading_correlation: float | None = Field(default=None, ge=0, le=1)
     candidates: int | None = Field(default=None, ge=1)
@@ -404,6 +405,7 @@ class Sampler(Section):
     representative: Literal["medoid", "mean"] | None = Field(default=None)
     turn_scale: float | None = Field(default=None, ge=0, le=10)
     accel_scale: float | None = Field(default=None, ge=0, le=10)
+    temperature: float | None = Field(default=None, gt=0, le=10)
 
     @model_validator(mode="after")
     def _own_keys(self) -> Sampler:

@@ -21,18 +21,23 @@ the noise that drives them and in what is kept:
   the two disagree there is more than one way to go). Its heading noise is a stationary AR(1)
   walk over the steps, ε_τ = ρ ε_{τ-1} + √(1 - ρ²) η_τ with ρ = ``heading_correlation`` (ρ = 1: one
   constant angle, as ``iid``).
-- ``endpoint``: ``candidates`` iid samples reduced to K by k-means on their endpoints (batched over
-  agents; farthest-point initialisation from the candidate nearest the mean endpoint, then
-  ``iterations`` Lloyd steps); each cluster is represented by its member nearest the centre
-  (``medoid``) or its members' mean path (``mean``). The reduction is part of the method: the K
-  paths are no longer draws of the model's distribution, so the likelihood and calibration of
-  this sampler are measured on K unreduced iid candidates (``SampleSet.density``).
+- ``endpoint``: ``candidates`` samples of the ``profile`` construction (its ``turn_scale`` and
+  ``accel_scale``; both 0: ``qmc``'s noise), every noise dimension widened by ``temperature``,
+  reduced to K by k-means on their endpoints (batched over agents; farthest-point initialisation
+  from the candidate nearest the mean endpoint, then ``iterations`` Lloyd steps; 0 iterations with
+  ``medoid``: farthest-point selection); each cluster is represented by its member nearest the
+  centre (``medoid``) or its members' mean path (``mean``). The reduction is part of the method:
+  the K paths are no longer draws of the model's distribution, so the likelihood and calibration
+  of this sampler are measured on the first K candidates at temperature 1 (``SampleSet.density``).
+
+Every sampler's ``social_force`` says whether the social force F drives its samples (the single
+prediction is the method's: ``pf`` with F, ``pf_no_social`` without).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import torch
@@ -113,7 +118,7 @@ def draw_noise(cfg: Mapping[str, Any], n: int, k: int, steps: int, generator: to
         innovations = torch.randn((steps, n, k), generator=generator)
         return SamplerNoise(heading_walk(innovations, float(cfg["heading_correlation"])), torch.randn((n, k), generator=generator), uniform)
     if name == "endpoint":
-        return SamplerNoise(*sample_noise(n, int(cfg["candidates"]), generator))  # iid: the first K of each agent are K iid draws
+        return profile_noise(n, int(cfg["candidates"]), steps, float(cfg["turn_scale"]), float(cfg["accel_scale"]), generator)
     raise ValueError(f"unknown sampler {name!r} (known: {', '.join(SAMPLERS)})")
 
 
@@ -159,6 +164,8 @@ def endpoint_clusters(candidates: torch.Tensor, k: int, iterations: int, represe
 def draw_samples(fields: Fields, start_cr: torch.Tensor, k: int, cfg: Mapping[str, Any], noise: SamplerNoise) -> SampleSet:
     """K futures per agent from ``start_cr`` (N, 2) with the sampler ``cfg`` and its draws ``noise`` (``draw_noise``)."""
     name = cfg["name"]
+    if not cfg["social_force"]:
+        fields = replace(fields, force=None)
     n, p = start_cr.shape[0], noise.speed.shape[1]
     start = start_cr[:, None].expand(n, p, 2)
     heading, speed = noise.heading.to(start_cr.dtype), noise.speed.to(start_cr.dtype)
@@ -170,8 +177,10 @@ def draw_samples(fields: Fields, start_cr: torch.Tensor, k: int, cfg: Mapping[st
         futures = rollouts(fields, start, heading, speed, component)
         return SampleSet(futures, futures)
     if name == "endpoint":
-        candidates = rollouts(fields, start, heading, speed)
-        return SampleSet(endpoint_clusters(candidates, k, int(cfg["iterations"]), str(cfg["representative"])), candidates[:, :k])
+        temperature = float(cfg["temperature"])
+        candidates = rollouts(fields, start, temperature * heading, temperature * speed)
+        density = candidates[:, :k] if temperature == 1.0 else rollouts(fields, start[:, :k], heading[:, :k], speed[:, :k])
+        return SampleSet(endpoint_clusters(candidates, k, int(cfg["iterations"]), str(cfg["representative"])), density)
     raise ValueError(f"unknown sampler {name!r} (known: {', '.join(SAMPLERS)})")
 
 
