@@ -405,6 +405,14 @@ model:
     base_width: 8
     depth: 3
     stem_stride: 2
+  modes:
+    count: 0
+    base_width: 8
+    depth: 3
+    stem_stride: 2
+    pooled_size: 2
+    hidden:
+    - 64
 train:
   common:
     seed: 0
@@ -450,6 +458,7 @@ train:
     k_sample_weight: 0.5
     stagewise_weight: 0.01
     smoothness_weight: 0.1
+    modes_weight: 1.0
   budget:
     env:
       max_epochs: 8

@@ -11,8 +11,10 @@ import pytest
 import torch
 
 from potential_field.geometry.frames import geometry_of
+from potential_field.models.modes import ModesNet
 from potential_field.prediction.predictor import METHODS, STAGEWISE, FoldNetworks, finetuned_path
-from potential_field.training.finetune import VARIANTS
+from potential_field.prediction.rollout import Fields
+from potential_field.training.finetune import VARIANTS, modes_wta_m
 from potential_field.training.run import train_config, train_network
 
 MODELS = Path("models/eth_ucy/eth")
@@ -107,3 +109,45 @@ def test_interrupted_finetuning_with_a_changed_rate_starts_afresh(trained_fold: 
     clean = finetune(changed, "clean")
     assert rerun["history"] == clean["history"]
     assert finetuned_path(Path("cut"), "full").read_bytes() == finetuned_path(Path("clean"), "full").read_bytes()
+
+
+def test_learned_modes_train_winner_takes_all_and_sample(trained_fold: dict) -> None:
+    """model.modes.count 4: fine-tuning logs the modes' loss and stores μ beside the tuned networks, the
+    modes move from their start (zero weights, Sobol bias: four distinct modes), and the fold loads them."""
+    params = json.loads(json.dumps(trained_fold))
+    params["model"]["modes"]["count"] = 4
+    Path("modes").mkdir()
+    for ckpt in MODELS.glob("*.ckpt"):
+        (Path("modes") / ckpt.name).write_bytes(ckpt.read_bytes())
+    result = train_network(net="finetune", variant="full", benchmark="eth_ucy", dataset="eth_ucy", fold="eth", params=params,
+                           models_dir=Path("modes"), metrics_path=None, record_path=None, resume_dir=Path(".cache") / "modes", logger=False)  # fmt: skip
+    assert all("val/modes_wta_m" in entry for entry in result["history"])
+    state = torch.load(finetuned_path(Path("modes"), "full"), weights_only=True)["state_dict"]
+    assert {key.split(".")[1] for key in state} == {"motion", "speed", "social", "modes"}
+    networks = FoldNetworks.load(Path("modes"), params["model"], geometry_of(params["fields"]["eth_ucy"]).hw, 8, 12)
+    assert "modes" in networks.nets and "modes" not in load(trained_fold, "full").nets
+    assert networks.nets["modes"].head[-1].weight.abs().sum() > 0  # trained: the zero start moved
+    torch.manual_seed(0)
+    fresh = ModesNet(count=4)
+    batch = {"past_cells": torch.randn(3, 8, 2).cumsum(dim=1), "image": torch.rand(3, 3, 32, 32)}
+    field = torch.randn(3, 1, 32, 32)
+    start = fresh(field, None, batch["past_cells"])
+    assert start.shape == (3, 4, 4) and torch.equal(start[0], start[1])  # zero weights: the Sobol bias for every agent
+    assert len({tuple(mode.tolist()) for mode in start[0]}) == 4  # four distinct modes
+
+
+def test_the_modes_loss_takes_the_nearest_mode() -> None:
+    # O along +col, speed 1 cell per step, sd 0.2 rad and 0.1 cells: mode 0 = (0, 0, 0, 0) walks straight
+    # at speed 1; mode 1 = (0, 10, 0, 0) at speed 2. The truth is mode 1's path: the loss is 0; a truth
+    # half-way between (speed 1.5) is 0.5 cells per step off either: ADE mean(0.5 * (tau + 1)) + FDE 0.5 * T.
+    steps, h = 4, 16
+    direction = torch.tensor([1.0, 0.0]).view(1, 2, 1, 1).expand(1, 2, h, h)
+    modes = torch.tensor([[[0.0, 0.0, 0.0, 0.0], [0.0, 10.0, 0.0, 0.0]]], requires_grad=True)
+    fields = Fields(direction, torch.full((1, 1, h, h), 0.04), torch.ones(1, steps), torch.full((1, steps), 0.01), modes=modes)
+    start = torch.full((1, 2), 4.0)
+    along = lambda speed: torch.stack([4.0 + speed * torch.arange(1, steps + 1.0), torch.full((steps,), 4.0)], dim=1)[None]  # noqa: E731
+    torch.testing.assert_close(modes_wta_m(fields, start, along(2.0), 1.0), torch.tensor(0.0))
+    between = modes_wta_m(fields, start, along(1.5), 0.5)
+    torch.testing.assert_close(between, torch.tensor(0.5 * (0.5 * 2.5 + 0.5 * steps)))
+    between.backward()
+    assert modes.grad is not None and modes.grad.abs().sum() > 0

@@ -194,7 +194,8 @@ def test_every_constrained_key_rejects_a_value_its_constraint_forbids() -> None:
                         (("train", "common", "direction_min_step_m"), 0.0), (("train", "common", "time_scales"), [0.6]),
                         (("train", "common", "lr_schedule"), "cosine"), (("train", "common", "ema_decay"), 0.98),
                         (("train", "common", "val_epoch_samples"), 1000), (("train", "common", "final_candidates"), 2),
-                        (("train", "common", "env_dropout"), 0.25), (("train", "env", "piece_target"), "relative")]:  # fmt: skip
+                        (("train", "common", "env_dropout"), 0.25), (("train", "env", "piece_target"), "relative"),
+                        (("model", "modes", "count"), 4), (("samplers", "modes"), {"name": "modes", "social_force": True, "spread": 0.0})]:  # fmt: skip
         base = _set(base, path, value)  # optional, so absent from params.yaml
     cases = list(constrained_cases(Params, base))
     failures = []
@@ -539,14 +540,15 @@ def test_schema_names_match_the_code() -> None:
     from potential_field.evaluation.evaluate import KNOWN_METHODS
     from potential_field.fields.observed import OBSERVED_FAMILIES, observed_columns
     from potential_field.geometry.frames import HEADINGS
-    from potential_field.models.build import NETWORKS
+    from potential_field.models.build import MODES, NETWORKS
     from potential_field.training.finetune import VARIANTS
 
     assert params_schema.BUILTIN_DATASETS == DATASETS
     assert set(typing.get_args(params_schema.Method)) == set(KNOWN_METHODS)
     assert typing.get_args(params_schema.Geometry.model_fields["heading"].annotation) == HEADINGS
     assert typing.get_args(params_schema.ObservedFamily) == OBSERVED_FAMILIES == tuple(observed_columns(8))
-    assert tuple(params_schema.Budgets.model_fields) == (*params_schema.Model.model_fields, "finetune") == (*NETWORKS, "finetune")
+    assert tuple(params_schema.Budgets.model_fields) == (*NETWORKS, "finetune")  # the learned modes train in fine-tuning's budget
+    assert tuple(params_schema.Model.model_fields) == (*NETWORKS, MODES)
     assert typing.get_args(params_schema.Variant) == tuple(VARIANTS)
     assert list(trajnet_splits(["train/a.txt"], ["train"])) == [params_schema.SDD_FOLDS["sdd_trajnet"]]
 

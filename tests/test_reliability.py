@@ -25,6 +25,8 @@ from potential_field.cli import main as cli_main
 from potential_field.config import run_stage
 from potential_field.data import atomic
 
+MODES_SAMPLER = "+samplers.modes={name: modes, social_force: true, spread: 0.0}"  # no conf/sampler option: it needs model.modes.count > 0
+
 ETH_TEST = Path("data/raw/eth_ucy/sgan_splits/eth/test/biwi_eth.txt")
 
 
@@ -190,6 +192,8 @@ CONFIG_CASES = [
     ("compose_sampler_force_missing", None, (compose.main, ["~samplers.qmc.social_force"]), "samplers.qmc.social_force: missing key", "conf:"),
     ("compose_sampler_force_not_bool", None, (compose.main, ["samplers.qmc.social_force=maybe"]), "samplers.qmc.social_force: must be a valid boolean, found 'maybe'", "conf:"),
     ("compose_endpoint_temperature", None, (compose.main, ["samplers.endpoint.temperature=0"]), "samplers.endpoint.temperature: must be greater than 0, found 0", "conf:"),
+    ("compose_modes_without_modes", None, (compose.main, [MODES_SAMPLER]), "samplers.modes: the modes sampler needs model.modes.count > 0 dividing eval.k_samples (20), found 0", "conf:"),
+    ("compose_modes_not_dividing_k", None, (compose.main, [MODES_SAMPLER, "model.modes.count=3"]), "dividing eval.k_samples (20), found 3", "conf:"),
     ("compose_profile_scale", None, (compose.main, ["sampler=profile", "sampler.turn_scale=11"]), "sampler.turn_scale: must be less than or equal to 10, found 11", "conf:"),
     ("stage_wrong_type", ("data.eth_ucy.frames_per_step", "ten"), (ingest.main, ["--dataset", "eth_ucy"]),
      "data.eth_ucy.frames_per_step: must be a valid integer, found 'ten'", "params.yaml:"),

@@ -17,6 +17,7 @@ from potential_field.prediction.samplers import (
     heading_walk,
     mixture_components,
     profile_noise,
+    profile_steps,
     qmc_noise,
     sample_futures,
 )
@@ -106,6 +107,23 @@ def test_the_profile_sampler_rolls_its_noise() -> None:
     noise = profile_noise(3, 5, 4, 1.5, 0.5, torch.Generator().manual_seed(2))
     torch.testing.assert_close(drawn.futures, rollouts(fields, start[:, None].expand(3, 5, 2), noise.heading, noise.speed), rtol=0, atol=0)
     assert drawn.density is drawn.futures
+
+
+def test_the_modes_sampler_rolls_each_mode_k_over_m_times() -> None:
+    plain = uniform_fields(2)
+    modes = torch.tensor([[0.0, 0.0, 0.0, 0.0], [1.0, -1.0, 2.0, 0.5]]).expand(2, 2, 4)
+    fields = Fields(plain.direction, plain.angle_var, plain.speed_mean, plain.speed_var, None, plain.components, modes)
+    start = torch.full((2, 2), 8.0)
+    drawn = sample_futures(fields, start, 4, {"name": "modes", "social_force": True, "spread": 0.0}, torch.Generator().manual_seed(0))
+    per_mode = profile_steps(modes, 4)
+    torch.testing.assert_close(drawn.futures[:, [0, 1]], rollouts(fields, start[:, None].expand(2, 2, 2), per_mode.heading, per_mode.speed), rtol=0, atol=0)
+    assert torch.equal(drawn.futures[:, [0, 1]], drawn.futures[:, [2, 3]])  # spread 0: each mode K / M = 2 times as it is
+    spread = sample_futures(fields, start, 4, {"name": "modes", "social_force": True, "spread": 0.5}, torch.Generator().manual_seed(0))
+    assert not torch.equal(spread.futures[:, 0], spread.futures[:, 2])
+    with pytest.raises(ValueError, match="multiple of the model's 2 modes"):
+        sample_futures(fields, start, 3, {"name": "modes", "social_force": True, "spread": 0.0}, torch.Generator())
+    with pytest.raises(ValueError, match="needs a model with learned modes"):
+        sample_futures(plain, start, 4, {"name": "modes", "social_force": True, "spread": 0.0}, torch.Generator())
 
 
 def test_the_heading_walk_is_an_ar1_process() -> None:

@@ -42,3 +42,4 @@ finetune:                          # stage finetune@<fold>: ζ_I, ζ_X, χ, ψ (
   stagewise_weight: 0.01           # weight of the stage-wise losses (direction NLLs, speed NLL, force fit): keeps the fields interpretable
                                    # (zara1 val: 0.1 -> 0.439/0.946, 0.01 -> 0.437/0.940; the stage-wise sum moves from 2.23 to 2.76)
   smoothness_weight: 0.1           # the force fit's smoothness term (as train.social)
+  modes_weight: 1.0                # weight of the learned modes' winner-takes-all ADE + FDE (m), with model.modes.count > 0

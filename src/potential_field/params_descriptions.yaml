@@ -117,6 +117,7 @@ Sampler:
   candidates: 'endpoint: samples of the profile construction (its turn_scale and accel_scale) drawn before the reduction to K (at least eval.k_samples).'
   iterations: 'endpoint: Lloyd iterations of the k-means on the endpoints.'
   representative: 'endpoint: a cluster''s path: its member nearest the centre, or its members'' mean path.'
+  spread: 'modes: sd of the Sobol noise around each mode, in the profile space''s units (0: each mode K / M times as it is).'
   temperature: 'endpoint: factor on every noise dimension of the candidates (above 1: a wider spread to reduce from); the likelihood and calibration are measured at 1.'
   turn_scale: 'profile, endpoint: sd of the turn at the last step, in units of the fused field''s angle sd sigma_O (the heading offset grows linearly over the T steps, from the current heading); 0: no turn.'
   accel_scale: 'profile, endpoint: sd of the speed tilt at the ends of the horizon, in units of psi''s speed sd (the speed offset runs linearly from -a to +a, a ~ N(0, accel_scale^2), about the middle step); 0: no tilt.'
@@ -148,6 +149,10 @@ InertialModel:
 Chi:
   hidden: Hidden width.
   n_hidden_layers: Hidden layers.
+ModesModel:
+  count: 'M learned modes per agent (points of the profile sampler''s noise space), trained by fine-tuning winner-takes-all; 0: none.'
+  pooled_size: Side of the pooled feature layout; at most the deepest map's side (patch / (stem_stride * 2**depth)).
+  hidden: Hidden layer widths of the head.
 SpeedModel:
   pooled_size: Side of the pooled feature layout; at most the deepest map's side (patch / (stem_stride * 2**depth)).
   hidden: Hidden layer widths of the head.
@@ -197,6 +202,7 @@ FinetuneTraining:
   k_sample_weight: Weight of minADE_K (m) next to the single prediction's ADE + FDE (m).
   stagewise_weight: Weight of the stage-wise losses (direction NLLs, speed NLL, force fit) kept as regularisers.
   smoothness_weight: Weight of the force field's smoothness term in the force fit.
+  modes_weight: 'Weight of the learned modes'' winner-takes-all loss: per agent the lowest ADE + FDE (m) of its modes rolled out through the detached fields (with model.modes.count > 0).'
 Ablation:
   name: Name of the option (conf/ablation/).
   variants: 'Variants: full (every network), inertial (zeta_X and psi: O = O_X, F = 0), no_social (all but rho).'

@@ -389,8 +389,8 @@ class Subsets(Section):
     approach_radius_m: float = Field(gt=0)
 
 
-SamplerName = Literal["iid", "qmc", "profile", "mixture", "endpoint"]  # `potential_field.prediction.samplers.SAMPLERS` (a test keeps them equal)
-SAMPLER_KEYS = {"iid": (), "qmc": (), "profile": ("turn_scale", "accel_scale"), "mixture": ("component_share", "heading_correlation"), "endpoint": ("candidates", "iterations", "representative", "temperature", "turn_scale", "accel_scale")}
+SamplerName = Literal["iid", "qmc", "profile", "modes", "mixture", "endpoint"]  # `potential_field.prediction.samplers.SAMPLERS` (a test keeps them equal)
+SAMPLER_KEYS = {"iid": (), "qmc": (), "profile": ("turn_scale", "accel_scale"), "modes": ("spread",), "mixture": ("component_share", "heading_correlation"), "endpoint": ("candidates", "iterations", "representative", "temperature", "turn_scale", "accel_scale")}
 
 
 class Sampler(Section):
@@ -406,6 +406,7 @@ class Sampler(Section):
     turn_scale: float | None = Field(default=None, ge=0, le=10)
     accel_scale: float | None = Field(default=None, ge=0, le=10)
     temperature: float | None = Field(default=None, gt=0, le=10)
+    spread: float | None = Field(default=None, ge=0, le=10)
 
     @model_validator(mode="after")
     def _own_keys(self) -> Sampler:
@@ -524,6 +525,14 @@ class EnvModel(UNetBlock):
     input_norm: Literal["none", "instance"] = Field(default="none")
 
 
+class ModesModel(UNetBlock):
+    """mu: the learned modes of fine-tuning (potentials and observed steps -> count points of the profile noise space)."""
+
+    count: int = Field(ge=0, le=100)
+    pooled_size: int = Field(ge=1)
+    hidden: list[Annotated[int, Field(ge=1)]]
+
+
 class Model(Section):
     """Network sizes (constructor arguments of potential_field.models), one block per network."""
 
@@ -532,6 +541,7 @@ class Model(Section):
     motion: MotionModel
     speed: SpeedModel
     social: SocialModel
+    modes: ModesModel
 
 
 class TrainCommon(Section):
@@ -600,6 +610,7 @@ class FinetuneTraining(Section):
     k_sample_weight: float = Field(ge=0)
     stagewise_weight: float = Field(ge=0)
     smoothness_weight: float = Field(ge=0)
+    modes_weight: float = Field(ge=0)
 
 
 class Ablation(Section):
@@ -824,6 +835,15 @@ class Params(Section):
         for key, cfg in [("sampler", self.sampler), *((f"samplers.{name}", c) for name, c in self.samplers.items())]:
             if cfg.name == "endpoint" and cfg.candidates < self.eval.k_samples:
                 raise ValueError(f"{key}.candidates: {cfg.candidates} is below eval.k_samples ({self.eval.k_samples})")
+        return self
+
+    @model_validator(mode="after")
+    def _modes_to_sample(self) -> Params:
+        """A modes sampler needs a model with learned modes, and K a multiple of their count."""
+        count = self.model.modes.count
+        for key, cfg in [("sampler", self.sampler), *((f"samplers.{name}", c) for name, c in self.samplers.items())]:
+            if cfg.name == "modes" and (count == 0 or self.eval.k_samples % count):
+                raise ValueError(f"{key}: the modes sampler needs model.modes.count > 0 dividing eval.k_samples ({self.eval.k_samples}), found {count}")
         return self
 
     @model_validator(mode="after")

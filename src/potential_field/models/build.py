@@ -12,12 +12,14 @@ from torch import nn
 from potential_field.errors import InputError
 from potential_field.models.environment import EnvironmentNet
 from potential_field.models.inertial import InertialNet
+from potential_field.models.modes import ModesNet
 from potential_field.models.motion import FusionNet, MotionNet
 from potential_field.models.social import SocialNet
 from potential_field.models.speed import SpeedNet
 from potential_field.paths import readable_file
 
 NETWORKS = ("env", "inertial", "motion", "speed", "social")
+MODES = "modes"  # μ, the learned modes: trained by fine-tuning only (model.modes.count > 0), never stage-wise
 # Each network is trained on the outputs of these frozen, already trained networks (DESIGN §4).
 UPSTREAM: dict[str, tuple[str, ...]] = {
     "env": (),
@@ -33,7 +35,7 @@ def _kwargs(cfg: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def build_network(name: str, model_cfg: Mapping[str, Any], geometry_hw: tuple[int, int], obs_len: int, pred_len: int) -> nn.Module:
-    """A fresh network ``name`` (motion is the module dict of zeta_I, zeta_X and chi)."""
+    """A fresh network ``name`` of ``NETWORKS`` or ``MODES`` (motion is the module dict of zeta_I, zeta_X and chi)."""
     cfg = model_cfg[name]
     if name == "env":
         return EnvironmentNet(**_kwargs(cfg))
@@ -51,6 +53,8 @@ def build_network(name: str, model_cfg: Mapping[str, Any], geometry_hw: tuple[in
         return SpeedNet(pred_len=pred_len, obs_len=obs_len, grid_hw=geometry_hw, **_kwargs(cfg))
     if name == "social":  # max_neighbours sizes the stored states (stage neighbours), not the network
         return SocialNet(pred_len=pred_len, **{k: v for k, v in _kwargs(cfg).items() if k != "max_neighbours"})
+    if name == MODES:
+        return ModesNet(obs_len=obs_len, **_kwargs(cfg))
     raise InputError("--net", f"unknown network {name!r} (known: {', '.join(NETWORKS)})")
 
 

@@ -19,14 +19,14 @@ from torch import nn
 from torch.nn.utils.fusion import fuse_conv_bn_eval
 
 from potential_field.geometry.frames import cell_to_world_matrices, transform_points
-from potential_field.models.build import NETWORKS, load_network
+from potential_field.models.build import MODES, NETWORKS, load_network
 from potential_field.models.motion import FusedMotion, MotionField, fuse_motion
 from potential_field.models.speed import SpeedDistribution
 from potential_field.prediction.rollout import Fields, rollout
 from potential_field.prediction.samplers import SamplerNoise, draw_samples
 
 STAGEWISE = "stagewise"
-TUNED = ("motion", "speed", "social")  # the networks a fine-tuned checkpoint may hold (net.<name>.*)
+TUNED = ("motion", "speed", "social", MODES)  # the networks a fine-tuned checkpoint may hold (net.<name>.*)
 
 
 @dataclass(frozen=True)
@@ -109,7 +109,7 @@ class FoldNetworks:
         precision: str = "fp32", compiled: bool = False, model: str = "full",
     ) -> FoldNetworks:  # fmt: skip
         """The fold's stage-wise networks, with the tuned ones of ``model`` (a fine-tuned variant) in
-        place of theirs unless ``model`` is ``stagewise``."""
+        place of theirs unless ``model`` is ``stagewise``, and its learned modes where it has them."""
         nets = {name: load_network(models_dir / f"{name}.ckpt", name, model_cfg, geometry_hw, obs_len, pred_len) for name in NETWORKS}
         if model != STAGEWISE:
             path = finetuned_path(models_dir, model)
@@ -147,26 +147,29 @@ class FoldNetworks:
         return self._assemble(self._parts(batch, environment, social), environment, social)
 
     def _parts(self, batch: Mapping[str, torch.Tensor], environment: bool, social: bool, potentials: Potentials | None = None) -> _Parts:
-        """Every network output the switches need: O_X, and O_I with χ's fusion, the speed, the force."""
+        """Every network output the switches need: O_X, and O_I with χ's fusion, the speed, the force,
+        and the learned modes where the model has them."""
         motion = self.nets["motion"]
         inertial_field = self.nets["inertial"](batch["past_cells"]) if potentials is None else potentials.inertial
         o_x = motion["zeta_x"](inertial_field)
-        o_i = fused = None
+        o_i = fused = env_field = None
         if environment:
-            o_i = motion["zeta_i"](self.nets["env"](batch["image"]) if potentials is None else potentials.environment)
+            env_field = self.nets["env"](batch["image"]) if potentials is None else potentials.environment
+            o_i = motion["zeta_i"](env_field)
             fused = motion["chi"](o_x, o_i)
         speed = self.nets["speed"](inertial_field, batch["past_cells"], batch.get("observed_features"))
-        return _Parts(o_x, o_i, fused, speed, self.nets["social"](batch) if social else None)
+        modes = self.nets[MODES](inertial_field, env_field, batch["past_cells"]) if MODES in self.nets else None
+        return _Parts(o_x, o_i, fused, speed, self.nets["social"](batch) if social else None, modes)
 
     @staticmethod
     def _assemble(parts: _Parts, environment: bool, social: bool) -> Fields:
-        o_x, o_i, fused, speed, force = parts
+        o_x, o_i, fused, speed, force, modes = parts
         components = None
         if environment:
             components = (torch.cat([o_x.direction, o_i.direction], dim=1), torch.cat([o_x.angle_var, o_i.angle_var], dim=1), fused.weight)
         else:
             fused = fuse_motion(o_x, o_x, torch.ones_like(o_x.angle_var))  # Y = 1: O = O_X
-        return Fields(fused.direction, fused.angle_var, speed.mean, speed.var, force if social else None, components)
+        return Fields(fused.direction, fused.angle_var, speed.mean, speed.var, force if social else None, components, modes)
 
 
 class Potentials(NamedTuple):
@@ -182,6 +185,7 @@ class _Parts(NamedTuple):
     fused: FusedMotion | None
     speed: SpeedDistribution
     force: torch.Tensor | None
+    modes: torch.Tensor | None
 
 
 def channels_last(batch: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:

@@ -34,12 +34,14 @@ class Fields:
     # (``prediction.samplers``): directions (N, 2C, H, W) and angle variances (N, C, H, W) of O_X then
     # O_I, and χ's weight Y of O_X (N, 1, H, W); None where O is a single field.
     components: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
+    # The model's learned modes (N, M, 4), points of the profile sampler's noise space (models.modes), or None.
+    modes: torch.Tensor | None = None
 
     def map(self, function: Callable[[torch.Tensor], torch.Tensor]) -> Fields:
-        """The fields with ``function`` applied to each tensor (the absent force stays absent)."""
+        """The fields with ``function`` applied to each tensor (absent ones stay absent)."""
         apply = lambda t: None if t is None else function(t)  # noqa: E731
         components = None if self.components is None else tuple(function(t) for t in self.components)
-        return Fields(apply(self.direction), apply(self.angle_var), apply(self.speed_mean), apply(self.speed_var), apply(self.force), components)
+        return Fields(apply(self.direction), apply(self.angle_var), apply(self.speed_mean), apply(self.speed_var), apply(self.force), components, apply(self.modes))
 
 
 def _rotate(vectors: torch.Tensor, angle: torch.Tensor) -> torch.Tensor:

@@ -16,6 +16,9 @@ the noise that drives them and in what is kept:
   max(0, S(τ) + σ_S(τ) · (ε'_j + ``accel_scale`` · a_j · (2τ + 1 − T) / T)), a tilt of the speed
   profile around its middle (speeding up or slowing down, a stop). The scales are in units of the
   networks' own standard deviations; both 0 give ``qmc``'s distribution (with other points).
+- ``modes``: the model's M learned modes (``models.modes``: points of the profile noise space, one
+  set per agent), each rolled out K / M times, around it by ``spread`` times four Sobol dimensions
+  of ``qmc_noise`` (0: each mode K / M times as it is).
 - ``mixture``: each sample first draws the field that drives it: the fused O with probability
   1 - ``component_share``, else O_X or O_I in the proportion of χ's weight Y at the agent (where
   the two disagree there is more than one way to go). Its heading noise is a stationary AR(1)
@@ -46,7 +49,7 @@ import torch.nn.functional as F
 from potential_field.models.sampling import read_at
 from potential_field.prediction.rollout import Fields, rollouts, sample_noise
 
-SAMPLERS = ("iid", "qmc", "profile", "mixture", "endpoint")
+SAMPLERS = ("iid", "qmc", "profile", "modes", "mixture", "endpoint")
 UNIFORM_EPS = 1e-6  # uniform draws are clamped to [eps, 1 - eps] before the normal quantile
 
 
@@ -64,15 +67,18 @@ class SamplerNoise:
     """A sampler's random draws for N agents, drawn before the fields so that a slice of the agents
     (``rows``) gets the same samples whatever the batching. heading: (N, P) or (N, P, T) standard
     normals (P = K, or the endpoint sampler's candidates); speed: (N, P) or (N, P, T); uniform: (N, P) in [0, 1),
-    the mixture sampler's field choice (None for the others)."""
+    the mixture sampler's field choice, and points: (N, P, 4) standard normals of the profile noise
+    space, the modes sampler's (None for the others)."""
 
     heading: torch.Tensor
     speed: torch.Tensor
     uniform: torch.Tensor | None = None
+    points: torch.Tensor | None = None
 
     def rows(self, index: slice | torch.Tensor) -> SamplerNoise:
         """The draws of the agents ``index``."""
-        return SamplerNoise(self.heading[index], self.speed[index], None if self.uniform is None else self.uniform[index])
+        pick = lambda t: None if t is None else t[index]  # noqa: E731
+        return SamplerNoise(self.heading[index], self.speed[index], pick(self.uniform), pick(self.points))
 
 
 def qmc_noise(n: int, k: int, generator: torch.Generator, dtype: torch.dtype = torch.float32, dimensions: int = 2) -> torch.Tensor:
@@ -85,14 +91,19 @@ def qmc_noise(n: int, k: int, generator: torch.Generator, dtype: torch.dtype = t
     return torch.special.ndtri(uniform).permute(2, 0, 1).to(dtype)
 
 
-def profile_noise(n: int, k: int, steps: int, turn_scale: float, accel_scale: float, generator: torch.Generator) -> SamplerNoise:
-    """The ``profile`` sampler's (N, K, T) heading and speed noise (module docstring) from four
-    ``qmc_noise`` dimensions: heading offset, speed offset, turn rate, speed tilt."""
-    heading, speed, turn, tilt = qmc_noise(n, k, generator, dimensions=4)
-    tau = torch.arange(steps, dtype=heading.dtype)
+def profile_steps(points: torch.Tensor, steps: int, turn_scale: float = 1.0, accel_scale: float = 1.0) -> SamplerNoise:
+    """Per-step (N, P, T) heading and speed noise of points (N, P, 4) of the profile noise space
+    (heading offset, speed offset, turn rate, speed tilt; module docstring)."""
+    heading, speed, turn, tilt = points.unbind(dim=-1)
+    tau = torch.arange(steps, dtype=points.dtype, device=points.device)
     growing = (tau + 1.0) / steps  # 1/T .. 1: the turn's share reached at step τ
     centred = (2.0 * tau + 1.0 - steps) / steps  # -(T-1)/T .. (T-1)/T: the speed profile's tilt
     return SamplerNoise(heading[..., None] + turn_scale * turn[..., None] * growing, speed[..., None] + accel_scale * tilt[..., None] * centred)
+
+
+def profile_noise(n: int, k: int, steps: int, turn_scale: float, accel_scale: float, generator: torch.Generator) -> SamplerNoise:
+    """The ``profile`` sampler's (N, K, T) heading and speed noise from four ``qmc_noise`` dimensions."""
+    return profile_steps(qmc_noise(n, k, generator, dimensions=4).permute(1, 2, 0), steps, turn_scale, accel_scale)
 
 
 def heading_walk(innovations: torch.Tensor, correlation: float) -> torch.Tensor:
@@ -113,6 +124,9 @@ def draw_noise(cfg: Mapping[str, Any], n: int, k: int, steps: int, generator: to
         return SamplerNoise(*qmc_noise(n, k, generator))
     if name == "profile":
         return profile_noise(n, k, steps, float(cfg["turn_scale"]), float(cfg["accel_scale"]), generator)
+    if name == "modes":
+        points = qmc_noise(n, k, generator, dimensions=4).permute(1, 2, 0)
+        return SamplerNoise(points[..., 0], points[..., 1], None, points)
     if name == "mixture":
         uniform = torch.rand((n, k), generator=generator)
         innovations = torch.randn((steps, n, k), generator=generator)
@@ -130,6 +144,19 @@ def mixture_components(fields: Fields, start_cr: torch.Tensor, uniform: torch.Te
     weight_x = read_at(fields.components[2], start_cr[:, None])[:, 0, 0].clamp(0.0, 1.0)  # (N,)
     cumulative = torch.stack([torch.full_like(weight_x, 1.0 - component_share), 1.0 - component_share * (1.0 - weight_x)], dim=1)
     return (uniform[..., None] >= cumulative[:, None, :]).sum(dim=-1)
+
+
+def mode_steps(fields: Fields, k: int, spread: float, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """The modes sampler's per-step (N, K, T) heading and speed noise: sample j at mode j mod M, plus
+    ``spread`` times its points (N, K, 4)."""
+    if fields.modes is None:
+        raise ValueError("the modes sampler needs a model with learned modes (model.modes.count > 0)")
+    m = fields.modes.shape[1]
+    if k % m:
+        raise ValueError(f"the modes sampler needs K a multiple of the model's {m} modes, got K = {k}")
+    centres = fields.modes[:, torch.arange(k, device=points.device) % m]  # (N, K, 4)
+    per_step = profile_steps(centres + spread * points, fields.speed_mean.shape[1])
+    return per_step.heading, per_step.speed
 
 
 def endpoint_clusters(candidates: torch.Tensor, k: int, iterations: int, representative: str) -> torch.Tensor:
@@ -171,6 +198,9 @@ def draw_samples(fields: Fields, start_cr: torch.Tensor, k: int, cfg: Mapping[st
     heading, speed = noise.heading.to(start_cr.dtype), noise.speed.to(start_cr.dtype)
     if name in ("iid", "qmc", "profile"):
         futures = rollouts(fields, start, heading, speed)
+        return SampleSet(futures, futures)
+    if name == "modes":
+        futures = rollouts(fields, start, *mode_steps(fields, k, float(cfg["spread"]), noise.points.to(start_cr.dtype)))
         return SampleSet(futures, futures)
     if name == "mixture":
         component = mixture_components(fields, start_cr, noise.uniform, float(cfg["component_share"]))

@@ -10,13 +10,18 @@ stay in the loss (``train.finetune.stagewise_weight``), so the tuned fields keep
 Variants (``ablation.variants``), each a model of its own, trained by the same rules:
 ``full`` (every tuned network), ``no_social`` (everything but ρ: F = 0) and ``inertial`` (ζ_X and
 ψ only: O = O_X, no environment, F = 0).
+
+With ``model.modes.count`` M > 0, every variant also trains the learned modes μ (``models.modes``,
+fresh: no stage-wise training) winner-takes-all: each mode is rolled out through the variant's fields
+(detached: the modes move, not the fields), and only the mode with the lowest ADE + FDE (m) gets an
+agent's loss, weighted by ``train.finetune.modes_weight``.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -25,10 +30,11 @@ from matplotlib.figure import Figure
 from torch import nn
 
 from potential_field.models import losses
-from potential_field.models.build import load_network
+from potential_field.models.build import MODES, build_network, load_network
 from potential_field.models.motion import fuse_motion
 from potential_field.models.summary import count_parameters
-from potential_field.prediction.rollout import Fields, rollout, sample_noise, sample_rollouts
+from potential_field.prediction.rollout import Fields, rollout, rollouts, sample_noise, sample_rollouts
+from potential_field.prediction.samplers import profile_steps
 from potential_field.training.modules import (
     NetworkModule, direction_target_steps, displacement_errors_m, environment_dropout, field_panels, non_social_displacement,
 )  # fmt: skip
@@ -49,6 +55,19 @@ VARIANTS: dict[str, Variant] = {
     "no_social": Variant(("motion", "speed"), environment=True, social=False),
 }
 FROZEN = ("env", "inertial")
+
+
+def modes_wta_m(fields: Fields, start_cr: torch.Tensor, future_cr: torch.Tensor, metres_per_cell: float) -> torch.Tensor:
+    """Winner-takes-all loss of the learned modes: each of the M modes (``fields.modes``, (N, M, 4))
+    rolled out through the detached fields from start (N, 2); per agent the lowest ADE + FDE (m)
+    against the truth (N, T, 2) of its modes, averaged over the agents."""
+    modes = fields.modes
+    n, m = modes.shape[:2]
+    per_step = profile_steps(modes, fields.speed_mean.shape[1])
+    detached = replace(fields.map(torch.Tensor.detach), modes=None)
+    paths = rollouts(detached, start_cr[:, None].expand(n, m, 2), per_step.heading, per_step.speed)  # (N, M, T, 2)
+    distance = (paths - future_cr[:, None]).norm(dim=-1) * metres_per_cell
+    return (distance.mean(dim=2) + distance[..., -1]).min(dim=1).values.mean()
 
 
 class FinetuneModule(NetworkModule):
@@ -75,10 +94,13 @@ class FinetuneModule(NetworkModule):
         self, model_cfg: Mapping[str, Any], geometry_hw: tuple[int, int], obs_len: int, pred_len: int, upstream_paths: Mapping[str, str],
     ) -> tuple[nn.Module, dict[str, nn.Module]]:  # fmt: skip
         """The variant's tuned networks and the frozen κ and φ, all from their stage-wise checkpoints
-        (the frozen ones loaded first)."""
+        (the frozen ones loaded first), and fresh learned modes when ``model.modes.count`` > 0."""
         load = lambda name: load_network(Path(upstream_paths[name]), name, model_cfg, geometry_hw, obs_len, pred_len)  # noqa: E731
         frozen = {name: load(name) for name in FROZEN}
-        return nn.ModuleDict({name: load(name) for name in self.variant.tuned}), frozen
+        tuned = nn.ModuleDict({name: load(name) for name in self.variant.tuned})
+        if int(model_cfg[MODES]["count"]) > 0:
+            tuned[MODES] = build_network(MODES, model_cfg, geometry_hw, obs_len, pred_len)
+        return tuned, frozen
 
     @property
     def parameter_count(self) -> int:
@@ -110,7 +132,8 @@ class FinetuneModule(NetworkModule):
             directions = (o_x,)
         speed = self.net["speed"](inertial_field, batch["past_cells"], batch.get("observed_features"))
         force = self.net["social"](batch) if self.variant.social else None
-        return Fields(fused.direction, fused.angle_var, speed.mean, speed.var, force), (directions, fused, speed, force)
+        modes = self.net[MODES](inertial_field, env_field, batch["past_cells"]) if MODES in self.net else None
+        return Fields(fused.direction, fused.angle_var, speed.mean, speed.var, force, modes=modes), (directions, fused, speed, force)
 
     def loss_and_metrics(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """ADE + FDE (m) of the single prediction, + k_sample_weight · minADE_K (m) of K samples,
@@ -136,7 +159,11 @@ class FinetuneModule(NetworkModule):
             stagewise = stagewise + losses.social_loss(force, batch["step_start_cells"], residual.detach(), float(cfg["smoothness_weight"]))
         ade_fde = single["ade_m"] + single["fde_m"]
         loss = ade_fde + float(cfg["k_sample_weight"]) * min_ade + float(cfg["stagewise_weight"]) * stagewise
-        return loss, {**single, "ade_fde_m": ade_fde, f"min_ade_{k}_m": min_ade, f"min_fde_{k}_m": min_fde, "stagewise": stagewise}
+        metrics = {**single, "ade_fde_m": ade_fde, f"min_ade_{k}_m": min_ade, f"min_fde_{k}_m": min_fde, "stagewise": stagewise}
+        if fields.modes is not None:
+            metrics["modes_wta_m"] = modes_wta_m(fields, start, future, mpc)
+            loss = loss + float(cfg["modes_weight"]) * metrics["modes_wta_m"]
+        return loss, metrics
 
     def loss(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
         return self.loss_and_metrics(batch)[0]
