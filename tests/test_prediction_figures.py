@@ -68,3 +68,18 @@ def test_before_after_rows_share_their_scales_and_title_their_own_errors() -> No
         f"{label}: single prediction ADE 0.67 m, FDE 1.50 m" for label in ("before", "after")
     ]  # fmt: skip
     plt.close(fig)
+
+
+def test_the_modes_figure_draws_each_mode_numbered() -> None:
+    steps = np.arange(1, 13, dtype=float)[:, None]
+    modes = np.stack([np.hstack([16 + steps, np.full_like(steps, 16 + m)]) for m in range(3)])  # (3, 12, 2)
+    fields = {"modes": modes, "direction": np.stack([np.ones((32, 32)), np.zeros((32, 32))])}
+    batch = {"image": np.zeros((3, 32, 32)), "past_cells": np.column_stack([np.linspace(9, 16, 8), np.full(8, 16.0)]),
+             "future_cells": modes[1]}  # fmt: skip
+    fig = module.modes_figure(fields, batch, "three modes", (16.0, 16.0))
+    ax = fig.axes[0]
+    assert sorted(text.get_text() for text in ax.texts if text.get_text().isdigit()) == ["0", "1", "2"]
+    ends = [tuple(line.get_xydata()[-1]) for line in ax.lines[:3]]
+    assert ends == [tuple(mode[-1]) for mode in modes]
+    assert "M = 3 learned modes" in ax.get_title()
+    plt.close(fig)

@@ -9,7 +9,10 @@ Beside each, ``<example>_finetuning.png`` shows the same agent before and after 
 the stage-wise model ``pf_stagewise``; bottom: ``pf``): the fused directions O, the fused angle
 standard deviation sigma_O, the speed profile S(tau) +- sigma_S against the true step speeds, and
 the K samples, each row titled with its single prediction's ADE/FDE in meters. Both rows share the
-colour scale of sigma_O, the speed axis and the K noise draws, so what differs is the fields only."""
+colour scale of sigma_O, the speed axis and the K noise draws, so what differs is the fields only.
+
+A model with learned modes (``model.modes.count`` > 0) also gets ``<example>_modes.png``: each of its
+M modes rolled out through its fields, numbered, over the fused directions, with history and truth."""
 
 from __future__ import annotations
 
@@ -31,8 +34,8 @@ from potential_field.evaluation.metrics import ade, fde  # noqa: E402
 from potential_field.geometry.frames import geometry_of  # noqa: E402
 from potential_field.plotting.fields import _patch_axes, draw_axes, draw_field, draw_image, save  # noqa: E402
 from potential_field.prediction.predictor import FULL, STAGEWISE, FoldNetworks  # noqa: E402
-from potential_field.prediction.rollout import rollout  # noqa: E402
-from potential_field.prediction.samplers import sample_futures  # noqa: E402
+from potential_field.prediction.rollout import rollout, rollouts  # noqa: E402
+from potential_field.prediction.samplers import profile_steps, sample_futures  # noqa: E402
 from potential_field.samples.datasets import TargetDataset, model_inputs  # noqa: E402
 
 
@@ -83,6 +86,25 @@ def agent_figure(fields: dict[str, np.ndarray], batch: dict[str, np.ndarray], ti
     draw_image(axes[3], image)
     _trajectories(axes[3], batch["past_cells"], batch["future_cells"], fields["mean"], fields["samples"], fields["env"].shape)
     _patch_axes(axes[3], fields["env"].shape, f"K = {len(fields['samples'])} samples, truth (white), mean (cyan)")
+    fig.suptitle(title, fontsize=10)
+    return fig
+
+
+def modes_figure(fields: dict[str, np.ndarray], batch: dict[str, np.ndarray], title: str, agent_cr: tuple[float, float]) -> Figure:
+    """The M learned modes of one agent (``fields["modes"]``: (M, T, 2) cells), each a numbered path
+    over the scene patch and the fused directions, with the history (black dashed) and truth (white)."""
+    fig, ax = plt.subplots(figsize=(5.2, 5.0), constrained_layout=True)
+    draw_image(ax, (batch["image"].transpose(1, 2, 0) * 255).astype(np.uint8))
+    _quiver(ax, fields["direction"], color="0.85")
+    past, colours = batch["past_cells"], plt.get_cmap("tab20")
+    for m, path in enumerate(fields["modes"]):
+        line = np.vstack([past[-1:], path])
+        ax.plot(*line.T, "-", lw=1.4, color=colours(m % 20))
+        ax.annotate(str(m), path[-1], color=colours(m % 20), fontsize=7, path_effects=[pe.withStroke(linewidth=2, foreground="black")])
+    ax.plot(*past.T, "k--", lw=1.6)
+    ax.plot(*np.vstack([past[-1:], batch["future_cells"]]).T, "-", color="white", lw=1.8)
+    draw_axes(ax, agent_cr)
+    _patch_axes(ax, fields["direction"].shape[1:], f"M = {len(fields['modes'])} learned modes (numbered), truth (white)")
     fig.suptitle(title, fontsize=10)
     return fig
 
@@ -168,7 +190,11 @@ def model_fields(
         motion = networks.nets["motion"]
         env_field, inertial_field = networks.nets["env"](batch["image"]), networks.nets["inertial"](batch["past_cells"])
         fused = motion["chi"](motion["zeta_x"](inertial_field), motion["zeta_i"](env_field))
-        return {
+        modes = {}
+        if full.modes is not None:
+            per_step = profile_steps(full.modes, full.speed_mean.shape[1])
+            modes["modes"] = rollouts(full, start[:, None].expand(-1, full.modes.shape[1], 2), per_step.heading, per_step.speed)[0].numpy()
+        return modes | {
             "env": env_field[0, 0].numpy(),
             "inertial": inertial_field[0, 0].numpy(),
             "direction": full.direction[0].numpy(),
@@ -210,4 +236,8 @@ def prediction_figures(params: Mapping[str, Any], examples: Mapping[str, Any], o
         pictures = [("stage-wise (pf_stagewise)", stagewise), ("fine-tuned (pf)", tuned)]
         save(finetuning_figure(pictures, plain, f"{title}: before and after fine-tuning", geometry.metres_per_cell), before_after)
         written += [path, before_after]
+        if "modes" in tuned:
+            modes_path = out_dir / f"{name}_modes.png"
+            save(modes_figure(tuned, plain, f"{title} · pf's learned modes", geometry.agent_col_row), modes_path)
+            written.append(modes_path)
     return written
