@@ -169,7 +169,7 @@ class FoldNetworks:
             components = (torch.cat([o_x.direction, o_i.direction], dim=1), torch.cat([o_x.angle_var, o_i.angle_var], dim=1), fused.weight)
         else:
             fused = fuse_motion(o_x, o_x, torch.ones_like(o_x.angle_var))  # Y = 1: O = O_X
-        return Fields(fused.direction, fused.angle_var, speed.mean, speed.var, force if social else None, components, modes)
+        return Fields(fused.direction, fused.angle_var, speed.mean, speed.var, force if social else None, components, modes=modes)
 
 
 class Potentials(NamedTuple):

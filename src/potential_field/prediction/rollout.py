@@ -41,7 +41,7 @@ class Fields:
         """The fields with ``function`` applied to each tensor (absent ones stay absent)."""
         apply = lambda t: None if t is None else function(t)  # noqa: E731
         components = None if self.components is None else tuple(function(t) for t in self.components)
-        return Fields(apply(self.direction), apply(self.angle_var), apply(self.speed_mean), apply(self.speed_var), apply(self.force), components, apply(self.modes))
+        return Fields(apply(self.direction), apply(self.angle_var), apply(self.speed_mean), apply(self.speed_var), apply(self.force), components, modes=apply(self.modes))
 
 
 def _rotate(vectors: torch.Tensor, angle: torch.Tensor) -> torch.Tensor:
