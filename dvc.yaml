@@ -250,6 +250,7 @@ stages:
         - src/potential_field/models/environment.py
         - src/potential_field/models/inertial.py
         - src/potential_field/models/losses.py
+        - src/potential_field/models/modes.py
         - src/potential_field/models/motion.py
         - src/potential_field/models/sampling.py
         - src/potential_field/models/social.py
@@ -259,6 +260,7 @@ stages:
         - src/potential_field/patches/warp.py
         - src/potential_field/paths.py
         - src/potential_field/prediction/rollout.py
+        - src/potential_field/prediction/samplers.py
         - src/potential_field/samples/datasets.py
         - src/potential_field/samples/folds.py
         - src/potential_field/samples/time_scaled.py
@@ -360,6 +362,7 @@ stages:
         - src/potential_field/models/environment.py
         - src/potential_field/models/inertial.py
         - src/potential_field/models/losses.py
+        - src/potential_field/models/modes.py
         - src/potential_field/models/motion.py
         - src/potential_field/models/sampling.py
         - src/potential_field/models/social.py
@@ -369,6 +372,7 @@ stages:
         - src/potential_field/patches/warp.py
         - src/potential_field/paths.py
         - src/potential_field/prediction/rollout.py
+        - src/potential_field/prediction/samplers.py
         - src/potential_field/samples/datasets.py
         - src/potential_field/samples/folds.py
         - src/potential_field/samples/time_scaled.py
@@ -464,6 +468,7 @@ stages:
         - src/potential_field/models/build.py
         - src/potential_field/models/environment.py
         - src/potential_field/models/inertial.py
+        - src/potential_field/models/modes.py
         - src/potential_field/models/motion.py
         - src/potential_field/models/sampling.py
         - src/potential_field/models/social.py
@@ -545,6 +550,7 @@ stages:
         - src/potential_field/models/build.py
         - src/potential_field/models/environment.py
         - src/potential_field/models/inertial.py
+        - src/potential_field/models/modes.py
         - src/potential_field/models/motion.py
         - src/potential_field/models/sampling.py
         - src/potential_field/models/social.py
@@ -618,6 +624,7 @@ stages:
       - src/potential_field/models/build.py
       - src/potential_field/models/environment.py
       - src/potential_field/models/inertial.py
+      - src/potential_field/models/modes.py
       - src/potential_field/models/motion.py
       - src/potential_field/models/sampling.py
       - src/potential_field/models/social.py
@@ -687,6 +694,7 @@ stages:
         - src/potential_field/models/build.py
         - src/potential_field/models/environment.py
         - src/potential_field/models/inertial.py
+        - src/potential_field/models/modes.py
         - src/potential_field/models/motion.py
         - src/potential_field/models/sampling.py
         - src/potential_field/models/social.py
@@ -744,6 +752,7 @@ stages:
       - src/potential_field/models/build.py
       - src/potential_field/models/environment.py
       - src/potential_field/models/inertial.py
+      - src/potential_field/models/modes.py
       - src/potential_field/models/motion.py
       - src/potential_field/models/sampling.py
       - src/potential_field/models/social.py
@@ -858,6 +867,7 @@ stages:
       - src/potential_field/models/build.py
       - src/potential_field/models/environment.py
       - src/potential_field/models/inertial.py
+      - src/potential_field/models/modes.py
       - src/potential_field/models/motion.py
       - src/potential_field/models/sampling.py
       - src/potential_field/models/social.py

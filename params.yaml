@@ -405,6 +405,14 @@ model:
     base_width: 8
     depth: 3
     stem_stride: 2
+  modes:
+    count: 0
+    base_width: 8
+    depth: 3
+    stem_stride: 2
+    pooled_size: 2
+    hidden:
+    - 64
 train:
   common:
     seed: 0
@@ -450,6 +458,7 @@ train:
     k_sample_weight: 0.5
     stagewise_weight: 0.01
     smoothness_weight: 0.1
+    modes_weight: 1.0
   budget:
     env:
       max_epochs: 8
@@ -494,20 +503,28 @@ ablation:
   - no_social
 sampler:
   name: qmc
+  social_force: true
 samplers:
   iid:
     name: iid
+    social_force: true
   qmc:
     name: qmc
+    social_force: true
   mixture:
     name: mixture
+    social_force: true
     component_share: 0.5
     heading_correlation: 0.9
   endpoint:
     name: endpoint
+    social_force: true
     candidates: 100
     iterations: 10
     representative: mean
+    temperature: 1.0
+    turn_scale: 0.0
+    accel_scale: 0.0
 seeds:
   training:
   - 1

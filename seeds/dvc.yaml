@@ -54,6 +54,7 @@ stages:
       - src/potential_field/models/environment.py
       - src/potential_field/models/inertial.py
       - src/potential_field/models/losses.py
+      - src/potential_field/models/modes.py
       - src/potential_field/models/motion.py
       - src/potential_field/models/sampling.py
       - src/potential_field/models/social.py
@@ -63,6 +64,7 @@ stages:
       - src/potential_field/patches/warp.py
       - src/potential_field/paths.py
       - src/potential_field/prediction/rollout.py
+      - src/potential_field/prediction/samplers.py
       - src/potential_field/samples/datasets.py
       - src/potential_field/samples/folds.py
       - src/potential_field/samples/time_scaled.py
@@ -164,6 +166,7 @@ stages:
       - src/potential_field/models/environment.py
       - src/potential_field/models/inertial.py
       - src/potential_field/models/losses.py
+      - src/potential_field/models/modes.py
       - src/potential_field/models/motion.py
       - src/potential_field/models/sampling.py
       - src/potential_field/models/social.py
@@ -173,6 +176,7 @@ stages:
       - src/potential_field/patches/warp.py
       - src/potential_field/paths.py
       - src/potential_field/prediction/rollout.py
+      - src/potential_field/prediction/samplers.py
       - src/potential_field/samples/datasets.py
       - src/potential_field/samples/folds.py
       - src/potential_field/samples/time_scaled.py
@@ -261,6 +265,7 @@ stages:
       - src/potential_field/models/environment.py
       - src/potential_field/models/inertial.py
       - src/potential_field/models/losses.py
+      - src/potential_field/models/modes.py
       - src/potential_field/models/motion.py
       - src/potential_field/models/sampling.py
       - src/potential_field/models/social.py
@@ -347,6 +352,7 @@ stages:
       - src/potential_field/models/environment.py
       - src/potential_field/models/inertial.py
       - src/potential_field/models/losses.py
+      - src/potential_field/models/modes.py
       - src/potential_field/models/motion.py
       - src/potential_field/models/sampling.py
       - src/potential_field/models/social.py

@@ -102,6 +102,6 @@ def test_the_fold_networks_pass_the_unit_read_to_their_fields() -> None:
     from potential_field.prediction.predictor import FoldNetworks, _Parts
 
     field = MotionField(torch.ones(1, 2, 4, 4), torch.ones(1, 1, 4, 4))
-    parts = _Parts(field, field, FusedMotion(field.direction, field.angle_var, torch.ones(1, 1, 4, 4)), SpeedDistribution(torch.ones(1, 3), torch.ones(1, 3)), None)
+    parts = _Parts(field, field, FusedMotion(field.direction, field.angle_var, torch.ones(1, 1, 4, 4)), SpeedDistribution(torch.ones(1, 3), torch.ones(1, 3)), None, None)
     assert FoldNetworks({}, unit_directions=True)._assemble(parts, True, False).unit_directions
     assert not FoldNetworks({})._assemble(parts, True, False).unit_directions

@@ -110,12 +110,17 @@ Subsets:
   closing_speed_mps: '`approaching`: and closes in faster than this, -(r . v_rel) / |r|, meters per second.'
   approach_radius_m: '`approaching`: and its constant-velocity path comes this close to the target''s within the predicted horizon, meters.'
 Sampler:
-  name: 'The sampler: iid (one heading and one speed draw per sample), qmc (the same from scrambled Sobol points), mixture (a field per sample, AR(1) heading walk), endpoint (k-means reduction of many iid samples).'
+  name: 'The sampler: iid (one heading and one speed draw per sample), qmc (the same from scrambled Sobol points), profile (qmc over four dimensions: heading, speed, a turn rate and a speed tilt), mixture (a field per sample, AR(1) heading walk), endpoint (k-means reduction of many iid samples).'
   component_share: 'mixture: share of samples driven by O_X or O_I (split by chi''s weight Y) instead of the fused O.'
   heading_correlation: 'mixture: rho of the heading noise''s AR(1) walk over the steps (1: one constant angle).'
-  candidates: 'endpoint: iid samples drawn before the reduction to K (at least eval.k_samples).'
+  social_force: 'Whether the social force F drives the samples (the single prediction is the method''s own).'
+  candidates: 'endpoint: samples of the profile construction (its turn_scale and accel_scale) drawn before the reduction to K (at least eval.k_samples).'
   iterations: 'endpoint: Lloyd iterations of the k-means on the endpoints.'
   representative: 'endpoint: a cluster''s path: its member nearest the centre, or its members'' mean path.'
+  spread: 'modes: sd of the Sobol noise around each mode, in the profile space''s units (0: each mode K / M times as it is).'
+  temperature: 'endpoint: factor on every noise dimension of the candidates (above 1: a wider spread to reduce from); the likelihood and calibration are measured at 1.'
+  turn_scale: 'profile, endpoint: sd of the turn at the last step, in units of the fused field''s angle sd sigma_O (the heading offset grows linearly over the T steps, from the current heading); 0: no turn.'
+  accel_scale: 'profile, endpoint: sd of the speed tilt at the ends of the horizon, in units of psi''s speed sd (the speed offset runs linearly from -a to +a, a ~ N(0, accel_scale^2), about the middle step); 0: no tilt.'
 Eval:
   methods: Methods to evaluate, each once.
   k_samples: Best-of-K for minADE_K / minFDE_K, and the samples of the KDE NLL.
@@ -146,6 +151,10 @@ Chi:
   n_hidden_layers: Hidden layers.
 MotionModel:
   unit_directions: 'Each bilinear read of a direction field (rollout, teacher-forced displacements) is scaled back to unit length, so that cells whose directions disagree do not slow the step; false (the default): the interpolated vector as read.'
+ModesModel:
+  count: 'M learned modes per agent (points of the profile sampler''s noise space), trained by fine-tuning winner-takes-all; 0: none.'
+  pooled_size: Side of the pooled feature layout; at most the deepest map's side (patch / (stem_stride * 2**depth)).
+  hidden: Hidden layer widths of the head.
 SpeedModel:
   pooled_size: Side of the pooled feature layout; at most the deepest map's side (patch / (stem_stride * 2**depth)).
   hidden: Hidden layer widths of the head.
@@ -196,6 +205,7 @@ FinetuneTraining:
   k_sample_weight: Weight of minADE_K (m) next to the single prediction's ADE + FDE (m).
   stagewise_weight: Weight of the stage-wise losses (direction NLLs, speed NLL, force fit) kept as regularisers.
   smoothness_weight: Weight of the force field's smoothness term in the force fit.
+  modes_weight: 'Weight of the learned modes'' winner-takes-all loss: per agent the lowest ADE + FDE (m) of its modes rolled out through the detached fields (with model.modes.count > 0).'
 Ablation:
   name: Name of the option (conf/ablation/).
   variants: 'Variants: full (every network), inertial (zeta_X and psi: O = O_X, F = 0), no_social (all but rho).'

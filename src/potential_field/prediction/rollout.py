@@ -38,13 +38,15 @@ class Fields:
     # Whether each bilinear read of a direction is scaled back to unit length (model.motion.unit_directions):
     # between cells whose directions disagree the interpolated vector is shorter, which would slow the step.
     unit_directions: bool = False
+    # The model's learned modes (N, M, 4), points of the profile sampler's noise space (models.modes), or None.
+    modes: torch.Tensor | None = None
 
     def map(self, function: Callable[[torch.Tensor], torch.Tensor]) -> Fields:
-        """The fields with ``function`` applied to each tensor (the absent force stays absent)."""
+        """The fields with ``function`` applied to each tensor (absent ones stay absent)."""
         apply = lambda t: None if t is None else function(t)  # noqa: E731
         components = None if self.components is None else tuple(function(t) for t in self.components)
         return Fields(apply(self.direction), apply(self.angle_var), apply(self.speed_mean), apply(self.speed_var), apply(self.force), components,
-                      unit_directions=self.unit_directions)  # fmt: skip
+                      modes=apply(self.modes), unit_directions=self.unit_directions)  # fmt: skip
 
 
 def unit_length(vectors: torch.Tensor) -> torch.Tensor:
@@ -107,14 +109,15 @@ def rollouts(
 ) -> torch.Tensor:  # fmt: skip
     """P trajectories per agent through the agent's fields: start (N, P, 2), noise (N, P) -> (N, P, T, 2).
 
-    heading_noise may also be (N, P, T), one draw per step; ``component`` (N, P) names the field
+    heading_noise and speed_noise may also be (N, P, T), one draw per step; ``component`` (N, P) names the field
     each trajectory follows (``_read_motion``), None the fused field O for all.
     """
     steps = fields.speed_mean.shape[1]
     position = start_cr
     speed = fields.speed_mean[:, None, :]  # (N, 1, T)
     if speed_noise is not None:
-        speed = (speed + speed_noise[..., None] * fields.speed_var.sqrt()[:, None, :]).clamp(min=0.0)  # (N, P, T)
+        per_step = speed_noise[..., None] if speed_noise.ndim == 2 else speed_noise
+        speed = (speed + per_step * fields.speed_var.sqrt()[:, None, :]).clamp(min=0.0)  # (N, P, T)
     out = []
     for tau in range(steps):  # a loop over the predicted steps only; agents and samples are batched
         if component is None:
