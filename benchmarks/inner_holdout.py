@@ -61,9 +61,9 @@ def composed_params(overrides: list[str]) -> dict[str, Any]:
         return read_params(out)
 
 
-def rebuilt_patches(patches: Path, dataset: str, params: dict[str, Any]) -> int:
+def rebuilt_patches(patches: Path, dataset: str, params: dict[str, Any]) -> None:
     """A patches folder with the stored target patches and an environment set rebuilt by
-    ``patches.<dataset>`` of ``params``, from the same files as the stored one; returns its piece count."""
+    ``patches.<dataset>`` of ``params``, from the same files as the stored one."""
     stored = DATA / "patches"
     patches.mkdir()
     for other in stored.iterdir():
@@ -78,7 +78,6 @@ def rebuilt_patches(patches: Path, dataset: str, params: dict[str, Any]) -> int:
         dataset, params["data"][dataset], geometry_of(fields_cfg), float(fields_cfg["width_cells"]), params["patches"][dataset], own,
     )  # fmt: skip
     write_parquet(pieces, own / "environment.parquet")
-    return pieces.num_rows
 
 
 def scratch_root(root: Path, dataset: str, fold: str, scene: str, params: dict[str, Any] | None = None) -> tuple[list[str], list[str]]:

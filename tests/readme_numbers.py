@@ -208,14 +208,15 @@ def prose_claims(sources: Sources) -> list[str]:
     social = {scene: percent_change(approaching(eth, "pf", scene), approaching(eth, "pf_no_social", scene))
               for scene in paper_results.ETH_UCY_SCENES}  # fmt: skip
     sdd_social = [percent_change(approaching(sdd, "pf", p), approaching(sdd, "pf_no_social", p)) for p in ("trajnet", "paper")]
-    better = [-v for v in social.values() if v < 0]
-    eth_ucy_better = sum(v < 0 for v in social.values())
-    assert all(v > 0 for v in sdd_social) and social["eth"] > 0 and eth_ucy_better == 4, "the social-term sentence's shape changed"
+    signed = lambda v: f"{v:+.1f}".replace("-", "−")  # noqa: E731
+    aimed = [scene for scene, v in [*social.items(), ("SDD TrajNet", sdd_social[0]), ("the paper protocol", sdd_social[1])] if v <= -5]
+    reached = "nowhere" if not aimed else "everywhere" if len(aimed) == len(social) + 2 else f"on {names(aimed)} only"
     trajnet, paper = (lambda m: sdd[m]["trajnet"]), (lambda m: sdd[m]["paper"])
     paper_single = paper_results.SDD_PAPER_SINGLE["Potential Field (paper)"]["4 s"]
     paper_multi = paper_results.SDD_PAPER_MULTI["Potential Field (paper)"]["4 s"]
-    beats_cvm = [key.split("-to-")[1] for key, v in transfer.items() if v["pf_beats_cvm"]]
-    loses_cvm = [key.split("-to-")[1] for key, v in transfer.items() if not v["pf_beats_cvm"]]
+    scene_name = lambda key: "SDD" if key.split("-to-")[1] == "paper" else key.split("-to-")[1]  # noqa: E731
+    beats_cvm = [scene_name(key) for key, v in transfer.items() if v["pf_beats_cvm"]]
+    loses_cvm = [scene_name(key) for key, v in transfer.items() if not v["pf_beats_cvm"]]
     assert all(v["pf_beats_cvm_s"] for v in transfer.values()), "the transfer sentence's shape changed"
     robustness = sources.report("robustness")
     factors = [f"{float(f):g}" for f in sources.params()["robustness"]["time_scales"]]
@@ -230,9 +231,9 @@ def prose_claims(sources: Sources) -> list[str]:
         f"{eth['pf']['eth']['ADE']:.3f} m on eth with seed 0, {seeds['methods']['pf']['eth']['ADE']['mean']:.3f} ±"
         f" {seeds['methods']['pf']['eth']['ADE']['sd']:.3f} m over the seeds",
         f"({pair(eth['pf']['mean'], 'ADE', 'FDE', 3)} against {pair(eth['cvm']['mean'], 'ADE', 'FDE', 3)} m)",
-        f"`pf` is {min(better):.1f}–{max(better):.1f} % better in ADE than the retrained `pf_no_social` on"
-        f" {NUMBER_WORDS[eth_ucy_better]} ETH/UCY scenes, {social['eth']:.0f} % worse on eth and {sdd_social[0]:.1f} and"
-        f" {sdd_social[1]:.1f} % worse on SDD TrajNet and the paper protocol, never the 5 % aimed for",
+        f"`pf`'s ADE differs from the retrained `pf_no_social`'s by {names([f'{signed(v)} % on {s}' for s, v in social.items()])},"
+        f" and by {signed(sdd_social[0])} % and {signed(sdd_social[1])} % on SDD TrajNet and the paper protocol; the 5 % gain"
+        f" aimed for is reached {reached}",
         f"takes the mean best of 20 from {pair(eth['pf:iid']['mean'], 'minADE_20', 'minFDE_20')} (`iid`) to"
         f" {pair(eth['pf:qmc']['mean'], 'minADE_20', 'minFDE_20')} m and the KDE NLL from"
         f" {eth['pf:iid']['mean']['kde_nll']:.2f} to {eth['pf:qmc']['mean']['kde_nll']:.2f}; the same noise takes CVM-S from"
@@ -244,7 +245,7 @@ def prose_claims(sources: Sources) -> list[str]:
         f" {pair(paper_single, 'ADE', 'FDE')}; best of 20 pf {pair(paper('pf'), 'minADE_20', 'minFDE_20')}, cvm_s"
         f" {pair(paper('cvm_s'), 'minADE_20', 'minFDE_20')}, paper –/{paper_multi['minFDE_20']:.2f}",
         f"Best of 20, `pf` beats CVM-S on all {NUMBER_WORDS[len(transfer)]} pairs; its single prediction beats constant"
-        f" velocity on {names(['SDD' if n == 'paper' else n for n in beats_cvm])} but not on {names(loses_cvm)}",
+        f" velocity on {names(beats_cvm)} but not on {names(loses_cvm)}",
     ]
 
 
