@@ -214,15 +214,17 @@ def test_changing_any_result_digit_fails_the_check() -> None:
 
 def test_a_changed_table_cell_and_prose_number_are_named() -> None:
     readme, sources = README.read_text(encoding="utf-8"), Sources(ROOT)
-    cell = "| pf | 0.96/2.11 |"
-    assert cell in readme
-    errors = readme_number_errors(readme.replace(cell, "| pf | 0.96/2.12 |"), sources)
-    assert errors == ["README table 'method (ADE/FDE, m)', pf eth: 0.96/2.12 (source: 0.96/2.11)"]
-    prose = "single ADE/FDE: pf 18.12/36.51"
-    assert prose in readme
-    errors = readme_number_errors(readme.replace(prose, "single ADE/FDE: pf 18.12/36.52"), sources)
-    assert errors[0].startswith("README results prose lacks (from its sources): 'single ADE/FDE: pf 18.12/36.51, cvm")
-    assert "README results prose: '36.52' is keyed to no source (tests/readme_numbers.py)" in errors
+    eth = re.search(r"^\| pf \| (\d\.\d\d)/(\d\.\d)(\d) \|", readme, re.M)  # the first pf row: single ADE/FDE, eth
+    assert eth, "the README has no single-prediction row of pf"
+    changed_fde = f"{eth[2]}{(int(eth[3]) + 1) % 10}"
+    errors = readme_number_errors(readme.replace(eth[0], f"| pf | {eth[1]}/{changed_fde} |", 1), sources)
+    assert errors == [f"README table 'method (ADE/FDE, m)', pf eth: {eth[1]}/{changed_fde} (source: {eth[1]}/{eth[2]}{eth[3]})"]
+    prose = re.search(r"single ADE/FDE: pf (\d+\.\d+)/(\d+\.\d)(\d)", readme)
+    assert prose, "the README has no SDD TrajNet sentence"
+    changed = f"{prose[2]}{(int(prose[3]) + 1) % 10}"
+    errors = readme_number_errors(readme.replace(prose[0], f"single ADE/FDE: pf {prose[1]}/{changed}", 1), sources)
+    assert errors[0].startswith(f"README results prose lacks (from its sources): '{prose[0]}, cvm")
+    assert f"README results prose: '{changed}' is keyed to no source (tests/readme_numbers.py)" in errors
 
 
 def git(cwd: Path, *args: str) -> None:
