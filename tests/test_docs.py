@@ -246,10 +246,11 @@ def test_readme_check_reads_the_committed_reports(tmp_path: Path) -> None:
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     for root in (tmp_path, tarball):
         report = json.loads((root / "reports" / "eth_ucy.json").read_text())
-        report["pf"]["eth"]["ADE"] += 0.01  # the README's pf eth cell 0.96 would become 0.97
+        eth = dict(report["pf"]["eth"])
+        report["pf"]["eth"]["ADE"] += 0.01  # the README's pf eth cell moves by 0.01 in its ADE
         (root / "reports" / "eth_ucy.json").write_text(json.dumps(report))
     assert readme_number_errors(readme, Sources(tmp_path)) == []
-    changed = "README table 'method (ADE/FDE, m)', pf eth: 0.96/2.11 (source: 0.97/2.11)"
+    changed = f"README table 'method (ADE/FDE, m)', pf eth: {eth['ADE']:.2f}/{eth['FDE']:.2f} (source: {eth['ADE'] + 0.01:.2f}/{eth['FDE']:.2f})"
     assert changed in readme_number_errors(readme, Sources(tarball))
 
 
