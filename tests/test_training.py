@@ -30,12 +30,16 @@ def train(params: dict, net: str, fold: str = "eth", root: Path = Path("models")
 def test_every_network_trains_in_order_and_writes_metrics(tensors: dict) -> None:
     for net in NETWORKS:
         metrics = train(tensors, net)
-        assert set(metrics) == {"monitor", "best_val", "best_epoch", "epochs", "parameters", "train_samples", "val_samples", "history", *TIMING}
+        # the per-epoch subset (train.common.val_epoch_samples) and the full-set scores of the final candidates
+        assert set(metrics) == {"monitor", "best_val", "best_epoch", "epochs", "parameters", "train_samples", "val_samples", "history",
+                                "val_epoch_samples", "final_scores", *TIMING}  # fmt: skip
+        assert metrics["val_epoch_samples"] >= 1
         assert metrics["epochs"] == 2 and metrics["parameters"] > 1000
         assert 0 <= metrics["validation_seconds"] < metrics["wall_seconds"]  # rounded to 0.1 s: a tiny net's validation may round to 0
         history = metrics["history"]
         assert [entry["epoch"] for entry in history] == [0, 1] and all("train/loss" in e and "val/loss" in e for e in history)
-        assert history[metrics["best_epoch"]][metrics["monitor"]] == metrics["best_val"]
+        # the epochs are ranked on the subset (history); the kept one's score is on all val samples
+        assert metrics["final_scores"][str(metrics["best_epoch"])] == metrics["best_val"]
         if net in ("motion", "speed", "social"):  # a single prediction rolled out: meters on the val files
             assert all(0 < e["val/ade_m"] < e["val/fde_m"] for e in history)
         assert torch.isfinite(torch.tensor(metrics["best_val"]))
