@@ -36,7 +36,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from potential_field.config import read_params
+from potential_field.config import load_params, read_params
 from potential_field.data.atomic import write_parquet
 from potential_field.evaluation.evaluate import evaluate_files
 from potential_field.evaluation.fields_report import EnvironmentArrays, FoldSpec, environment_summary, file_environment, training_mean_field
@@ -123,7 +123,7 @@ def main() -> None:
     parser.add_argument("--name", default=None, help="output folder under outputs/inner_holdout (default: from the arguments)")
     parser.add_argument("overrides", nargs="*", help="Hydra overrides of conf/, as for `dvc exp run -S`, e.g. +train.common.env_dropout=0.25")
     args = parser.parse_args()
-    stored = composed_params([])
+    stored = load_params()  # params.yaml: conf/ composed without overrides (the drift test keeps them equal)
     params = composed_params(args.overrides)
     params["train"]["common"]["seed"] = args.seed  # after the schema: seeds.training may hold it, which is fine here
     run = params["evaluations"][args.fold]
