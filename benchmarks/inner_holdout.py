@@ -36,7 +36,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from potential_field.config import read_params
+from potential_field.config import load_params, read_params
 from potential_field.data.atomic import write_parquet
 from potential_field.evaluation.evaluate import evaluate_files
 from potential_field.evaluation.fields_report import EnvironmentArrays, FoldSpec, environment_summary, file_environment, training_mean_field
@@ -61,9 +61,9 @@ def composed_params(overrides: list[str]) -> dict[str, Any]:
         return read_params(out)
 
 
-def rebuilt_patches(patches: Path, dataset: str, params: dict[str, Any]) -> int:
+def rebuilt_patches(patches: Path, dataset: str, params: dict[str, Any]) -> None:
     """A patches folder with the stored target patches and an environment set rebuilt by
-    ``patches.<dataset>`` of ``params``, from the same files as the stored one; returns its piece count."""
+    ``patches.<dataset>`` of ``params``, from the same files as the stored one."""
     stored = DATA / "patches"
     patches.mkdir()
     for other in stored.iterdir():
@@ -78,7 +78,6 @@ def rebuilt_patches(patches: Path, dataset: str, params: dict[str, Any]) -> int:
         dataset, params["data"][dataset], geometry_of(fields_cfg), float(fields_cfg["width_cells"]), params["patches"][dataset], own,
     )  # fmt: skip
     write_parquet(pieces, own / "environment.parquet")
-    return pieces.num_rows
 
 
 def scratch_root(root: Path, dataset: str, fold: str, scene: str, params: dict[str, Any] | None = None) -> tuple[list[str], list[str]]:
@@ -124,7 +123,7 @@ def main() -> None:
     parser.add_argument("--name", default=None, help="output folder under outputs/inner_holdout (default: from the arguments)")
     parser.add_argument("overrides", nargs="*", help="Hydra overrides of conf/, as for `dvc exp run -S`, e.g. +train.common.env_dropout=0.25")
     args = parser.parse_args()
-    stored = composed_params([])
+    stored = load_params()  # params.yaml: conf/ composed without overrides (the drift test keeps them equal)
     params = composed_params(args.overrides)
     params["train"]["common"]["seed"] = args.seed  # after the schema: seeds.training may hold it, which is fine here
     run = params["evaluations"][args.fold]
