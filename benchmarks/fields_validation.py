@@ -3,7 +3,7 @@
     .venv/bin/python benchmarks/fields_validation.py --fold zara1
 
 Runs the fold's κ on the rotated patches of each validation file exactly as stage ``fields_report``
-runs it on the test files (``evaluation.fields_report.file_environment``) and prints one JSON line:
+runs it on the test files (``evaluation.fields_report.environment_measures``) and prints one JSON line:
 κ's masked MSE against the files' own crossing pieces beside a flat and the training-mean field, and
 the AUC of every walkability score (``abs`` = |P̂_I|, ``descent`` = −∂P̂_I/∂col, and the training-mean
 field's). Validation files only: this is how ``WALKABILITY_SCORE`` was chosen (docs/experiments.md).
@@ -16,7 +16,7 @@ import json
 from pathlib import Path
 
 from potential_field.config import load_params
-from potential_field.evaluation.fields_report import MODEL, EnvironmentArrays, environment_summary, fold_spec, file_environment, training_files, training_mean_field
+from potential_field.evaluation.fields_report import MODEL, environment_measures, fold_spec, training_files
 from potential_field.geometry.frames import geometry_of
 from potential_field.prediction.predictor import FoldNetworks
 
@@ -31,11 +31,8 @@ def main() -> None:
     geometry = geometry_of(params["fields"][spec.dataset])
     windows = params["windows"][spec.dataset]
     networks = FoldNetworks.load(spec.models_dir, params["model"], geometry.hw, int(windows["obs_len"]), int(windows["pred_len"]), model=MODEL)
-    train_mean = training_mean_field(data_root / "patches" / spec.dataset, files["train"], geometry.hw)
-    arrays = EnvironmentArrays({}, 0, 0, 0, {}, [])
-    for source in files["val"]:
-        file_environment(networks, spec, source, params, data_root, train_mean, arrays)
-    print(json.dumps({"fold": args.fold, "files": "val", **environment_summary(arrays)}))
+    summary, _ = environment_measures(networks, spec, files["val"], params, data_root, files["train"])
+    print(json.dumps({"fold": args.fold, "files": "val", **summary}))
 
 
 if __name__ == "__main__":

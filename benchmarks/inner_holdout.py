@@ -39,7 +39,7 @@ import pyarrow.parquet as pq
 from potential_field.config import load_params, read_params
 from potential_field.data.atomic import write_parquet
 from potential_field.evaluation.evaluate import evaluate_files
-from potential_field.evaluation.fields_report import EnvironmentArrays, FoldSpec, environment_summary, file_environment, training_mean_field
+from potential_field.evaluation.fields_report import FoldSpec, environment_measures
 from potential_field.geometry.frames import geometry_of
 from potential_field.models.build import NETWORKS, load_network
 from potential_field.patches.stage import environment_set, training_files
@@ -106,12 +106,7 @@ def kappa_measures(params: dict[str, Any], spec: FoldSpec, root: Path, train_fil
     geometry = geometry_of(params["fields"][spec.dataset])
     windows = params["windows"][spec.dataset]
     env = load_network(spec.models_dir / "env.ckpt", "env", params["model"], geometry.hw, int(windows["obs_len"]), int(windows["pred_len"]))
-    networks = FoldNetworks({"env": env})
-    train_mean = training_mean_field(root / "patches" / spec.dataset, train_files, geometry.hw)
-    arrays = EnvironmentArrays({}, 0, 0, 0, {}, [])
-    for source in spec.files:
-        file_environment(networks, spec, source, params, root, train_mean, arrays)
-    return environment_summary(arrays)
+    return environment_measures(FoldNetworks({"env": env}), spec, spec.files, params, root, train_files)[0]
 
 
 def main() -> None:

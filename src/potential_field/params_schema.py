@@ -15,7 +15,8 @@ the descriptions (`potential_field.params_docs`).
 from __future__ import annotations
 
 import string
-from typing import Annotated, Generic, Literal, TypeVar
+from collections.abc import Mapping
+from typing import Annotated, Any, Generic, Literal, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field, StringConstraints, model_validator
 
@@ -49,6 +50,22 @@ class Section(BaseModel):
     """A closed mapping of ``params.yaml``: strict types, finite numbers, no unknown keys."""
 
     model_config = ConfigDict(strict=True, extra="forbid", allow_inf_nan=False)
+
+
+def optional(cfg: Mapping[str, Any], section: type[Section], key: str) -> Any:
+    """``cfg[key]``, or ``section``'s schema default where params.yaml leaves the optional key out: each
+    optional key's default is written once, here in the schema, not again at every reader."""
+    if key in cfg:
+        return cfg[key]
+    return section.model_fields[key].get_default(call_default_factory=True)
+
+
+def _each_once(section: Section, keys: tuple[str, ...], prefix: str = "") -> None:
+    """No entry twice in any of ``section``'s list fields ``keys`` (``prefix``: the section's path in messages)."""
+    for key in keys:
+        values = getattr(section, key)
+        if len(set(values)) != len(values):
+            raise ValueError(f"{prefix}{key}: an entry appears twice ({values})")
 
 
 # --- data (stage ingest) --------------------------------------------------------------------------
@@ -726,10 +743,7 @@ class Seeds(Section):
     @model_validator(mode="after")
     def _distinct(self) -> Seeds:
         """No seed, fold or method twice; every compared method is evaluated."""
-        for key in ("training", "folds", "methods"):
-            values = getattr(self, key)
-            if len(set(values)) != len(values):
-                raise ValueError(f"seeds.{key}: an entry appears twice ({values})")
+        _each_once(self, ("training", "folds", "methods"), "seeds.")
         for a, b in self.compare:
             for method in (a, b):
                 if method not in self.methods:
@@ -756,10 +770,7 @@ class Robustness(Section):
     @model_validator(mode="after")
     def _distinct(self) -> Robustness:
         """No fold, factor or method twice."""
-        for key in ("folds", "time_scales", "methods"):
-            values = getattr(self, key)
-            if len(set(values)) != len(values):
-                raise ValueError(f"{key}: an entry appears twice ({values})")
+        _each_once(self, ("folds", "time_scales", "methods"))
         return self
 
 

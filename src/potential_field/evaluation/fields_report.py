@@ -34,7 +34,7 @@ Nothing here feeds back into training or model selection.
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -311,6 +311,18 @@ def file_environment(
     return xy, present
 
 
+def environment_measures(
+    networks: FoldNetworks, spec: FoldSpec, sources: Sequence[str], params: Mapping[str, Any], data_root: Path, train_files: list[str],
+) -> tuple[dict[str, Any], dict[str, tuple[np.ndarray, np.ndarray]]]:  # fmt: skip
+    """κ's measures (``environment_summary``) over the patches of ``sources``, against the training-mean
+    field of ``train_files``, and each source's padded tracks (``file_environment``)."""
+    hw = geometry_of(params["fields"][spec.dataset]).hw
+    train_mean = training_mean_field(data_root / "patches" / spec.dataset, train_files, hw)
+    arrays = EnvironmentArrays({}, 0, 0, 0, {}, [])
+    tracks = {source: file_environment(networks, spec, source, params, data_root, train_mean, arrays) for source in sources}
+    return environment_summary(arrays), tracks
+
+
 def environment_summary(arrays: EnvironmentArrays) -> dict[str, Any]:
     """κ's and its references' masked MSE, and each walkability score's AUC."""
     walked = np.concatenate(arrays.walked) if arrays.walked else np.zeros(0, bool)
@@ -371,10 +383,7 @@ def fold_measures(
         for key, value in target_arrays(networks, batch, potentials, width, geometry.metres_per_cell).items():
             parts.setdefault(key, []).append(value)
     arrays = {key: np.concatenate(value) for key, value in parts.items()}
-    train_mean = training_mean_field(patches_dir, training_files(spec, params, data_root)["train"], geometry.hw)
-    environment = EnvironmentArrays({}, 0, 0, 0, {}, [])
-    tracks = {source: file_environment(networks, spec, source, params, data_root, train_mean, environment) for source in spec.files}
-    env = environment_summary(environment)
+    env, tracks = environment_measures(networks, spec, spec.files, params, data_root, training_files(spec, params, data_root)["train"])
     measures: dict[str, Any] = {"targets": len(context.dataset), "environment": env, "walkability_auc": env["walkability_auc"][WALKABILITY_SCORE]}
     measures |= {"inertial": inertial_summary(arrays), **direction_summary(arrays, walking_step_m), "force": force_summary(arrays, bin_m, max_m)}
     return measures, examples(spec, context, networks, arrays, tracks, geometry, width, fields_dir)

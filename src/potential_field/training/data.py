@@ -7,11 +7,13 @@ from pathlib import Path
 from typing import Any
 
 import lightning as L
+import pandas as pd
 import pyarrow.parquet as pq
 import torch
 from torch.utils.data import DataLoader, Dataset, Sampler
 
 from potential_field.errors import InputError
+from potential_field.params_schema import TrainCommon, optional
 from potential_field.samples.datasets import ConcatTargets, EnvironmentDataset, TargetDataset
 from potential_field.samples.folds import fold_files
 
@@ -75,11 +77,8 @@ class FieldDataModule(L.LightningDataModule):
             index = pq.read_table(self.patches_dir / "environment.parquet").to_pandas()
             make = lambda rows: EnvironmentDataset(rows, self.patches_dir)  # noqa: E731
         else:
-            index = pq.read_table(self.fields_dir / "index.parquet").to_pandas()
-            with_image = self.net in ("motion", "social", "finetune")
-            make = lambda rows: TargetDataset(rows, self.fields_dir, self.patches_dir, with_image, self.neighbours_dir)  # noqa: E731
-            if self.net == "social":  # rho learns from the targets it can act on: F = 0 without a neighbour within r
-                index = index[index.neighbour_count > 0]
+            index = self._target_index(self.fields_dir)
+            make = lambda rows: self._targets(rows, self.fields_dir, self.patches_dir, self.neighbours_dir)  # noqa: E731
         for split, files in self.files.items():
             rows = index[index.source_file.isin(files)].reset_index(drop=True)
             if rows.empty:
@@ -88,15 +87,23 @@ class FieldDataModule(L.LightningDataModule):
         if self.time_scaled_roots:
             self.datasets["train"] = ConcatTargets([self.datasets["train"], *(self._time_scaled(root) for root in self.time_scaled_roots)])
 
+    def _target_index(self, fields_dir: Path) -> pd.DataFrame:
+        """The target index of ``fields_dir``; ρ's only the targets it can act on (F = 0 without a neighbour within r)."""
+        index = pq.read_table(fields_dir / "index.parquet").to_pandas()
+        return index[index.neighbour_count > 0] if self.net == "social" else index
+
+    def _targets(self, rows: pd.DataFrame, fields_dir: Path, patches_dir: Path, neighbours_dir: Path | None) -> TargetDataset:
+        """The targets ``rows`` of these stores, with the patch images for the networks that read them."""
+        return TargetDataset(rows, fields_dir, patches_dir, self.net in ("motion", "social", "finetune"), neighbours_dir)
+
     def _time_scaled(self, root: Path) -> TargetDataset:
-        """The targets of one factor's copies of the training files (`samples.time_scaled`)."""
-        index = pq.read_table(root / "fields" / self.dataset / "index.parquet").to_pandas()
-        if self.net == "social":
-            index = index[index.neighbour_count > 0]
+        """The targets of one factor's copies of the training files (`samples.time_scaled`), read as ``setup``
+        reads the stored ones."""
+        fields_dir = root / "fields" / self.dataset
+        index = self._target_index(fields_dir)
         rows = index[index.source_file.isin(self.files["train"])].reset_index(drop=True)
-        with_image = self.net in ("motion", "social", "finetune")
         neighbours = root / "neighbours" / self.dataset if self.neighbours_dir is not None else None
-        return TargetDataset(rows, root / "fields" / self.dataset, root / "patches" / self.dataset, with_image, neighbours)
+        return self._targets(rows, fields_dir, root / "patches" / self.dataset, neighbours)
 
     def _loader(self, dataset: Dataset, sampler: Sampler[int] | list[int]) -> DataLoader:
         return DataLoader(
@@ -110,7 +117,7 @@ class FieldDataModule(L.LightningDataModule):
 
     def val_dataloader(self) -> DataLoader:
         """Each epoch's validation: ``val_epoch_samples`` of the val targets where set, else ``val_samples``."""
-        per_epoch = self.cfg.get("val_epoch_samples")
+        per_epoch = optional(self.cfg, TrainCommon, "val_epoch_samples")
         return self.full_val_dataloader() if per_epoch is None else self._val_loader(int(per_epoch))
 
     def full_val_dataloader(self) -> DataLoader:

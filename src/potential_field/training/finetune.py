@@ -36,7 +36,7 @@ from potential_field.models.summary import count_parameters
 from potential_field.prediction.rollout import Fields, rollout, rollouts, sample_noise, sample_rollouts
 from potential_field.prediction.samplers import profile_steps
 from potential_field.training.modules import (
-    NetworkModule, direction_target_steps, displacement_errors_m, environment_dropout, field_panels, non_social_displacement,
+    NetworkModule, direction_target_steps, displacement_errors_m, field_panels, non_social_displacement,
 )  # fmt: skip
 
 
@@ -118,9 +118,7 @@ class FinetuneModule(NetworkModule):
         """The variant's rollout fields and the motion fields its direction NLLs are taken on."""
         with torch.no_grad():
             inertial_field = self.inertial_field(batch)
-            env_field = self.environment_field(batch) if self.variant.environment else None
-            if env_field is not None and self.training:
-                env_field = environment_dropout(env_field, float(self.train_cfg.get("env_dropout", 0.0)), int(self.train_cfg["seed"]), self.global_step)
+            env_field = self.dropped_environment_field(batch) if self.variant.environment else None
         motion = self.net["motion"]
         o_x = motion["zeta_x"](inertial_field)
         if self.variant.environment:

@@ -23,6 +23,7 @@ from potential_field.models.motion import FusedMotion  # noqa: E402
 from potential_field.models.sampling import read_at  # noqa: E402
 from potential_field.models.speed import last_step_speed  # noqa: E402
 from potential_field.models.summary import count_parameters  # noqa: E402
+from potential_field.params_schema import EnvTraining, MotionModel, TrainCommon, optional  # noqa: E402
 from potential_field.prediction.rollout import Fields, rollout, unit_length  # noqa: E402
 from potential_field.samples.datasets import model_inputs  # noqa: E402
 
@@ -51,7 +52,7 @@ class NetworkModule(L.LightningModule):
         super().__init__()
         self.save_hyperparameters(ignore=["upstream_paths"])
         self.train_cfg = dict(train_cfg)
-        self.unit_directions = bool(model_cfg["motion"].get("unit_directions", False))  # as the rollout of predict reads O
+        self.unit_directions = bool(optional(model_cfg["motion"], MotionModel, "unit_directions"))  # as the rollout of predict reads O
         self.net, upstream = self.build_networks(model_cfg, geometry_hw, obs_len, pred_len, upstream_paths or {})
         self.upstream = nn.ModuleDict(upstream)
         self.upstream.requires_grad_(False)
@@ -79,7 +80,7 @@ class NetworkModule(L.LightningModule):
     def configure_optimizers(self) -> torch.optim.Optimizer | dict[str, Any]:
         """Adam on ``self.net``; under ``lr_schedule: cosine`` its rate annealed per step to 0 over ``max_epochs``."""
         optimizer = torch.optim.Adam(self.net.parameters(), lr=float(self.train_cfg["lr"]), weight_decay=float(self.train_cfg["weight_decay"]))
-        if self.train_cfg.get("lr_schedule", "constant") == "constant":
+        if optional(self.train_cfg, TrainCommon, "lr_schedule") == "constant":
             return optimizer
         cosine = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=max(1, int(self.trainer.estimated_stepping_batches)))
         return {"optimizer": optimizer, "lr_scheduler": {"scheduler": cosine, "interval": "step"}}
@@ -116,6 +117,14 @@ class NetworkModule(L.LightningModule):
     # Frozen upstream estimates, as the downstream networks see them at test time.
     def environment_field(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
         return self.upstream["env"](batch["image"])
+
+    def dropped_environment_field(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+        """κ's field as the motion and fine-tuning losses read it: in training, each sample's swapped for
+        its batch neighbour's at ``env_dropout`` (``environment_dropout``)."""
+        field = self.environment_field(batch)
+        if not self.training:
+            return field
+        return environment_dropout(field, float(optional(self.train_cfg, TrainCommon, "env_dropout")), int(self.train_cfg["seed"]), self.global_step)
 
     def inertial_field(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
         return self.upstream["inertial"](batch["past_cells"])
@@ -163,7 +172,7 @@ class EnvironmentModule(NetworkModule):
     def loss(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
         """``piece_target: absolute`` (Eq. 7's values, `losses.masked_field_loss`) or ``relative`` (each
         piece's potential up to its offset and scale, `losses.relative_field_loss`)."""
-        relative = self.train_cfg.get("piece_target", "absolute") == "relative"
+        relative = optional(self.train_cfg, EnvTraining, "piece_target") == "relative"
         loss = losses.relative_field_loss if relative else losses.masked_field_loss
         return loss(self.net(batch["image"]), batch["field"], batch["visited"], float(self.train_cfg["unvisited_weight"]))
 
@@ -200,12 +209,10 @@ def environment_dropout(field: torch.Tensor, rate: float, seed: int, step: int) 
     return torch.where(swapped[:, None, None, None], field.roll(1, dims=0), field)
 
 
-def motion_fields(module: NetworkModule, motion: nn.Module, batch: dict[str, torch.Tensor], env_dropout: float = 0.0) -> tuple:
-    """(O_I, O_X, fused O) from the frozen env and inertial estimates; in training, κ's fields dropped
-    at ``env_dropout`` (``environment_dropout``)."""
-    env_field = module.environment_field(batch)
-    if module.training:
-        env_field = environment_dropout(env_field, env_dropout, int(module.train_cfg["seed"]), module.global_step)
+def motion_fields(module: NetworkModule, motion: nn.Module, batch: dict[str, torch.Tensor], dropout: bool = False) -> tuple:
+    """(O_I, O_X, fused O) from the frozen env and inertial estimates; with ``dropout``, κ's fields as
+    the motion loss reads them (``NetworkModule.dropped_environment_field``)."""
+    env_field = module.dropped_environment_field(batch) if dropout else module.environment_field(batch)
     o_i = motion["zeta_i"](env_field)
     o_x = motion["zeta_x"](module.inertial_field(batch))
     return o_i, o_x, motion["chi"](o_x, o_i)
@@ -215,7 +222,7 @@ def direction_target_steps(batch: dict[str, torch.Tensor], train_cfg: Mapping[st
     """The future steps (N, T) bool whose direction is a training target: those with a defined direction
     (``step_moving``) and at least ``direction_min_step_m`` long (train config; absent or 0: all of them),
     since the steps of a person standing still are jitter and carry no heading to learn."""
-    min_step_m = float(train_cfg.get("direction_min_step_m", 0.0))
+    min_step_m = float(optional(train_cfg, TrainCommon, "direction_min_step_m"))
     if min_step_m == 0.0:
         return batch["step_moving"]
     return batch["step_moving"] & (batch["step_speed_cells"].float() * metres_per_cell >= min_step_m)
@@ -269,7 +276,7 @@ class MotionModule(NetworkModule):
         """nll: the summed direction NLLs; rollout_ade: mean distance (cells) of the fused field's
         rollout at the true speeds from the truth, the direction part of the single prediction's ADE
         (computed in training only when it is weighted into the loss)."""
-        fields = motion_fields(self, self.net, batch, float(self.train_cfg.get("env_dropout", 0.0)))
+        fields = motion_fields(self, self.net, batch, dropout=True)
         moving = direction_target_steps(batch, self.train_cfg, float(self.hparams.metres_per_cell))
         args = (batch["step_start_cells"], batch["step_direction"], moving, float(self.train_cfg["nll_beta"]))
         nll = sum(losses.direction_nll(field.direction, field.angle_var, *args) for field in fields)
