@@ -30,7 +30,8 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
-import yaml
+
+from potential_field.config import read_yaml
 
 GAP_FRAME = 20_000_000
 
@@ -52,7 +53,7 @@ def windows_case(trajectories: Path, out: Path, gap: bool) -> None:
     """(child) Windows of the ETH/UCY trajectories, with or without one row at frame 20,000,000."""
     from potential_field.windows.stage import make_windows
 
-    params = yaml.safe_load(Path("params.yaml").read_text())
+    params = read_yaml(Path("params.yaml")).value()
     table = pq.read_table(trajectories)
     if gap:
         first = table.slice(0, 1)  # a copy of the first row: same file, a new agent, far in the future
@@ -70,7 +71,7 @@ def crowd_tracks(path: Path, agents: int, seed: int = 0) -> None:
     """``agents`` walkers of 8 steps (10 frames apart, 0.5 m per step) inside the zara1 image."""
     from potential_field.data.checks import apply_homography, load_homography
 
-    params = yaml.safe_load(Path("params.yaml").read_text())
+    params = read_yaml(Path("params.yaml")).value()
     data = params["data"]["eth_ucy"]
     root = Path(data["root"]) / "zara1"
     import cv2
@@ -105,7 +106,7 @@ def main() -> None:
         windows_case(Path(trajectories), Path(out), gap == "1")
         return
     cases = args.case or ["windows", "predict"]
-    params = yaml.safe_load(Path("params.yaml").read_text())
+    params = read_yaml(Path("params.yaml")).value()
     results: dict[str, dict] = {}
     env_python = [sys.executable]
     with tempfile.TemporaryDirectory() as scratch:

@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
-from omegaconf import OmegaConf
 
+from potential_field.config import read_params
 from potential_field.data.scenes import scene_view
 from potential_field.fields.label import label_source, labelling_pool
 from potential_field.fields.store import load_array
@@ -38,7 +38,7 @@ def main() -> None:
     parser.add_argument("--workers", type=int, help="labelling processes (default: fields.eth_ucy.workers)")
     parser.add_argument("--repeats", type=int, default=1, help="passes over the files (median and range printed)")
     args = parser.parse_args()
-    params = OmegaConf.to_container(OmegaConf.load("params.yaml"), resolve=True)
+    params = read_params(Path("params.yaml"))
     cfg, data_cfg = params["fields"]["eth_ucy"], params["data"]["eth_ucy"]
     obs, pred = params["windows"]["eth_ucy"]["obs_len"], params["windows"]["eth_ucy"]["pred_len"]
     workers = int(cfg["workers"]) if args.workers is None else args.workers

@@ -18,10 +18,10 @@ import time
 import numpy as np
 import pyarrow.parquet as pq
 import torch
-from omegaconf import OmegaConf
 
 from pathlib import Path
 
+from potential_field.config import read_params, read_yaml
 from potential_field.geometry.frames import geometry_of
 from potential_field.prediction.predictor import FULL, PRECISIONS, FoldNetworks
 from potential_field.prediction.rollout import rollout
@@ -36,11 +36,11 @@ def main() -> None:
     parser.add_argument("--batch", type=int, default=256)
     parser.add_argument("--samplers-only", action="store_true", help="only the samplers' throughput (no precisions, no compiling)")
     args = parser.parse_args()
-    params = OmegaConf.to_container(OmegaConf.load("params.yaml"), resolve=True)
+    params = read_params(Path("params.yaml"))
     windows = params["windows"]["eth_ucy"]
     geometry = geometry_of(params["fields"]["eth_ucy"])
     torch.set_num_threads(int(params["train"]["common"]["torch_threads"]))
-    splits = OmegaConf.to_container(OmegaConf.load("data/trajectories/eth_ucy_splits.json"))
+    splits = read_yaml(Path("data/trajectories/eth_ucy_splits.json")).value()
     index = pq.read_table("data/fields/eth_ucy/index.parquet").to_pandas()
     rows = index[index.source_file.isin(splits[args.fold]["test"])].reset_index(drop=True)
     dataset = TargetDataset(rows, Path("data/fields/eth_ucy"), Path("data/patches/eth_ucy"), with_image=True,

@@ -18,8 +18,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-import yaml
-
+from potential_field.config import read_yaml
 from potential_field.training.run import train_config
 
 
@@ -72,7 +71,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--root", type=Path, default=Path("."))
     args = parser.parse_args(argv)
-    params = yaml.safe_load((args.root / "params.yaml").read_text())
+    params = read_yaml(args.root / "params.yaml").value()
     runs = committed_runs(args.root)
     for net in sorted({run.net for run in runs}):
         max_epochs, patience = budget_of(params, net)

@@ -20,9 +20,9 @@ import argparse
 from pathlib import Path
 
 import torch
-from omegaconf import OmegaConf
 from torch.utils.data import DataLoader
 
+from potential_field.config import read_params
 from potential_field.evaluation.evaluate import model_context
 from potential_field.geometry.frames import geometry_of
 from potential_field.models.motion import signed_angle
@@ -43,7 +43,7 @@ def main() -> None:
     parser.add_argument("--targets", type=int, default=2048)
     parser.add_argument("--model", default="full", help="stagewise, or a fine-tuned variant (full, inertial, no_social)")
     args = parser.parse_args()
-    params = OmegaConf.to_container(OmegaConf.load("params.yaml"), resolve=True)
+    params = read_params(Path("params.yaml"))
     run = params["evaluations"][args.fold]
     dataset, benchmark = run["dataset"], run["benchmark"]
     geometry = geometry_of(params["fields"][dataset])

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
-from omegaconf import OmegaConf
 
+from potential_field.config import read_params
 from potential_field.geometry.frames import least_squares_velocity
 from potential_field.windows.schema import fixed_list_to_numpy
 
@@ -33,7 +33,7 @@ def errors(observed: np.ndarray, future: np.ndarray, heading_k: int, speed_k: in
 
 
 def main() -> None:
-    params = OmegaConf.to_container(OmegaConf.load("params.yaml"), resolve=True)
+    params = read_params(Path("params.yaml"))
     windows = params["windows"]["eth_ucy"]
     obs_len, steps = int(windows["obs_len"]), int(windows["obs_len"]) + int(windows["pred_len"])
     table = pq.read_table("data/windows/eth_ucy.parquet", columns=["source_file", "is_target", "xy"], filters=[("is_target", "=", True)])

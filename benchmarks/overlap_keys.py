@@ -19,9 +19,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
-import yaml
 
-from potential_field.config import load_params
+from potential_field.config import load_params, read_yaml
 from potential_field.data.ingest import ingest
 from potential_field.data.overlap import learned_files
 from potential_field.data.row_hashes import PRECISION_M, hashes_of, read_row_hashes, rows_path
@@ -61,7 +60,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--sdd", action="store_true", help="also SDD TrajNet and SDD raw")
     args = parser.parse_args()
-    data = load_params()["data"] | yaml.safe_load(Path("conf/data/zara_generic.yaml").read_text())["data"]
+    data = load_params()["data"] | read_yaml(Path("conf/data/zara_generic.yaml")).value()["data"]
     names = ["eth_ucy", "zara_generic", *(["sdd_trajnet", "sdd_raw"] if args.sdd else [])]
     with tempfile.TemporaryDirectory() as folder:
         out = Path(folder)

@@ -25,10 +25,9 @@ from typing import Any
 import numpy as np
 import pyarrow.parquet as pq
 import torch
-import yaml
 from pydantic import ValidationError
 
-from potential_field.config import load_params
+from potential_field.config import load_params, parse_yaml
 from potential_field.evaluation import metrics
 from potential_field.evaluation.evaluate import COVERAGE_LEVELS, Protocol
 from potential_field.evaluation.likelihood import hdr_inside, kde_nll_per_target
@@ -42,7 +41,7 @@ from potential_field.samples.folds import fold_files
 
 def sampler_config(text: str) -> dict[str, Any]:
     """A ``--sampler`` value: a YAML mapping the schema's ``Sampler`` accepts (argparse's error line otherwise)."""
-    cfg = yaml.safe_load(text)
+    cfg = parse_yaml(text, "--sampler").value()
     try:
         Sampler.model_validate(cfg)
     except ValidationError as exc:

@@ -22,9 +22,8 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 import torch
-import yaml
 
-from potential_field.config import load_params
+from potential_field.config import load_params, parse_yaml
 from potential_field.evaluation.evaluate import load_fold_targets
 from potential_field.evaluation.subsets import SubsetRules
 from potential_field.geometry.frames import geometry_of
@@ -46,7 +45,7 @@ def overridden(params: dict, settings: list[str]) -> dict:
         node = params
         for part in path:
             node = node[part]
-        node[last] = yaml.safe_load(value)
+        node[last] = parse_yaml(value, setting).value()
     return params
 
 

@@ -23,7 +23,7 @@ import re
 import sys
 from pathlib import Path
 
-import yaml
+from potential_field.config import parse_yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 SPECS = {ROOT / "pipeline" / "stages.yaml": ROOT / "dvc.yaml", ROOT / "pipeline" / "seed_stages.yaml": ROOT / "seeds" / "dvc.yaml"}  # spec -> file
@@ -90,10 +90,10 @@ def code_deps(entry: str, root: Path = ROOT, packages: dict[str, Path] = PACKAGE
     return sorted(str(path.relative_to(root)) for path in code_closure(entry, packages) if runs_code(path))
 
 
-def entries(spec_text: str) -> dict[str, str]:
+def entries(spec_text: str, spec_name: str = "pipeline/stages.yaml") -> dict[str, str]:
     """Stage name -> the module its ``cmd`` runs (``python -m <module>``)."""
     found = {}
-    for name, stage in yaml.safe_load(spec_text)["stages"].items():
+    for name, stage in parse_yaml(spec_text, spec_name).value()["stages"].items():
         match = re.match(r"python -m ([\w.]+)", stage.get("do", stage)["cmd"])
         if not match:
             raise ValueError(f"stage {name}: cmd must start with `python -m <module>`")
@@ -106,7 +106,7 @@ def generate(spec_text: str, root: Path = ROOT, packages: dict[str, Path] = PACK
 
     The spec is copied line by line (its comments stay), so each stage must have a ``deps:`` list.
     """
-    modules = entries(spec_text)
+    modules = entries(spec_text, spec_name)
     lines = spec_text.splitlines(keepends=True)
     out, stage, filled = [HEADER.format(spec=spec_name)], None, set()
     i = 0

@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import json
+import os
 import shutil
+import signal
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -94,6 +97,51 @@ def tiny_project(tmp_path: Path, tiny_params: dict, monkeypatch: pytest.MonkeyPa
     monkeypatch.chdir(tmp_path)
     monkeypatch.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{tmp_path / 'mlflow.db'}")
     return tmp_path
+
+
+ALARM_S = 30
+
+
+@pytest.fixture
+def deadline() -> Iterator[None]:
+    """Fail, instead of hanging the test run, when the code under test blocks (reading a FIFO) or walks
+    without end (an exponentially expanding YAML)."""
+
+    def expired(signum: int, frame: object) -> None:
+        raise TimeoutError(f"still running after {ALARM_S} s (blocked on a FIFO? walking without end?)")
+
+    previous = signal.signal(signal.SIGALRM, expired)
+    signal.alarm(ALARM_S)
+    try:
+        yield
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+@pytest.fixture(scope="session")
+def real_params() -> dict:
+    """conf/ composed with the Zara example beside the built-in datasets: every bundled dataset."""
+    return compose_params(["data=[default,zara_generic]"])
+
+
+@pytest.fixture
+def real_project(tmp_path: Path, real_params: dict, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """A working directory whose ``data/raw`` links every file to the bundled data (a test damages its own
+    copy of one: `own`) and whose ``params.yaml`` is ``real_params``; cwd is set."""
+    shutil.copytree(REPO / "data" / "raw", tmp_path / "data" / "raw", copy_function=os.symlink)
+    OmegaConf.save(OmegaConf.create(real_params), tmp_path / "params.yaml")
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+def own(path: Path) -> Path:
+    """``path`` as a file of its own (to damage): a link into the bundled data is replaced by a copy."""
+    if path.is_symlink():
+        data = path.read_bytes()
+        path.unlink()
+        path.write_bytes(data)
+    return path
 
 
 @pytest.fixture(autouse=True)

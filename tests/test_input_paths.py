@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import signal
 import subprocess
 import sys
 import tempfile
@@ -28,24 +27,6 @@ from potential_field.config import run_stage
 from potential_field.errors import InputError
 from potential_field.paths import glob_files, readable_file
 from test_reliability import OWN_SCENE, fails_with, no_files_under, user_tracks  # noqa: F401 (a fixture)
-
-ALARM_S = 30
-
-
-@pytest.fixture
-def deadline() -> Iterator[None]:
-    """Fail, instead of hanging the test run, when the code under test blocks (on a FIFO)."""
-
-    def expired(signum: int, frame: object) -> None:
-        raise TimeoutError(f"blocked for {ALARM_S} s (reading a FIFO?)")
-
-    previous = signal.signal(signal.SIGALRM, expired)
-    signal.alarm(ALARM_S)
-    try:
-        yield
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, previous)
 
 
 def _replace(path: Path, kind: str) -> None:

@@ -14,12 +14,17 @@ import pytest
 import yaml
 
 import synthetic
+from conftest import REPO, own
 from pipeline import ingest as ingest_stage
 from potential_field.cli import main as cli_main
 from potential_field.config import run_stage
-from potential_field.data.checks import check_image
-from potential_field.data.scene_checks import SceneLimits, check_share_in_image, check_world_tracks
+from potential_field.data.checks import check_image, load_homography
+from potential_field.data.eth_ucy import read_split_file
+from potential_field.data.generic import read_csv_tracks, read_parquet_tracks, tracks_file
+from potential_field.data.scene_checks import SceneLimits, check_share_in_image, check_spread, check_world_tracks
 from potential_field.data.scenes import scene_view
+from potential_field.data.sdd import read_estimated_scales, read_ratios, read_raw_annotations
+from potential_field.data.text_table import read_text_table
 from potential_field.errors import InputError
 from test_reliability import fails_with, no_files_under
 
@@ -216,12 +221,12 @@ def test_predict_rejects_wrong_geometry(own_scene: Path, capsys, corrupt, extra,
 
 
 @pytest.mark.slow
-def test_real_files_pass_with_margin(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_real_files_pass_with_margin(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, real_params: dict) -> None:
     """Each bundled file's share inside its image (97.5 % at the least, ETH/UCY's uni_examples_val) stays
-    at least 4 points above its dataset's limit (SDD: 99.9 % against 95 %), so the limits reject wrong
+    at least 4 points above its dataset's limit (SDD: 99.9 % against 95 %), and its spread in the image
+    (17.7 px per m at the least, TrajNet's hyang_3) 8 times `MIN_PX_PER_M`, so the limits reject wrong
     geometry, not real data."""
-    from conftest import REPO, compose_params
-    from potential_field.data import eth_ucy, sdd
+    from potential_field.data import eth_ucy, scene_checks, sdd
     from potential_field.data.ingest import ingest
 
     shares: dict[str, float] = {}
@@ -230,11 +235,139 @@ def test_real_files_pass_with_margin(tmp_path: Path, monkeypatch: pytest.MonkeyP
             shares[str(args[_tracks])] = share = _real(*args, **kwargs)
             return share
         monkeypatch.setattr(module, name, spy)
-    params = compose_params()
-    for dataset, n_files in (("eth_ucy", 22), ("sdd_trajnet", 47), ("sdd_raw", 23)):
-        cfg = params["data"][dataset] | {"root": str(REPO / params["data"][dataset]["root"])}
-        before = len(shares)
+    spreads: dict[str, float] = {}
+
+    def spread_spy(uv, xy, height_width, source, tracks, image, _real=scene_checks.check_spread):  # records each file's px per m
+        inside = scene_checks.inside_image(uv, height_width)
+        spreads[str(tracks)] = float(np.hypot(*np.ptp(uv[inside], axis=0)) / np.hypot(*np.ptp(xy[inside], axis=0)))
+        _real(uv, xy, height_width, source, tracks, image)
+
+    for module in (scene_checks, sdd):
+        monkeypatch.setattr(module, "check_spread", spread_spy)
+    for dataset, n_files in (("eth_ucy", 22), ("sdd_trajnet", 47), ("sdd_raw", 23), ("zara_generic", 3)):
+        cfg = real_params["data"][dataset] | {"root": str(REPO / real_params["data"][dataset]["root"])}
+        before, spread_before = len(shares), len(spreads)
         ingest(dataset, cfg, tmp_path)
         got = dict(list(shares.items())[before:])
-        assert len(got) == n_files, dataset
-        assert min(got.values()) >= cfg["scene_checks"]["min_share_in_image"] + 0.04, (dataset, min(got.items(), key=lambda kv: kv[1]))
+        assert len(got) == (0 if dataset == "zara_generic" else n_files), dataset  # the generic reader's shares are not spied on
+        assert not got or min(got.values()) >= cfg["scene_checks"]["min_share_in_image"] + 0.04, (dataset, min(got.items(), key=lambda kv: kv[1]))
+        spread = dict(list(spreads.items())[spread_before:])
+        assert len(spread) == n_files and min(spread.values()) >= 8 * scene_checks.MIN_PX_PER_M, (dataset, min(spread.items(), key=lambda kv: kv[1]))
+
+
+# --- the squeeze (issue 37, class 6): inside the image is not enough --------------------------------
+# Every bundled scene's real homography (or SDD scale) passes; its inverse, which squeezes the tracks into
+# less than a pixel (univ, Zara) or puts the horizon across the image (ETH, hotel), and the identity do not.
+
+VIEW_TEST_FILES = {"eth": "eth/test/biwi_eth.txt", "hotel": "hotel/test/biwi_hotel.txt", "univ": "univ/test/students003.txt",
+                   "zara1": "zara1/test/crowds_zara01.txt", "zara2": "zara2/test/crowds_zara02.txt"}  # fmt: skip
+INVERSE_REFUSED = {"eth": "the horizon crosses", "hotel": "the horizon crosses", "univ": "squeezes", "zara1": "squeezes", "zara2": "squeezes"}
+GENERIC_RECORDINGS = ("zara01", "zara02", "zara03")
+
+
+def _view(view: str) -> tuple[Path, Path]:
+    """A bundled ETH/UCY view's image and homography file."""
+    return Path(f"data/raw/eth_ucy/{view}/reference.png"), Path(f"data/raw/eth_ucy/{view}/H_img2world_uv.txt")
+
+
+def _check(xy: np.ndarray, matrix: np.ndarray, image: Path, tracks: Path) -> None:
+    check_world_tracks(xy, matrix, Path("H.txt"), image, check_image(REPO / image, LIMITS), tracks, LIMITS)
+
+
+@pytest.mark.parametrize("view", VIEW_TEST_FILES)
+def test_every_bundled_view_takes_its_homography_and_refuses_the_inverse(view: str, real_params: dict) -> None:
+    image, homography_file = _view(view)
+    tracks = Path("data/raw/eth_ucy/sgan_splits") / VIEW_TEST_FILES[view]
+    _, _, xy, _ = read_split_file(REPO / tracks, real_params["data"]["eth_ucy"])
+    matrix = load_homography(REPO / homography_file)
+    _check(xy, matrix, image, tracks)
+    with pytest.raises(InputError, match=INVERSE_REFUSED[view]):
+        _check(xy, np.linalg.inv(matrix), image, tracks)
+    with pytest.raises(InputError, match="squeezes|only .* of"):  # 1 px per m: inside the image (univ, Zara), or not (ETH, hotel)
+        _check(xy, np.eye(3), image, tracks)
+
+
+@pytest.mark.parametrize("recording", GENERIC_RECORDINGS)
+def test_every_bundled_recording_takes_its_homography_and_refuses_the_inverse(recording: str) -> None:
+    folder = Path("data/raw/zara_generic") / recording
+    path = tracks_file(REPO / folder)
+    xy = (read_csv_tracks(path) if path.suffix == ".csv" else read_parquet_tracks(path)).values  # meters (dataset.yaml)
+    matrix = load_homography(REPO / folder / "H_img2world_uv.txt")
+    _check(xy, matrix, folder / "reference.png", path)
+    with pytest.raises(InputError, match=rf"^H.txt: squeezes {re.escape(str(path))}'s points into 0.\d+ px of .* \(0.022\d px per m"):
+        _check(xy, np.linalg.inv(matrix), folder / "reference.png", path)
+
+
+def test_sdd_scales_pass_and_their_inverses_squeeze(real_params: dict) -> None:
+    """TrajNet's pixels are meters / Ratio, SDD raw's meters pixels x scale: a Ratio or scale of 25 m per pixel
+    (the inverse) squeezes 90 m of a video into 4 pixels."""
+    trajnet = Path("data/raw/sdd/trajnet_split/test/gates_2.txt")  # the bundled file (TRAJNET is the synthetic one)
+    table = read_text_table(REPO / trajnet, 4)
+    xy = np.stack([table.numeric(2, "x"), table.numeric(3, "y")], axis=1)
+    size = check_image(REPO / SDD_IMAGE, LIMITS)
+    ratio = read_ratios(REPO / H_SDD, "A")["gates_2"]
+    check_spread(xy / ratio, xy, size, H_SDD, trajnet, SDD_IMAGE)
+    with pytest.raises(InputError, match=rf"^{H_SDD}: squeezes {trajnet}'s points into"):
+        check_spread(xy * ratio, xy, size, H_SDD, trajnet, SDD_IMAGE)
+    scale = read_estimated_scales(REPO / "data/raw/sdd/estimated_scales.yaml")["gates_2"]
+    uv = read_raw_annotations(REPO / RAW_SDD, real_params["data"]["sdd_raw"], scale)["uv"]
+    check_spread(uv, uv * scale, size, Path("scales.yaml"), RAW_SDD, SDD_IMAGE)
+    with pytest.raises(InputError, match=rf"^scales.yaml: squeezes {RAW_SDD}'s points into .* \(0.037\d px per m"):
+        check_spread(uv, uv / scale, size, Path("scales.yaml"), RAW_SDD, SDD_IMAGE)
+
+
+def _invert_homography(path: Path) -> None:
+    matrix = np.loadtxt(own(path), comments="#")
+    synthetic.write_homography(path, np.linalg.inv(matrix))
+
+
+@pytest.mark.parametrize("view", VIEW_TEST_FILES)
+def test_ingest_refuses_every_views_inverse(real_project: Path, capsys, view: str) -> None:
+    image, homography_file = _view(view)
+    _invert_homography(homography_file)
+    fails_with(capsys, lambda: run_stage(ingest_stage.main, ["--dataset", "eth_ucy"]), INVERSE_REFUSED[view], f"{homography_file}:")
+    no_files_under("data/trajectories")
+
+
+@pytest.mark.parametrize("recording", GENERIC_RECORDINGS)
+def test_ingest_refuses_every_recordings_inverse(real_project: Path, capsys, recording: str) -> None:
+    folder = Path("data/raw/zara_generic") / recording
+    _invert_homography(folder / "H_img2world_uv.txt")
+    fails_with(capsys, lambda: run_stage(ingest_stage.main, ["--dataset", "zara_generic"]), f"px of {folder / 'reference.png'} for ",
+               f"{folder / 'H_img2world_uv.txt'}: squeezes ")  # fmt: skip
+    no_files_under("data/trajectories")
+
+
+def test_ingest_refuses_an_inverted_trajnet_ratio(real_project: Path, capsys) -> None:
+    """bookstore_0's Ratio, 0.038 m per pixel, given as 26 m per pixel: its tracks fall on 4 pixels of the video's image."""
+    sdd = own(H_SDD)
+    sdd.write_bytes(sdd.read_bytes().replace(b"\t0.038392063\r", f"\t{1 / 0.038392063}\r".encode(), 1))
+    fails_with(capsys, lambda: run_stage(ingest_stage.main, ["--dataset", "sdd_trajnet"]), "trajnet_split/train/bookstore_0.txt's points into ",
+               f"{H_SDD}: squeezes ")  # fmt: skip
+
+
+def _observable(split_file: Path) -> pd.DataFrame:
+    """A bundled split file as ``predict`` tracks, up to the frame where its first agent with 8 consecutive
+    steps has them all (so an agent is fully observed)."""
+    tracks = pd.read_csv(REPO / split_file, sep="\t", header=None, names=["frame", "agent_id", "x", "y"]).astype({"frame": int, "agent_id": int})
+    for _, frames in tracks.groupby("agent_id", sort=False).frame:
+        if len(frames) >= 8 and (np.diff(frames.to_numpy()[:8]) == 10).all():  # eight consecutive steps
+            return tracks[tracks.frame <= frames.iloc[7]]
+    raise AssertionError(f"{split_file}: no agent with 8 consecutive steps")
+
+
+@pytest.mark.parametrize("inverted", [False, True], ids=["real", "inverse"])
+@pytest.mark.parametrize("view", VIEW_TEST_FILES)
+def test_predict_takes_every_views_homography_and_refuses_the_inverse(real_project: Path, capsys, view: str, inverted: bool) -> None:
+    """With the real homography the geometry passes and predict goes on to the networks (none is trained
+    here); with its inverse it stops first."""
+    image, homography_file = _view(view)
+    _observable(Path("data/raw/eth_ucy/sgan_splits") / VIEW_TEST_FILES[view]).to_csv("tracks.csv", index=False)
+    if inverted:
+        _invert_homography(homography_file)
+    run = ["predict", "--tracks", "tracks.csv", "--image", str(image), "--homography", str(homography_file), "--fold", "eth", "--out", "out/p.csv"]
+    if inverted:
+        fails_with(capsys, lambda: cli_main(run), INVERSE_REFUSED[view], f"{homography_file}:")
+    else:
+        fails_with(capsys, lambda: cli_main(run), "checkpoint of the env network is missing", "models/eth_ucy/eth/env.ckpt:")
+    no_files_under("out")

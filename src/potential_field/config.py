@@ -1,12 +1,16 @@
-"""Reading the composed ``params.yaml`` and running stage entry points with clean error reporting."""
+"""Reading YAML (every YAML file the project reads) and the composed ``params.yaml``, and running stage
+entry points with clean error reporting."""
 
 from __future__ import annotations
 
+import io
+import math
 import re
 import sys
 import types
 import typing
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -17,9 +21,140 @@ from pydantic import BaseModel, ValidationError
 
 from potential_field.errors import InputError, PipelineError
 from potential_field.params_schema import Params
-from potential_field.paths import readable_file
+from potential_field.paths import read_text
 
 PARAMS_FILE = Path("params.yaml")
+MAX_YAML_NODES = 100_000
+"""The most nodes a YAML document may hold with its aliases expanded: 92 times the composed params.yaml
+(1,084). Anchors and aliases let a few lines stand for exponentially many values (the "billion laughs":
+nine lines, each listing the one above ten times, are 10^9 strings), which OmegaConf, pydantic or any
+loop over the values would then walk for ever; the document is composed and counted first."""
+
+
+class _TooManyNodes(yaml.YAMLError):
+    """Composing stopped at `MAX_YAML_NODES` nodes."""
+
+
+class _CountingLoader(yaml.SafeLoader):
+    """PyYAML's safe loader that stops composing after `MAX_YAML_NODES` nodes (an alias counts once),
+    so a long document costs bounded time too."""
+
+    composed = 0
+
+    def compose_node(self, parent: yaml.Node | None, index: object) -> yaml.Node:
+        self.composed += 1
+        if self.composed > MAX_YAML_NODES:
+            raise _TooManyNodes()
+        return super().compose_node(parent, index)
+
+
+_TOO_MANY_NODES = f"has more than {MAX_YAML_NODES} YAML nodes with its aliases expanded (potential_field.config.MAX_YAML_NODES)"
+
+
+@dataclass(frozen=True)
+class YamlText:
+    """A YAML document: its text and its composed root node (None for an empty document), whose nodes,
+    with every alias expanded, number at most `MAX_YAML_NODES`."""
+
+    source: str
+    text: str
+    root: yaml.Node | None
+
+    def line(self, index: int) -> int:
+        """The 1-based line of the character at ``index``, counted on "\\n" only, as editors and ``wc -l``
+        count them (PyYAML's marks also end a line at "\\r", "\\x85", "\\u2028" and "\\u2029")."""
+        return self.text.count("\n", 0, index) + 1
+
+    def error(self, exc: yaml.YAMLError) -> InputError:
+        """PyYAML's error as ``<source>:<line>: <why>``."""
+        if isinstance(exc, yaml.MarkedYAMLError):
+            mark = exc.problem_mark or exc.context_mark
+            return InputError(self.source, _yaml_reason(exc), None if mark is None else self.line(mark.index))
+        if isinstance(exc, yaml.reader.ReaderError):  # a character YAML does not allow (a control character)
+            return InputError(self.source, f"unacceptable character #x{exc.character:04x} ({exc.reason})", self.line(exc.position))
+        return InputError(self.source, f"not valid YAML: {exc}")
+
+    def value(self, node: yaml.Node | None = None) -> Any:
+        """The Python value of ``node`` (default: the whole document), as ``yaml.safe_load`` builds it."""
+        node = self.root if node is None else node
+        return None if node is None else yaml.SafeLoader("").construct_document(node)
+
+    def entries(self, node: yaml.MappingNode) -> list[tuple[Any, yaml.Node]]:
+        """A mapping's (key, value node) pairs, its merge keys (``<<: *anchor``) applied."""
+        loader = yaml.SafeLoader("")
+        loader.flatten_mapping(node)
+        return [(loader.construct_object(key, deep=True), value) for key, value in node.value]
+
+
+def parse_yaml(text: str, source: str | Path) -> YamlText:
+    """``text`` composed as YAML (``source`` names it in errors), refused when it holds more than
+    `MAX_YAML_NODES` nodes with its aliases expanded, or an alias inside the node it names."""
+    try:
+        root = _compose(text)
+    except _TooManyNodes:
+        raise InputError(source, _TOO_MANY_NODES) from None
+    except RecursionError:
+        raise InputError(source, "nested too deeply to read") from None
+    except yaml.YAMLError as exc:
+        raise YamlText(str(source), text, None).error(exc) from None
+    document = YamlText(str(source), text, root)
+    if root is not None:
+        _check_expansion(document, root)
+    return document
+
+
+def _compose(text: str) -> yaml.Node | None:
+    """The root node of ``text`` through `_CountingLoader` (whose reader already refuses characters YAML
+    does not allow)."""
+    loader = _CountingLoader(text)
+    try:
+        return loader.get_single_node()
+    finally:
+        loader.dispose()
+
+
+def read_yaml(path: Path, missing: str = "file is missing") -> YamlText:
+    """The YAML file ``path`` (`read_text`: a readable UTF-8 file, `parse_yaml`)."""
+    return parse_yaml(read_text(path, missing), path)
+
+
+def is_finite_number(value: object) -> bool:
+    """A YAML value that is a finite int or float; a boolean is not a number (YAML's ``true`` would read as 1)."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return False
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:  # an integer beyond float
+        return False
+
+
+def _children(node: yaml.Node) -> list[yaml.Node]:
+    if isinstance(node, yaml.MappingNode):
+        return [part for pair in node.value for part in pair]
+    return list(node.value) if isinstance(node, yaml.SequenceNode) else []
+
+
+def _check_expansion(document: YamlText, root: yaml.Node) -> None:
+    """Count the nodes of ``root`` with every alias expanded (an alias is the anchored node itself, so a
+    shared node is counted once per place it stands, each node's count computed once); stop at the first
+    node past `MAX_YAML_NODES`, or at an alias inside the node it names (a document without end)."""
+    expanded: dict[int, int] = {}
+    started: set[int] = set()  # the nodes on the path from the root to the one being counted
+    stack: list[tuple[yaml.Node, bool]] = [(root, False)]
+    while stack:
+        node, children_counted = stack.pop()
+        if children_counted:
+            started.discard(id(node))
+            expanded[id(node)] = 1 + sum(expanded[id(child)] for child in _children(node))
+            if expanded[id(node)] > MAX_YAML_NODES:
+                raise InputError(document.source, _TOO_MANY_NODES, document.line(node.start_mark.index))
+        elif id(node) not in expanded:
+            if id(node) in started:
+                raise InputError(document.source, "an alias names a node that contains it (the document would never end)",
+                                 document.line(node.start_mark.index))  # fmt: skip
+            started.add(id(node))
+            stack.append((node, True))
+            stack.extend((child, False) for child in _children(node))
 
 
 def load_params(path: Path = PARAMS_FILE) -> dict[str, Any]:
@@ -29,24 +164,21 @@ def load_params(path: Path = PARAMS_FILE) -> dict[str, Any]:
     schema (`potential_field.params_schema`) is ``<path>: <key>: <why>``. The values are returned as
     the file holds them (the strict schema accepts no value it would have to convert).
     """
-    readable_file(path, "params file is missing (run `dvc exp run` or copy it from git)")
-    params = read_params(path)
+    params = read_params(path, "params file is missing (run `dvc exp run` or copy it from git)")
     validate_params(params, path)
     return params
 
 
-def read_params(path: Path) -> dict[str, Any]:
-    """``path`` parsed as YAML, its interpolations resolved, as plain containers."""
+def read_params(path: Path, missing: str = "file is missing") -> dict[str, Any]:
+    """``path`` parsed as YAML (`read_yaml`), its interpolations resolved, as plain containers."""
+    document = read_yaml(path, missing)
     try:
-        config = OmegaConf.load(path)
+        config = OmegaConf.load(io.StringIO(document.text)) if isinstance(document.root, yaml.MappingNode) else None
         if not isinstance(config, DictConfig) or not config:
             raise InputError(path, "params file must be a non-empty mapping")
         return OmegaConf.to_container(config, resolve=True)  # type: ignore[return-value]
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
-        raise InputError(path, _yaml_reason(exc), None if mark is None else mark.line + 1) from None
     except yaml.YAMLError as exc:
-        raise InputError(path, f"not valid YAML: {exc}") from None
+        raise document.error(exc) from None
     except OmegaConfBaseException as exc:  # an interpolation: malformed, of a missing key, of an unknown resolver
         raise InputError(path, f"{exc.full_key or '<top>'}: {str(exc).splitlines()[0]}") from None
 

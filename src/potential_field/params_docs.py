@@ -26,6 +26,7 @@ from omegaconf import OmegaConf
 from pydantic import BaseModel, StringConstraints
 from pydantic.fields import FieldInfo
 
+from potential_field.config import read_yaml
 from potential_field.params_schema import Data, DatasetKey, GenericData, Params, PerDataset
 
 CONF_DIR = Path("conf")  # run from the repository root, as every stage is
@@ -53,7 +54,7 @@ class Row:
 
 def descriptions(path: Path | None = None) -> dict[str, dict[str, str]]:
     """Schema class name -> field name -> the field's description (``DESCRIPTIONS_FILE`` by default)."""
-    return yaml.safe_load((path or DESCRIPTIONS_FILE).read_text())
+    return read_yaml(path or DESCRIPTIONS_FILE).value()
 
 
 def description_of(model: type[BaseModel], field: str, texts: dict[str, dict[str, str]]) -> str:

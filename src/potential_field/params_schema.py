@@ -452,7 +452,7 @@ class UNetBlock(Section):
 
     base_width: int = Field(ge=1)
     depth: int = Field(ge=0)
-    stem_stride: Literal[1, 2]
+    stem_stride: int = Field(ge=1, le=2)  # an int, not Literal[1, 2]: a literal takes true for 1
 
 
 class SocialModel(UNetBlock):

@@ -61,7 +61,8 @@ def collect_folds(splits_dir: Path, folds: list[str]) -> tuple[dict[str, dict[st
                 raise InputError(fold_dir / split, "no split files (*.txt) found")
             fold_files[fold][split] = [f.name for f in files]
             for file in files:
-                digest = hashlib.sha256(readable_file(file).read_bytes()).hexdigest()
+                with readable_file(file).open("rb") as stream:  # hashed in chunks, never held whole
+                    digest = hashlib.file_digest(stream, "sha256").hexdigest()
                 if file.name in digests and digests[file.name] != digest:
                     raise InputError(file, f"differs from {paths[file.name]}, a file of the same name")
                 digests[file.name] = digest

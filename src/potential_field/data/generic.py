@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import csv
 import io
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +21,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import yaml
 
+from potential_field.config import is_finite_number, read_yaml
 from potential_field.data.checks import apply_homography, check_image, check_track_rows, load_homography
 from potential_field.data.limits import check_float32, check_positions
 from potential_field.data.scene_checks import check_world_tracks, scene_limits
@@ -29,7 +29,7 @@ from potential_field.data.schema import concat_sorted, trajectory_table
 from potential_field.data.sdd import split_by_video
 from potential_field.data.text_table import TextTable, exact_integers
 from potential_field.errors import InputError
-from potential_field.paths import readable_file
+from potential_field.paths import read_text, readable_file
 
 DATASET_FILE = "dataset.yaml"
 SPLITS = ("train", "val", "test")
@@ -97,15 +97,6 @@ def _is_int(value: object) -> bool:
     return isinstance(value, int) and not isinstance(value, bool)
 
 
-def _is_number(value: object) -> bool:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        return False
-    try:
-        return math.isfinite(float(value))
-    except OverflowError:  # an integer beyond float
-        return False
-
-
 def _names(value: object) -> bool:
     """A non-empty list of non-empty strings."""
     return isinstance(value, list) and bool(value) and all(isinstance(v, str) and v for v in value)
@@ -116,34 +107,25 @@ def _file_name(value: object) -> bool:
     return isinstance(value, str) and value not in ("", ".", "..") and Path(value).name == value and "\\" not in value
 
 
-def _load(text: str, path: Path) -> tuple[dict[Any, Any], dict[str, int]]:
-    """The YAML mapping and the line of each top-level key; a YAML error, a non-mapping or a repeated
-    key is an error."""
-    try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
-        tree = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        raise InputError(path, f"not valid YAML ({getattr(exc, 'problem', None) or exc})", None if mark is None else mark.line + 1) from None
-    if not isinstance(node, yaml.MappingNode) or not isinstance(tree, dict):
+def _load(path: Path) -> tuple[dict[Any, Any], dict[str, int]]:
+    """The YAML mapping of ``path`` (`read_yaml`) and the line of each top-level key; a YAML error, a
+    non-mapping or a repeated key is an error."""
+    document = read_yaml(path, "dataset description is missing")
+    if not isinstance(document.root, yaml.MappingNode):
         raise InputError(path, "must be a mapping of keys (frames_per_step, seconds_per_step, units, ...)")
     lines: dict[str, int] = {}
-    for key, _ in node.value:
+    for key, _ in document.root.value:
         if str(key.value) in lines:
-            raise InputError(path, f"key {str(key.value)!r} is given twice", key.start_mark.line + 1)
-        lines[str(key.value)] = key.start_mark.line + 1
-    return tree, lines
+            raise InputError(path, f"key {str(key.value)!r} is given twice", document.line(key.start_mark.index))
+        lines[str(key.value)] = document.line(key.start_mark.index)
+    return document.value(), lines
 
 
 def read_dataset_yaml(root: Path) -> DatasetSpec:
     """``<root>/dataset.yaml``, every key checked: an unknown, missing or ill-typed key is one
     `InputError` naming the file, the key's line and the key."""
     path = Path(root) / DATASET_FILE
-    try:
-        text = readable_file(path, "dataset description is missing").read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise InputError(path, "not UTF-8 text") from None
-    tree, lines = _load(text, path)
+    tree, lines = _load(path)
 
     def fail(key: str, message: str) -> InputError:
         return InputError(path, f"key {key!r} {message}", lines.get(key))
@@ -159,7 +141,7 @@ def read_dataset_yaml(root: Path) -> DatasetSpec:
         raise InputError(path, "give exactly one of 'splits' (recordings per split) and 'split' (a seeded split)", lines.get("split"))
     checks = {
         "frames_per_step": (_is_int(tree["frames_per_step"]) and 1 <= tree["frames_per_step"] < 2**62, "must be an integer >= 1"),
-        "seconds_per_step": (_is_number(tree["seconds_per_step"]) and tree["seconds_per_step"] > 0, "must be a positive number"),
+        "seconds_per_step": (is_finite_number(tree["seconds_per_step"]) and tree["seconds_per_step"] > 0, "must be a positive number"),
         "units": (tree["units"] in UNITS, f"must be one of {', '.join(UNITS)}"),
         "image": (_file_name(tree["image"]), "must be a file name (of each recording folder's scene image)"),
         "homography": (_file_name(tree["homography"]), "must be a file name (of each recording folder's homography)"),
@@ -186,7 +168,7 @@ def read_dataset_yaml(root: Path) -> DatasetSpec:
         if not isinstance(value, dict) or sorted(value) != sorted(fields):
             raise fail("split", f"must have exactly test_fraction, val_fraction and seed, found {value!r}")
         for name in fields[:2]:
-            if not (_is_number(value[name]) and 0 < value[name] < 1):
+            if not (is_finite_number(value[name]) and 0 < value[name] < 1):
                 raise fail("split", f"{name} must be a number between 0 and 1 (exclusive), found {value[name]!r}")
         if not (_is_int(value["seed"]) and value["seed"] >= 0):
             raise fail("split", f"seed must be an integer >= 0, found {value['seed']!r}")
@@ -230,12 +212,7 @@ def tracks_file(folder: Path) -> Path:
 
 def read_csv_tracks(path: Path) -> Tracks:
     """A CSV with a header line; errors name the file line (the header is line 1)."""
-    raw = path.read_bytes()
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise InputError(path, "not UTF-8 text", raw[: exc.start].count(b"\n") + 1) from None
-    reader = csv.reader(io.StringIO(text), strict=True)
+    reader = csv.reader(io.StringIO(read_text(path, encoding="utf-8-sig")), strict=True)
     try:
         header = [name.strip() for name in next(reader, [])]
     except csv.Error as exc:

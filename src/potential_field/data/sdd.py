@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import re
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -11,32 +11,36 @@ import numpy as np
 import pyarrow as pa
 import yaml
 
+from potential_field.config import is_finite_number, read_yaml
 from potential_field.data.checks import check_image, check_tracks
 from potential_field.data.limits import check_float32, check_positions, check_speeds, check_world_bound
-from potential_field.data.scene_checks import SceneLimits, check_share_in_image, scene_limits
+from potential_field.data.scene_checks import SceneLimits, check_share_in_image, check_spread, scene_limits
 from potential_field.data.schema import concat_sorted, trajectory_table
-from potential_field.data.text_table import TextTable, read_text_table
+from potential_field.data.text_table import TextTable, numbered_lines, read_text_table
 from potential_field.errors import InputError
-from potential_field.paths import glob_files, readable_file
+from potential_field.paths import glob_files, read_text
 
 RAW_COLUMNS = ("track_id", "xmin", "ymin", "xmax", "ymax", "frame", "lost", "occluded", "generated", "label")
 _VIDEO_NAME = re.compile(r"^(?P<scene>[A-Za-z]+)_(?P<video>\d+)$")
+RATIO_COLUMNS = ("File", "Version", "Ratio")  # of TrajNet's H_SDD.txt: the image, the measurement's version, meters per pixel
+SCALES_LAYOUT = "scene -> video -> {scale: meters per pixel}"  # of OpenTraj's estimated_scales.yaml
 
 
 def read_ratios(path: Path, version: str) -> dict[str, float]:
     """Meters per pixel of each video (``gates_2`` -> Ratio) from TrajNet's ``H_SDD.txt`` table."""
-    table = read_text_table_with_header(path)
+    columns, rows = read_tab_table(path, RATIO_COLUMNS)
+    name_at, version_at, ratio_at = (columns[name] for name in RATIO_COLUMNS)
     ratios: dict[str, float] = {}
-    for line, tokens in table:
-        if tokens[3] != version:
+    for line, tokens in rows:
+        if tokens[version_at] != version:
             continue
-        name = tokens[0].removesuffix(".jpg")
+        name = tokens[name_at].removesuffix(".jpg")
         try:
-            ratio = float(tokens[-1])
+            ratio = float(tokens[ratio_at])
         except ValueError:
-            raise InputError(path, f"Ratio {tokens[-1]!r} is not a number", line) from None
+            raise InputError(path, f"Ratio {tokens[ratio_at]!r} is not a number", line) from None
         if not np.isfinite(ratio) or ratio <= 0:
-            raise InputError(path, f"Ratio {tokens[-1]} must be a positive number", line)
+            raise InputError(path, f"Ratio {tokens[ratio_at]} must be a positive number", line)
         ratios[name] = ratio
     if not ratios:
         raise InputError(path, f"no rows of version {version!r}")
@@ -47,42 +51,60 @@ def read_estimated_scales(path: Path) -> dict[str, float]:
     """Meters per pixel of every video (``hyang_13`` -> scale) from OpenTraj's ``estimated_scales.yaml``.
 
     It agrees with TrajNet's Ratio where both exist and also covers hyang 13/14, which H_SDD.txt lacks
-    (their scale is marked uncertain there).
+    (their scale is marked uncertain there). An entry of another shape, or a scale that is not a
+    positive number (a boolean is not one), is an error naming its line.
     """
-    try:
-        tree = yaml.safe_load(readable_file(path).read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
-        raise InputError(path, f"cannot read scales ({exc})") from None
-    if not isinstance(tree, dict):
-        raise InputError(path, "scales file must map scene -> video -> {scale: ...}")
+    document = read_yaml(path)
+    if not isinstance(document.root, yaml.MappingNode):
+        raise InputError(path, f"scales file must map {SCALES_LAYOUT}")
     scales: dict[str, float] = {}
-    for scene, videos in tree.items():
-        for video, entry in (videos or {}).items():
-            scale = entry.get("scale") if isinstance(entry, dict) else None
-            if not isinstance(scale, (int, float)) or not np.isfinite(scale) or scale <= 0:
-                raise InputError(path, f"{scene}/{video}: scale must be a positive number, found {scale!r}")
-            scales[f"{scene}_{str(video).removeprefix('video')}"] = float(scale)
+    for scene, videos in document.entries(document.root):
+        if _is_null(videos):
+            continue
+        if not isinstance(videos, yaml.MappingNode):
+            raise InputError(path, f"{scene}: must map videos to {{scale: ...}} ({SCALES_LAYOUT}), found {_kind(videos)}",
+                             document.line(videos.start_mark.index))  # fmt: skip
+        for video, entry in document.entries(videos):
+            scale = dict(document.entries(entry)).get("scale") if isinstance(entry, yaml.MappingNode) else None
+            if scale is None:
+                raise InputError(path, f"{scene}/{video}: must be {{scale: ...}}, found {_kind(entry)}",
+                                 document.line(entry.start_mark.index))  # fmt: skip
+            value = document.value(scale)
+            if not is_finite_number(value) or value <= 0:
+                raise InputError(path, f"{scene}/{video}: scale must be a positive number, found {value!r}",
+                                 document.line(scale.start_mark.index))  # fmt: skip
+            scales[f"{scene}_{str(video).removeprefix('video')}"] = float(value)
     return scales
 
 
-def read_text_table_with_header(path: Path) -> list[tuple[int, list[str]]]:
-    """Rows of a tab-separated table with a header line, as (line number, tokens)."""
-    try:
-        lines = readable_file(path).read_text(encoding="utf-8").splitlines()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(path, f"cannot read as UTF-8 text ({exc})") from None
-    if not lines:
-        raise InputError(path, "file is empty")
-    width = len(lines[0].split("\t"))
+def _is_null(node: yaml.Node) -> bool:
+    return isinstance(node, yaml.ScalarNode) and node.tag == "tag:yaml.org,2002:null"
+
+
+def _kind(node: yaml.Node) -> str:
+    """What a YAML node is, in words: a list, a mapping, or a scalar's text."""
+    if isinstance(node, yaml.ScalarNode):
+        return repr(node.value)
+    return "a list" if isinstance(node, yaml.SequenceNode) else "a mapping without scale"
+
+
+def read_tab_table(path: Path, required: Sequence[str]) -> tuple[dict[str, int], list[tuple[int, list[str]]]]:
+    """A tab-separated table with a header line naming at least the ``required`` columns: each column's
+    index, and the rows as (line number, tokens), each as wide as the header."""
+    lines = numbered_lines(read_text(path))
+    first = next(lines)[1]
+    header = first.split("\t")
+    if not set(required) <= set(header):
+        raise InputError(path, f"expected a tab-separated header naming the columns {', '.join(required)}, found {first[:60]!r}", 1)
     rows = []
-    for number, content in enumerate(lines[1:], start=2):
+    for number, content in lines:
         if not content.strip():
             continue
         tokens = content.split("\t")
-        if len(tokens) != width:
-            raise InputError(path, f"expected {width} tab-separated columns, found {len(tokens)}", number)
+        if len(tokens) != len(header):
+            raise InputError(path, f"expected {len(header)} tab-separated columns, found {len(tokens)}", number)
         rows.append((number, tokens))
-    return rows
+    return {name: header.index(name) for name in required}, rows
 
 
 def video_image(root: Path, cfg: Mapping[str, Any], video_name: str, path: Path, limits: SceneLimits) -> tuple[Path, tuple[int, int]]:
@@ -117,8 +139,10 @@ def ingest_sdd_trajnet(cfg: Mapping[str, Any]) -> pa.Table:
             check_segments(table, frame, agent_id, int(cfg["frames_per_step"]), int(cfg["segment_steps"]))
             seconds_per_frame = float(cfg["seconds_per_step"]) / int(cfg["frames_per_step"])
             check_positions(path, table.line, frame, agent_id, xy, seconds_per_frame, cfg["limits"], "data.sdd_trajnet.limits")
-            check_float32(path, table.line, xy / ratios[video], ("u", "v"), "px")  # the windows store float32
-            check_share_in_image(xy / ratios[video], size, limits, root / cfg["ratio_file"], path, image)  # pixels = m / Ratio
+            uv = xy / ratios[video]  # pixels = m / Ratio
+            check_float32(path, table.line, uv, ("u", "v"), "px")  # the windows store float32
+            check_share_in_image(uv, size, limits, root / cfg["ratio_file"], path, image)
+            check_spread(uv, xy, size, root / cfg["ratio_file"], path, image)
             tables.append(
                 trajectory_table(
                     dataset="sdd_trajnet",
@@ -128,7 +152,7 @@ def ingest_sdd_trajnet(cfg: Mapping[str, Any]) -> pa.Table:
                     t=frame / int(cfg["frames_per_step"]) * float(cfg["seconds_per_step"]),
                     agent_id=agent_id,
                     xy=xy,
-                    uv=xy / ratios[video],
+                    uv=uv,
                     agent_type=str(cfg["agent_type"]),
                 )
             )
@@ -216,6 +240,7 @@ def ingest_sdd_raw(cfg: Mapping[str, Any]) -> pa.Table:
             raise InputError(path, f"video {video!r} has no scale in {cfg['scales_file']}")
         rows = read_raw_annotations(path, cfg, ratios[video])
         check_share_in_image(rows["uv"], size, limits, path, path, image)  # box centres are the image's pixels
+        check_spread(rows["uv"], rows["uv"] * ratios[video], size, root / cfg["scales_file"], path, image)
         tables.append(
             trajectory_table(
                 dataset="sdd_raw",

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from potential_field.errors import InputError
+from potential_field.paths import readable_file
 
 SHOWN = 5  # file names listed per change; the rest are counted
 
@@ -61,7 +62,7 @@ def guard_split_file(path: Path, splits: dict[str, dict[str, list[str]]], regene
         return
     hint = f"set {key}: true to rewrite it"
     try:
-        committed = json.loads(path.read_text(encoding="utf-8"))
+        committed = json.loads(readable_file(path).read_text(encoding="utf-8"))  # of a bounded size
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise InputError(path, f"cannot compare with the committed split file ({exc}); {hint}") from None
     if not isinstance(committed, dict):

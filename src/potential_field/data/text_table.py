@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -11,7 +12,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 
 from potential_field.errors import InputError
-from potential_field.paths import readable_file
+from potential_field.paths import read_text
 
 
 @dataclass(frozen=True)
@@ -119,20 +120,19 @@ def _is_float(text: str) -> bool:
     return True
 
 
+def numbered_lines(text: str) -> Iterator[tuple[int, str]]:
+    """(1-based number, content) of each line of ``text``, lines ended by "\\n" only (a CRLF's "\\r" dropped),
+    as editors and ``wc -l`` count them: ``str.splitlines`` also ends a line at "\\v", "\\f", "\\x1c"-"\\x1e",
+    "\\x85", "\\u2028" and "\\u2029", so one of them inside a line shifted every later line's number."""
+    for number, content in enumerate(text.split("\n"), start=1):
+        yield number, content.removesuffix("\r")
+
+
 def read_text_table(path: Path, ncols: int) -> TextTable:
     """Read ``path`` as rows of exactly ``ncols`` whitespace-separated tokens (blank lines skipped)."""
-    try:
-        raw = readable_file(path).read_bytes()
-    except OSError as exc:
-        raise InputError(path, f"cannot read file ({exc.strerror})") from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = raw[: exc.start].count(b"\n") + 1
-        raise InputError(path, "not UTF-8 text", line) from None
     rows: list[list[str]] = []
     numbers: list[int] = []
-    for number, content in enumerate(text.splitlines(), start=1):
+    for number, content in numbered_lines(read_text(path)):
         tokens = content.split()
         if not tokens:
             continue

@@ -36,7 +36,7 @@ from potential_field.fields.targets import neighbours_field, observe_targets, ob
 from potential_field.geometry.frames import PatchGeometry, agent_world_to_cell, geometry_of, transform_points
 from potential_field.patches.stage import read_image
 from potential_field.patches.warp import warp_patches
-from potential_field.paths import readable_file
+from potential_field.paths import read_text, readable_file
 from potential_field.prediction.predictor import FULL, FoldNetworks, predict_fields, to_world
 from potential_field.prediction.samplers import draw_noise
 
@@ -78,13 +78,10 @@ def _line(row: int, lines: bool) -> int | None:
 def read_tracks(path: Path, data_cfg: Mapping[str, Any], dataset: str = "eth_ucy") -> pd.DataFrame:
     """Validated tracks of a readable CSV (UTF-8) or Parquet file (``check_tracks``; ``data_cfg``: the
     ``data.<dataset>`` config, whose networks predict)."""
-    readable_file(path, "tracks file is missing")
-    if path.suffix != ".parquet":
-        raw = path.read_bytes()
-        try:
-            raw.decode("utf-8")
-        except UnicodeDecodeError as exc:
-            raise InputError(path, "not UTF-8 text", raw[: exc.start].count(b"\n") + 1) from None
+    if path.suffix == ".parquet":
+        readable_file(path, "tracks file is missing")
+    else:
+        read_text(path, "tracks file is missing")  # UTF-8, or the line of the first bad byte
     try:  # identifiers as text, never through float64 (exact_integers)
         table = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path, dtype={"frame": str, "agent_id": str})
     except (ValueError, OSError, pd.errors.ParserError) as exc:
@@ -104,6 +101,10 @@ def check_tracks(table: pd.DataFrame, data_cfg: Mapping[str, Any], dataset: str,
     line_numbers = np.arange(len(table)) + 2 if lines else None
     columns = {name: exact_integers(table[name].to_numpy(), name, source, line_numbers) for name in ("frame", "agent_id")}
     for column in ("x", "y"):
+        boolean = _booleans(table[column])
+        if boolean.any():
+            row = int(np.flatnonzero(boolean)[0])
+            raise InputError(source, f"{column} {table[column].iloc[row]} is a boolean, not a number", _line(row, lines))
         values = pd.to_numeric(table[column], errors="coerce")
         bad = values.isna() | ~np.isfinite(values.astype(float))
         if bad.any():
@@ -122,6 +123,16 @@ def check_tracks(table: pd.DataFrame, data_cfg: Mapping[str, Any], dataset: str,
     check_positions(source, line_numbers, columns["frame"], columns["agent_id"], tracks[["x", "y"]].to_numpy(), seconds_per_frame,
                     data_cfg["limits"], f"data.{dataset}.limits")  # fmt: skip
     return tracks
+
+
+def _booleans(column: pd.Series) -> np.ndarray:
+    """(R,) bool: the values that are booleans, which ``pd.to_numeric`` would read as 0 and 1 (a Parquet
+    bool column, a CSV column of True/False, a DataFrame's Python bools)."""
+    if pd.api.types.is_bool_dtype(column.dtype):
+        return np.ones(len(column), bool)
+    if column.dtype == object:
+        return np.array([isinstance(value, bool | np.bool_) for value in column], bool)
+    return np.zeros(len(column), bool)
 
 
 def check_sampling(config: Mapping[str, Any], k: int | None, seed: int, option: str) -> int:

@@ -1,0 +1,308 @@
+"""Hostile input files, second pass (issue 37): the bundled data's own files, copied and damaged.
+
+SDD's side files in another layout or shape (class 1), files larger than memory (class 3, sparse: no
+disk), YAML whose aliases expand without bound (class 4), booleans where numbers belong (class 7), and
+characters that ``str.splitlines`` takes for line ends (class 8). Each case: one ``error:`` line naming
+the file (and line), exit code 2, nothing written, in bounded time (an alarm fails a hang).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+from conftest import REPO, own
+from pipeline import compose as compose_stage
+from pipeline import ingest as ingest_stage
+from potential_field.cli import main as cli_main
+from potential_field.config import MAX_YAML_NODES, run_stage
+from potential_field.errors import InputError
+from potential_field.paths import MAX_INPUT_BYTES, readable_file
+from potential_field.prediction.user_tracks import check_tracks
+from test_reliability import fails_with, no_files_under
+from test_scene_checks import ETH_H, ETH_TEST, H_SDD  # ETH_TEST: the first split file ingest reads
+
+SCALES = Path("data/raw/sdd/estimated_scales.yaml")
+DATASET_YAML = Path("data/raw/zara_generic/dataset.yaml")
+ZARA01_CSV = Path("data/raw/zara_generic/zara01/tracks.csv")
+ZARA02_PARQUET = Path("data/raw/zara_generic/zara02/tracks.parquet")
+pytestmark = pytest.mark.usefixtures("deadline")  # every case ends in bounded time: a hang fails the test
+
+
+def _edit(path: Path, change: Callable[[str], str]) -> None:
+    """Rewrite a bundled file's own copy (bytes as they are: H_SDD.txt ends its lines in CRLF)."""
+    path.write_bytes(change(own(path).read_bytes().decode()).encode())
+
+
+def _line(number: int, change: Callable[[str], str]) -> Callable[[str], str]:
+    """A change of line ``number`` (1-based) only, its line end kept."""
+
+    def changed(text: str) -> str:
+        lines = text.split("\n")
+        lines[number - 1] = change(lines[number - 1])
+        return "\n".join(lines)
+
+    return changed
+
+
+def _field(number: int, index: int, value: str, sep: str = "\t") -> Callable[[str], str]:
+    """Field ``index`` of line ``number`` set to ``value``."""
+    return _line(number, lambda line: sep.join(value if i == index else f for i, f in enumerate(line.split(sep))))
+
+
+def _ingest(dataset: str) -> Callable[[], None]:
+    return lambda: run_stage(ingest_stage.main, ["--dataset", dataset])
+
+
+# --- class 1: SDD's side files in another layout or shape ----------------------------------------
+
+SIDE_CASES = [
+    # (id, dataset, file, change, where, message)
+    ("h_sdd_spaces_for_tabs", "sdd_trajnet", H_SDD, lambda t: t.replace("\t", " "), f"{H_SDD}:1:",
+     "expected a tab-separated header naming the columns File, Version, Ratio, found 'File Dataset Nr Version"),
+    ("h_sdd_without_ratio_column", "sdd_trajnet", H_SDD, lambda t: re.sub(r"\t[^\t\r\n]*(\r?)$", r"\1", t, flags=re.M), f"{H_SDD}:1:",
+     "expected a tab-separated header naming the columns File, Version, Ratio, found 'File\\tDataset"),
+    ("h_sdd_short_row", "sdd_trajnet", H_SDD, _line(3, lambda line: "\t".join(line.split("\t")[:3])), f"{H_SDD}:3:",
+     "expected 13 tab-separated columns, found 3"),
+    ("scales_a_list", "sdd_raw", SCALES, lambda t: "- 0.04\n- 0.05\n", f"{SCALES}:",
+     "scales file must map scene -> video -> {scale: meters per pixel}"),
+    ("scales_scene_a_list", "sdd_raw", SCALES, lambda t: "extra:\n- 0.04\n" + t, f"{SCALES}:2:",
+     "extra: must map videos to {scale: ...} (scene -> video -> {scale: meters per pixel}), found a list"),
+    ("scales_video_a_number", "sdd_raw", SCALES, lambda t: t.replace("   video0:\n      scale: 0.038392063\n      certainty: 1.0\n", "   video0: 0.038392063\n", 1),
+     f"{SCALES}:2:", "bookstore/video0: must be {scale: ...}, found '0.038392063'"),
+    ("scales_entry_without_scale", "sdd_raw", SCALES, lambda t: t.replace("      scale: 0.038392063\n", "", 1), f"{SCALES}:3:",
+     "bookstore/video0: must be {scale: ...}, found a mapping without scale"),
+    ("scales_text", "sdd_raw", SCALES, lambda t: t.replace("scale: 0.038392063", "scale: abc", 1), f"{SCALES}:3:",
+     "bookstore/video0: scale must be a positive number, found 'abc'"),
+]
+
+
+@pytest.mark.parametrize(("dataset", "path", "change", "where", "message"), [c[1:] for c in SIDE_CASES], ids=[c[0] for c in SIDE_CASES])
+def test_sdd_side_files_in_another_layout(real_project: Path, capsys, dataset, path, change, where, message) -> None:
+    """Before: an IndexError (H_SDD.txt not tab-separated) or an AttributeError (a scene mapping to a list)."""
+    _edit(path, change)
+    fails_with(capsys, _ingest(dataset), message, where)
+    no_files_under("data/trajectories")
+
+
+# --- class 3: files larger than memory (sparse: they cost no disk) -------------------------------
+
+TOO_LARGE = "is 1.0 GiB, larger than the 1 GiB an input file may be (potential_field.paths.MAX_INPUT_BYTES: readers hold a whole file in memory)"
+LARGE_INPUTS = [
+    # (role, dataset, path)
+    ("eth_split_file", "eth_ucy", ETH_TEST),  # the fold copies' hash reads it first
+    ("eth_homography", "eth_ucy", ETH_H),
+    ("eth_image", "eth_ucy", Path("data/raw/eth_ucy/eth/reference.png")),
+    ("params_yaml", "eth_ucy", Path("params.yaml")),
+    ("trajnet_split_file", "sdd_trajnet", Path("data/raw/sdd/trajnet_split/train/bookstore_0.txt")),
+    ("h_sdd", "sdd_trajnet", H_SDD),
+    ("raw_annotations", "sdd_raw", Path("data/raw/sdd/raw/deathCircle/video2/annotations.txt")),
+    ("estimated_scales", "sdd_raw", SCALES),
+    ("dataset_yaml", "zara_generic", DATASET_YAML),
+    ("generic_csv", "zara_generic", ZARA01_CSV),
+    ("generic_parquet", "zara_generic", ZARA02_PARQUET),
+]
+
+
+def _sparse(path: Path, size: int = MAX_INPUT_BYTES + 1) -> None:
+    """``path`` (its own copy) extended to ``size`` bytes without writing them: a hole, no disk."""
+    os.truncate(own(path), size)
+
+
+@pytest.mark.parametrize(("dataset", "path"), [i[1:] for i in LARGE_INPUTS], ids=[i[0] for i in LARGE_INPUTS])
+def test_an_input_larger_than_the_limit_is_refused_before_it_is_read(real_project: Path, capsys, dataset: str, path: Path) -> None:
+    _sparse(path)
+    fails_with(capsys, _ingest(dataset), TOO_LARGE, f"{path}:")
+    no_files_under("data/trajectories")
+
+
+def test_predicts_inputs_are_bounded_too(real_project: Path, capsys) -> None:
+    """--tracks, and --homography of your own scene."""
+    _tracks_of(ETH_TEST).to_csv("tracks.csv", index=False)
+    _sparse(Path("tracks.csv"))
+    fails_with(capsys, lambda: cli_main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "out/p.csv"]), TOO_LARGE, "tracks.csv:")
+    _tracks_of(ETH_TEST).to_csv("tracks.csv", index=False)
+    shutil.copy(REPO / ETH_H, "H.txt")
+    _sparse(Path("H.txt"))
+    own_scene = ["--image", "data/raw/eth_ucy/eth/reference.png", "--homography", "H.txt", "--fold", "eth"]
+    fails_with(capsys, lambda: cli_main(["predict", "--tracks", "tracks.csv", *own_scene, "--out", "out/p.csv"]), TOO_LARGE, "H.txt:")
+    no_files_under("out")
+
+
+def test_the_size_limit_is_inclusive(tmp_path: Path) -> None:
+    path = tmp_path / "huge.txt"
+    path.write_text("x\n")
+    _sparse(path, MAX_INPUT_BYTES)
+    assert readable_file(path) == path
+    _sparse(path, MAX_INPUT_BYTES + 1)
+    with pytest.raises(InputError, match=re.escape(TOO_LARGE)):
+        readable_file(path)
+
+
+# --- class 4: YAML whose aliases expand without bound ("billion laughs") --------------------------
+
+
+def _laughs(text: str) -> tuple[str, int]:
+    """``text`` with nine keys appended, each a list of ten aliases of the one above: 10^9 strings. Returns
+    the text and the line of the first list past `MAX_YAML_NODES` nodes (l4: 111,111)."""
+    assert MAX_YAML_NODES == 100_000  # the line below follows from it
+    bomb = "l0: &a0 [" + ", ".join(["lol"] * 10) + "]\n" + "".join(f"l{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 10) + "]\n" for i in range(1, 9))
+    text = text if text.endswith("\n") else text + "\n"
+    return text + bomb, text.count("\n") + 5
+
+
+EXPANDS = f"has more than {MAX_YAML_NODES} YAML nodes with its aliases expanded (potential_field.config.MAX_YAML_NODES)"
+YAML_FILES = [
+    # (role, file, the command that reads it)
+    ("params_yaml", Path("params.yaml"), _ingest("eth_ucy")),
+    ("conf_file", Path("conf/eval/default.yaml"), lambda: run_stage(compose_stage.main, ["--out", "composed.yaml"])),
+    ("estimated_scales", SCALES, _ingest("sdd_raw")),
+    ("dataset_yaml", DATASET_YAML, _ingest("zara_generic")),
+]
+
+
+@pytest.mark.parametrize(("path", "command"), [f[1:] for f in YAML_FILES], ids=[f[0] for f in YAML_FILES])
+def test_yaml_that_expands_without_bound_is_refused(real_project: Path, capsys, path: Path, command: Callable[[], None]) -> None:
+    """Before: OmegaConf (params.yaml, conf/ through Hydra) walked the 10^9 values for ever; now the
+    composed nodes are counted first, in milliseconds."""
+    shutil.copytree(REPO / "conf", "conf")
+    line = 0
+
+    def bomb(text: str) -> str:
+        nonlocal line
+        text, line = _laughs(text)
+        return text
+
+    _edit(path, bomb)
+    before = Path("params.yaml").read_bytes()
+    fails_with(capsys, command, EXPANDS, f"{path}:{line}:")
+    assert Path("params.yaml").read_bytes() == before and not Path("composed.yaml").exists()
+    no_files_under("data/trajectories")
+
+
+@pytest.mark.parametrize(
+    ("change", "where", "message"),
+    [
+        (lambda t: t + "loop: &loop [1, *loop]\n", "params.yaml:{last}:", "an alias names a node that contains it (the document would never end)"),
+        (lambda t: t + "deep: " + "[" * 5000 + "]" * 5000 + "\n", "params.yaml:", "nested too deeply to read"),
+        (lambda t: "a: &a [" + ", ".join(["x"] * 20_000) + "]\n" + "".join(f"b{i}: *a\n" for i in range(5)) + t, "params.yaml:", EXPANDS),
+    ],
+    ids=["alias_inside_itself", "nested_too_deeply", "many_aliases_of_a_long_list"],
+)
+def test_other_unbounded_yaml(real_project: Path, capsys, change, where: str, message: str) -> None:
+    _edit(Path("params.yaml"), change)
+    last = Path("params.yaml").read_text().count("\n")
+    fails_with(capsys, _ingest("eth_ucy"), message, where.format(last=last))
+
+
+def test_the_real_conf_with_its_merge_keys_composes(real_project: Path) -> None:
+    """conf/profile/default.yaml shares a transfer pair through an anchor and merge keys: well inside the bound."""
+    shutil.copytree(REPO / "conf", "conf")
+    run_stage(compose_stage.main, ["--out", "composed.yaml"])
+    assert Path("composed.yaml").read_text() == (REPO / "params.yaml").read_text()
+
+
+# --- class 7: a boolean is not a number -----------------------------------------------------------
+
+
+def _parquet_with_boolean_x(path: Path) -> None:
+    table = pq.read_table(own(path))
+    pq.write_table(table.set_column(table.schema.get_field_index("x"), "x", pa.array(table["x"].to_numpy() > 5.0)), path)
+
+
+def _first(old: str, new: str) -> Callable[[str], str]:
+    return lambda text: text.replace(old, new, 1)
+
+
+BOOLEAN_CASES = [
+    # (id, dataset, file, change (None: a function of the file), where, message)
+    ("eth_split_file", "eth_ucy", ETH_TEST, _field(3, 2, "True"), f"{ETH_TEST}:3:", "non-numeric x 'True'"),
+    ("generic_csv", "zara_generic", ZARA01_CSV, _field(3, 2, "True", ","), f"{ZARA01_CSV}:3:", "non-numeric x 'True'"),
+    ("generic_parquet", "zara_generic", ZARA02_PARQUET, None, f"{ZARA02_PARQUET}:", "column x has type bool, need a number type"),
+    ("h_sdd_ratio", "sdd_trajnet", H_SDD, _line(2, lambda line: line.replace("0.03976968", "True")), f"{H_SDD}:2:", "Ratio 'True' is not a number"),
+    ("homography", "eth_ucy", ETH_H, _first("4.3436968304e-03", "True"), f"{ETH_H}:", "homography is not numeric"),
+    ("estimated_scale", "sdd_raw", SCALES, _first("scale: 0.038392063", "scale: true"), f"{SCALES}:3:",
+     "bookstore/video0: scale must be a positive number, found True"),
+    ("dataset_yaml", "zara_generic", DATASET_YAML, _first("seconds_per_step: 0.04", "seconds_per_step: true"), f"{DATASET_YAML}:3:",
+     "key 'seconds_per_step' must be a positive number, found True"),
+    ("params_number", "eth_ucy", Path("params.yaml"), _first("seconds_per_step: 0.4", "seconds_per_step: true"), "params.yaml:",
+     "data.eth_ucy.seconds_per_step: must be a valid number, found True"),
+    ("params_choice", "eth_ucy", Path("params.yaml"), _first("stem_stride: 2", "stem_stride: true"), "params.yaml:",
+     "model.env.stem_stride: must be a valid integer, found True"),  # a Literal[1, 2] took true for 1
+]
+
+
+@pytest.mark.parametrize(("dataset", "path", "change", "where", "message"), [c[1:] for c in BOOLEAN_CASES], ids=[c[0] for c in BOOLEAN_CASES])
+def test_a_boolean_is_not_a_number(real_project: Path, capsys, dataset, path, change, where, message) -> None:
+    """Before: ``scale: true`` read as 1.0 m/px, ``stem_stride: true`` as 1."""
+    if change is None:
+        _parquet_with_boolean_x(path)
+    else:
+        _edit(path, change)
+    fails_with(capsys, _ingest(dataset), message, where)
+    no_files_under("data/trajectories")
+
+
+def _tracks_of(split_file: Path) -> pd.DataFrame:
+    """A real split file as ``predict``'s tracks (frame, agent_id, x, y)."""
+    table = pd.read_csv(REPO / split_file, sep="\t", header=None, names=["frame", "agent_id", "x", "y"])
+    return table.astype({"frame": int, "agent_id": int})
+
+
+def test_predict_refuses_boolean_coordinates(real_project: Path, capsys) -> None:
+    """A CSV column of True/False and a Parquet bool column were read as 0 and 1 m; so were a DataFrame's
+    Python booleans (the MLflow model's input)."""
+    tracks = _tracks_of(ETH_TEST)
+    tracks.assign(x=tracks.x > 5.0).to_csv("tracks.csv", index=False)
+    run = ["predict", "--scene", "eth", "--out", "out/p.csv", "--tracks"]
+    fails_with(capsys, lambda: cli_main([*run, "tracks.csv"]), "x True is a boolean, not a number", "tracks.csv:2:")
+    tracks.assign(y=tracks.y > 5.0).to_parquet("tracks.parquet")
+    fails_with(capsys, lambda: cli_main([*run, "tracks.parquet"]), "y False is a boolean, not a number", "tracks.parquet:")
+    no_files_under("out")
+    mixed = tracks.astype({"x": object})
+    mixed.loc[3, "x"] = True
+    data_cfg = {"limits": {"world_bound_m": 1e4, "max_speed_mps": 15.0}, "seconds_per_step": 0.4, "frames_per_step": 10}
+    with pytest.raises(InputError, match=r"^model_input: x True is a boolean, not a number$"):
+        check_tracks(mixed, data_cfg, "eth_ucy", Path("model_input"), lines=False)
+
+
+# --- class 8: lines are counted on "\n" only --------------------------------------------------------
+
+LINE_ENDS = ["\x0b", "\x0c", "\x1c", "\x1d", "\x1e", "\x85", "\u2028", "\u2029"]  # str.splitlines ends a line at each
+
+
+def _after(text: str, char: str) -> Callable[[str], str]:
+    return lambda line: line.replace(text, text + char, 1)
+
+
+@pytest.mark.parametrize("char", LINE_ENDS, ids=[f"{ord(c):#06x}" for c in LINE_ENDS])
+def test_line_numbers_count_newlines_only(real_project: Path, capsys, char: str) -> None:
+    """The character inside an early line (as white space between fields, or at its end) leaves the line
+    of a later error as editors and ``wc -l`` number it; splitlines counted one line more for each."""
+    split_file = _line(5, _after("\t", char))
+    _edit(ETH_TEST, lambda t: _field(10, 2, "abc")(_line(3, lambda line: line + char)(split_file(t))))
+    fails_with(capsys, _ingest("eth_ucy"), "non-numeric x 'abc'", f"{ETH_TEST}:10:")
+    _edit(H_SDD, lambda t: _line(4, lambda line: line.replace("0.03770837", "abc"))(_line(2, _after("Gates", char))(t)))
+    fails_with(capsys, _ingest("sdd_trajnet"), "Ratio 'abc' is not a number", f"{H_SDD}:4:")
+    _edit(ZARA01_CSV, lambda t: _field(10, 2, "abc", ",")(_line(3, lambda line: line + char)(t)))
+    fails_with(capsys, _ingest("zara_generic"), "non-numeric x 'abc'", f"{ZARA01_CSV}:10:")
+
+
+@pytest.mark.parametrize("char", LINE_ENDS, ids=[f"{ord(c):#06x}" for c in LINE_ENDS])
+def test_yaml_line_numbers_count_newlines_only(real_project: Path, capsys, char: str) -> None:
+    """PyYAML ends a line at \\x85, \\u2028 and \\u2029 too, and refuses the control characters: either way
+    the line named is the file's own."""
+    _edit(Path("params.yaml"), lambda t: _line(20, lambda line: line + " x: y")(_line(2, lambda line: line + char)(t)))
+    if char in "\x85\u2028\u2029":
+        fails_with(capsys, _ingest("eth_ucy"), "mapping values are not allowed here", "params.yaml:20:")
+    else:
+        fails_with(capsys, _ingest("eth_ucy"), f"unacceptable character #x{ord(char):04x} (special characters are not allowed)", "params.yaml:2:")
