@@ -217,7 +217,7 @@ def test_measures_go_onto_the_folds_pf_run(one_fold: dict) -> None:
     with pytest.raises(InputError, match=r"metrics/eth_ucy/eth.json: no `pf` metrics to attach the field measures of fold 'eth' to"):
         log_fields_report(report, one_fold, Path("metrics"))
     Path("metrics/eth_ucy/eth.json").unlink()
-    with pytest.raises(InputError, match=r"the evaluation of fold 'eth' is missing \(run stage evaluate@eth\)"):
+    with pytest.raises(InputError, match=r"the evaluation of fold 'eth' is missing \(written by stage evaluate@eth; rerun it: dvc repro evaluate@eth\)"):
         log_fields_report(report, one_fold, Path("metrics"))
 
 

@@ -125,11 +125,14 @@ def test_the_transfer_stage_checks_before_it_evaluates(real_trajectories: Path, 
 
 
 def test_missing_or_foreign_row_hashes_name_the_file(tmp_path: Path) -> None:
-    with pytest.raises(InputError, match=r"x_rows\.parquet: cannot read row hashes .*; rerun ingest$"):
-        read_row_hashes(tmp_path / "x_rows.parquet")
-    pq.write_table(pa.table({"source_file": ["a"]}), tmp_path / "y_rows.parquet")
-    with pytest.raises(InputError, match=r"y_rows\.parquet: row hashes have schema \['source_file'\], want \['source_file', 'row_hash'\]; rerun ingest$"):
-        read_row_hashes(tmp_path / "y_rows.parquet")
+    trajectories = tmp_path / "data" / "trajectories"
+    rerun = r" \(written by stage ingest@x; rerun it: dvc repro ingest@x\)$"
+    with pytest.raises(InputError, match=r"x_rows\.parquet: is missing" + rerun):
+        read_row_hashes(trajectories / "x_rows.parquet")
+    trajectories.mkdir(parents=True)
+    pq.write_table(pa.table({"source_file": ["a"]}), trajectories / "x_rows.parquet")
+    with pytest.raises(InputError, match=r"x_rows\.parquet: lacks the column\(s\) row_hash \(found: source_file\)" + rerun):
+        read_row_hashes(trajectories / "x_rows.parquet")
 
 
 def _splits(tmp_path: Path, fold: dict) -> Path:

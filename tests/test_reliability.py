@@ -132,7 +132,7 @@ PREDICT_CASES = [
     ("image_without_homography", lambda: None, ["--image", "mine/scene.png"], "give both your scene image and its homography", "--image/--homography:"),
     ("no_samples", lambda: None, ["--scene", "eth", "--k", "0"], "needs at least one sample, got 0", "--k:"),
     ("unknown_sampler", lambda: None, ["--scene", "eth", "--sampler", "best"], "unknown sampler 'best' (known: iid, qmc, mixture, endpoint)", "--sampler:"),
-    ("fold_not_trained", lambda: None, ["--scene", "eth"], "checkpoint of the env network is missing (train it first)", "models/eth_ucy/eth/env.ckpt:"),
+    ("fold_not_trained", lambda: None, ["--scene", "eth"], "checkpoint of the env network is missing (written by stage train@eth; rerun it: dvc repro train@eth)", "models/eth_ucy/eth/env.ckpt:"),
 ]
 
 

@@ -1,17 +1,28 @@
-"""Every input path is a readable regular file before anything opens it.
+"""Every input path is a readable regular file before anything opens it, and every file one stage
+reads from another is what that stage writes.
 
 A directory, a dangling symbolic link, a named pipe (FIFO), a device or a file without read
 permission would otherwise give a traceback, or hang (a FIFO blocks its reader; ``/dev/zero``
-never ends), deep inside whichever library reads it.
+never ends), deep inside whichever library reads it. A file between stages (a Parquet table, a
+``.npy`` shard, a checkpoint) that is truncated, foreign or of another schema would fail inside
+pyarrow, numpy or torch; here it is one error naming the file, what was expected and the stage that
+writes it (`stage_file`, `read_stage_table`).
 """
 
 from __future__ import annotations
 
 import errno
 import glob
+import json
 import os
 import stat
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
+
+import pyarrow as pa
+import pyarrow.parquet as pq
 
 from potential_field.errors import InputError
 
@@ -76,3 +87,161 @@ def glob_files(root: Path, pattern: str) -> list[Path]:
     so a broken file would silently vanish from the data; here it stays, for `readable_file` to report.
     """
     return sorted(Path(root) / match for match in glob.glob(pattern, root_dir=root, include_hidden=True))
+
+
+# --- files another stage wrote ---------------------------------------------------------------------
+
+_DATA_STAGES = {"trajectories": "ingest", "windows": "windows", "fields": "label", "neighbours": "neighbours", "patches": "patches"}
+_DATASET_SUFFIXES = ("_rows.parquet", "_splits.json", ".parquet")  # data/trajectories/<dataset>..., data/windows/<dataset>.parquet
+Stage = tuple[str, str]  # (stage, its foreach key): ("windows", "eth_ucy") is windows@eth_ucy
+
+
+def _data_stage(rest: tuple[str, ...]) -> Stage | None:
+    """``data/<kind>/<dataset>[...]``: ingest, windows, label, neighbours or patches of the dataset."""
+    if len(rest) < 2 or rest[0] not in _DATA_STAGES:
+        return None
+    dataset = rest[1] if len(rest) > 2 else next((rest[1].removesuffix(s) for s in _DATASET_SUFFIXES if rest[1].endswith(s)), rest[1])
+    return _DATA_STAGES[rest[0]], dataset
+
+
+def _model_stage(rest: tuple[str, ...]) -> Stage | None:
+    """``models/<benchmark>/<fold>/<net>.ckpt``: train of the fold; ``.../finetuned/<variant>.ckpt``: its finetune."""
+    if len(rest) == 3:
+        return "train", rest[1]
+    if len(rest) == 4 and rest[2] == "finetuned":
+        return "finetune", rest[1]
+    return None
+
+
+def _metrics_stage(rest: tuple[str, ...]) -> Stage | None:
+    """``metrics/train/<fold>/<net>.json``: train (or finetune) of the fold; ``metrics/transfer/<pair>.json``:
+    transfer of the pair; ``metrics/<benchmark>/<fold>.json``: evaluate of the fold."""
+    if len(rest) == 3 and rest[0] == "train":
+        return ("finetune" if rest[2] == "finetune.json" else "train"), rest[1]
+    if len(rest) == 2 and rest[1].endswith(".json"):
+        return ("transfer" if rest[0] == "transfer" else "evaluate"), rest[1].removesuffix(".json")
+    return None
+
+
+_LAYOUTS = {"data": _data_stage, "models": _model_stage, "metrics": _metrics_stage}
+
+
+def writer_stage(path: str | os.PathLike[str]) -> str | None:
+    """The DVC stage that writes ``path`` in the project's layout (``data/windows/eth_ucy.parquet``:
+    ``windows@eth_ucy``; ``models/eth_ucy/eth/env.ckpt``: ``train@eth``), None for a path outside it.
+    The seeds pipeline's ``seeds/models/<seed>/...`` and ``seeds/metrics/<seed>/...`` are its stages
+    (``seeds/dvc.yaml:train@<seed>-<fold>``)."""
+    parts = Path(path).parts
+    for i in range(len(parts) - 2, -1, -1):  # the innermost data/, models/ or metrics/ folder of the path
+        if parts[i] not in _LAYOUTS:
+            continue
+        seeds = parts[i] != "data" and i > 0 and parts[i - 1] == "seeds"
+        found = _LAYOUTS[parts[i]](parts[i + 2 :] if seeds else parts[i + 1 :])
+        if found is not None:
+            return f"seeds/dvc.yaml:{found[0]}@{parts[i + 1]}-{found[1]}" if seeds else f"{found[0]}@{found[1]}"
+    return None
+
+
+def stage_file_error(path: str | os.PathLike[str], problem: str, line: int | None = None) -> InputError:
+    """An `InputError` about a file another stage wrote: ``problem``, then the stage that writes it and
+    how to rerun it (``dvc repro <stage>``), where ``path`` is in the project's layout."""
+    stage = writer_stage(path)
+    return InputError(path, problem if stage is None else f"{problem} (written by stage {stage}; rerun it: dvc repro {stage})", line)
+
+
+@dataclass(frozen=True)
+class FileFormat:
+    """How a kind of file begins (and ends): enough to tell a foreign or truncated file before the
+    library that parses it fails with its own traceback."""
+
+    name: str  # "a Parquet file"
+    head: bytes
+    tail: bytes = b""
+
+
+PARQUET = FileFormat("a Parquet file", b"PAR1", b"PAR1")
+NPY = FileFormat("a .npy array", b"\x93NUMPY")
+CHECKPOINT = FileFormat("a PyTorch checkpoint (a zip archive)", b"PK\x03\x04")  # torch.save's archive; never a bare pickle
+JSON = FileFormat("a JSON mapping", b"")
+
+
+def stage_file(path: str | os.PathLike[str], file_format: FileFormat, missing: str = "is missing") -> Path:
+    """``path``, a file another stage wrote: a readable regular file (`readable_file`; ``missing``: the
+    message when nothing is there) that begins (and ends) as ``file_format`` does. Every problem is a
+    `stage_file_error`."""
+    path = Path(path)
+    try:
+        readable_file(path, missing)
+    except InputError as exc:
+        raise stage_file_error(path, exc.reason) from None
+    with path.open("rb") as file:
+        head = file.read(len(file_format.head))
+        size = file.seek(0, os.SEEK_END)
+        file.seek(max(0, size - len(file_format.tail)))
+        tail = file.read()
+    if size == 0:
+        raise stage_file_error(path, f"is empty (0 bytes), not {file_format.name}")
+    if head != file_format.head:
+        raise stage_file_error(path, f"not {file_format.name}")
+    if file_format.tail and (size < len(file_format.head) + len(file_format.tail) or tail != file_format.tail):
+        raise stage_file_error(path, f"truncated: {file_format.name} whose end is missing (an interrupted write or copy)")
+    return path
+
+
+def read_stage_table(
+    path: str | os.PathLike[str], schema: pa.Schema | None = None, columns: Sequence[str] | None = None,
+    filters: Sequence[tuple[str, str, Any]] | None = None,
+) -> pa.Table:  # fmt: skip
+    """The Parquet table another stage wrote at ``path`` (``columns`` of it, the rows ``filters`` keeps),
+    checked first: `stage_file`, then the file's columns: every field of ``schema`` with its type (the
+    table the stage writes), or without one, the columns read and filtered on. A missing, foreign,
+    truncated or damaged file, or one of another schema, is a `stage_file_error`."""
+    stage_file(path, PARQUET)
+    read = [*(columns or []), *(column for column, _, _ in filters or [])]
+    try:
+        problem = _schema_problem(pq.read_schema(path), schema, read)
+        table = None if problem else pq.read_table(path, columns=_listed(columns), filters=_listed(filters))
+    except (pa.ArrowException, OSError) as exc:  # a damaged footer or page
+        raise stage_file_error(path, f"damaged Parquet file ({exc})") from None
+    if table is None:
+        raise stage_file_error(path, str(problem))
+    return table
+
+
+def read_stage_json(path: str | os.PathLike[str], missing: str = "is missing") -> dict[str, Any]:
+    """The JSON mapping another stage wrote at ``path`` (a split file, say): `stage_file`, then UTF-8 text
+    holding one JSON object; anything else is a `stage_file_error` (with the line of a syntax error)."""
+    path = stage_file(path, JSON, missing)
+    try:
+        value = json.loads(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError:
+        raise stage_file_error(path, "not UTF-8 text") from None
+    except json.JSONDecodeError as exc:
+        raise stage_file_error(path, f"not valid JSON ({exc.msg})", exc.lineno) from None
+    if not isinstance(value, dict):
+        raise stage_file_error(path, f"not {JSON.name} (found {json.dumps(value)[:40]})")
+    return value
+
+
+def _listed(values: Sequence[Any] | None) -> list[Any] | None:
+    """``values`` as the list pyarrow wants (None stays None: every column, no filter)."""
+    return None if values is None else list(values)
+
+
+def _schema_problem(found: pa.Schema, schema: pa.Schema | None, read: Sequence[str]) -> str | None:
+    """What ``found`` lacks of ``schema`` (or of the ``read`` columns), or a column of another type; None if nothing."""
+    wanted = list(schema.names) if schema is not None else list(dict.fromkeys(read))
+    if missing := [name for name in wanted if name not in found.names]:
+        return f"lacks the column(s) {', '.join(missing)} (found: {', '.join(found.names) or 'none'})"
+    for field in schema or []:
+        if found.field(field.name).type != field.type:
+            return f"column {field.name} has type {_type_name(found.field(field.name).type)}, want {_type_name(field.type)}"
+    return None
+
+
+def _type_name(kind: pa.DataType) -> str:
+    """A column type as pyarrow writes it, without the item's field name (``item`` in a schema,
+    ``element`` once read back from Parquet), which equal types may differ in."""
+    if isinstance(kind, pa.FixedSizeListType):
+        return f"fixed_size_list<{_type_name(kind.value_type)}>[{kind.list_size}]"
+    return str(kind)

@@ -11,7 +11,6 @@ fold does it matter.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -21,7 +20,7 @@ import pyarrow as pa
 
 from potential_field.data.row_hashes import hashes_of, read_row_hashes, rows_path
 from potential_field.errors import InputError
-from potential_field.paths import readable_file
+from potential_field.paths import read_stage_json
 
 SHOWN = 3  # train/val files named per shared test file; the rest are counted
 
@@ -66,7 +65,7 @@ def check_folds(splits: Mapping[str, Mapping[str, list[str]]], hashes: pa.Table,
 def fold_split(trajectories_dir: Path, dataset: str, fold: str) -> dict[str, list[str]]:
     """The split lists of ``fold`` in ``dataset``'s split file."""
     path = trajectories_dir / f"{dataset}_splits.json"
-    splits = json.loads(readable_file(path, "the split definitions are missing (run stage ingest)").read_text())
+    splits = read_stage_json(path, "the split definitions are missing")
     if fold not in splits:
         raise InputError(path, f"unknown fold {fold!r} (known: {', '.join(sorted(splits))})")
     return splits[fold]

@@ -23,9 +23,8 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.compute as pc
-import pyarrow.parquet as pq
 
-from potential_field.errors import InputError
+from potential_field.paths import read_stage_table
 
 PRECISION_M = 1e-3  # the Zara example's 6-decimal CSV keeps 4991 of crowds_zara01's 5005 keys (benchmarks/overlap_keys.py)
 ROW_HASH_SCHEMA = pa.schema([pa.field("source_file", pa.string(), nullable=False), pa.field("row_hash", pa.uint64(), nullable=False)])
@@ -58,14 +57,8 @@ def row_hashes(table: pa.Table, frames_per_step: int) -> pa.Table:
 
 
 def read_row_hashes(path: Path) -> pa.Table:
-    """The row hashes ingest wrote; a missing or foreign file is an error naming it (rerun ingest)."""
-    try:
-        table = pq.read_table(path)
-    except (OSError, pa.ArrowInvalid) as exc:
-        raise InputError(path, f"cannot read row hashes ({exc}); rerun ingest") from None
-    if not table.schema.equals(ROW_HASH_SCHEMA):
-        raise InputError(path, f"row hashes have schema {table.schema.names}, want {ROW_HASH_SCHEMA.names}; rerun ingest")
-    return table
+    """The row hashes ingest wrote; a missing or foreign file is an error naming it and stage ingest (`read_stage_table`)."""
+    return read_stage_table(path, ROW_HASH_SCHEMA)
 
 
 def hashes_of(table: pa.Table, files: list[str]) -> np.ndarray:

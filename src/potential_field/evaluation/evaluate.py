@@ -10,7 +10,6 @@ same metrics over the subset's rows.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,7 +17,6 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-import pyarrow.parquet as pq
 import torch
 from torch.utils.data import DataLoader
 
@@ -30,16 +28,16 @@ from potential_field.evaluation import metrics
 from potential_field.evaluation.collisions import WindowMembers, collided_within
 from potential_field.evaluation.likelihood import hdr_inside, kde_nll_per_target
 from potential_field.evaluation.subsets import SubsetRules, interaction_subsets
-from potential_field.fields.store import load_array
+from potential_field.fields.store import INDEX_SCHEMA, load_array
 from potential_field.geometry.frames import geometry_of
-from potential_field.paths import readable_file
+from potential_field.paths import read_stage_json, read_stage_table, readable_file
 from potential_field.prediction import baselines
 from potential_field.prediction.predictor import METHODS, STAGEWISE, FoldNetworks, Potentials, finetuned_path, predict_fields, to_world
 from potential_field.prediction.samplers import draw_noise
 from potential_field.samples.datasets import TargetDataset, model_inputs
 from potential_field.samples.folds import fold_files
 from potential_field.tracking import EVALUATE_EXPERIMENT, HASH_TAG, evaluation_metrics, log_run, metrics_hash
-from potential_field.windows.schema import fixed_list_to_numpy
+from potential_field.windows.schema import fixed_list_to_numpy, window_schema
 
 Prediction = tuple[np.ndarray | None, np.ndarray | None]  # (single (N, T, 2), samples (N, K, T, 2)), meters
 Baseline = Callable[[np.ndarray, int, Mapping[str, Any], int], Prediction]  # (observed, pred_len, eval config, seed)
@@ -82,8 +80,8 @@ class FoldTargets:
 def load_fold_targets(windows_path: Path, source_files: list[str], obs_len: int, steps: int, seconds_per_step: float) -> FoldTargets:
     """Targets and window members of the given files (every member, for the collision metric and the
     interaction subsets)."""
-    table = pq.read_table(windows_path, columns=["source_file", "window_id", "scene", "is_target", "present", "xy"],
-                          filters=[("source_file", "in", source_files)])  # fmt: skip
+    table = read_stage_table(windows_path, window_schema(steps), columns=["source_file", "window_id", "scene", "is_target", "present", "xy"],
+                             filters=[("source_file", "in", source_files)])  # fmt: skip
     if table.num_rows == 0:
         raise InputError(windows_path, f"no windows in the files {source_files}")
     xy = fixed_list_to_numpy(table["xy"], (steps, 2)).astype(np.float64)
@@ -339,7 +337,7 @@ def model_context(
     geometry = geometry_of(params["fields"][model_dataset or dataset])
     networks = {model: FoldNetworks.load(models_dir, params["model"], geometry.hw, int(windows["obs_len"]), int(windows["pred_len"]), model=model)
                 for model in models}  # fmt: skip
-    index = pq.read_table(fields_dir / "index.parquet").to_pandas()
+    index = read_stage_table(fields_dir / "index.parquet", INDEX_SCHEMA).to_pandas()
     rows = index[index.source_file.isin(files)].reset_index(drop=True)
     if max_targets is not None and max_targets < len(rows):
         rows = rows.iloc[np.sort(np.random.default_rng(0).choice(len(rows), max_targets, replace=False))].reset_index(drop=True)
@@ -360,7 +358,7 @@ def split_files(splits_path: Path, fold: str, split: str, held_out_val: list[str
     list of the split file (``test``)."""
     if split == "val":
         return fold_files(splits_path, fold, held_out_val)["val"]
-    splits = json.loads(splits_path.read_text())
+    splits = read_stage_json(splits_path)
     if fold not in splits:
         raise InputError(splits_path, f"unknown fold {fold!r} (known: {', '.join(sorted(splits))})")
     if split not in splits[fold]:

@@ -33,7 +33,6 @@ Nothing here feeds back into training or model selection.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,9 +40,9 @@ from typing import Any
 
 import numpy as np
 import pyarrow.compute as pc
-import pyarrow.parquet as pq
 import torch
 
+from potential_field.data.schema import TRAJECTORY_SCHEMA
 from potential_field.data.scenes import scene_view
 from potential_field.errors import InputError
 from potential_field.evaluation.evaluate import ModelContext, model_context
@@ -54,14 +53,14 @@ from potential_field.evaluation.field_measures import (
 from potential_field.fields.occupancy import walked_cells
 from potential_field.fields.potential import potential_values_batch
 from potential_field.fields.raster import rasterize_potentials
-from potential_field.fields.store import load_array, unpack_mask
+from potential_field.fields.store import ENVIRONMENT_INDEX, INDEX_SCHEMA, load_array, unpack_mask
 from potential_field.geometry.frames import PatchGeometry, geometry_of
 from potential_field.models.build import NETWORKS
 from potential_field.models.motion import signed_angle
 from potential_field.models.sampling import read_at
 from potential_field.patches.stage import environment_pieces, padded_tracks, read_image
 from potential_field.patches.warp import warp_patches
-from potential_field.paths import readable_file
+from potential_field.paths import read_stage_json, read_stage_table, readable_file
 from potential_field.prediction import baselines
 from potential_field.prediction.predictor import FoldNetworks, Potentials, finetuned_path
 from potential_field.samples.datasets import model_inputs
@@ -92,7 +91,7 @@ def fold_spec(fold: str, evaluation: Mapping[str, str], params: Mapping[str, Any
     names the fold and the stage to run)."""
     benchmark, dataset = evaluation["benchmark"], evaluation["dataset"]
     splits_path = data_root / "trajectories" / f"{dataset}_splits.json"
-    splits = json.loads(readable_file(splits_path, "the split definitions are missing (run stage ingest)").read_text())
+    splits = read_stage_json(splits_path, "the split definitions are missing")
     if fold not in splits:
         raise InputError(splits_path, f"unknown fold {fold!r} (known: {', '.join(sorted(splits))})")
     models_dir = models_root / benchmark / fold
@@ -240,7 +239,7 @@ def force_summary(arrays: Mapping[str, np.ndarray], bin_m: float, max_m: float) 
 
 def training_mean_field(patches_dir: Path, files: list[str], hw: tuple[int, int]) -> np.ndarray:
     """(H, W) per-cell mean label of the environment pieces of ``files`` (0 where none is visited)."""
-    index = pq.read_table(patches_dir / "environment.parquet", columns=["shard", "offset"], filters=[("source_file", "in", files)])
+    index = read_stage_table(patches_dir / "environment.parquet", ENVIRONMENT_INDEX, columns=["shard", "offset"], filters=[("source_file", "in", files)])
     total, count = np.zeros(hw), np.zeros(hw)
     for shard in sorted(set(index["shard"].to_pylist())):
         rows = np.sort(index.filter(pc.equal(index["shard"], shard))["offset"].to_numpy())
@@ -284,7 +283,7 @@ def file_environment(
     dataset = spec.dataset
     data_cfg, fields_cfg, env = params["data"][dataset], params["fields"][dataset], params["patches"][dataset]["environment"]
     geometry: PatchGeometry = geometry_of(fields_cfg)
-    trajectories = pq.read_table(data_root / "trajectories" / f"{dataset}.parquet", filters=[("source_file", "=", source)])
+    trajectories = read_stage_table(data_root / "trajectories" / f"{dataset}.parquet", TRAJECTORY_SCHEMA, filters=[("source_file", "=", source)])
     if trajectories.num_rows == 0:
         raise InputError(data_root / "trajectories" / f"{dataset}.parquet", f"test file {source!r} of fold {spec.fold!r} has no trajectory")
     xy, present, _, _ = padded_tracks(trajectories, int(data_cfg["frames_per_step"]))
@@ -393,7 +392,7 @@ def examples(
     eligible = moving.all(axis=1) & (moved >= MIN_EXAMPLE_MOVE_M)
     if not eligible.any():
         return []
-    index = pq.read_table(fields_dir / "index.parquet", columns=["source_file", "window_id", "agent_id"]).to_pandas()
+    index = read_stage_table(fields_dir / "index.parquet", INDEX_SCHEMA, columns=["source_file", "window_id", "agent_id"]).to_pandas()
     rows = index[index.source_file.isin(spec.files)].reset_index(drop=True)
     chosen = [int(np.argmin(np.where(eligible, mean, np.inf))), int(np.argmax(np.where(eligible, mean, -np.inf)))]
     out = []

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
 from potential_field.errors import InputError
-from potential_field.paths import readable_file
+from potential_field.paths import read_stage_json
 from potential_field.tracking import (
     EVALUATE_EXPERIMENT, HASH_TAG, evaluation_metrics, log_finished_run, metrics_hash, run_tags, tracking_uri, use_experiment,
 )  # fmt: skip
@@ -153,7 +152,7 @@ def log_fields_report(report: Mapping[str, Mapping[str, Any]], params: Mapping[s
     for benchmark, scenes in report.items():
         for fold, measures in scenes.items():
             path = metrics_root / benchmark / f"{fold}.json"
-            values = json.loads(readable_file(path, f"the evaluation of fold {fold!r} is missing (run stage evaluate@{fold})").read_text())
+            values = read_stage_json(path, f"the evaluation of fold {fold!r} is missing")
             if "pf" not in values:
                 raise InputError(path, f"no `pf` metrics to attach the field measures of fold {fold!r} to")
             dataset = params["evaluations"][fold]["dataset"]

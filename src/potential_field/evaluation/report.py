@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -10,6 +9,7 @@ from typing import Any
 
 from potential_field.data.atomic import write_json, write_text
 from potential_field.evaluation import paper_results
+from potential_field.paths import read_stage_json
 
 Scores = dict[str, dict[str, dict[str, Any]]]  # method -> scene -> metric -> value (and "subsets" -> subset -> metric -> value)
 SUBSETS = ("near_2m", "approaching")  # the interaction subsets of evaluation.subsets, in report order
@@ -58,7 +58,7 @@ def collect(metric_files: Mapping[str, Path]) -> Scores:
     """Fold name -> metrics file (method -> metric) into method -> fold -> metric."""
     scores: Scores = {}
     for fold, path in metric_files.items():
-        for method, values in json.loads(Path(path).read_text()).items():
+        for method, values in read_stage_json(path).items():
             scores.setdefault(method, {})[fold] = values
     return scores
 

@@ -24,7 +24,8 @@ import pyarrow.parquet as pq
 
 from potential_field.evaluation.evaluate import evaluate_files, split_files
 from potential_field.samples.time_scaled import TIME_SCALE_NAME, build_time_scaled
-from potential_field.windows.schema import fixed_list_to_numpy
+from potential_field.paths import read_stage_table
+from potential_field.windows.schema import fixed_list_to_numpy, window_schema
 
 HEADLINE = ("ADE", "FDE", "minADE_20", "minFDE_20")
 
@@ -32,7 +33,7 @@ HEADLINE = ("ADE", "FDE", "minADE_20", "minFDE_20")
 def observed_steps(windows_path: Path, obs_len: int, steps: int) -> dict[str, float]:
     """The median and mean length (m) of the targets' observed steps: the speed regime a factor gives
     (the median falls where standing agents are many, the mean follows the walkers)."""
-    table = pq.read_table(windows_path, columns=["is_target", "xy"])
+    table = read_stage_table(windows_path, window_schema(steps), columns=["is_target", "xy"])
     xy = fixed_list_to_numpy(table["xy"], (steps, 2))[table["is_target"].to_numpy(zero_copy_only=False)]
     length = np.linalg.norm(np.diff(xy[:, :obs_len], axis=1), axis=-1)
     return {"median_observed_step_m": round(float(np.median(length)), 6), "mean_observed_step_m": round(float(length.mean()), 6)}

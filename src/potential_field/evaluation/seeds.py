@@ -11,7 +11,6 @@ is a win only when one is lower on every seed; otherwise it is a tie.
 
 from __future__ import annotations
 
-import json
 import statistics
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -19,6 +18,7 @@ from typing import Any
 
 from potential_field.data.atomic import write_json
 from potential_field.evaluation.evaluate import evaluate_split, reported_split
+from potential_field.paths import read_stage_json
 
 METRICS = ("ADE", "FDE", "minADE_20", "minFDE_20", "collision_rate")  # what the summary spreads, where a method has it
 
@@ -84,4 +84,4 @@ def summarise(per_seed: Mapping[int, Mapping[str, Mapping[str, Mapping[str, Any]
 
 def load_per_seed(files: Mapping[int, Mapping[str, Path]]) -> dict[int, dict[str, dict[str, Any]]]:
     """The metrics files read: seed -> fold -> method -> metrics."""
-    return {seed: {fold: json.loads(Path(path).read_text()) for fold, path in folds.items()} for seed, folds in files.items()}
+    return {seed: {fold: read_stage_json(path) for fold, path in folds.items()} for seed, folds in files.items()}

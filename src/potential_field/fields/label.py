@@ -13,29 +13,16 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
-import pyarrow.parquet as pq
 import torch
 from tqdm import tqdm
 
 from potential_field.data.atomic import atomic_directory, write_parquet
 from potential_field.fields.observed import column_names
-from potential_field.fields.store import ShardWriter, pack_mask, source_key, write_rows
+from potential_field.fields.store import INDEX_SCHEMA, ShardWriter, pack_mask, source_key, write_rows
 from potential_field.fields.targets import observed_features, target_samples
 from potential_field.geometry.frames import PatchGeometry, geometry_of, transform_points
-from potential_field.windows.schema import fixed_list_to_numpy
-
-INDEX_SCHEMA = pa.schema(
-    [
-        pa.field("dataset", pa.string(), nullable=False),
-        pa.field("scene", pa.string(), nullable=False),
-        pa.field("source_file", pa.string(), nullable=False),
-        pa.field("shard", pa.string(), nullable=False),  # folder of the source file's arrays
-        pa.field("offset", pa.int64(), nullable=False),  # row in that folder's arrays
-        pa.field("window_id", pa.int64(), nullable=False),
-        pa.field("agent_id", pa.int64(), nullable=False),
-        pa.field("neighbour_count", pa.int32(), nullable=False),
-    ]
-)
+from potential_field.paths import read_stage_table
+from potential_field.windows.schema import fixed_list_to_numpy, window_schema
 
 
 def target_spec(geometry: PatchGeometry, obs_len: int, pred_len: int) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
@@ -186,7 +173,7 @@ def label_dataset(
     """Label every source file of a dataset into ``out_dir`` (replaced atomically when complete), in
     ``cfg["workers"]`` processes; ``seconds_per_step``: the dataset's step duration."""
     geometry = geometry_of(cfg)
-    windows = pq.read_table(windows_path)
+    windows = read_stage_table(windows_path, window_schema(obs_len + pred_len))
     sources = sorted(pc.unique(windows["source_file"]).to_pylist())
     with atomic_directory(out_dir) as tmp, labelling_pool(int(cfg["workers"])) as pool:
         indexes = []

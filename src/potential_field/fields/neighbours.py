@@ -12,13 +12,13 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow.compute as pc
-import pyarrow.parquet as pq
 
 from potential_field.data.atomic import atomic_directory
 from potential_field.errors import InputError
-from potential_field.fields.store import ShardWriter, load_array, source_key
+from potential_field.fields.store import INDEX_SCHEMA, ShardWriter, load_array, source_key
 from potential_field.fields.targets import ObservedTargets, observe_targets
-from potential_field.windows.schema import fixed_list_to_numpy
+from potential_field.paths import read_stage_table
+from potential_field.windows.schema import fixed_list_to_numpy, window_schema
 
 STATE_COLUMNS = ("col", "row", "velocity_col", "velocity_row")  # cells, cells per step
 
@@ -56,10 +56,10 @@ def neighbours_dataset(
 ) -> dict[str, int]:
     """Neighbour states of every labelled target of a dataset, one shard per source file (the label
     stage's shard names and row order), written to ``out_dir`` atomically."""
-    index = pq.read_table(fields_dir / "index.parquet", columns=["shard", "offset"]).to_pandas()
-    windows = pq.read_table(windows_path, columns=["source_file", "window_id", "is_target", "present", "xy"])
-    sources = sorted(pc.unique(windows["source_file"]).to_pylist())
     steps = obs_len + pred_len
+    index = read_stage_table(fields_dir / "index.parquet", INDEX_SCHEMA, columns=["shard", "offset"]).to_pandas()
+    windows = read_stage_table(windows_path, window_schema(steps), columns=["source_file", "window_id", "is_target", "present", "xy"])
+    sources = sorted(pc.unique(windows["source_file"]).to_pylist())
     spec = {"neighbour_states": ((max_neighbours, 4), np.dtype(np.float32)), "neighbour_present": ((max_neighbours,), np.dtype(bool))}
     rows = 0
     with atomic_directory(out_dir) as tmp:

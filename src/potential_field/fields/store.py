@@ -2,7 +2,9 @@
 
 Fields are float16, images uint8, visited masks bit-packed uint8 along the last axis (a 64-cell row
 is 8 bytes), so the whole ETH/UCY + SDD set stays small; ``np.load(mmap_mode="r")`` reads any row
-without loading a shard.
+without loading a shard. ``INDEX_SCHEMA`` (stage ``label``'s ``index.parquet``) and
+``ENVIRONMENT_INDEX`` (stage ``patches``' ``environment.parquet``) are the indexes' schemas, here so that
+every stage reading a shard can check its index (`potential_field.paths.read_stage_table`).
 """
 
 from __future__ import annotations
@@ -11,6 +13,35 @@ import os
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
+
+from potential_field.paths import NPY, stage_file, stage_file_error
+
+INDEX_SCHEMA = pa.schema(
+    [
+        pa.field("dataset", pa.string(), nullable=False),
+        pa.field("scene", pa.string(), nullable=False),
+        pa.field("source_file", pa.string(), nullable=False),
+        pa.field("shard", pa.string(), nullable=False),  # folder of the source file's arrays
+        pa.field("offset", pa.int64(), nullable=False),  # row in that folder's arrays
+        pa.field("window_id", pa.int64(), nullable=False),
+        pa.field("agent_id", pa.int64(), nullable=False),
+        pa.field("neighbour_count", pa.int32(), nullable=False),
+    ]
+)
+
+ENVIRONMENT_INDEX = pa.schema(
+    [
+        pa.field("source_file", pa.string(), nullable=False),
+        pa.field("shard", pa.string(), nullable=False),
+        pa.field("offset", pa.int64(), nullable=False),  # row of the piece's field/visited arrays
+        pa.field("patch", pa.int64(), nullable=False),  # row of the shard's image array
+        pa.field("rotation", pa.int32(), nullable=False),  # +u along world angle rotation * 360 / R
+        pa.field("agent_id", pa.int64(), nullable=False),
+        pa.field("first_frame", pa.int64(), nullable=False),
+        pa.field("last_frame", pa.int64(), nullable=False),
+    ]
+)
 
 
 def source_key(source_file: str) -> str:
@@ -74,5 +105,10 @@ def write_rows(folder: Path, start: int, values: dict[str, np.ndarray]) -> None:
 
 
 def load_array(folder: Path, name: str) -> np.ndarray:
-    """A stored array, memory-mapped (read-only)."""
-    return np.load(folder / f"{name}.npy", mmap_mode="r")
+    """A stored array, memory-mapped (read-only); a missing, foreign or truncated file is one error
+    naming it and the stage that writes it (`potential_field.paths.stage_file`)."""
+    path = stage_file(folder / f"{name}.npy", NPY)
+    try:
+        return np.load(path, mmap_mode="r")
+    except (ValueError, EOFError, OSError) as exc:  # a cut-short header or data ("mmap length is greater than file size")
+        raise stage_file_error(path, f"damaged or truncated .npy array ({exc})") from None

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pickle
+import re
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -16,7 +18,7 @@ from potential_field.models.modes import ModesNet
 from potential_field.models.motion import FusionNet, MotionNet
 from potential_field.models.social import SocialNet
 from potential_field.models.speed import SpeedNet
-from potential_field.paths import readable_file
+from potential_field.paths import CHECKPOINT, stage_file, stage_file_error
 
 NETWORKS = ("env", "inertial", "motion", "speed", "social")
 MODES = "modes"  # μ, the learned modes: trained by fine-tuning only (model.modes.count > 0), never stage-wise
@@ -58,18 +60,70 @@ def build_network(name: str, model_cfg: Mapping[str, Any], geometry_hw: tuple[in
     raise InputError("--net", f"unknown network {name!r} (known: {', '.join(NETWORKS)})")
 
 
+def read_checkpoint(path: Path, missing: str = "is missing") -> dict[str, Any]:
+    """The checkpoint at ``path``, read weights-only (``torch.load(weights_only=True)``: tensors and plain
+    containers, so no pickled code ever runs), holding a ``state_dict`` of tensors. A missing, foreign
+    (a bare pickle, another zip), truncated or damaged file, or one without weights, is one error naming
+    it and the stage that writes it (`potential_field.paths.stage_file_error`)."""
+    stage_file(path, CHECKPOINT, missing)
+    try:
+        checkpoint = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as exc:  # an object that is not weights: torch refuses it before it is built
+        found = re.search(r"Unsupported global: GLOBAL (\S+)", str(exc))
+        raise stage_file_error(path, f"holds pickled objects other than weights ({found.group(1) if found else 'not a tensor'}), "
+                               "refused: checkpoints are read weights-only") from None  # fmt: skip
+    except (RuntimeError, EOFError, ValueError, OSError) as exc:  # the zip archive's own errors
+        reason = re.sub(r"^\[enforce fail at [^\]]*\]\s*\.?\s*", "", str(exc)).split(". ")[0]  # torch's first sentence
+        raise stage_file_error(path, f"damaged checkpoint ({reason})") from None
+    state = checkpoint.get("state_dict") if isinstance(checkpoint, dict) else None
+    if not isinstance(state, dict) or not all(isinstance(value, torch.Tensor) for value in state.values()):
+        raise stage_file_error(path, "holds no state_dict of weights (not a checkpoint of the training stages)")
+    return checkpoint
+
+
+def check_trained_for(
+    path: Path, checkpoint: Mapping[str, Any], geometry_hw: tuple[int, int], obs_len: int, pred_len: int, variant: str | None = None,
+) -> None:  # fmt: skip
+    """The patch and steps a checkpoint's networks were trained for (its ``hyper_parameters``) are the ones
+    asked for, and a fine-tuned one is of ``variant``: a checkpoint of another dataset's geometry or
+    windows, of an older config, or of another fine-tuned variant copied into place is refused."""
+    hyper = checkpoint.get("hyper_parameters")
+    hyper = hyper if isinstance(hyper, Mapping) else {}
+    wanted = {"geometry_hw": tuple(geometry_hw), "obs_len": obs_len, "pred_len": pred_len}
+    found = {key: tuple(hyper[key]) if isinstance(hyper[key], (list, tuple)) else hyper[key] for key in wanted if key in hyper}
+    if differ := [f"{key} {found[key]} where this run has {wanted[key]}" for key in found if found[key] != wanted[key]]:
+        raise stage_file_error(path, f"was trained for {'; '.join(differ)}: a checkpoint of another dataset or of an older config")
+    if variant is not None and hyper.get("variant") != variant:
+        held = "no fine-tuned model" if hyper.get("variant") is None else f"the fine-tuned {hyper['variant']!r} model"
+        raise stage_file_error(path, f"holds {held}, not the fine-tuned {variant!r} model")
+
+
+def check_weights_fit(path: Path, network: nn.Module, weights: Mapping[str, torch.Tensor], name: str) -> None:
+    """``weights`` are exactly ``network``'s (names and shapes), else an error: another network's checkpoint."""
+    expected = network.state_dict()
+    missing = [key for key in expected if key not in weights]
+    unexpected = [key for key in weights if key not in expected]
+    reshaped = [key for key in expected if key in weights and weights[key].shape != expected[key].shape]
+    if missing or unexpected or reshaped:
+        first = (missing or unexpected or reshaped)[0]
+        raise stage_file_error(path, f"does not hold the {name} network's weights ({len(missing)} missing, {len(unexpected)} unexpected, "
+                               f"{len(reshaped)} of another shape; first: {first}): another network's checkpoint")  # fmt: skip
+
+
 def load_network(
     path: Path, name: str, model_cfg: Mapping[str, Any], geometry_hw: tuple[int, int], obs_len: int, pred_len: int,
-    prefix: str = "net.", required: bool = True,
+    prefix: str = "net.", required: bool = True, variant: str | None = None,
 ) -> nn.Module | None:  # fmt: skip
     """The trained network ``name`` from a Lightning checkpoint (its weights named ``<prefix>*``), in
-    eval mode. ``required=False``: None when the checkpoint holds no such weights (a fine-tuned
-    variant that did not tune ``name``)."""
-    readable_file(path, f"checkpoint of the {name} network is missing (train it first)")
-    state = torch.load(path, map_location="cpu", weights_only=True)["state_dict"]
-    weights = {k.removeprefix(prefix): v for k, v in state.items() if k.startswith(prefix)}
+    eval mode, every part of the checkpoint checked first (`read_checkpoint`, `check_trained_for`,
+    `check_weights_fit`). ``required=False``: None when the checkpoint holds no such weights (a fine-tuned
+    variant that did not tune ``name``); ``variant``: the fine-tuned variant the checkpoint must be."""
+    checkpoint = read_checkpoint(path, f"checkpoint of the {name} network is missing")
+    check_trained_for(path, checkpoint, geometry_hw, obs_len, pred_len, variant)
+    weights = {k.removeprefix(prefix): v for k, v in checkpoint["state_dict"].items() if k.startswith(prefix)}
     if not weights and not required:
         return None
     network = build_network(name, model_cfg, geometry_hw, obs_len, pred_len)
+    check_weights_fit(path, network, weights, name)
     network.load_state_dict(weights)
     return network.eval()

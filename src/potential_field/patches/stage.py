@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -11,29 +10,17 @@ import cv2
 import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
-import pyarrow.parquet as pq
 from tqdm import tqdm
 
 from potential_field.data.atomic import atomic_directory, write_parquet
+from potential_field.data.schema import TRAJECTORY_SCHEMA
 from potential_field.data.scenes import scene_view
 from potential_field.errors import InputError
 from potential_field.fields.environment import EnvironmentSamples, environment_samples, propose_patch_centres
-from potential_field.fields.store import ShardWriter, load_array, pack_mask, source_key
+from potential_field.fields.store import ENVIRONMENT_INDEX, INDEX_SCHEMA, ShardWriter, load_array, pack_mask, source_key
 from potential_field.geometry.frames import PatchGeometry, geometry_of
 from potential_field.patches.warp import warp_patches
-
-ENVIRONMENT_INDEX = pa.schema(
-    [
-        pa.field("source_file", pa.string(), nullable=False),
-        pa.field("shard", pa.string(), nullable=False),
-        pa.field("offset", pa.int64(), nullable=False),  # row of the piece's field/visited arrays
-        pa.field("patch", pa.int64(), nullable=False),  # row of the shard's image array
-        pa.field("rotation", pa.int32(), nullable=False),  # +u along world angle rotation * 360 / R
-        pa.field("agent_id", pa.int64(), nullable=False),
-        pa.field("first_frame", pa.int64(), nullable=False),
-        pa.field("last_frame", pa.int64(), nullable=False),
-    ]
-)
+from potential_field.paths import read_stage_json, read_stage_table
 
 
 def read_image(path: Path) -> np.ndarray:
@@ -159,7 +146,7 @@ def environment_set(
 
 def training_files(splits_path: Path) -> list[str]:
     """Files in any fold's train or val split: the scenes the environment network may learn from."""
-    splits = json.loads(splits_path.read_text())
+    splits = read_stage_json(splits_path)
     return sorted({f for fold in splits.values() for split in ("train", "val") for f in fold.get(split, [])})
 
 
@@ -169,11 +156,11 @@ def patch_dataset(
 ) -> dict[str, int]:  # fmt: skip
     """Target patches and the environment set of a dataset, written atomically into ``out_dir``."""
     geometry = geometry_of(fields_cfg)
-    index = pq.read_table(fields_dir / "index.parquet")
+    index = read_stage_table(fields_dir / "index.parquet", INDEX_SCHEMA)
     with atomic_directory(out_dir) as tmp:
         targets = target_patches(fields_dir, index, dataset, data_cfg, geometry, cfg, tmp)
         pieces = environment_set(
-            pq.read_table(trajectories_path), training_files(splits_path), dataset, data_cfg, geometry,
+            read_stage_table(trajectories_path, TRAJECTORY_SCHEMA), training_files(splits_path), dataset, data_cfg, geometry,
             float(fields_cfg["width_cells"]), cfg, tmp,
         )  # fmt: skip
         write_parquet(pieces, tmp / "environment.parquet")

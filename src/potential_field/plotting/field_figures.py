@@ -8,19 +8,19 @@ from typing import Any
 
 import numpy as np
 import pyarrow.compute as pc
-import pyarrow.parquet as pq
 
 from potential_field.errors import InputError
-from potential_field.fields.store import load_array, source_key, unpack_mask
+from potential_field.fields.store import ENVIRONMENT_INDEX, INDEX_SCHEMA, load_array, source_key, unpack_mask
 from potential_field.fields.targets import neighbour_pairs
 from potential_field.geometry.frames import geometry_of, transform_points
+from potential_field.paths import read_stage_table
 from potential_field.plotting import fields as draw
-from potential_field.windows.schema import fixed_list_to_numpy
+from potential_field.windows.schema import fixed_list_to_numpy, window_schema
 
 
 def _target(fields_dir: Path, patches_dir: Path, source: str, choose: str) -> dict[str, Any]:
     """One labelled target of ``source``: the longest path (``inertial``) or most neighbours (``social``)."""
-    index = pq.read_table(fields_dir / "index.parquet")
+    index = read_stage_table(fields_dir / "index.parquet", INDEX_SCHEMA)
     rows = index.filter(pc.equal(index["source_file"], source))
     if rows.num_rows == 0:
         raise InputError("figures.fields", f"{source} has no labelled targets to draw")
@@ -47,7 +47,7 @@ def _target(fields_dir: Path, patches_dir: Path, source: str, choose: str) -> di
 
 def _neighbour_tracks(windows_path: Path, source: str, target: dict, radius_m: float, obs_len: int, steps: int) -> list[np.ndarray]:
     """The observed tracks (cells, target frame) of the neighbours that entered the target's field B."""
-    windows = pq.read_table(windows_path, filters=[("source_file", "==", source), ("window_id", "==", target["window_id"])])
+    windows = read_stage_table(windows_path, window_schema(steps), filters=[("source_file", "==", source), ("window_id", "==", target["window_id"])])
     xy = fixed_list_to_numpy(windows["xy"], (steps, 2)).astype(np.float64)
     present = fixed_list_to_numpy(windows["present"], (steps,))
     agent = windows["agent_id"].to_numpy()
@@ -59,7 +59,7 @@ def _neighbour_tracks(windows_path: Path, source: str, target: dict, radius_m: f
 
 def _environment_example(patches_dir: Path, trajectories_path: Path, source: str) -> dict[str, Any]:
     """The rotated patch of ``source`` with the most left -> right pieces, and those pieces."""
-    index = pq.read_table(patches_dir / "environment.parquet")
+    index = read_stage_table(patches_dir / "environment.parquet", ENVIRONMENT_INDEX)
     rows = index.filter(pc.equal(index["source_file"], source)).to_pandas()
     if rows.empty:
         raise InputError("figures.fields", f"{source} has no environment pieces to draw")
@@ -67,7 +67,7 @@ def _environment_example(patches_dir: Path, trajectories_path: Path, source: str
     pieces = rows[rows.patch == patch]
     folder = patches_dir / "environment" / source_key(source)
     world_to_cell = np.asarray(load_array(folder, "world_to_cell")[patch])
-    tracks = pq.read_table(trajectories_path, filters=[("source_file", "==", source)]).to_pandas()
+    tracks = read_stage_table(trajectories_path, columns=["agent_id", "frame", "x", "y"], filters=[("source_file", "==", source)]).to_pandas()
     cells = []
     for piece in pieces.itertuples():
         track = tracks[(tracks.agent_id == piece.agent_id) & tracks.frame.between(piece.first_frame, piece.last_frame)]

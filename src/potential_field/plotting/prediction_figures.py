@@ -26,12 +26,13 @@ matplotlib.use("Agg")
 import matplotlib.patheffects as pe  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-import pyarrow.parquet as pq  # noqa: E402
 import torch  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from potential_field.evaluation.metrics import ade, fde  # noqa: E402
+from potential_field.fields.store import INDEX_SCHEMA  # noqa: E402
 from potential_field.geometry.frames import geometry_of  # noqa: E402
+from potential_field.paths import read_stage_table  # noqa: E402
 from potential_field.plotting.fields import _patch_axes, draw_axes, draw_field, draw_image, save  # noqa: E402
 from potential_field.prediction.predictor import FULL, STAGEWISE, FoldNetworks  # noqa: E402
 from potential_field.prediction.rollout import rollout, rollouts  # noqa: E402
@@ -219,7 +220,7 @@ def prediction_figures(params: Mapping[str, Any], examples: Mapping[str, Any], o
         geometry = geometry_of(params["fields"][dataset_name])
         load = {"models_dir": Path("models") / run["benchmark"] / fold, "model_cfg": params["model"], "geometry_hw": geometry.hw,
                 "obs_len": int(windows["obs_len"]), "pred_len": int(windows["pred_len"])}  # fmt: skip
-        index = pq.read_table(Path("data/fields") / dataset_name / "index.parquet").to_pandas()
+        index = read_stage_table(Path("data/fields") / dataset_name / "index.parquet", INDEX_SCHEMA).to_pandas()
         rows = index[index.source_file == source].reset_index(drop=True)
         dataset = TargetDataset(rows, Path("data/fields") / dataset_name, Path("data/patches") / dataset_name, with_image=True,
                                 neighbours_dir=Path("data/neighbours") / dataset_name)

@@ -17,7 +17,6 @@ fold's stored order on a tie). Everything is in the agent frame (cells, col alon
 from __future__ import annotations
 
 import dataclasses
-import json
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,14 +28,15 @@ matplotlib.use("Agg")
 import matplotlib.patheffects as pe  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-import pyarrow.parquet as pq  # noqa: E402
 import torch  # noqa: E402
 from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.figure import Figure, SubFigure  # noqa: E402
 
 from potential_field.errors import InputError  # noqa: E402
 from potential_field.evaluation.field_measures import bin_sums, constant_velocity, step_force_and_distance  # noqa: E402
+from potential_field.fields.store import INDEX_SCHEMA  # noqa: E402
 from potential_field.geometry.frames import geometry_of  # noqa: E402
+from potential_field.paths import read_stage_json, read_stage_table  # noqa: E402
 from potential_field.plotting.fields import _patch_axes, draw_axes, draw_field, draw_image, save  # noqa: E402
 from potential_field.prediction.predictor import FoldNetworks  # noqa: E402
 from potential_field.prediction.rollout import Fields, rollout  # noqa: E402
@@ -317,10 +317,10 @@ def social_figure(
 
 def fold_test_rows(fold: str, splits_path: Path, index_path: Path, max_targets: int | None) -> Any:
     """The index rows of ``fold``'s test files (all, or ``max_targets`` drawn with seed 0, kept in stored order)."""
-    splits = json.loads(splits_path.read_text())
+    splits = read_stage_json(splits_path)
     if fold not in splits:
         raise InputError(splits_path, f"unknown fold {fold!r} (known: {', '.join(sorted(splits))})")
-    index = pq.read_table(index_path).to_pandas()
+    index = read_stage_table(index_path, INDEX_SCHEMA).to_pandas()
     rows = index[index.source_file.isin(splits[fold]["test"])].reset_index(drop=True)
     if max_targets is not None and max_targets < len(rows):
         rows = rows.iloc[np.sort(np.random.default_rng(0).choice(len(rows), max_targets, replace=False))].reset_index(drop=True)

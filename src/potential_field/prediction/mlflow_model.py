@@ -143,7 +143,11 @@ class FoldModel(mlflow.pyfunc.PythonModel):
         self.config = json.loads(Path(artifacts[CONFIG_ARTIFACT]).read_text())
         (self.dataset,) = self.config["data"]  # the one dataset the networks were trained on
         check_prediction_config(self.config, self.dataset)
-        self.networks = fold_networks(Path(artifacts[NETWORKS_ARTIFACT]), self.config, self.dataset)
+        try:
+            self.networks = fold_networks(Path(artifacts[NETWORKS_ARTIFACT]), self.config, self.dataset)
+        except InputError as exc:  # a damaged or foreign checkpoint of the artifact: it came from `register`
+            raise InputError(exc.source, f"{exc.reason} (a checkpoint of this registered model, copied from the fold's models/ "
+                             "by `potential-field register`: register the fold again)") from None  # fmt: skip
         default = {"image": artifacts.get(IMAGE_ARTIFACT), "homography": artifacts.get(HOMOGRAPHY_ARTIFACT)}
         self.scene = _scene(context.model_config, "model_config", self.config, self.dataset) or _scene(default, "artifacts", self.config, self.dataset)
 

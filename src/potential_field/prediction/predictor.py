@@ -115,7 +115,7 @@ class FoldNetworks:
         if model != STAGEWISE:
             path = finetuned_path(models_dir, model)
             for name in TUNED:
-                tuned = load_network(path, name, model_cfg, geometry_hw, obs_len, pred_len, prefix=f"net.{name}.", required=False)
+                tuned = load_network(path, name, model_cfg, geometry_hw, obs_len, pred_len, prefix=f"net.{name}.", required=False, variant=model)
                 if tuned is not None:
                     nets[name] = tuned
         return cls(nets, precision, compiled, bool(model_cfg["motion"].get("unit_directions", False)))

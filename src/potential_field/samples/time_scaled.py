@@ -24,15 +24,17 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
-import pyarrow.parquet as pq
 
 from potential_field.data.atomic import write_parquet
 from potential_field.data.generic import resample_tracks
-from potential_field.data.schema import concat_sorted, trajectory_table
+from potential_field.data.schema import TRAJECTORY_SCHEMA, concat_sorted, trajectory_table
 from potential_field.fields.label import label_dataset
 from potential_field.fields.neighbours import neighbours_dataset
+from potential_field.fields.store import INDEX_SCHEMA
 from potential_field.geometry.frames import geometry_of
 from potential_field.patches.stage import target_patches
+from potential_field.paths import read_stage_table
+from potential_field.windows.schema import window_schema
 from potential_field.windows.stage import make_windows
 
 TIME_SCALE_NAME = "x{factor:g}"  # the folder of one factor's copies
@@ -80,23 +82,23 @@ def build_time_scaled(
     a check can bound its cost. Returns ``out_root``."""
     data_cfg = params["data"][dataset]
     windows_cfg, fields_cfg = params["windows"][dataset], params["fields"][dataset]
-    trajectories = pq.read_table(trajectories_path, filters=[("source_file", "in", list(files))])
+    trajectories = read_stage_table(trajectories_path, TRAJECTORY_SCHEMA, filters=[("source_file", "in", list(files))])
     scaled = time_scaled_trajectories(trajectories, files, factor, int(data_cfg["frames_per_step"]), float(data_cfg["seconds_per_step"]))
     scaled = scaled.replace_schema_metadata(trajectories.schema.metadata)
     scaled_path = out_root / "trajectories" / f"{dataset}.parquet"
     write_parquet(scaled, scaled_path)
     windows_path = out_root / "windows" / f"{dataset}.parquet"
     make_windows(scaled_path, windows_cfg, data_cfg, windows_path)
-    if every_nth_window > 1:
-        write_parquet(every_nth(pq.read_table(windows_path), every_nth_window), windows_path)
     obs_len, pred_len = int(windows_cfg["obs_len"]), int(windows_cfg["pred_len"])
+    if every_nth_window > 1:
+        write_parquet(every_nth(read_stage_table(windows_path, window_schema(obs_len + pred_len)), every_nth_window), windows_path)
     fields_dir = out_root / "fields" / dataset
     label_dataset(windows_path, fields_cfg, obs_len, pred_len, fields_dir, float(data_cfg["seconds_per_step"]))
     neighbours_dataset(
         windows_path, fields_dir, out_root / "neighbours" / dataset, float(fields_cfg["neighbour_radius_m"]),
         int(params["model"]["social"]["max_neighbours"]), obs_len, pred_len,
     )  # fmt: skip
-    index = pq.read_table(fields_dir / "index.parquet")
+    index = read_stage_table(fields_dir / "index.parquet", INDEX_SCHEMA)
     target_patches(fields_dir, index, dataset, data_cfg, geometry_of(fields_cfg), params["patches"][dataset], out_root / "patches" / dataset)
     return out_root
 

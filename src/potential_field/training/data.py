@@ -7,11 +7,12 @@ from pathlib import Path
 from typing import Any
 
 import lightning as L
-import pyarrow.parquet as pq
 import torch
 from torch.utils.data import DataLoader, Dataset, Sampler
 
 from potential_field.errors import InputError
+from potential_field.fields.store import ENVIRONMENT_INDEX, INDEX_SCHEMA
+from potential_field.paths import read_stage_table
 from potential_field.samples.datasets import ConcatTargets, EnvironmentDataset, TargetDataset
 from potential_field.samples.folds import fold_files
 
@@ -72,10 +73,10 @@ class FieldDataModule(L.LightningDataModule):
 
     def setup(self, stage: str | None = None) -> None:
         if self.net == "env":
-            index = pq.read_table(self.patches_dir / "environment.parquet").to_pandas()
+            index = read_stage_table(self.patches_dir / "environment.parquet", ENVIRONMENT_INDEX).to_pandas()
             make = lambda rows: EnvironmentDataset(rows, self.patches_dir)  # noqa: E731
         else:
-            index = pq.read_table(self.fields_dir / "index.parquet").to_pandas()
+            index = read_stage_table(self.fields_dir / "index.parquet", INDEX_SCHEMA).to_pandas()
             with_image = self.net in ("motion", "social", "finetune")
             make = lambda rows: TargetDataset(rows, self.fields_dir, self.patches_dir, with_image, self.neighbours_dir)  # noqa: E731
             if self.net == "social":  # rho learns from the targets it can act on: F = 0 without a neighbour within r
@@ -90,7 +91,7 @@ class FieldDataModule(L.LightningDataModule):
 
     def _time_scaled(self, root: Path) -> TargetDataset:
         """The targets of one factor's copies of the training files (`samples.time_scaled`)."""
-        index = pq.read_table(root / "fields" / self.dataset / "index.parquet").to_pandas()
+        index = read_stage_table(root / "fields" / self.dataset / "index.parquet", INDEX_SCHEMA).to_pandas()
         if self.net == "social":
             index = index[index.neighbour_count > 0]
         rows = index[index.source_file.isin(self.files["train"])].reset_index(drop=True)

@@ -8,10 +8,10 @@ from pathlib import Path
 from typing import Any
 
 import pyarrow.compute as pc
-import pyarrow.parquet as pq
 
 from potential_field.data.atomic import write_parquet
-from potential_field.data.schema import TARGET_TYPES_KEY
+from potential_field.data.schema import TARGET_TYPES_KEY, TRAJECTORY_SCHEMA
+from potential_field.paths import read_stage_table
 from potential_field.windows.build import build_windows
 
 
@@ -24,7 +24,7 @@ def make_windows(
     in the trajectories' schema metadata (its dataset.yaml's) apply.
     """
     raw_dir = Path(data_cfg["root"]) / data_cfg.get("split_dir", "")  # prefix of source files in errors
-    trajectories = pq.read_table(trajectories_path)
+    trajectories = read_stage_table(trajectories_path, TRAJECTORY_SCHEMA)
     stored = (trajectories.schema.metadata or {}).get(TARGET_TYPES_KEY)
     if windows_cfg.get("target_types") is None and stored is not None:
         windows_cfg = {**windows_cfg, "target_types": json.loads(stored)}

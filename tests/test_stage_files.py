@@ -1,0 +1,223 @@
+"""Files between stages are inputs too (issue 37, classes 1 and 9; RELIABILITY.md, Hostile input: files between stages, checkpoints).
+
+A Parquet table, ``.npy`` shard, split file or checkpoint that one stage wrote for the next, found
+missing, foreign, truncated, damaged or of another schema, is one ``error:`` line naming the file, what
+was expected and the stage that writes it (`potential_field.paths.stage_file`, `read_stage_table`,
+`potential_field.models.build.read_checkpoint`); exit code 2; the reading stage writes nothing. The
+files are the real ones: the tiny project's pipeline outputs (`tensors`, `trained_fold`), damaged the
+way an interrupted copy, a hand edit or a file copied into place damages them. Checkpoints are read
+weights-only: a pickle that would run code is refused without running it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pickle
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+
+import mlflow
+import pandas as pd
+import pytest
+import torch
+import yaml
+
+import synthetic
+from pipeline import evaluate, figures, label, neighbours, patches, report, windows
+from potential_field.cli import main as cli_main
+from potential_field.config import run_stage
+from potential_field.errors import InputError
+from potential_field.prediction.mlflow_model import CONFIG_ARTIFACT, HOMOGRAPHY_ARTIFACT, IMAGE_ARTIFACT, NETWORKS_ARTIFACT, FoldModel, prediction_config
+from potential_field.windows.stage import make_windows
+from test_input_paths import deadline  # noqa: F401 (a fixture: a FIFO must not hang the run)
+from test_reliability import fails_with
+
+TRAJECTORIES = Path("data/trajectories/eth_ucy.parquet")
+SPLITS = Path("data/trajectories/eth_ucy_splits.json")
+WINDOWS = Path("data/windows/eth_ucy.parquet")
+INDEX = Path("data/fields/eth_ucy/index.parquet")
+SHARD = Path("data/fields/eth_ucy/biwi_eth/world_to_cell.npy")
+ENVIRONMENT = Path("data/patches/eth_ucy/environment.parquet")
+METRICS = Path("metrics/eth_ucy/eth.json")
+
+
+def _rerun(stage: str) -> str:
+    return f"(written by stage {stage}; rerun it: dvc repro {stage})"
+
+
+def truncate(path: Path) -> None:
+    """The first half of the file: an interrupted copy."""
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+
+
+def write_text(path: Path) -> None:
+    path.write_text("source_file,frame,agent_id\nbiwi_eth.txt,780,1\n")
+
+
+def damage_pages(path: Path) -> None:
+    """Zeros over the first data pages; the footer (and so the schema) stays intact."""
+    data = bytearray(path.read_bytes())
+    data[8:4096] = bytes(4088)
+    path.write_bytes(bytes(data))
+
+
+def cut_json(path: Path) -> None:
+    """JSON cut short after its third line (an interrupted hand edit)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text('{\n  "eth": {\n    "test": [\n')
+
+
+def fifo(path: Path) -> None:
+    path.unlink()
+    os.mkfifo(path)
+
+
+def windows_of_other_steps(path: Path) -> None:
+    """The windows stage's real output under another config (pred_len 10): its steps are not the reader's."""
+    config = yaml.safe_load(Path("params.yaml").read_text())
+    make_windows(TRAJECTORIES, {**config["windows"]["eth_ucy"], "pred_len": 10}, config["data"]["eth_ucy"], path)
+
+
+STAGE_FILE_CASES = [
+    # (id, file, damage, stage that reads it, the stage's output, message)
+    ("trajectories_truncated", TRAJECTORIES, truncate, windows, "data/windows/eth_ucy.parquet",
+     f"truncated: a Parquet file whose end is missing (an interrupted write or copy) {_rerun('ingest@eth_ucy')}"),
+    ("windows_not_parquet", WINDOWS, write_text, label, "data/fields/eth_ucy", f"not a Parquet file {_rerun('windows@eth_ucy')}"),
+    ("windows_another_table", WINDOWS, lambda path: shutil.copyfile(TRAJECTORIES, path), label, "data/fields/eth_ucy",
+     "lacks the column(s) window_id, start_frame, is_target, present, xy, uv (found: dataset, scene, source_file, frame, t, agent_id, x, y, u, v, agent_type)"),
+    ("windows_of_other_steps", WINDOWS, windows_of_other_steps, neighbours, "data/neighbours/eth_ucy",
+     f"column present has type fixed_size_list<bool>[18], want fixed_size_list<bool>[20] {_rerun('windows@eth_ucy')}"),
+    ("windows_damaged_pages", WINDOWS, damage_pages, neighbours, "data/neighbours/eth_ucy", "damaged Parquet file ("),
+    ("windows_fifo", WINDOWS, fifo, label, "data/fields/eth_ucy", f"is a named pipe (FIFO), not a regular file {_rerun('windows@eth_ucy')}"),
+    ("index_missing", INDEX, Path.unlink, neighbours, "data/neighbours/eth_ucy", f"is missing {_rerun('label@eth_ucy')}"),
+    ("shard_truncated", SHARD, truncate, neighbours, "data/neighbours/eth_ucy",
+     f"damaged or truncated .npy array (mmap length is greater than file size) {_rerun('label@eth_ucy')}"),
+    ("shard_not_npy", SHARD, write_text, patches, "data/patches/eth_ucy", f"not a .npy array {_rerun('label@eth_ucy')}"),
+    ("environment_zero_bytes", ENVIRONMENT, lambda path: path.write_bytes(b""), figures, "docs/figures/fields",
+     f"is empty (0 bytes), not a Parquet file {_rerun('patches@eth_ucy')}"),
+    ("splits_not_json", SPLITS, cut_json, patches, "data/patches/eth_ucy", f"not valid JSON (Expecting value) {_rerun('ingest@eth_ucy')}"),
+    ("metrics_not_json", METRICS, cut_json, report, "reports", f"not valid JSON (Expecting value) {_rerun('evaluate@eth')}"),
+]  # fmt: skip
+PER_DATASET = (windows, label, neighbours, patches)  # the stages run per dataset (--dataset)
+
+
+def _remove(output: Path) -> None:
+    """What DVC does before it runs a stage: its output is gone."""
+    if output.is_dir():
+        shutil.rmtree(output)
+    else:
+        output.unlink(missing_ok=True)
+
+
+@pytest.mark.parametrize(("path", "damage", "stage", "output", "message"), [c[1:] for c in STAGE_FILE_CASES], ids=[c[0] for c in STAGE_FILE_CASES])
+def test_a_damaged_file_between_stages_is_one_error_naming_its_stage(
+    tensors: dict, capsys, deadline, path: Path, damage: Callable[[Path], None], stage, output: str, message: str  # noqa: F811
+) -> None:  # fmt: skip
+    damage(path)
+    out = Path(output)
+    _remove(out)
+    argv = ["--dataset", "eth_ucy"] if stage in PER_DATASET else []
+    where = f"{path}:4:" if path.suffix == ".json" else f"{path}:"  # a JSON syntax error names its line
+    fails_with(capsys, lambda: run_stage(stage.main, argv), message, where)
+    assert not out.exists() and list(out.parent.glob(f".{out.name}.*")) == [], "the reading stage writes nothing"
+
+
+# --- checkpoints (class 9): predict, evaluate and the MLflow model ---------------------------------
+
+MODELS = Path("models/eth_ucy/eth")
+ENV, SPEED, FULL = MODELS / "env.ckpt", MODELS / "speed.ckpt", MODELS / "finetuned" / "full.ckpt"
+
+
+def _resave(path: Path, change: Callable[[dict], dict]) -> None:
+    checkpoint = torch.load(path, map_location="cpu", weights_only=True)
+    torch.save(change(checkpoint), path)
+
+
+CHECKPOINT_CASES = [
+    # (id, checkpoint, damage, message)
+    ("truncated", ENV, truncate, "damaged checkpoint (PytorchStreamReader failed reading zip archive: failed finding central directory)"),
+    ("not_zip", ENV, write_text, "not a PyTorch checkpoint (a zip archive)"),
+    ("plain_pickle", ENV, lambda path: path.write_bytes(pickle.dumps(torch.load(path, weights_only=True))), "not a PyTorch checkpoint (a zip archive)"),
+    ("no_state_dict", ENV, lambda path: _resave(path, lambda c: {"weights": c["state_dict"]}), "holds no state_dict of weights"),
+    ("another_network", SPEED, lambda path: shutil.copyfile(MODELS / "motion.ckpt", path), "does not hold the speed network's weights ("),
+    ("another_dataset", SPEED, lambda path: _resave(path, lambda c: c | {"hyper_parameters": c["hyper_parameters"] | {"pred_len": 10}}),
+     "was trained for pred_len 10 where this run has 12: a checkpoint of another dataset or of an older config"),
+    ("another_variant", FULL, lambda path: shutil.copyfile(MODELS / "finetuned" / "no_social.ckpt", path),
+     "holds the fine-tuned 'no_social' model, not the fine-tuned 'full' model"),
+    ("stagewise_as_finetuned", FULL, lambda path: shutil.copyfile(ENV, path), "holds no fine-tuned model, not the fine-tuned 'full' model"),
+]  # fmt: skip
+
+
+def _tracks() -> None:
+    rows = synthetic.walkers(4, 12, 0, 10, seed=7)
+    pd.DataFrame(rows, columns=["frame", "agent_id", "x", "y"]).to_csv("tracks.csv", index=False)
+
+
+def _predict() -> None:
+    _tracks()
+    cli_main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "out/pred.parquet"])
+
+
+def _evaluate() -> None:
+    run_stage(evaluate.main, ["--benchmark", "eth_ucy", "--fold", "eth", "--dataset", "eth_ucy"])
+
+
+def _load_mlflow_model(params: dict) -> None:
+    """What `mlflow.pyfunc.load_model` runs on a registered fold: ``FoldModel.load_context`` over the
+    model's artifacts (its networks folder holds the damaged checkpoint)."""
+    artifacts = Path("artifacts")
+    shutil.copytree(MODELS, artifacts / NETWORKS_ARTIFACT)
+    (artifacts / "config.json").write_text(json.dumps(prediction_config(params, "eth_ucy")))
+    scene = Path(params["data"]["eth_ucy"]["root"]) / "eth"
+    context = mlflow.pyfunc.PythonModelContext(
+        {CONFIG_ARTIFACT: str(artifacts / "config.json"), NETWORKS_ARTIFACT: str(artifacts / NETWORKS_ARTIFACT),
+         IMAGE_ARTIFACT: str(scene / params["data"]["eth_ucy"]["image"]), HOMOGRAPHY_ARTIFACT: str(scene / params["data"]["eth_ucy"]["homography"])},
+        {},
+    )  # fmt: skip
+    FoldModel().load_context(context)
+
+
+@pytest.mark.parametrize(("checkpoint", "damage", "message"), [c[1:] for c in CHECKPOINT_CASES], ids=[c[0] for c in CHECKPOINT_CASES])
+@pytest.mark.parametrize("reader", ["predict", "evaluate"])
+def test_a_damaged_or_foreign_checkpoint_is_one_error_naming_its_stage(
+    trained_fold: dict, capsys, reader: str, checkpoint: Path, damage: Callable[[Path], None], message: str
+) -> None:  # fmt: skip
+    damage(checkpoint)
+    line = fails_with(capsys, _predict if reader == "predict" else _evaluate, message, f"{checkpoint}:")
+    assert line.endswith(_rerun("finetune@eth" if checkpoint == FULL else "train@eth")), line
+    assert not Path("out").exists() and not Path("metrics/eth_ucy/eth.json").exists(), "nothing written"
+
+
+@pytest.mark.parametrize(("checkpoint", "damage", "message"), [c[1:] for c in CHECKPOINT_CASES], ids=[c[0] for c in CHECKPOINT_CASES])
+def test_a_registered_model_with_a_damaged_checkpoint_is_one_error(trained_fold: dict, checkpoint: Path, damage: Callable[[Path], None], message: str) -> None:
+    damage(checkpoint)
+    with pytest.raises(InputError) as raised:
+        _load_mlflow_model(trained_fold)
+    assert str(raised.value).startswith(f"artifacts/{NETWORKS_ARTIFACT}/{checkpoint.relative_to(MODELS)}: ") and message in str(raised.value)
+    assert str(raised.value).endswith("by `potential-field register`: register the fold again)"), raised.value
+
+
+class OpensAFile:
+    """A pickle that creates ``marker`` when it is unpickled: code a checkpoint must never run."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self) -> tuple:
+        return open, (str(self.marker), "w")
+
+
+def test_a_checkpoint_that_would_run_code_is_refused_without_running_it(trained_fold: dict, capsys, tmp_path: Path) -> None:
+    marker = tmp_path / "ran"
+    pickle.loads(pickle.dumps(OpensAFile(marker))).close()  # the payload works: unpickling it runs open()
+    assert marker.exists()
+    marker.unlink()
+    torch.save({"state_dict": {}, "hyper_parameters": OpensAFile(marker)}, ENV)  # inside a real checkpoint archive
+    fails_with(capsys, _predict, "holds pickled objects other than weights (io.open), refused: checkpoints are read weights-only", f"{ENV}:")
+    assert not marker.exists(), "the pickled call never ran"
+    ENV.write_bytes(pickle.dumps({"state_dict": OpensAFile(marker)}))  # a bare pickle: refused before any unpickler sees it
+    fails_with(capsys, _predict, "not a PyTorch checkpoint (a zip archive)", f"{ENV}:")
+    assert not marker.exists(), "the pickled call never ran"
