@@ -192,6 +192,18 @@ def open_project(tiny_params: dict) -> Iterator[Path]:
         shutil.rmtree(root, ignore_errors=True)
 
 
+def test_a_read_only_output_folder_is_one_error(open_project: Path) -> None:
+    """A read-only ``data/trajectories/`` (as a user root's override does not apply to): ingest's first
+    output cannot be made, one line naming it; used to be a PermissionError traceback."""
+    folder = open_project / "data" / "trajectories"
+    folder.mkdir()
+    folder.chmod(0o555)
+    done = _as_unprivileged([sys.executable, "-m", "pipeline.ingest", "--dataset", "eth_ucy"], open_project)
+    assert done.returncode == 2, (done.returncode, done.stderr[-2000:])
+    assert done.stderr.strip().splitlines()[-1] == "error: data/trajectories/eth_ucy.parquet: cannot write output here: permission denied", done.stderr[-2000:]
+    assert list(folder.iterdir()) == []
+
+
 PERMISSION_CASES = [
     # (role, path made unreadable, command)
     ("eth_split_file", "data/raw/eth_ucy/sgan_splits/eth/test/biwi_eth.txt", ["-m", "pipeline.ingest", "--dataset", "eth_ucy"]),

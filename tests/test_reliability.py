@@ -20,7 +20,7 @@ import yaml
 
 import synthetic
 from conftest import REPO
-from pipeline import compose, ingest, label, report, train, windows
+from pipeline import compose, figures, ingest, label, report, train, windows
 from potential_field.cli import main as cli_main
 from potential_field.config import run_stage
 from potential_field.data import atomic
@@ -284,6 +284,53 @@ def test_disk_full_for_memory_mapped_shards_is_one_clear_error(tiny_project: Pat
     fails_with(capsys, lambda: run_stage(label.main, ["--dataset", "eth_ucy"]), "cannot write output: no space left on device", "data/fields/eth_ucy:")
     assert not Path("data/fields/eth_ucy").exists()
     assert list(Path("data/fields").glob(".eth_ucy.*")) == [], "no temporary left behind"
+
+
+# --- outputs that cannot be written (a read-only folder for an unprivileged user: tests/test_input_paths.py) ---
+
+def _folder_at(path: Path) -> None:
+    path.mkdir(parents=True)
+
+
+def _file_at(path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("not the output\n")
+
+
+def _unwritable_folder_at(path: Path) -> None:
+    """The output's folder is sysfs, where no new file can be made, even by root (who writes a 0555 folder)."""
+    path.parent.parent.mkdir(parents=True, exist_ok=True)
+    path.parent.symlink_to("/sys")
+
+
+WRITE_CASES = [
+    # (id, stages run first, what is in the output's way, the stage, its output, message)
+    ("trajectories_folder_not_writable", [], _unwritable_folder_at, (ingest.main, ["--dataset", "eth_ucy"]),
+     "data/trajectories/eth_ucy.parquet", "cannot write output here: permission denied"),
+    ("trajectories_path_is_a_folder", [], _folder_at, (ingest.main, ["--dataset", "eth_ucy"]),
+     "data/trajectories/eth_ucy.parquet", "cannot write output here: is a directory"),
+    ("fields_path_is_a_file", [ingest, windows], _file_at, (label.main, ["--dataset", "eth_ucy"]),
+     "data/fields/eth_ucy", "cannot write output here: not a directory"),
+    ("figure_path_is_a_folder", "tensors", _folder_at, (figures.main, []),
+     "docs/figures/fields/a_environment.png", "cannot write output here: is a directory"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("before", "obstacle", "entry", "output", "message"), [c[1:] for c in WRITE_CASES], ids=[c[0] for c in WRITE_CASES])
+def test_an_output_that_cannot_be_written_is_one_clear_error(request, tiny_project: Path, capsys, before, obstacle, entry, output, message) -> None:
+    """Used to be an IsADirectoryError / NotADirectoryError traceback, after all the stage's work."""
+    if before == "tensors":
+        request.getfixturevalue("tensors")
+    else:
+        for stage in before:
+            run_stage(stage.main, ["--dataset", "eth_ucy"])
+    target = Path(output)
+    obstacle(target)
+    capsys.readouterr()
+    main, argv = entry
+    fails_with(capsys, lambda: run_stage(main, argv), message, f"{output}:")
+    assert target.is_dir() == (message.endswith("is a directory")), "what was in the way is left as it was"
+    assert list(target.parent.glob(f".{target.name}.*")) == [], "no temporary left behind"
 
 
 def test_a_killed_writers_temporary_is_removed_by_the_next_write(tmp_path: Path) -> None:

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import errno
+import os
 from os import PathLike
+
+DISK_FULL = (errno.ENOSPC, errno.EDQUOT)
 
 
 class PipelineError(Exception):
@@ -22,3 +26,13 @@ class InputError(PipelineError, ValueError):
 
 class OutputError(PipelineError):
     """An output that could not be written (the disk is full, no permission), named by its path."""
+
+    @classmethod
+    def of(cls, target: str | PathLike[str], exc: OSError) -> OutputError:
+        """``exc``, raised while writing ``target``, as one line naming ``target``: a full disk, or a
+        place that cannot be written (no permission, a read-only file system, a folder where the output
+        file goes, a file where its folder goes)."""
+        reason = os.strerror(exc.errno).lower() if exc.errno else str(exc)
+        if exc.errno in DISK_FULL:
+            return cls(target, f"cannot write output: {reason}; free some space and rerun")
+        return cls(target, f"cannot write output here: {reason}")

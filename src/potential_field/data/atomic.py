@@ -3,7 +3,9 @@
 Every output is written to a temporary sibling ``.<name>.<random>.tmp`` and renamed onto its path
 only when complete. A SIGKILL leaves the temporary behind; the next write of the same output removes
 it (one stage owns each output, so no other writer can be using it). A full disk becomes one
-``OutputError`` naming the output, and the temporary is removed.
+``OutputError`` naming the output, and the temporary is removed; so does a place that cannot be
+written (a read-only folder or file system, a folder where the output file goes), found before any
+work, when the temporary is made.
 """
 
 from __future__ import annotations
@@ -22,9 +24,7 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from potential_field.errors import OutputError
-
-DISK_FULL = (errno.ENOSPC, errno.EDQUOT)
+from potential_field.errors import DISK_FULL, OutputError
 
 
 def remove_stale_temporaries(target: Path) -> None:
@@ -41,7 +41,8 @@ def disk_full_as_output_error(target: Path) -> Iterator[None]:
     """Turn ENOSPC/EDQUOT raised inside the block into one ``OutputError`` naming ``target``.
 
     An ``OutputError`` of a file inside ``target``'s temporary folder is renamed to ``target`` too,
-    so the user sees the output DVC knows, not a temporary path.
+    so the user sees the output DVC knows, not a temporary path. Other errors pass: the block may
+    read inputs, whose errors are not the output's.
     """
     try:
         yield
@@ -50,7 +51,43 @@ def disk_full_as_output_error(target: Path) -> Iterator[None]:
     except OSError as exc:
         if exc.errno not in DISK_FULL:
             raise
-        raise OutputError(target, f"cannot write output: {os.strerror(exc.errno).lower()}; free some space and rerun") from None
+        raise OutputError.of(target, exc) from None
+
+
+@contextmanager
+def writing(target: Path) -> Iterator[None]:
+    """Every ``OSError`` of the block (the writers' own steps: folders, temporaries, the rename) as one
+    `OutputError` naming ``target``."""
+    try:
+        yield
+    except OSError as exc:
+        raise OutputError.of(target, exc) from None
+
+
+def claim_temporary(target: Path, folder: bool = False, created: list[Path] | None = None) -> Path:
+    """A fresh temporary beside ``target`` (a file with the usual permissions of a new one, or with
+    ``folder`` a folder), after the folders above it are made (each one made is appended to ``created``)
+    and the temporaries of killed writers are removed. Made before any work, so an unwritable place
+    fails first, as one `OutputError`; so does a folder where the output file goes, or a file where
+    the output folder goes."""
+    with writing(target):
+        if target.is_dir() != folder and target.exists() and not target.is_symlink():
+            code = errno.ENOTDIR if folder else errno.EISDIR
+            raise OSError(code, os.strerror(code))
+        for parent in reversed([p for p in [target.parent, *target.parent.parents] if not p.exists()]):
+            with suppress(FileExistsError):  # made meanwhile by another writer: not one of ours to remove
+                parent.mkdir()
+                if created is not None:
+                    created.append(parent)
+        remove_stale_temporaries(target)
+        if folder:
+            return Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
+        fd, name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+        os.close(fd)
+        umask = os.umask(0)
+        os.umask(umask)
+        Path(name).chmod(0o666 & ~umask)  # mkstemp makes 0600; outputs get the usual permissions
+        return Path(name)
 
 
 @contextmanager
@@ -58,17 +95,11 @@ def atomic_path(target: str | os.PathLike[str]) -> Iterator[Path]:
     """Yield a temporary path beside ``target``; rename it onto ``target`` only on success."""
     target = Path(target)
     with disk_full_as_output_error(target):
-        target.parent.mkdir(parents=True, exist_ok=True)
-        remove_stale_temporaries(target)
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-        os.close(fd)
-        tmp = Path(tmp_name)
-        umask = os.umask(0)
-        os.umask(umask)
-        tmp.chmod(0o666 & ~umask)  # mkstemp makes 0600; outputs get the usual permissions
+        tmp = claim_temporary(target)
         try:
             yield tmp
-            os.replace(tmp, target)
+            with writing(target):
+                os.replace(tmp, target)
         finally:
             tmp.unlink(missing_ok=True)
 
@@ -84,26 +115,11 @@ def atomic_paths(targets: Sequence[str | os.PathLike[str]]) -> Iterator[list[Pat
     created: list[Path] = []
     try:
         for target in targets:
-            with disk_full_as_output_error(target):
-                try:
-                    missing = [p for p in [target.parent, *target.parent.parents] if not p.exists()]
-                    for folder in reversed(missing):
-                        folder.mkdir()
-                        created.append(folder)
-                    remove_stale_temporaries(target)
-                    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-                except OSError as exc:
-                    if exc.errno in DISK_FULL:
-                        raise
-                    raise OutputError(target, f"cannot write output here: {os.strerror(exc.errno).lower() if exc.errno else exc}") from None
-                os.close(fd)
-                temporaries.append(Path(tmp_name))
-                umask = os.umask(0)
-                os.umask(umask)
-                temporaries[-1].chmod(0o666 & ~umask)  # mkstemp makes 0600; outputs get the usual permissions
+            temporaries.append(claim_temporary(target, created=created))
         yield list(temporaries)  # the caller writes each (inside disk_full_as_output_error(target))
         for tmp, target in zip(temporaries, targets, strict=True):
-            os.replace(tmp, target)
+            with writing(target):
+                os.replace(tmp, target)
         created.clear()
     finally:
         for tmp in temporaries:
@@ -143,15 +159,14 @@ def atomic_directory(target: str | os.PathLike[str]) -> Iterator[Path]:
     """Yield a fresh temporary directory beside ``target``; it replaces ``target`` only on success."""
     target = Path(target)
     with disk_full_as_output_error(target):
-        target.parent.mkdir(parents=True, exist_ok=True)
-        remove_stale_temporaries(target)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
+        tmp = claim_temporary(target, folder=True)
         try:
             yield tmp
-            tmp.chmod(0o755)
-            if target.exists():
-                shutil.rmtree(target)
-            os.replace(tmp, target)
+            with writing(target):
+                tmp.chmod(0o755)
+                if target.exists():
+                    shutil.rmtree(target)
+                os.replace(tmp, target)
         finally:
             if tmp.exists():
                 shutil.rmtree(tmp)

@@ -19,6 +19,8 @@ import numpy as np  # noqa: E402
 from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
+from potential_field.errors import DISK_FULL, OutputError  # noqa: E402
+
 FIELD_CMAP = "viridis"
 
 
@@ -132,7 +134,14 @@ def neighbours_figure(
 
 
 def save(fig: Figure, path: Path) -> None:
-    """Write a PNG (fixed DPI, no timestamp metadata) and close the figure."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110, metadata={"Software": None})
-    plt.close(fig)
+    """Write a PNG (fixed DPI, no timestamp metadata) and close the figure. A place that cannot be
+    written, or a full disk, is one `OutputError` naming ``path``, and no part of the picture is left."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=110, metadata={"Software": None})
+    except OSError as exc:
+        if exc.errno in DISK_FULL:  # the part written
+            path.unlink(missing_ok=True)
+        raise OutputError.of(path, exc) from None
+    finally:
+        plt.close(fig)

@@ -18,7 +18,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from potential_field.data.atomic import write_json
+from potential_field.data.atomic import write_json, writing
 
 CHECKPOINT = "last.ckpt"
 
@@ -70,9 +70,11 @@ def resumable_checkpoint(resume_dir: Path, key: Mapping[str, Any], run_name: str
             return checkpoint
         print(f"not resuming {run_name}: its config or input changed since the checkpoint")
         if writer:
-            shutil.rmtree(resume_dir)
+            with writing(resume_dir):
+                shutil.rmtree(resume_dir)
     if writer:
-        resume_dir.mkdir(parents=True, exist_ok=True)
+        with writing(resume_dir):  # a read-only .cache: one error line, before any training
+            resume_dir.mkdir(parents=True, exist_ok=True)
         write_json(dict(key), stored_at)
     return None
 
