@@ -17,6 +17,7 @@ def main(argv: list[str] | None = None) -> None:
         section(params, f"windows.{args.dataset}"),
         section(params, f"data.{args.dataset}"),
         Path(f"data/windows/{args.dataset}.parquet"),
+        args.dataset,
     )
     print(f"windows {args.dataset}: {counts['windows']} windows, {counts['targets']} targets, {counts['rows']} rows")
 

@@ -218,8 +218,10 @@ def test_every_constrained_key_rejects_a_value_its_constraint_forbids() -> None:
         (("windows", "eth_ucy", "stride"), 0, "must be greater than or equal to 1, found 0"),
         (("data", "sdd_raw", "split", "test_fraction"), 1.5, "must be less than 1, found 1.5"),
         (("data", "eth_ucy", "folds"), [], "must have at least 1 item, found []"),
+        (("windows", "eth_ucy", "pred_len"), 51, "must be less than or equal to 50, found 51"),
+        (("data", "sdd_raw", "frames_per_step"), 101, "must be less than or equal to 100, found 101"),
     ],
-    ids=["frames_per_step_0", "stride_0", "test_fraction_1.5", "folds_empty"],
+    ids=["frames_per_step_0", "stride_0", "test_fraction_1.5", "folds_empty", "pred_len_51", "frames_per_step_101"],
 )
 def test_the_reported_values_stop_the_stage_before_any_work(tmp_path: Path, monkeypatch, capsys, path, value, reason) -> None:
     """The issue's cases, through the stage entry points: one line, exit code 2, nothing written."""

@@ -20,7 +20,7 @@ import yaml
 
 import synthetic
 from conftest import REPO
-from pipeline import compose, figures, ingest, label, report, train, windows
+from pipeline import compose, evaluate, figures, ingest, label, report, train, windows
 from potential_field.cli import main as cli_main
 from potential_field.config import run_stage
 from potential_field.data import atomic
@@ -229,6 +229,43 @@ def test_dvc_exp_run_rejects_an_unknown_key(conf_project: Path) -> None:
     assert done.returncode != 0
     assert "Could not override 'unknown.key'" in (done.stderr + done.stdout).splitlines()[0], done.stderr
     assert Path("params.yaml").read_bytes() == before and not Path("ran.txt").exists()
+
+
+# --- configurations that produce nothing ---------------------------------------------------------
+
+NO_WINDOW_CASES = [
+    # (id, key of params.yaml, value, message)
+    ("frames_per_step_halved", "data.eth_ucy.frames_per_step", 5,
+     "windows.eth_ucy: no window of obs_len + pred_len = 20 consecutive steps of data.eth_ucy.frames_per_step = 5 frames with "
+     "min_agents = 2 targets present throughout, starting at a multiple of stride = 1 (the longest track spans 1 step); lower these values"),
+    ("pred_len_beyond_the_tracks", "windows.eth_ucy.pred_len", 50,
+     "no window of obs_len + pred_len = 58 consecutive steps of data.eth_ucy.frames_per_step = 10 frames with min_agents = 2 targets "
+     "present throughout, starting at a multiple of stride = 1 (the longest track spans 40 steps)"),
+    ("min_agents_beyond_the_crowd", "windows.eth_ucy.min_agents", 7, "with min_agents = 7 targets present throughout"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("key", "value", "message"), [c[1:] for c in NO_WINDOW_CASES], ids=[c[0] for c in NO_WINDOW_CASES])
+def test_a_config_that_gives_no_window_stops_the_windows_stage(tiny_project: Path, capsys, key: str, value: int, message: str) -> None:
+    """Used to write an empty windows table with exit code 0 (and every later stage worked on nothing)."""
+    _set_param(key, value)
+    run_stage(ingest.main, ["--dataset", "eth_ucy"])
+    capsys.readouterr()
+    fails_with(capsys, lambda: run_stage(windows.main, ["--dataset", "eth_ucy"]), message, "params.yaml: windows.eth_ucy: no window")
+    no_files_under("data/windows")
+
+
+def test_a_fold_whose_test_files_hold_no_target_stops_evaluate_naming_the_keys(tiny_project: Path, capsys) -> None:
+    """The eth fold's test recording is shorter than obs_len + pred_len (20 steps); the other files still give windows."""
+    synthetic.write_eth_file(ETH_TEST, synthetic.walkers(6, 15, 780, 10, seed=1))
+    for stage in (ingest, windows):
+        run_stage(stage.main, ["--dataset", "eth_ucy"])
+    capsys.readouterr()
+    fails_with(capsys, lambda: run_stage(evaluate.main, ["--benchmark", "eth_ucy", "--fold", "eth", "--dataset", "eth_ucy"]),
+               "no target in the files ['biwi_eth.txt'] (a target is present for windows.eth_ucy.obs_len + pred_len consecutive steps of "
+               "data.eth_ucy.frames_per_step frames; scene windows also start every windows.eth_ucy.stride steps and need "
+               "windows.eth_ucy.min_agents targets of windows.eth_ucy.target_types)", "data/windows/eth_ucy.parquet:")  # fmt: skip
+    no_files_under("metrics")
 
 
 # --- a full disk ----------------------------------------------------------------------------------

@@ -31,6 +31,14 @@ ObservedFamily = Literal["step_speeds", "speed_changes", "stopped", "neighbours"
 # A name that becomes part of a DVC stage name and of output paths (metrics/<benchmark>/<fold>.json).
 Name = Annotated[str, StringConstraints(pattern=r"^[A-Za-z0-9][A-Za-z0-9_-]*$")]
 Text = Annotated[str, StringConstraints(min_length=1)]
+# Upper bounds of the keys that decide the windows: far above every shipped value (8 + 12 steps of 10 or
+# 12 frames, stride 1-2, 1-2 agents) yet low enough that a typo (pred_len: 120) stops at once. 50 steps
+# of 0.4 s walk about 26 m, beyond the 24 m agent-frame patch the networks see; 100 frames a step are
+# over 3 s of a 30 fps video.
+MAX_WINDOW_STEPS = 50
+MAX_FRAMES_PER_STEP = 100
+MAX_STRIDE = 100
+MAX_MIN_AGENTS = 100
 
 
 class DatasetKey:
@@ -79,7 +87,7 @@ class DataBase(Section):
     """Settings every dataset reader has."""
 
     root: Text
-    frames_per_step: int = Field(ge=1)
+    frames_per_step: int = Field(ge=1, le=MAX_FRAMES_PER_STEP)
     seconds_per_step: float = Field(gt=0)
     limits: Limits
     scene_checks: SceneChecks
@@ -123,7 +131,7 @@ class SddTrajnetData(DataBase):
     ratio_version: Text
     image: Text
     agent_type: Text
-    segment_steps: int = Field(ge=2)
+    segment_steps: int = Field(ge=2, le=2 * MAX_WINDOW_STEPS)
 
     @model_validator(mode="after")
     def _checks(self) -> SddTrajnetData:
@@ -224,10 +232,10 @@ class Windows(Section):
     """
 
     protocol: Literal["scene", "segment"]
-    obs_len: int = Field(ge=2)
-    pred_len: int = Field(ge=1)
-    stride: int | None = Field(default=None, ge=1)
-    min_agents: int | None = Field(default=None, ge=1)
+    obs_len: int = Field(ge=2, le=MAX_WINDOW_STEPS)
+    pred_len: int = Field(ge=1, le=MAX_WINDOW_STEPS)
+    stride: int | None = Field(default=None, ge=1, le=MAX_STRIDE)
+    min_agents: int | None = Field(default=None, ge=1, le=MAX_MIN_AGENTS)
     target_types: list[Text] | None = Field(default=None, min_length=1)
 
     @model_validator(mode="after")

@@ -37,7 +37,7 @@ from potential_field.prediction.samplers import draw_noise
 from potential_field.samples.datasets import TargetDataset, model_inputs
 from potential_field.samples.folds import fold_files
 from potential_field.tracking import EVALUATE_EXPERIMENT, HASH_TAG, evaluation_metrics, log_run, metrics_hash
-from potential_field.windows.schema import fixed_list_to_numpy, window_schema
+from potential_field.windows.schema import fixed_list_to_numpy, target_keys, window_schema
 
 Prediction = tuple[np.ndarray | None, np.ndarray | None]  # (single (N, T, 2), samples (N, K, T, 2)), meters
 Baseline = Callable[[np.ndarray, int, Mapping[str, Any], int], Prediction]  # (observed, pred_len, eval config, seed)
@@ -82,8 +82,6 @@ def load_fold_targets(windows_path: Path, source_files: list[str], obs_len: int,
     interaction subsets)."""
     table = read_stage_table(windows_path, window_schema(steps), columns=["source_file", "window_id", "scene", "is_target", "present", "xy"],
                              filters=[("source_file", "in", source_files)])  # fmt: skip
-    if table.num_rows == 0:
-        raise InputError(windows_path, f"no windows in the files {source_files}")
     xy = fixed_list_to_numpy(table["xy"], (steps, 2)).astype(np.float64)
     present = fixed_list_to_numpy(table["present"], (steps,))
     is_target = table["is_target"].to_numpy(zero_copy_only=False)
@@ -390,7 +388,10 @@ def evaluate_files(
     bench_cfg = eval_cfg["benchmarks"][benchmark]
     obs_len = int(windows_cfg["obs_len"])
     seconds_per_step = float(params["data"][dataset]["seconds_per_step"])
-    targets = load_fold_targets(data_root / "windows" / f"{dataset}.parquet", files, obs_len, obs_len + int(windows_cfg["pred_len"]), seconds_per_step)
+    windows_path = data_root / "windows" / f"{dataset}.parquet"
+    targets = load_fold_targets(windows_path, files, obs_len, obs_len + int(windows_cfg["pred_len"]), seconds_per_step)
+    if not len(targets.xy):
+        raise InputError(windows_path, f"no target in the files {files} ({target_keys(dataset)})")
     image_from_world = None
     if bench_cfg["coordinates"] == "uv":
         data_cfg = params["data"][dataset]

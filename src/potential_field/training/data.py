@@ -15,6 +15,7 @@ from potential_field.fields.store import ENVIRONMENT_INDEX, INDEX_SCHEMA
 from potential_field.paths import read_stage_table
 from potential_field.samples.datasets import ConcatTargets, EnvironmentDataset, TargetDataset
 from potential_field.samples.folds import fold_files
+from potential_field.windows.schema import target_keys
 
 
 class EpochSampler(Sampler[int]):
@@ -84,10 +85,18 @@ class FieldDataModule(L.LightningDataModule):
         for split, files in self.files.items():
             rows = index[index.source_file.isin(files)].reset_index(drop=True)
             if rows.empty:
-                raise InputError(self.fields_dir, f"no {self.net} samples in the {split} files {files}")
+                raise InputError(self.patches_dir if self.net == "env" else self.fields_dir,
+                                 f"no {self.net} samples in the {split} files {files} ({self._what_makes_samples()})")  # fmt: skip
             self.datasets[split] = make(rows)
         if self.time_scaled_roots:
             self.datasets["train"] = ConcatTargets([self.datasets["train"], *(self._time_scaled(root) for root in self.time_scaled_roots)])
+
+    def _what_makes_samples(self) -> str:
+        """The config keys that decide this network's samples: what to change when a split has none."""
+        if self.net == "env":
+            return f"the environment pieces follow patches.{self.dataset}.environment"
+        social = f"a social sample is a target with a neighbour within fields.{self.dataset}.neighbour_radius_m; " if self.net == "social" else ""
+        return social + target_keys(self.dataset)
 
     def _time_scaled(self, root: Path) -> TargetDataset:
         """The targets of one factor's copies of the training files (`samples.time_scaled`)."""

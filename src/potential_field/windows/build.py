@@ -109,6 +109,27 @@ def scene_windows(
     )
 
 
+def longest_track(trajectories: pa.Table, frames_per_step: int) -> int:
+    """The most consecutive grid steps any agent of any source file is present for (0 without rows)."""
+    longest = 0
+    for source in pc.unique(trajectories["source_file"]).to_pylist():
+        tracks = _Tracks(trajectories.filter(pc.equal(trajectories["source_file"], source)), frames_per_step)
+        longest = max(longest, int((tracks.run_last - tracks.run_first).max()) + 1)
+    return longest
+
+
+def no_windows_reason(dataset: str, cfg: Mapping[str, Any], frames_per_step: int, longest: int) -> str:
+    """Why ``dataset``'s windows config (``cfg``) gives no window, in the values of the keys that decide
+    it; ``longest``: the longest track's steps (`longest_track`)."""
+    steps = f"obs_len + pred_len = {int(cfg['obs_len']) + int(cfg['pred_len'])} consecutive steps of data.{dataset}.frames_per_step = {frames_per_step} frames"
+    scene = ""
+    if cfg["protocol"] == "scene":
+        types = f" of target_types {list(cfg['target_types'])}" if cfg.get("target_types") is not None else ""
+        scene = f" with min_agents = {cfg['min_agents']} targets{types} present throughout, starting at a multiple of stride = {cfg['stride']}"
+    spans = f"{longest} step" + ("" if longest == 1 else "s")
+    return f"windows.{dataset}: no window of {steps}{scene} (the longest track spans {spans}); lower these values"
+
+
 def segment_windows(rows: pa.Table, frames_per_step: int, steps: int, source: str) -> pa.Table:
     """TrajNet protocol on one file: each agent id is one ``steps``-long segment and one target;
     its members are every segment overlapping it in time, masked to the target's frames.

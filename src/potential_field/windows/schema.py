@@ -27,6 +27,14 @@ def window_schema(steps: int) -> pa.Schema:
 SORT_KEYS = [("source_file", "ascending"), ("window_id", "ascending"), ("agent_id", "ascending")]
 
 
+def target_keys(dataset: str) -> str:
+    """The config keys that decide which agents of ``dataset``'s files become targets, in words: what
+    to change when files yield none."""
+    return (f"a target is present for windows.{dataset}.obs_len + pred_len consecutive steps of data.{dataset}.frames_per_step frames; "
+            f"scene windows also start every windows.{dataset}.stride steps and need windows.{dataset}.min_agents targets of "
+            f"windows.{dataset}.target_types")
+
+
 def _fixed_list(values: np.ndarray, width: int, value_type: pa.DataType) -> pa.FixedSizeListArray:
     flat = pa.array(np.ascontiguousarray(values).reshape(-1), value_type)
     return pa.FixedSizeListArray.from_arrays(flat, width)
