@@ -20,7 +20,7 @@ import yaml
 
 import synthetic
 from conftest import REPO
-from pipeline import compose, ingest, label, report, train, windows
+from pipeline import compose, evaluate, figures, ingest, label, report, train, windows
 from potential_field.cli import main as cli_main
 from potential_field.config import run_stage
 from potential_field.data import atomic
@@ -132,7 +132,7 @@ PREDICT_CASES = [
     ("image_without_homography", lambda: None, ["--image", "mine/scene.png"], "give both your scene image and its homography", "--image/--homography:"),
     ("no_samples", lambda: None, ["--scene", "eth", "--k", "0"], "needs at least one sample, got 0", "--k:"),
     ("unknown_sampler", lambda: None, ["--scene", "eth", "--sampler", "best"], "unknown sampler 'best' (known: iid, qmc, mixture, endpoint)", "--sampler:"),
-    ("fold_not_trained", lambda: None, ["--scene", "eth"], "checkpoint of the env network is missing (train it first)", "models/eth_ucy/eth/env.ckpt:"),
+    ("fold_not_trained", lambda: None, ["--scene", "eth"], "checkpoint of the env network is missing (written by stage train@eth; rerun it: dvc repro train@eth)", "models/eth_ucy/eth/env.ckpt:"),
 ]
 
 
@@ -231,6 +231,43 @@ def test_dvc_exp_run_rejects_an_unknown_key(conf_project: Path) -> None:
     assert Path("params.yaml").read_bytes() == before and not Path("ran.txt").exists()
 
 
+# --- configurations that produce nothing ---------------------------------------------------------
+
+NO_WINDOW_CASES = [
+    # (id, key of params.yaml, value, message)
+    ("frames_per_step_halved", "data.eth_ucy.frames_per_step", 5,
+     "windows.eth_ucy: no window of obs_len + pred_len = 20 consecutive steps of data.eth_ucy.frames_per_step = 5 frames with "
+     "min_agents = 2 targets present throughout, starting at a multiple of stride = 1 (the longest track spans 1 step); lower these values"),
+    ("pred_len_beyond_the_tracks", "windows.eth_ucy.pred_len", 50,
+     "no window of obs_len + pred_len = 58 consecutive steps of data.eth_ucy.frames_per_step = 10 frames with min_agents = 2 targets "
+     "present throughout, starting at a multiple of stride = 1 (the longest track spans 40 steps)"),
+    ("min_agents_beyond_the_crowd", "windows.eth_ucy.min_agents", 7, "with min_agents = 7 targets present throughout"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("key", "value", "message"), [c[1:] for c in NO_WINDOW_CASES], ids=[c[0] for c in NO_WINDOW_CASES])
+def test_a_config_that_gives_no_window_stops_the_windows_stage(tiny_project: Path, capsys, key: str, value: int, message: str) -> None:
+    """Used to write an empty windows table with exit code 0 (and every later stage worked on nothing)."""
+    _set_param(key, value)
+    run_stage(ingest.main, ["--dataset", "eth_ucy"])
+    capsys.readouterr()
+    fails_with(capsys, lambda: run_stage(windows.main, ["--dataset", "eth_ucy"]), message, "params.yaml: windows.eth_ucy: no window")
+    no_files_under("data/windows")
+
+
+def test_a_fold_whose_test_files_hold_no_target_stops_evaluate_naming_the_keys(tiny_project: Path, capsys) -> None:
+    """The eth fold's test recording is shorter than obs_len + pred_len (20 steps); the other files still give windows."""
+    synthetic.write_eth_file(ETH_TEST, synthetic.walkers(6, 15, 780, 10, seed=1))
+    for stage in (ingest, windows):
+        run_stage(stage.main, ["--dataset", "eth_ucy"])
+    capsys.readouterr()
+    fails_with(capsys, lambda: run_stage(evaluate.main, ["--benchmark", "eth_ucy", "--fold", "eth", "--dataset", "eth_ucy"]),
+               "no target in the files ['biwi_eth.txt'] (a target is present for windows.eth_ucy.obs_len + pred_len consecutive steps of "
+               "data.eth_ucy.frames_per_step frames; scene windows also start every windows.eth_ucy.stride steps and need "
+               "windows.eth_ucy.min_agents targets of windows.eth_ucy.target_types)", "data/windows/eth_ucy.parquet:")  # fmt: skip
+    no_files_under("metrics")
+
+
 # --- a full disk ----------------------------------------------------------------------------------
 
 
@@ -284,6 +321,53 @@ def test_disk_full_for_memory_mapped_shards_is_one_clear_error(tiny_project: Pat
     fails_with(capsys, lambda: run_stage(label.main, ["--dataset", "eth_ucy"]), "cannot write output: no space left on device", "data/fields/eth_ucy:")
     assert not Path("data/fields/eth_ucy").exists()
     assert list(Path("data/fields").glob(".eth_ucy.*")) == [], "no temporary left behind"
+
+
+# --- outputs that cannot be written (a read-only folder for an unprivileged user: tests/test_input_paths.py) ---
+
+def _folder_at(path: Path) -> None:
+    path.mkdir(parents=True)
+
+
+def _file_at(path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("not the output\n")
+
+
+def _unwritable_folder_at(path: Path) -> None:
+    """The output's folder is sysfs, where no new file can be made, even by root (who writes a 0555 folder)."""
+    path.parent.parent.mkdir(parents=True, exist_ok=True)
+    path.parent.symlink_to("/sys")
+
+
+WRITE_CASES = [
+    # (id, stages run first, what is in the output's way, the stage, its output, message)
+    ("trajectories_folder_not_writable", [], _unwritable_folder_at, (ingest.main, ["--dataset", "eth_ucy"]),
+     "data/trajectories/eth_ucy.parquet", "cannot write output here: permission denied"),
+    ("trajectories_path_is_a_folder", [], _folder_at, (ingest.main, ["--dataset", "eth_ucy"]),
+     "data/trajectories/eth_ucy.parquet", "cannot write output here: is a directory"),
+    ("fields_path_is_a_file", [ingest, windows], _file_at, (label.main, ["--dataset", "eth_ucy"]),
+     "data/fields/eth_ucy", "cannot write output here: not a directory"),
+    ("figure_path_is_a_folder", "tensors", _folder_at, (figures.main, []),
+     "docs/figures/fields/a_environment.png", "cannot write output here: is a directory"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("before", "obstacle", "entry", "output", "message"), [c[1:] for c in WRITE_CASES], ids=[c[0] for c in WRITE_CASES])
+def test_an_output_that_cannot_be_written_is_one_clear_error(request, tiny_project: Path, capsys, before, obstacle, entry, output, message) -> None:
+    """Used to be an IsADirectoryError / NotADirectoryError traceback, after all the stage's work."""
+    if before == "tensors":
+        request.getfixturevalue("tensors")
+    else:
+        for stage in before:
+            run_stage(stage.main, ["--dataset", "eth_ucy"])
+    target = Path(output)
+    obstacle(target)
+    capsys.readouterr()
+    main, argv = entry
+    fails_with(capsys, lambda: run_stage(main, argv), message, f"{output}:")
+    assert target.is_dir() == (message.endswith("is a directory")), "what was in the way is left as it was"
+    assert list(target.parent.glob(f".{target.name}.*")) == [], "no temporary left behind"
 
 
 def test_a_killed_writers_temporary_is_removed_by_the_next_write(tmp_path: Path) -> None:

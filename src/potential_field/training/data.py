@@ -8,14 +8,16 @@ from typing import Any
 
 import lightning as L
 import pandas as pd
-import pyarrow.parquet as pq
 import torch
 from torch.utils.data import DataLoader, Dataset, Sampler
 
 from potential_field.errors import InputError
+from potential_field.fields.store import ENVIRONMENT_INDEX, INDEX_SCHEMA
 from potential_field.params_schema import TrainCommon, optional
+from potential_field.paths import read_stage_table
 from potential_field.samples.datasets import ConcatTargets, EnvironmentDataset, TargetDataset
 from potential_field.samples.folds import fold_files
+from potential_field.windows.schema import target_keys
 
 
 class EpochSampler(Sampler[int]):
@@ -74,7 +76,7 @@ class FieldDataModule(L.LightningDataModule):
 
     def setup(self, stage: str | None = None) -> None:
         if self.net == "env":
-            index = pq.read_table(self.patches_dir / "environment.parquet").to_pandas()
+            index = read_stage_table(self.patches_dir / "environment.parquet", ENVIRONMENT_INDEX).to_pandas()
             make = lambda rows: EnvironmentDataset(rows, self.patches_dir)  # noqa: E731
         else:
             index = self._target_index(self.fields_dir)
@@ -82,14 +84,22 @@ class FieldDataModule(L.LightningDataModule):
         for split, files in self.files.items():
             rows = index[index.source_file.isin(files)].reset_index(drop=True)
             if rows.empty:
-                raise InputError(self.fields_dir, f"no {self.net} samples in the {split} files {files}")
+                raise InputError(self.patches_dir if self.net == "env" else self.fields_dir,
+                                 f"no {self.net} samples in the {split} files {files} ({self._what_makes_samples()})")  # fmt: skip
             self.datasets[split] = make(rows)
         if self.time_scaled_roots:
             self.datasets["train"] = ConcatTargets([self.datasets["train"], *(self._time_scaled(root) for root in self.time_scaled_roots)])
 
+    def _what_makes_samples(self) -> str:
+        """The config keys that decide this network's samples: what to change when a split has none."""
+        if self.net == "env":
+            return f"the environment pieces follow patches.{self.dataset}.environment"
+        social = f"a social sample is a target with a neighbour within fields.{self.dataset}.neighbour_radius_m; " if self.net == "social" else ""
+        return social + target_keys(self.dataset)
+
     def _target_index(self, fields_dir: Path) -> pd.DataFrame:
         """The target index of ``fields_dir``; ρ's only the targets it can act on (F = 0 without a neighbour within r)."""
-        index = pq.read_table(fields_dir / "index.parquet").to_pandas()
+        index = read_stage_table(fields_dir / "index.parquet", INDEX_SCHEMA).to_pandas()
         return index[index.neighbour_count > 0] if self.net == "social" else index
 
     def _targets(self, rows: pd.DataFrame, fields_dir: Path, patches_dir: Path, neighbours_dir: Path | None) -> TargetDataset:
