@@ -256,6 +256,7 @@ stages:
         - src/potential_field/models/social.py
         - src/potential_field/models/speed.py
         - src/potential_field/models/summary.py
+        - src/potential_field/optional_keys.py
         - src/potential_field/patches/stage.py
         - src/potential_field/patches/warp.py
         - src/potential_field/paths.py
@@ -368,6 +369,7 @@ stages:
         - src/potential_field/models/social.py
         - src/potential_field/models/speed.py
         - src/potential_field/models/summary.py
+        - src/potential_field/optional_keys.py
         - src/potential_field/patches/stage.py
         - src/potential_field/patches/warp.py
         - src/potential_field/paths.py
@@ -474,6 +476,7 @@ stages:
         - src/potential_field/models/social.py
         - src/potential_field/models/speed.py
         - src/potential_field/models/summary.py
+        - src/potential_field/optional_keys.py
         - src/potential_field/paths.py
         - src/potential_field/prediction/baselines.py
         - src/potential_field/prediction/predictor.py
@@ -556,6 +559,7 @@ stages:
         - src/potential_field/models/social.py
         - src/potential_field/models/speed.py
         - src/potential_field/models/summary.py
+        - src/potential_field/optional_keys.py
         - src/potential_field/paths.py
         - src/potential_field/prediction/baselines.py
         - src/potential_field/prediction/predictor.py
@@ -630,6 +634,7 @@ stages:
       - src/potential_field/models/social.py
       - src/potential_field/models/speed.py
       - src/potential_field/models/summary.py
+      - src/potential_field/optional_keys.py
       - src/potential_field/patches/stage.py
       - src/potential_field/patches/warp.py
       - src/potential_field/paths.py
@@ -700,6 +705,7 @@ stages:
         - src/potential_field/models/social.py
         - src/potential_field/models/speed.py
         - src/potential_field/models/summary.py
+        - src/potential_field/optional_keys.py
         - src/potential_field/paths.py
         - src/potential_field/plotting/fields.py
         - src/potential_field/plotting/prediction_figures.py
@@ -758,6 +764,7 @@ stages:
       - src/potential_field/models/social.py
       - src/potential_field/models/speed.py
       - src/potential_field/models/summary.py
+      - src/potential_field/optional_keys.py
       - src/potential_field/paths.py
       - src/potential_field/plotting/fields.py
       - src/potential_field/plotting/social_figures.py
@@ -873,6 +880,7 @@ stages:
       - src/potential_field/models/social.py
       - src/potential_field/models/speed.py
       - src/potential_field/models/summary.py
+      - src/potential_field/optional_keys.py
       - src/potential_field/patches/stage.py
       - src/potential_field/patches/warp.py
       - src/potential_field/paths.py

@@ -60,6 +60,7 @@ stages:
       - src/potential_field/models/social.py
       - src/potential_field/models/speed.py
       - src/potential_field/models/summary.py
+      - src/potential_field/optional_keys.py
       - src/potential_field/patches/stage.py
       - src/potential_field/patches/warp.py
       - src/potential_field/paths.py
@@ -172,6 +173,7 @@ stages:
       - src/potential_field/models/social.py
       - src/potential_field/models/speed.py
       - src/potential_field/models/summary.py
+      - src/potential_field/optional_keys.py
       - src/potential_field/patches/stage.py
       - src/potential_field/patches/warp.py
       - src/potential_field/paths.py
@@ -271,6 +273,7 @@ stages:
       - src/potential_field/models/social.py
       - src/potential_field/models/speed.py
       - src/potential_field/models/summary.py
+      - src/potential_field/optional_keys.py
       - src/potential_field/patches/stage.py
       - src/potential_field/patches/warp.py
       - src/potential_field/paths.py
@@ -358,6 +361,7 @@ stages:
       - src/potential_field/models/social.py
       - src/potential_field/models/speed.py
       - src/potential_field/models/summary.py
+      - src/potential_field/optional_keys.py
       - src/potential_field/patches/stage.py
       - src/potential_field/patches/warp.py
       - src/potential_field/paths.py

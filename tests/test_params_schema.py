@@ -598,3 +598,15 @@ def test_the_robustness_check_needs_a_dataset_of_the_scene_protocol() -> None:
     assert _rejects(trajnet) == "params.yaml: robustness.dataset: 'sdd_trajnet' is windowed by the segment protocol; time scaling needs the scene protocol"
     paper = _set(COMMITTED, ("robustness",), {**COMMITTED["robustness"], "benchmark": "sdd", "dataset": "sdd_raw", "folds": ["paper"]})
     assert _rejects(paper) is None  # SDD raw is windowed by the scene protocol
+
+
+def test_an_optional_key_takes_its_one_default_only_where_params_leave_it_out() -> None:
+    from potential_field.optional_keys import DEFAULTS, optional
+    from potential_field.params_schema import EnvTraining, TrainCommon
+
+    assert optional({}, "train.common", "final_candidates") == 2
+    assert optional({"final_candidates": 5}, "train.common", "final_candidates") == 5
+    assert optional({"piece_target": "relative"}, "train.env", "piece_target") == "relative"
+    for key, default in DEFAULTS["train.common"].items():  # the schema declares the table's values
+        assert TrainCommon.model_fields[key].get_default(call_default_factory=True) == default
+    assert EnvTraining.model_fields["piece_target"].default == DEFAULTS["train.env"]["piece_target"]

@@ -15,10 +15,11 @@ the descriptions (`potential_field.params_docs`).
 from __future__ import annotations
 
 import string
-from collections.abc import Mapping
-from typing import Annotated, Any, Generic, Literal, TypeVar
+from typing import Annotated, Generic, Literal, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field, StringConstraints, model_validator
+
+from potential_field.optional_keys import DEFAULTS
 
 # The datasets with readers of their own; any other key of `data` is a generic dataset (data/generic.py).
 BUILTIN_DATASETS = ("eth_ucy", "sdd_trajnet", "sdd_raw")
@@ -58,14 +59,6 @@ class Section(BaseModel):
     """A closed mapping of ``params.yaml``: strict types, finite numbers, no unknown keys."""
 
     model_config = ConfigDict(strict=True, extra="forbid", allow_inf_nan=False)
-
-
-def optional(cfg: Mapping[str, Any], section: type[Section], key: str) -> Any:
-    """``cfg[key]``, or ``section``'s schema default where params.yaml leaves the optional key out: each
-    optional key's default is written once, here in the schema, not again at every reader."""
-    if key in cfg:
-        return cfg[key]
-    return section.model_fields[key].get_default(call_default_factory=True)
 
 
 def _each_once(section: Section, keys: tuple[str, ...], prefix: str = "") -> None:
@@ -524,7 +517,7 @@ class MotionModel(Section):
 
     zeta: ZetaModel
     chi: Chi
-    unit_directions: bool = Field(default=False)
+    unit_directions: bool = Field(default=DEFAULTS["model.motion"]["unit_directions"])
 
 
 class SpeedModel(UNetBlock):
@@ -586,13 +579,13 @@ class TrainCommon(Section):
     monitor: Literal["val/loss"]
     nll_beta: float = Field(ge=0, le=1)
     log_every_n_steps: int = Field(ge=1)
-    direction_min_step_m: float = Field(default=0.0, ge=0, le=2)
-    time_scales: list[TimeScale] = Field(default=[])  # pydantic copies a mutable default per instance
-    lr_schedule: Literal["constant", "cosine"] = "constant"
-    ema_decay: float | None = Field(default=None, gt=0, lt=1)
-    val_epoch_samples: int | None = Field(default=None, ge=1)
-    final_candidates: int = Field(default=2, ge=1)
-    env_dropout: float = Field(default=0.0, ge=0, le=1)
+    direction_min_step_m: float = Field(default=DEFAULTS["train.common"]["direction_min_step_m"], ge=0, le=2)
+    time_scales: list[TimeScale] = Field(default=DEFAULTS["train.common"]["time_scales"])  # pydantic copies a mutable default per instance
+    lr_schedule: Literal["constant", "cosine"] = DEFAULTS["train.common"]["lr_schedule"]
+    ema_decay: float | None = Field(default=DEFAULTS["train.common"]["ema_decay"], gt=0, lt=1)
+    val_epoch_samples: int | None = Field(default=DEFAULTS["train.common"]["val_epoch_samples"], ge=1)
+    final_candidates: int = Field(default=DEFAULTS["train.common"]["final_candidates"], ge=1)
+    env_dropout: float = Field(default=DEFAULTS["train.common"]["env_dropout"], ge=0, le=1)
 
     @model_validator(mode="after")
     def _distinct_scales(self) -> TrainCommon:
@@ -611,7 +604,7 @@ class EnvTraining(FieldTraining):
     """The environment network."""
 
     rotation_jitter_deg: float = Field(ge=0, le=180)
-    piece_target: Literal["absolute", "relative"] = "absolute"
+    piece_target: Literal["absolute", "relative"] = DEFAULTS["train.env"]["piece_target"]
 
 
 class RolloutTraining(Section):

@@ -22,7 +22,7 @@ from potential_field.geometry.frames import cell_to_world_matrices, transform_po
 from potential_field.models.build import MODES, NETWORKS, load_network
 from potential_field.models.motion import FusedMotion, MotionField, fuse_motion
 from potential_field.models.speed import SpeedDistribution
-from potential_field.params_schema import MotionModel, optional
+from potential_field.optional_keys import optional
 from potential_field.prediction.rollout import Fields, rollout
 from potential_field.prediction.samplers import SamplerNoise, draw_samples
 
@@ -119,7 +119,7 @@ class FoldNetworks:
                 tuned = load_network(path, name, model_cfg, geometry_hw, obs_len, pred_len, prefix=f"net.{name}.", required=False, variant=model)
                 if tuned is not None:
                     nets[name] = tuned
-        return cls(nets, precision, compiled, bool(optional(model_cfg["motion"], MotionModel, "unit_directions")))
+        return cls(nets, precision, compiled, bool(optional(model_cfg["motion"], "model.motion", "unit_directions")))
 
     @torch.inference_mode()
     def fields(self, batch: Mapping[str, torch.Tensor], environment: bool, social: bool) -> Fields:

@@ -13,7 +13,7 @@ from torch.utils.data import DataLoader, Dataset, Sampler
 
 from potential_field.errors import InputError
 from potential_field.fields.store import ENVIRONMENT_INDEX, INDEX_SCHEMA
-from potential_field.params_schema import TrainCommon, optional
+from potential_field.optional_keys import optional
 from potential_field.paths import read_stage_table
 from potential_field.samples.datasets import ConcatTargets, EnvironmentDataset, TargetDataset
 from potential_field.samples.folds import fold_files
@@ -127,7 +127,7 @@ class FieldDataModule(L.LightningDataModule):
 
     def val_dataloader(self) -> DataLoader:
         """Each epoch's validation: ``val_epoch_samples`` of the val targets where set, else ``val_samples``."""
-        per_epoch = optional(self.cfg, TrainCommon, "val_epoch_samples")
+        per_epoch = optional(self.cfg, "train.common", "val_epoch_samples")
         return self.full_val_dataloader() if per_epoch is None else self._val_loader(int(per_epoch))
 
     def full_val_dataloader(self) -> DataLoader:

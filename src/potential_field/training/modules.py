@@ -23,7 +23,7 @@ from potential_field.models.motion import FusedMotion  # noqa: E402
 from potential_field.models.sampling import read_at  # noqa: E402
 from potential_field.models.speed import last_step_speed  # noqa: E402
 from potential_field.models.summary import count_parameters  # noqa: E402
-from potential_field.params_schema import EnvTraining, MotionModel, TrainCommon, optional  # noqa: E402
+from potential_field.optional_keys import optional  # noqa: E402
 from potential_field.prediction.rollout import Fields, rollout, unit_length  # noqa: E402
 from potential_field.samples.datasets import model_inputs  # noqa: E402
 
@@ -52,7 +52,7 @@ class NetworkModule(L.LightningModule):
         super().__init__()
         self.save_hyperparameters(ignore=["upstream_paths"])
         self.train_cfg = dict(train_cfg)
-        self.unit_directions = bool(optional(model_cfg["motion"], MotionModel, "unit_directions"))  # as the rollout of predict reads O
+        self.unit_directions = bool(optional(model_cfg["motion"], "model.motion", "unit_directions"))  # as the rollout of predict reads O
         self.net, upstream = self.build_networks(model_cfg, geometry_hw, obs_len, pred_len, upstream_paths or {})
         self.upstream = nn.ModuleDict(upstream)
         self.upstream.requires_grad_(False)
@@ -80,7 +80,7 @@ class NetworkModule(L.LightningModule):
     def configure_optimizers(self) -> torch.optim.Optimizer | dict[str, Any]:
         """Adam on ``self.net``; under ``lr_schedule: cosine`` its rate annealed per step to 0 over ``max_epochs``."""
         optimizer = torch.optim.Adam(self.net.parameters(), lr=float(self.train_cfg["lr"]), weight_decay=float(self.train_cfg["weight_decay"]))
-        if optional(self.train_cfg, TrainCommon, "lr_schedule") == "constant":
+        if optional(self.train_cfg, "train.common", "lr_schedule") == "constant":
             return optimizer
         cosine = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=max(1, int(self.trainer.estimated_stepping_batches)))
         return {"optimizer": optimizer, "lr_scheduler": {"scheduler": cosine, "interval": "step"}}
@@ -124,7 +124,7 @@ class NetworkModule(L.LightningModule):
         field = self.environment_field(batch)
         if not self.training:
             return field
-        return environment_dropout(field, float(optional(self.train_cfg, TrainCommon, "env_dropout")), int(self.train_cfg["seed"]), self.global_step)
+        return environment_dropout(field, float(optional(self.train_cfg, "train.common", "env_dropout")), int(self.train_cfg["seed"]), self.global_step)
 
     def inertial_field(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
         return self.upstream["inertial"](batch["past_cells"])
@@ -172,7 +172,7 @@ class EnvironmentModule(NetworkModule):
     def loss(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
         """``piece_target: absolute`` (Eq. 7's values, `losses.masked_field_loss`) or ``relative`` (each
         piece's potential up to its offset and scale, `losses.relative_field_loss`)."""
-        relative = optional(self.train_cfg, EnvTraining, "piece_target") == "relative"
+        relative = optional(self.train_cfg, "train.env", "piece_target") == "relative"
         loss = losses.relative_field_loss if relative else losses.masked_field_loss
         return loss(self.net(batch["image"]), batch["field"], batch["visited"], float(self.train_cfg["unvisited_weight"]))
 
@@ -222,7 +222,7 @@ def direction_target_steps(batch: dict[str, torch.Tensor], train_cfg: Mapping[st
     """The future steps (N, T) bool whose direction is a training target: those with a defined direction
     (``step_moving``) and at least ``direction_min_step_m`` long (train config; absent or 0: all of them),
     since the steps of a person standing still are jitter and carry no heading to learn."""
-    min_step_m = float(optional(train_cfg, TrainCommon, "direction_min_step_m"))
+    min_step_m = float(optional(train_cfg, "train.common", "direction_min_step_m"))
     if min_step_m == 0.0:
         return batch["step_moving"]
     return batch["step_moving"] & (batch["step_speed_cells"].float() * metres_per_cell >= min_step_m)

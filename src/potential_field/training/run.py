@@ -19,7 +19,7 @@ from torch.optim.swa_utils import get_ema_multi_avg_fn
 from potential_field.data.atomic import atomic_path, write_json
 from potential_field.geometry.frames import geometry_of
 from potential_field.models.build import NETWORKS, UPSTREAM
-from potential_field.params_schema import TrainCommon, optional
+from potential_field.optional_keys import optional
 from potential_field.samples.time_scaled import copy_settings, training_copies
 from potential_field.tracking import flatten, run_tags, tracking_uri, use_experiment
 from potential_field.training.data import FieldDataModule
@@ -103,7 +103,7 @@ class ExponentialAveraging(WeightAveraging):
 
 def weight_averaging(cfg: Mapping[str, Any]) -> list[Callback]:
     """The averaging callback of ``ema_decay`` (none where it is absent or null)."""
-    decay = optional(cfg, TrainCommon, "ema_decay")
+    decay = optional(cfg, "train.common", "ema_decay")
     return [] if decay is None else [ExponentialAveraging(float(decay))]
 
 
@@ -192,7 +192,7 @@ def train_network(
         dataset=dataset, fold=fold, net=net, data_root=data_root, cfg=cfg,
         held_out_val=params["train"]["held_out_val"].get(dataset, []),
     )  # fmt: skip
-    time_scales = [float(factor) for factor in optional(cfg, TrainCommon, "time_scales")]
+    time_scales = [float(factor) for factor in optional(cfg, "train.common", "time_scales")]
     if time_scales and net != "env":
         data.add_time_scaled(training_copies(dataset=dataset, files=data.files["train"], factors=time_scales, params=params, data_root=data_root))
     module_args = (
@@ -218,10 +218,10 @@ def train_network(
     resume_dir.mkdir(parents=True, exist_ok=True)
     history, validation_clock = EpochHistory(), ValidationClock()
     monitor = str(cfg["monitor"])  # the validation number that selects the checkpoint
-    rescored = optional(cfg, TrainCommon, "val_epoch_samples") is not None  # epochs ranked on a subset, the final choice on all val_samples
+    rescored = optional(cfg, "train.common", "val_epoch_samples") is not None  # epochs ranked on a subset, the final choice on all val_samples
     best = ModelCheckpoint(
         dirpath=resume_dir, filename="best-{epoch}" if rescored else "best", monitor=monitor, mode="min",
-        save_top_k=int(optional(cfg, TrainCommon, "final_candidates")) if rescored else 1, enable_version_counter=False,
+        save_top_k=int(optional(cfg, "train.common", "final_candidates")) if rescored else 1, enable_version_counter=False,
     )  # fmt: skip
     last = ModelCheckpoint(dirpath=resume_dir, filename="last", save_top_k=1, enable_version_counter=False)
     if logger:
