@@ -31,7 +31,6 @@ from potential_field.config import run_stage
 from potential_field.errors import InputError
 from potential_field.prediction.mlflow_model import CONFIG_ARTIFACT, HOMOGRAPHY_ARTIFACT, IMAGE_ARTIFACT, NETWORKS_ARTIFACT, FoldModel, prediction_config
 from potential_field.windows.stage import make_windows
-from test_input_paths import deadline  # noqa: F401 (a fixture: a FIFO must not hang the run)
 from test_reliability import fails_with
 
 TRAJECTORIES = Path("data/trajectories/eth_ucy.parquet")
@@ -114,7 +113,7 @@ def _remove(output: Path) -> None:
 
 @pytest.mark.parametrize(("path", "damage", "stage", "output", "message"), [c[1:] for c in STAGE_FILE_CASES], ids=[c[0] for c in STAGE_FILE_CASES])
 def test_a_damaged_file_between_stages_is_one_error_naming_its_stage(
-    tensors: dict, capsys, deadline, path: Path, damage: Callable[[Path], None], stage, output: str, message: str  # noqa: F811
+    tensors: dict, capsys, deadline, path: Path, damage: Callable[[Path], None], stage, output: str, message: str
 ) -> None:  # fmt: skip
     damage(path)
     out = Path(output)
