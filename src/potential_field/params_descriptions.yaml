@@ -110,7 +110,7 @@ Subsets:
   closing_speed_mps: '`approaching`: and closes in faster than this, -(r . v_rel) / |r|, meters per second.'
   approach_radius_m: '`approaching`: and its constant-velocity path comes this close to the target''s within the predicted horizon, meters.'
 Sampler:
-  name: 'The sampler: iid (one heading and one speed draw per sample), qmc (the same from scrambled Sobol points), profile (qmc over four dimensions: heading, speed, a turn rate and a speed tilt), mixture (a field per sample, AR(1) heading walk), endpoint (k-means reduction of many iid samples).'
+  name: 'The sampler: iid (one heading and one speed draw per sample), qmc (the same from scrambled Sobol points), profile (qmc over four dimensions: heading, speed, a turn rate and a speed tilt), modes (the learned modes of a model with model.modes.count > 0), mixture (a field per sample, AR(1) heading walk), endpoint (k-means reduction of many candidates of the profile construction).'
   component_share: 'mixture: share of samples driven by O_X or O_I (split by chi''s weight Y) instead of the fused O.'
   heading_correlation: 'mixture: rho of the heading noise''s AR(1) walk over the steps (1: one constant angle).'
   social_force: 'Whether the social force F drives the samples (the single prediction is the method''s own).'
