@@ -806,7 +806,8 @@ stages:
       - eval.subsets
       - data.sdd_raw.split.test_fraction
       - evaluations
-      - sampler.name
+      - sampler
+      - calibrated_sampler
       - transfer.pairs
     outs:
       - reports/eth_ucy.md:

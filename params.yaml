@@ -504,6 +504,7 @@ ablation:
 sampler:
   name: qmc
   social_force: true
+  temperature: 0.85
 samplers:
   iid:
     name: iid
@@ -511,6 +512,11 @@ samplers:
   qmc:
     name: qmc
     social_force: true
+    temperature: 1.0
+  qmc_narrow:
+    name: qmc
+    social_force: true
+    temperature: 0.85
   mixture:
     name: mixture
     social_force: true
@@ -579,3 +585,4 @@ datasets:
 - eth_ucy
 - sdd_trajnet
 - sdd_raw
+calibrated_sampler: iid

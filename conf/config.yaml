@@ -15,9 +15,10 @@ defaults:
   - train: default
   - trainer: cpu
   - ablation: all
-  - sampler: qmc                   # the headline sampler, of every potential-field method (one token: -S sampler=iid)
+  - sampler: qmc_narrow            # the headline best-of-K sampler, of every potential-field method (one token: -S sampler=iid)
   - sampler@samplers.iid: iid      # every sampler evaluated side by side (pf:<name>)
   - sampler@samplers.qmc: qmc
+  - sampler@samplers.qmc_narrow: qmc_narrow
   - sampler@samplers.mixture: mixture
   - sampler@samplers.endpoint: endpoint
   - seeds: default
@@ -29,3 +30,7 @@ defaults:
 # `dvc exp run -S 'data=[default,<name>]'` (docs/your_own_data.md).
 datasets: ${oc.dict.keys:data}
 
+
+# The sampler of `samplers` chosen for calibration (coverage_50/coverage_90 nearest 0.50/0.90 on the
+# validation files, docs/experiments.md); `sampler` above is the one chosen for best of K.
+calibrated_sampler: iid

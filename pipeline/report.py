@@ -5,7 +5,7 @@ import argparse
 from pathlib import Path
 
 from potential_field.config import load_params, run_stage, section
-from potential_field.evaluation.report import ReportSettings, report_stage
+from potential_field.evaluation.report import ReportSettings, report_stage, sampler_label
 from potential_field.evaluation.transfer_report import transfer_report
 from potential_field.paths import read_stage_json
 
@@ -31,8 +31,9 @@ def main(argv: list[str] | None = None) -> None:
         subsets={key: float(value) for key, value in section(params, "eval.subsets").items()},
         sdd_test_fraction=float(section(params, "data.sdd_raw.split.test_fraction")),  # the paper protocol's dataset
         sdd_videos=paper_fold_videos(Path("data/trajectories/sdd_raw_splits.json")),
+        calibrated_sampler=str(section(params, "calibrated_sampler")),
     )
-    report_stage(Path("metrics"), Path("reports"), folds, k, str(section(params, "sampler.name")), settings, {b: benchmarks[b]["unit"] for b in folds})
+    report_stage(Path("metrics"), Path("reports"), folds, k, sampler_label(section(params, "sampler")), settings, {b: benchmarks[b]["unit"] for b in folds})
     pairs = section(params, "transfer.pairs")
     scales = section(params, "eval.datasets")
     units = {pair: benchmarks[cfg["test_benchmark"]]["unit"] + (f" x {scale:g}" if (scale := scales.get(cfg["test_dataset"], {}).get("pixel_scale", 1.0)) != 1.0 else "")

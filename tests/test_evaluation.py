@@ -11,7 +11,7 @@ import pytest
 from scipy.stats import gaussian_kde
 
 from potential_field.evaluation.collisions import WindowMembers, collided, collided_within
-from potential_field.evaluation.evaluate import FoldTargets, Protocol, evaluate_fold, evaluate_stage, sample_scores, score, to_eval_coordinates
+from potential_field.evaluation.evaluate import FoldTargets, Protocol, cvm_s_samples, evaluate_fold, evaluate_stage, sample_scores, score, to_eval_coordinates
 from potential_field.evaluation.likelihood import kde_nll
 
 
@@ -92,7 +92,7 @@ def test_every_method_on_the_same_targets_of_a_trained_fold(trained_fold: dict) 
     methods = tensors["eval"]["methods"]
     compared = [f"pf:{name}" for name in tensors["samplers"]]  # pf with each sampler, next to pf (the headline sampler)
     cvm_s_compared = [f"cvm_s:{name}" for name, cfg in tensors["samplers"].items() if cfg["name"] in ("iid", "qmc")]  # next to cvm_s
-    assert cvm_s_compared == ["cvm_s:iid", "cvm_s:qmc"]
+    assert cvm_s_compared == ["cvm_s:iid", "cvm_s:qmc", "cvm_s:qmc_narrow"]
     expected = [*methods[: methods.index("pf") + 1], *compared, *methods[methods.index("pf") + 1 :]]
     at = expected.index("cvm_s") + 1
     assert list(results) == [*expected[:at], *cvm_s_compared, *expected[at:]]
@@ -100,7 +100,7 @@ def test_every_method_on_the_same_targets_of_a_trained_fold(trained_fold: dict) 
     for key in compared:
         assert {"minADE_20", "minFDE_20", "kde_nll", "coverage_50", "coverage_90"} <= set(results[key]) and "ADE" not in results[key]
         assert 0.0 <= results[key]["coverage_50"] <= results[key]["coverage_90"] <= 1.0
-    headline = tensors["sampler"]["name"]
+    headline = next(key for key, cfg in tensors["samplers"].items() if cfg == tensors["sampler"])  # the compared entry configured as the headline
     assert {k: v for k, v in results["pf"].items() if k.startswith(("min", "kde", "coverage"))} == {
         k: v for k, v in results[f"pf:{headline}"].items() if k.startswith(("min", "kde", "coverage"))
     }  # the same config draws the same samples under either name
@@ -117,3 +117,13 @@ def test_every_method_on_the_same_targets_of_a_trained_fold(trained_fold: dict) 
     assert results["cvm_s:iid"] == sample_scores(results["cvm_s"])  # the headline cvm_s is iid: the same samples
     assert "ADE" not in results["cvm_s:qmc"] and results["cvm_s:qmc"]["minADE_20"] != results["cvm_s"]["minADE_20"]
     assert json.loads(Path("metrics/eth_ucy/eth.json").read_text()) == results
+
+
+def test_cvm_s_with_qmc_takes_its_temperature() -> None:
+    # Last velocity (1, 0): each sample's heading angle is sigma · t · z, so t = 0.5 halves every angle.
+    observed = np.tile(np.array([[0.0, 0.0], [1.0, 0.0]]), (3, 1, 1))
+    cfg = {"k_samples": 5, "cvm_s": {"heading_sigma_deg": 20.0}}
+    angles = {t: (lambda s: np.arctan2(s[..., -1, 1], s[..., -1, 0] - 1.0))(cvm_s_samples(observed, 3, cfg, 0, {"name": "qmc", "social_force": True, "temperature": t}))
+              for t in (1.0, 0.5)}  # fmt: skip
+    assert np.abs(angles[1.0]).max() > 0.1
+    np.testing.assert_allclose(angles[0.5], 0.5 * angles[1.0], rtol=1e-12, atol=1e-12)

@@ -2,11 +2,12 @@
 paper-style tables and the subset sections."""
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
 
-from potential_field.evaluation.report import ReportSettings, add_mean, markdown_table, report_stage
+from potential_field.evaluation.report import ReportSettings, add_mean, markdown_table, report_stage, sampler_label
 
 SCENES = ("eth", "hotel", "univ", "zara1", "zara2")
 SUBSET_RULES = {"near_radius_m": 2.0, "approach_min_distance_m": 1.0, "closing_speed_mps": 0.2, "approach_radius_m": 1.0}
@@ -138,11 +139,14 @@ def test_the_samplers_have_their_own_tables(tmp_path: Path) -> None:
         path = tmp_path / "metrics" / "eth_ucy" / f"{scene}.json"
         path.write_text(json.dumps({**json.loads(path.read_text()), **rows}))
     (tmp_path / "metrics" / "sdd" / "trajnet.json").write_text(json.dumps(rows))
-    report_stage(tmp_path / "metrics", tmp_path / "reports", {"eth_ucy": list(SCENES), "sdd": ["trajnet"]}, 20, "qmc", SETTINGS)
+    settings = replace(SETTINGS, calibrated_sampler="iid")
+    headline = sampler_label({"name": "qmc", "social_force": True, "temperature": 0.9})
+    report_stage(tmp_path / "metrics", tmp_path / "reports", {"eth_ucy": list(SCENES), "sdd": ["trajnet"]}, 20, headline, settings)
     markdown = (tmp_path / "reports" / "eth_ucy.md").read_text()
     before, samplers = markdown.split("## Samplers", 1)
     assert "pf:iid" not in before and "pf:iid" not in samplers.split("## Interaction subsets")[1]
-    assert "(`sampler`: `qmc`, chosen on the validation" in samplers
+    assert "(`sampler`: `qmc` at temperature 0.9, chosen for minADE/minFDE on the" in samplers
+    assert "`pf:iid` is the sampler chosen for calibration (`calibrated_sampler`" in samplers
     assert "| pf:iid | 0.30/0.50 | 0.30/0.50 |" in samplers and "| pf | 0.25/0.45 |" in samplers  # cvm_s is best here
     assert "| method (KDE NLL/coverage_50/coverage_90 at 4.8 s, –) |" in samplers
     assert "| pf | **0.30**/0.55/0.88 |" in samplers and "| pf:iid | 0.40/0.50/0.86 |" in samplers  # no bold for calibration

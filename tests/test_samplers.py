@@ -178,14 +178,28 @@ def test_endpoint_density_is_its_first_candidates_at_temperature_one(temperature
     torch.testing.assert_close(drawn.futures, endpoint_clusters(reduced_from, 4, 3, "mean"), rtol=0, atol=0)
 
 
+@pytest.mark.parametrize("temperature", [1.0, 0.5])
+def test_qmc_temperature_narrows_the_heading_and_speed_noise_and_measures_its_own_samples(temperature: float) -> None:
+    # Uniform fields: sample j keeps the angle 0.2 t ε_j off +col and the speed 1 + 0.1 t ε'_j cells per step,
+    # so after 4 steps it is 4 (1 + 0.1 t ε') (cos 0.2 t ε, sin 0.2 t ε) cells from the start.
+    fields, start = uniform_fields(), torch.full((3, 2), 8.0)
+    cfg = {"name": "qmc", "social_force": True, "temperature": temperature}
+    drawn = sample_futures(fields, start, 5, cfg, torch.Generator().manual_seed(2))
+    heading, speed = qmc_noise(3, 5, torch.Generator().manual_seed(2), dtype=torch.float64)
+    angle, length = 0.2 * temperature * heading, 4.0 * (1.0 + 0.1 * temperature * speed)
+    expected = torch.stack([8.0 + length * torch.cos(angle), 8.0 + length * torch.sin(angle)], dim=-1)
+    torch.testing.assert_close(drawn.futures[:, :, -1].double(), expected, rtol=0, atol=1e-4)
+    assert drawn.density is drawn.futures
+
+
 def test_a_sampler_without_the_social_force_rolls_its_samples_without_it() -> None:
     # A force of +1 row per step: the samples of social_force false follow the fields without it.
     plain = uniform_fields()
     pushed = Fields(plain.direction, plain.angle_var, plain.speed_mean, plain.speed_var, torch.zeros(3, 2, H, W).index_fill_(1, torch.tensor([1]), 1.0), plain.components)
     start = torch.full((3, 2), 8.0)
-    without = sample_futures(pushed, start, 5, {"name": "qmc", "social_force": False}, torch.Generator().manual_seed(4))
-    reference = sample_futures(plain, start, 5, {"name": "qmc", "social_force": True}, torch.Generator().manual_seed(4))
-    with_force = sample_futures(pushed, start, 5, {"name": "qmc", "social_force": True}, torch.Generator().manual_seed(4))
+    without = sample_futures(pushed, start, 5, {"name": "qmc", "social_force": False, "temperature": 1.0}, torch.Generator().manual_seed(4))
+    reference = sample_futures(plain, start, 5, {"name": "qmc", "social_force": True, "temperature": 1.0}, torch.Generator().manual_seed(4))
+    with_force = sample_futures(pushed, start, 5, {"name": "qmc", "social_force": True, "temperature": 1.0}, torch.Generator().manual_seed(4))
     torch.testing.assert_close(without.futures, reference.futures, rtol=0, atol=0)
     torch.testing.assert_close(with_force.futures[..., -1, 1] - reference.futures[..., -1, 1], torch.full((3, 5), 4.0))
 

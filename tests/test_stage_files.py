@@ -135,18 +135,30 @@ def _resave(path: Path, change: Callable[[dict], dict]) -> None:
     torch.save(change(checkpoint), path)
 
 
+def _copy_as(source: Path, path: Path, net: str) -> None:
+    """``source`` copied to ``path`` with a provenance record that claims ``net``: only its weights tell."""
+    shutil.copyfile(source, path)
+    _resave(path, lambda c: c | {"provenance": c["provenance"] | {"net": net}})
+
+
 CHECKPOINT_CASES = [
     # (id, checkpoint, damage, message)
     ("truncated", ENV, truncate, "damaged checkpoint (PytorchStreamReader failed reading zip archive: failed finding central directory)"),
     ("not_zip", ENV, write_text, "not a PyTorch checkpoint (a zip archive)"),
     ("plain_pickle", ENV, lambda path: path.write_bytes(pickle.dumps(torch.load(path, weights_only=True))), "not a PyTorch checkpoint (a zip archive)"),
     ("no_state_dict", ENV, lambda path: _resave(path, lambda c: {"weights": c["state_dict"]}), "holds no state_dict of weights"),
-    ("another_network", SPEED, lambda path: shutil.copyfile(MODELS / "motion.ckpt", path), "does not hold the speed network's weights ("),
+    ("no_provenance", ENV, lambda path: _resave(path, lambda c: {k: v for k, v in c.items() if k != "provenance"}),
+     "holds no provenance record (benchmark, fold, network, training data)"),
+    ("another_network", SPEED, lambda path: shutil.copyfile(MODELS / "motion.ckpt", path),
+     "is the motion checkpoint of eth_ucy fold 'eth', not a speed checkpoint: another network's checkpoint copied into place"),
+    ("another_fold", SPEED, lambda path: _resave(path, lambda c: c | {"provenance": c["provenance"] | {"fold": "hotel"}}),
+     "is the speed checkpoint of eth_ucy fold 'hotel' (trained on data "),
+    ("another_networks_weights", SPEED, lambda path: _copy_as(MODELS / "motion.ckpt", path, "speed"), "does not hold the speed network's weights ("),
     ("another_dataset", SPEED, lambda path: _resave(path, lambda c: c | {"hyper_parameters": c["hyper_parameters"] | {"pred_len": 10}}),
      "was trained for pred_len 10 where this run has 12: a checkpoint of another dataset or of an older config"),
     ("another_variant", FULL, lambda path: shutil.copyfile(MODELS / "finetuned" / "no_social.ckpt", path),
      "holds the fine-tuned 'no_social' model, not the fine-tuned 'full' model"),
-    ("stagewise_as_finetuned", FULL, lambda path: shutil.copyfile(ENV, path), "holds no fine-tuned model, not the fine-tuned 'full' model"),
+    ("stagewise_as_finetuned", FULL, lambda path: shutil.copyfile(ENV, path), "is the env checkpoint of eth_ucy fold 'eth', not a finetune checkpoint"),
 ]  # fmt: skip
 
 

@@ -7,14 +7,17 @@ import json
 from pathlib import Path
 
 import lightning as L
+import numpy as np
+import pyarrow.parquet as pq
 import pytest
 import torch
 
+from potential_field.data.schema import concat_sorted, trajectory_table
 from potential_field.models.build import NETWORKS, UPSTREAM, load_network
 from potential_field.training.data import FieldDataModule
 from potential_field.training.data import stride_subset
 from potential_field.training.modules import MODULES, along_track_ade, direction_rollout_ade, displacement_errors_m, straight_ahead
-from potential_field.training.run import best_epoch, export_checkpoint, train_config, train_network
+from potential_field.training.run import best_epoch, export_checkpoint, train_config, train_network, training_data_hash
 
 TIMING = ("wall_seconds", "validation_seconds", "samples_per_second")  # the record's fields, apart from the results
 
@@ -70,7 +73,8 @@ def test_exported_checkpoint_reproduces_the_network_exactly(tensors: dict, tmp_p
     trainer = L.Trainer(max_steps=3, accelerator="cpu", logger=False, enable_checkpointing=False, enable_progress_bar=False, num_sanity_val_steps=0, limit_val_batches=0)
     trainer.fit(module, datamodule=data)
     trainer.save_checkpoint(tmp_path / "full.ckpt")
-    export_checkpoint(tmp_path / "full.ckpt", tmp_path / "env.ckpt")
+    provenance = {"benchmark": "eth_ucy", "dataset": "eth_ucy", "fold": "eth", "net": "env", "variant": "", "training_data": "0" * 64}
+    export_checkpoint(tmp_path / "full.ckpt", tmp_path / "env.ckpt", provenance)
     loaded = load_network(tmp_path / "env.ckpt", "env", tensors["model"], (64, 64), 8, 12)
     images = torch.rand(4, 3, 64, 64)
     module.net.eval()
@@ -310,3 +314,37 @@ def test_the_validation_clock_sums_every_validation_loop(monkeypatch: pytest.Mon
         clock.on_validation_start(None, None)  # type: ignore[arg-type]
         clock.on_validation_end(None, None)  # type: ignore[arg-type]
     assert clock.seconds == 1.75
+
+
+def _trajectories(path: Path, x_of_c: float = 0.0, x_of_a: float = 0.0, reverse: bool = True) -> None:
+    """Three files a, b, c of two agents over three frames each, written in reverse order (or sorted)."""
+    tables = []
+    for name, shift in (("c", x_of_c), ("a", x_of_a), ("b", 0.0)):
+        frame, agent = np.array([2, 1, 0, 2, 1, 0]), np.array([1, 1, 1, 0, 0, 0])
+        xy = np.stack([frame + 10.0 * agent, agent + 0.0], axis=1)
+        xy[0, 0] += shift
+        tables.append(trajectory_table(dataset="d", scene=name, source_file=name, frame=frame, t=frame * 0.4, agent_id=agent, xy=xy, uv=xy, agent_type="Pedestrian"))
+    pq.write_table(concat_sorted(tables)[::-1] if reverse else concat_sorted(tables), path)
+
+
+def test_the_training_data_hash_reads_the_train_and_val_rows_only(tmp_path: Path) -> None:
+    files = {"train": ["a"], "val": ["b"], "test": ["c"]}
+    _trajectories(tmp_path / "t.parquet")
+    first = training_data_hash(tmp_path / "t.parquet", files)
+    assert len(first) == 64 and first == training_data_hash(tmp_path / "t.parquet", files)
+    _trajectories(tmp_path / "t.parquet", reverse=False)  # the same rows in the table's order
+    assert training_data_hash(tmp_path / "t.parquet", files) == first
+    _trajectories(tmp_path / "t.parquet", x_of_c=0.5)  # a test file's row moves: not training data
+    assert training_data_hash(tmp_path / "t.parquet", files) == first
+    _trajectories(tmp_path / "t.parquet", x_of_a=1e-9)  # a training row moves by a nanometre
+    assert training_data_hash(tmp_path / "t.parquet", files) != first
+    _trajectories(tmp_path / "t.parquet")
+    assert training_data_hash(tmp_path / "t.parquet", {"train": ["a"], "val": ["c"]}) != first
+
+
+def test_a_checkpoint_records_whose_networks_it_holds(trained_fold: dict) -> None:
+    files = FieldDataModule(dataset="eth_ucy", fold="eth", net="env", data_root=Path("data"), cfg=train_config(trained_fold, "env")).files
+    data = training_data_hash(Path("data/trajectories/eth_ucy.parquet"), files)
+    for path, net, variant in (("env.ckpt", "env", ""), ("speed.ckpt", "speed", ""), ("finetuned/no_social.ckpt", "finetune", "no_social")):
+        record = torch.load(Path("models/eth_ucy/eth") / path, map_location="cpu", weights_only=True)["provenance"]
+        assert record == {"benchmark": "eth_ucy", "dataset": "eth_ucy", "fold": "eth", "net": net, "variant": variant, "training_data": data}

@@ -80,7 +80,7 @@ def predict(args: argparse.Namespace) -> None:
     window = checked_window(read_tracks(args.tracks, data_cfg), scene, params, "eth_ucy", args.tracks, lines)
     targets = [path for _, path, _ in outputs if path is not None]
     with atomic_paths(targets) as temporaries:  # every output writable before the networks load; all or none
-        networks = fold_networks(args.models / "eth_ucy" / fold, params, "eth_ucy", args.precision)
+        networks = fold_networks(args.models / "eth_ucy" / fold, params, "eth_ucy", args.precision, owner=("eth_ucy", fold))
         prediction = predict_table(window, scene, networks, params, "eth_ucy", k, args.seed, sampler)
         with disk_full_as_output_error(args.out):
             write_table(prediction.table, temporaries[0], args.out.suffix.lower())

@@ -118,7 +118,7 @@ Sampler:
   iterations: 'endpoint: Lloyd iterations of the k-means on the endpoints.'
   representative: 'endpoint: a cluster''s path: its member nearest the centre, or its members'' mean path.'
   spread: 'modes: sd of the Sobol noise around each mode, in the profile space''s units (0: each mode K / M times as it is).'
-  temperature: 'endpoint: factor on every noise dimension of the candidates (above 1: a wider spread to reduce from); the likelihood and calibration are measured at 1.'
+  temperature: 'qmc: factor on the heading and speed noise (1: the model''s distribution; the likelihood and calibration are measured on the samples drawn). endpoint: factor on every noise dimension of the candidates (above 1: a wider spread to reduce from); the likelihood and calibration are measured at 1.'
   turn_scale: 'profile, endpoint: sd of the turn at the last step, in units of the fused field''s angle sd sigma_O (the heading offset grows linearly over the T steps, from the current heading); 0: no turn.'
   accel_scale: 'profile, endpoint: sd of the speed tilt at the ends of the horizon, in units of psi''s speed sd (the speed offset runs linearly from -a to +a, a ~ N(0, accel_scale^2), about the middle step); 0: no tilt.'
 Eval:
@@ -248,8 +248,9 @@ Seeds:
   compare: Pairs [a, b] of `methods` whose difference a - b is summarised per seed; a win only when one is lower on every seed, else a tie.
 Params:
   datasets: 'The keys of `data` (composed: `${oc.dict.keys:data}`): the datasets of the per-dataset stages `ingest` ... `patches`.'
-  sampler: 'The headline sampler: method pf''s samples (conf/sampler/; `dvc exp run -S sampler=qmc`).'
+  sampler: 'The headline best-of-K sampler, chosen for minADE/minFDE on the validation files: the samples of every potential-field method (conf/sampler/; `dvc exp run -S sampler=qmc`).'
   samplers: Samplers evaluated side by side on method pf's fields, reported as pf:<name> (and, for iid and qmc, on CVM-S's heading as cvm_s:<name>).
+  calibrated_sampler: 'The key of `samplers` chosen for calibration (coverage_50 and coverage_90 nearest 0.50 and 0.90 on the validation files); the reports name its row pf:<key>.'
   profile_name: Name of the profile (conf/profile/) the sample budgets come from.
   evaluations: Fold -> benchmark and dataset; one `train@<fold>`, `finetune@<fold>` and `evaluate@<fold>` each.
 Robustness:

@@ -408,7 +408,7 @@ class Subsets(Section):
 
 
 SamplerName = Literal["iid", "qmc", "profile", "modes", "mixture", "endpoint"]  # `potential_field.prediction.samplers.SAMPLERS` (a test keeps them equal)
-SAMPLER_KEYS = {"iid": (), "qmc": (), "profile": ("turn_scale", "accel_scale"), "modes": ("spread",), "mixture": ("component_share", "heading_correlation"), "endpoint": ("candidates", "iterations", "representative", "temperature", "turn_scale", "accel_scale")}
+SAMPLER_KEYS = {"iid": (), "qmc": ("temperature",), "profile": ("turn_scale", "accel_scale"), "modes": ("spread",), "mixture": ("component_share", "heading_correlation"), "endpoint": ("candidates", "iterations", "representative", "temperature", "turn_scale", "accel_scale")}
 
 
 class Sampler(Section):
@@ -793,6 +793,7 @@ class Params(Section):
     predict: Predict
     sampler: Sampler
     samplers: dict[Name, Sampler] = Field(min_length=1)
+    calibrated_sampler: Name
     ablation: Ablation
     profile_name: Name
     evaluations: dict[Name, Evaluation] = Field(min_length=1)
@@ -854,12 +855,24 @@ class Params(Section):
         return self
 
     @model_validator(mode="after")
+    def _calibrated_is_compared(self) -> Params:
+        """`calibrated_sampler` is a key of `samplers` (its row `pf:<key>` is the calibrated one)."""
+        if self.calibrated_sampler not in self.samplers:
+            raise ValueError(f"calibrated_sampler: {self.calibrated_sampler!r} is not a key of samplers ({', '.join(self.samplers)})")
+        return self
+
+    @model_validator(mode="after")
     def _modes_to_sample(self) -> Params:
         """A modes sampler needs a model with learned modes, and K a multiple of their count."""
         count = self.model.modes.count
         for key, cfg in [("sampler", self.sampler), *((f"samplers.{name}", c) for name, c in self.samplers.items())]:
             if cfg.name == "modes" and (count == 0 or self.eval.k_samples % count):
                 raise ValueError(f"{key}: the modes sampler needs model.modes.count > 0 dividing eval.k_samples ({self.eval.k_samples}), found {count}")
+        if self.sampler.name == "modes":  # the headline sampler is every potential-field method's; the stage-wise networks learn no modes
+            for key, methods in (("eval.methods", self.eval.methods), ("seeds.methods", self.seeds.methods), ("robustness.methods", self.robustness.methods),
+                                 ("transfer.methods", self.transfer.methods)):  # fmt: skip
+                if "pf_stagewise" in methods:
+                    raise ValueError(f"{key}: pf_stagewise has no learned modes for the headline modes sampler (sampler.name); leave it out or use another sampler")
         return self
 
     @model_validator(mode="after")

@@ -30,6 +30,7 @@ from potential_field.evaluation.likelihood import hdr_inside, kde_nll_per_target
 from potential_field.evaluation.subsets import SubsetRules, interaction_subsets
 from potential_field.fields.store import INDEX_SCHEMA, load_array
 from potential_field.geometry.frames import geometry_of
+from potential_field.models.build import Owner
 from potential_field.paths import read_stage_json, read_stage_table, readable_file
 from potential_field.prediction import baselines
 from potential_field.prediction.predictor import METHODS, STAGEWISE, FoldNetworks, Potentials, finetuned_path, predict_fields, to_world
@@ -43,9 +44,13 @@ Prediction = tuple[np.ndarray | None, np.ndarray | None]  # (single (N, T, 2), s
 Baseline = Callable[[np.ndarray, int, Mapping[str, Any], int], Prediction]  # (observed, pred_len, eval config, seed)
 
 
-def cvm_s_samples(observed: np.ndarray, pred_len: int, cfg: Mapping[str, Any], seed: int, sampler: str = "iid") -> np.ndarray:
-    """CVM-S's K samples (N, K, T, 2) with its heading noise drawn by ``sampler`` (``baselines.CVM_S_SAMPLERS``)."""
-    normals = baselines.cvm_s_heading_normals(sampler, len(observed), int(cfg["k_samples"]), seed)
+def cvm_s_samples(observed: np.ndarray, pred_len: int, cfg: Mapping[str, Any], seed: int, sampler: Mapping[str, Any] | None = None) -> np.ndarray:
+    """CVM-S's K samples (N, K, T, 2) with its heading noise drawn by ``sampler`` (a ``conf/sampler`` entry
+    of ``baselines.CVM_S_SAMPLERS``, qmc's noise times its temperature as the fields' samples; None: iid)."""
+    name = "iid" if sampler is None else sampler["name"]
+    normals = baselines.cvm_s_heading_normals(name, len(observed), int(cfg["k_samples"]), seed)
+    if name == "qmc":
+        normals = float(sampler["temperature"]) * normals
     return baselines.cvm_s(observed, pred_len, normals, float(cfg["cvm_s"]["heading_sigma_deg"]))
 
 
@@ -300,7 +305,7 @@ def evaluate_fold(
                     if sampler["name"] == "iid":
                         results[f"cvm_s:{key}"] = sample_scores(results[name])
                     elif sampler["name"] in baselines.CVM_S_SAMPLERS:
-                        drawn = cvm_s_samples(observed, truth.shape[1], cfg, seed, sampler["name"])
+                        drawn = cvm_s_samples(observed, truth.shape[1], cfg, seed, sampler)
                         results[f"cvm_s:{key}"] = sample_scores(scores_with_subsets(truth, None, *evaluated(drawn), collisions(drawn), subsets, protocol))
             continue
         if name not in predicted:  # every method of this model at once: the networks run once per batch for all
@@ -325,16 +330,18 @@ def evaluated_methods(methods: list[str], variants: list[str]) -> list[str]:
 def model_context(
     models_dir: Path, fields_dir: Path, patches_dir: Path, neighbours_dir: Path, files: list[str], params: Mapping[str, Any], dataset: str,
     max_targets: int | None = None, models: tuple[str, ...] = (STAGEWISE, "full"), model_dataset: str | None = None,
+    owner: Owner | None = None,
 ) -> ModelContext:
     """Load the fold's ``models`` (``stagewise`` and fine-tuned variants) and the labelled targets of
     ``files`` (the evaluated split's files; all of them, or a sample of ``max_targets`` drawn with seed 0 and kept
     in file order, for diagnostics). ``model_dataset``: the dataset the networks were trained on, when
     it is not ``dataset`` (a transfer: its steps and patch geometry build them; the first
-    ``windows.<dataset>.pred_len`` predicted steps are scored)."""
+    ``windows.<dataset>.pred_len`` predicted steps are scored); ``owner``: the (benchmark, fold) whose
+    networks they must be (None: the one their ``env.ckpt`` names)."""
     windows = params["windows"][model_dataset or dataset]
     geometry = geometry_of(params["fields"][model_dataset or dataset])
-    networks = {model: FoldNetworks.load(models_dir, params["model"], geometry.hw, int(windows["obs_len"]), int(windows["pred_len"]), model=model)
-                for model in models}  # fmt: skip
+    networks = {model: FoldNetworks.load(models_dir, params["model"], geometry.hw, int(windows["obs_len"]), int(windows["pred_len"]), model=model,
+                                     owner=owner) for model in models}  # fmt: skip
     index = read_stage_table(fields_dir / "index.parquet", INDEX_SCHEMA).to_pandas()
     rows = index[index.source_file.isin(files)].reset_index(drop=True)
     if max_targets is not None and max_targets < len(rows):
@@ -367,20 +374,22 @@ def split_files(splits_path: Path, fold: str, split: str, held_out_val: list[str
 def evaluate_split(
     *, benchmark: str, fold: str, dataset: str, split: str, params: Mapping[str, Any], data_root: Path, models_dir: Path,
     model_dataset: str | None = None, methods: list[str] | None = None, samplers: Mapping[str, Any] | None = None,
+    owner: Owner | None = None,
 ) -> dict[str, dict[str, Any]]:  # fmt: skip
     """Every method of ``params["eval"]["methods"]`` (or ``methods``) on the fold's ``split`` (``val``
     for tuning, ``reported_split(params, benchmark)`` for the reported results; ``split_files``), pf also
     with every sampler of ``params["samplers"]`` (or ``samplers``). ``models_dir`` holds networks
-    trained on ``model_dataset`` (default: ``dataset``, the fold's own)."""
+    trained on ``model_dataset`` (default: ``dataset``, the fold's own), of ``owner`` (``model_context``)."""
     splits_path = data_root / "trajectories" / f"{dataset}_splits.json"
     files = split_files(splits_path, fold, split, list(params["train"]["held_out_val"].get(dataset, [])))
     return evaluate_files(benchmark=benchmark, dataset=dataset, files=files, params=params, data_root=data_root, models_dir=models_dir,
-                          model_dataset=model_dataset, methods=methods, samplers=samplers)  # fmt: skip
+                          model_dataset=model_dataset, methods=methods, samplers=samplers, owner=owner)  # fmt: skip
 
 
 def evaluate_files(
     *, benchmark: str, dataset: str, files: list[str], params: Mapping[str, Any], data_root: Path, models_dir: Path,
     model_dataset: str | None = None, methods: list[str] | None = None, samplers: Mapping[str, Any] | None = None,
+    owner: Owner | None = None,
 ) -> dict[str, dict[str, Any]]:  # fmt: skip
     """`evaluate_split` on the targets of ``files``, read from ``data_root``'s windows, fields, patches
     and neighbours of ``dataset`` (the stored ones, or time-scaled copies: `samples.time_scaled`)."""
@@ -404,7 +413,7 @@ def evaluate_files(
             if model != STAGEWISE:
                 readable_file(finetuned_path(models_dir, model), f"the fine-tuned {model!r} model is missing (run stage finetune)")
         context = model_context(models_dir, *(data_root / part / dataset for part in ("fields", "patches", "neighbours")), files, params, dataset,
-                                models=models, model_dataset=model_dataset)  # fmt: skip
+                                models=models, model_dataset=model_dataset, owner=owner)  # fmt: skip
         if len(context.dataset) != len(targets.xy):
             raise InputError(data_root / "fields" / dataset, "labelled targets do not match the windows' targets")
     protocol = Protocol.of(eval_cfg, dataset, seconds_per_step)
@@ -422,7 +431,7 @@ def evaluate_stage(
 ) -> dict[str, dict[str, Any]]:  # fmt: skip
     """Evaluate all methods on a fold's split, write ``out_path`` and log one MLflow run per method."""
     results = evaluate_split(benchmark=benchmark, fold=fold, dataset=dataset, split=reported_split(params, benchmark), params=params,
-                             data_root=data_root, models_dir=models_dir)  # fmt: skip
+                             data_root=data_root, models_dir=models_dir, owner=(benchmark, fold))  # fmt: skip
     write_json(results, out_path)
     eval_cfg = params["eval"]
     for method, values in results.items():

@@ -25,6 +25,7 @@ class ReportSettings:
     subsets: Mapping[str, float]  # eval.subsets (the thresholds evaluation.subsets.SubsetRules reads)
     sdd_test_fraction: float  # data.<the paper fold's dataset>.split.test_fraction
     sdd_videos: int | None = None  # the videos of the paper fold's split (data/trajectories/sdd_raw_splits.json), None if not ingested
+    calibrated_sampler: str | None = None  # calibrated_sampler: the key of samplers chosen for calibration, None: not named
 
     @property
     def radii(self) -> tuple[str, str]:
@@ -110,20 +111,31 @@ def sampler_rows(scores: Scores) -> Scores:
 SAMPLER_KEYS = ("kde_nll", "coverage_50", "coverage_90")
 
 
-def sampler_intro(headline: str, k: int) -> list[str]:
-    """What the sampler tables show (``prediction.samplers``, ``conf/sampler``)."""
+def sampler_label(cfg: Mapping[str, Any]) -> str:
+    """A sampler's name with the setting that tells it from its conf/sampler default, as the reports write it."""
+    return f"`{cfg['name']}` at temperature {float(cfg['temperature']):g}" if cfg["name"] == "qmc" else f"`{cfg['name']}`"
+
+
+def sampler_intro(headline: str, k: int, calibrated: str | None = None) -> list[str]:
+    """What the sampler tables show (``prediction.samplers``, ``conf/sampler``); ``headline`` is the
+    label of ``pf``'s sampler (``sampler_label``), ``calibrated`` the key of samplers chosen for calibration."""
+    calibration = ([f"`pf:{calibrated}` is the sampler chosen for calibration (`calibrated_sampler`: coverage_50 and coverage_90",
+                    "nearest 0.50 and 0.90 on the validation files)."] if calibrated else [])  # fmt: skip
     return [
         f"The K = {k} samples of method `pf` drawn by each sampler of `samplers` (conf/sampler/) from the same",
-        f"fields (`pf:<sampler>`); `pf` is the headline sampler (`sampler`: `{headline}`, chosen on the validation",
-        "files, docs/experiments.md), that of every potential-field method. `iid`: one heading and one speed",
-        "draw per sample (the paper's); `qmc`: the same distribution from scrambled Sobol points shifted per agent;",
+        f"fields (`pf:<sampler>`); `pf` is the best-of-K sampler (`sampler`: {headline}, chosen for minADE/minFDE on the",
+        "validation files, docs/experiments.md), that of every potential-field method.",
+        *calibration,
+        "`iid`: one heading and one speed",
+        "draw per sample (the paper's); `qmc`: the same distribution from scrambled Sobol points shifted per agent,",
+        "both noises times a temperature (1: the model's distribution);",
         "`profile`: `qmc` over four dimensions, a turn rate and a speed tilt added to the heading and speed;",
         "`mixture`: each sample follows O, O_X or O_I (by χ's weight) with an AR(1) heading walk; `endpoint`:",
         "candidates of the `profile` construction reduced to K by k-means on their endpoints. KDE NLL as above;",
         "`coverage_50`/`coverage_90`: the share of true positions inside the samples' 50 %/90 % highest-density",
         "regions (a calibrated model: 0.50/0.90) at the prediction's last step. For `endpoint` both are measured on",
         "its first K candidates, unreduced, so that the reduction cannot flatter them. `cvm_s:<sampler>`: CVM-S with its one heading angle per sample",
-        "drawn by that sampler (`iid`, `qmc`; `cvm_s:iid` is `cvm_s`): `cvm_s` − `cvm_s:qmc` is what the sampler",
+        "drawn by that sampler (`iid`, `qmc` with its temperature; `cvm_s:iid` is `cvm_s`): `cvm_s` − `cvm_s:qmc` is what the sampler",
         "alone gains, without the fields.",
     ]
 
@@ -258,7 +270,7 @@ def eth_ucy_markdown(all_scores: Scores, k: int, headline: str, settings: Report
             "",
             "## Samplers",
             "",
-            *sampler_intro(headline, k),
+            *sampler_intro(headline, k, settings.calibrated_sampler),
             "",
             *markdown_table(samplers, {}, columns, (f"minADE_{k}", f"minFDE_{k}"), "m"),
             "",
@@ -331,7 +343,7 @@ def sdd_markdown(all_scores: Scores, k: int, headline: str, settings: ReportSett
         "",
         "## Samplers",
         "",
-        *sampler_intro(headline, k),
+        *sampler_intro(headline, k, settings.calibrated_sampler),
         "",
         *(line for fold, (title, unit) in SDD_FOLDS.items()
           for line in (f"### {title} ({unit}; KDE NLL in those pixels)", "", *fold_table(samplers, fold, sampler_keys, sampler_headers, sampler_keys[:3]), "")),

@@ -31,7 +31,7 @@ def transfer_stage(pair: str, params: Mapping[str, Any], data_root: Path, models
         benchmark=cfg["test_benchmark"], fold=cfg["test"], dataset=cfg["test_dataset"],
         split=reported_split(params, cfg["test_benchmark"]), params=params, data_root=data_root,
         models_dir=models_root / cfg["train_benchmark"] / cfg["train"], model_dataset=cfg["train_dataset"],
-        methods=list(params["transfer"]["methods"]), samplers={},
+        methods=list(params["transfer"]["methods"]), samplers={}, owner=(cfg["train_benchmark"], cfg["train"]),
     )  # fmt: skip
     write_json(results, out_path)
     for method, values in results.items():

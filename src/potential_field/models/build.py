@@ -22,6 +22,11 @@ from potential_field.paths import CHECKPOINT, stage_file, stage_file_error
 
 NETWORKS = ("env", "inertial", "motion", "speed", "social")
 MODES = "modes"  # μ, the learned modes: trained by fine-tuning only (model.modes.count > 0), never stage-wise
+FINETUNE = "finetune"  # the provenance record's network of a fine-tuned model's checkpoint (it holds them all)
+# A checkpoint's provenance record (training.run.export_checkpoint): whose networks it holds. training_data
+# is the SHA-256 of the trajectory rows of the fold's train and val files (training.run.training_data_hash).
+PROVENANCE_KEYS = ("benchmark", "dataset", "fold", "net", "variant", "training_data")
+Owner = tuple[str, str]  # (benchmark, fold) of a fold's networks
 # Each network is trained on the outputs of these frozen, already trained networks (DESIGN §4).
 UPSTREAM: dict[str, tuple[str, ...]] = {
     "env": (),
@@ -98,6 +103,34 @@ def check_trained_for(
         raise stage_file_error(path, f"holds {held}, not the fine-tuned {variant!r} model")
 
 
+def provenance_of(path: Path, checkpoint: Mapping[str, Any]) -> dict[str, str]:
+    """The checkpoint's provenance record (``PROVENANCE_KEYS``, all strings), else an error naming the file:
+    a checkpoint written before the training stages recorded whose networks it holds."""
+    record = checkpoint.get("provenance")
+    if not isinstance(record, Mapping) or not all(isinstance(record.get(key), str) for key in PROVENANCE_KEYS):
+        raise stage_file_error(path, "holds no provenance record (benchmark, fold, network, training data): written by an older "
+                               "version of the training stages, retrain the fold")  # fmt: skip
+    return {key: record[key] for key in PROVENANCE_KEYS}
+
+
+def checkpoint_owner(path: Path) -> Owner:
+    """The (benchmark, fold) whose networks the checkpoint at ``path`` holds (its provenance record)."""
+    record = provenance_of(path, read_checkpoint(path))
+    return record["benchmark"], record["fold"]
+
+
+def check_provenance(path: Path, checkpoint: Mapping[str, Any], net: str, owner: Owner | None) -> None:
+    """The checkpoint holds ``net`` (``FINETUNE``: a fine-tuned model) of ``owner``'s fold (None: any fold):
+    another network's or another fold's checkpoint copied into place is refused, saying whose it is."""
+    record = provenance_of(path, checkpoint)
+    whose = f"the {record['net']} checkpoint of {record['benchmark']} fold {record['fold']!r}" + (f" ({record['variant']})" if record["variant"] else "")
+    if record["net"] != net:
+        raise stage_file_error(path, f"is {whose}, not a {net} checkpoint: another network's checkpoint copied into place")
+    if owner is not None and (record["benchmark"], record["fold"]) != tuple(owner):
+        raise stage_file_error(path, f"is {whose} (trained on data {record['training_data'][:12]}), not of {owner[0]} fold {owner[1]!r}: "
+                               "another fold's checkpoint copied into place")  # fmt: skip
+
+
 def check_weights_fit(path: Path, network: nn.Module, weights: Mapping[str, torch.Tensor], name: str) -> None:
     """``weights`` are exactly ``network``'s (names and shapes), else an error: another network's checkpoint."""
     expected = network.state_dict()
@@ -112,13 +145,15 @@ def check_weights_fit(path: Path, network: nn.Module, weights: Mapping[str, torc
 
 def load_network(
     path: Path, name: str, model_cfg: Mapping[str, Any], geometry_hw: tuple[int, int], obs_len: int, pred_len: int,
-    prefix: str = "net.", required: bool = True, variant: str | None = None,
+    prefix: str = "net.", required: bool = True, variant: str | None = None, owner: Owner | None = None,
 ) -> nn.Module | None:  # fmt: skip
     """The trained network ``name`` from a Lightning checkpoint (its weights named ``<prefix>*``), in
-    eval mode, every part of the checkpoint checked first (`read_checkpoint`, `check_trained_for`,
-    `check_weights_fit`). ``required=False``: None when the checkpoint holds no such weights (a fine-tuned
-    variant that did not tune ``name``); ``variant``: the fine-tuned variant the checkpoint must be."""
+    eval mode, every part of the checkpoint checked first (`read_checkpoint`, `check_provenance`,
+    `check_trained_for`, `check_weights_fit`). ``required=False``: None when the checkpoint holds no such
+    weights (a fine-tuned variant that did not tune ``name``); ``variant``: the fine-tuned variant the
+    checkpoint must be; ``owner``: the (benchmark, fold) it must be of (None: any)."""
     checkpoint = read_checkpoint(path, f"checkpoint of the {name} network is missing")
+    check_provenance(path, checkpoint, name if variant is None else FINETUNE, owner)
     check_trained_for(path, checkpoint, geometry_hw, obs_len, pred_len, variant)
     weights = {k.removeprefix(prefix): v for k, v in checkpoint["state_dict"].items() if k.startswith(prefix)}
     if not weights and not required:

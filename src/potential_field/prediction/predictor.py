@@ -19,7 +19,7 @@ from torch import nn
 from torch.nn.utils.fusion import fuse_conv_bn_eval
 
 from potential_field.geometry.frames import cell_to_world_matrices, transform_points
-from potential_field.models.build import MODES, NETWORKS, load_network
+from potential_field.models.build import MODES, NETWORKS, Owner, checkpoint_owner, load_network
 from potential_field.models.motion import FusedMotion, MotionField, fuse_motion
 from potential_field.models.speed import SpeedDistribution
 from potential_field.optional_keys import optional
@@ -108,15 +108,17 @@ class FoldNetworks:
     @classmethod
     def load(
         cls, models_dir: Path, model_cfg: Mapping[str, Any], geometry_hw: tuple[int, int], obs_len: int, pred_len: int,
-        precision: str = "fp32", compiled: bool = False, model: str = "full",
+        precision: str = "fp32", compiled: bool = False, model: str = "full", owner: Owner | None = None,
     ) -> FoldNetworks:  # fmt: skip
         """The fold's stage-wise networks, with the tuned ones of ``model`` (a fine-tuned variant) in
-        place of theirs unless ``model`` is ``stagewise``, and its learned modes where it has them."""
-        nets = {name: load_network(models_dir / f"{name}.ckpt", name, model_cfg, geometry_hw, obs_len, pred_len) for name in NETWORKS}
+        place of theirs unless ``model`` is ``stagewise``, and its learned modes where it has them. Every
+        checkpoint must be of ``owner``, the (benchmark, fold) asked for (None: the one ``env.ckpt`` names)."""
+        owner = checkpoint_owner(models_dir / "env.ckpt") if owner is None else owner
+        nets = {name: load_network(models_dir / f"{name}.ckpt", name, model_cfg, geometry_hw, obs_len, pred_len, owner=owner) for name in NETWORKS}
         if model != STAGEWISE:
             path = finetuned_path(models_dir, model)
             for name in TUNED:
-                tuned = load_network(path, name, model_cfg, geometry_hw, obs_len, pred_len, prefix=f"net.{name}.", required=False, variant=model)
+                tuned = load_network(path, name, model_cfg, geometry_hw, obs_len, pred_len, prefix=f"net.{name}.", required=False, variant=model, owner=owner)
                 if tuned is not None:
                     nets[name] = tuned
         return cls(nets, precision, compiled, bool(optional(model_cfg["motion"], "model.motion", "unit_directions")))

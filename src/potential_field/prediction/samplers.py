@@ -8,7 +8,9 @@ the noise that drives them and in what is kept:
 - ``qmc``: the same distribution, drawn with scrambled Sobol points over (heading, speed) noise
   (``torch.quasirandom.SobolEngine``), each agent's K points shifted by its own uniform draw
   (Cranley-Patterson rotation) and mapped through the normal quantile: the K samples cover the
-  noise space evenly instead of clumping (the idea of Bae et al., CVPR 2022).
+  noise space evenly instead of clumping (the idea of Bae et al., CVPR 2022). Both noises are
+  multiplied by ``temperature`` (1: the model's distribution; below 1 a narrower one, whose
+  samples are still its draws, so its likelihood and calibration are measured on them).
 - ``profile``: ``qmc``'s construction over four dimensions: a heading and a speed offset as ``qmc``,
   a turn rate and a speed profile. Sample j's heading at step τ is rotated by
   σ_O(x_τ) · (ε_j + ``turn_scale`` · ω_j · (τ + 1) / T), a turn that starts at the current heading and
@@ -196,6 +198,8 @@ def draw_samples(fields: Fields, start_cr: torch.Tensor, k: int, cfg: Mapping[st
     n, p = start_cr.shape[0], noise.speed.shape[1]
     start = start_cr[:, None].expand(n, p, 2)
     heading, speed = noise.heading.to(start_cr.dtype), noise.speed.to(start_cr.dtype)
+    if name == "qmc":
+        heading, speed = float(cfg["temperature"]) * heading, float(cfg["temperature"]) * speed
     if name in ("iid", "qmc", "profile"):
         futures = rollouts(fields, start, heading, speed)
         return SampleSet(futures, futures)

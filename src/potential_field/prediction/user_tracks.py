@@ -34,6 +34,7 @@ from potential_field.errors import InputError
 from potential_field.fields.neighbours import neighbour_states
 from potential_field.fields.targets import neighbours_field, observe_targets, observed_features
 from potential_field.geometry.frames import PatchGeometry, agent_world_to_cell, geometry_of, transform_points
+from potential_field.models.build import Owner
 from potential_field.patches.stage import read_image
 from potential_field.patches.warp import warp_patches
 from potential_field.paths import read_text, readable_file
@@ -165,11 +166,11 @@ def checked_window(tracks: pd.DataFrame, scene: Scene, config: Mapping[str, Any]
     return window
 
 
-def fold_networks(fold_dir: Path, config: Mapping[str, Any], dataset: str, precision: str = "fp32") -> FoldNetworks:
-    """The fold's fine-tuned full model (``FoldNetworks.load``) for the config's patch geometry and windows."""
+def fold_networks(fold_dir: Path, config: Mapping[str, Any], dataset: str, precision: str = "fp32", owner: Owner | None = None) -> FoldNetworks:
+    """The fold's fine-tuned full model (``FoldNetworks.load``, of ``owner``'s fold) for the config's patch geometry and windows."""
     windows = config["windows"][dataset]
     geometry = geometry_of(config["fields"][dataset])
-    return FoldNetworks.load(fold_dir, config["model"], geometry.hw, int(windows["obs_len"]), int(windows["pred_len"]), precision)
+    return FoldNetworks.load(fold_dir, config["model"], geometry.hw, int(windows["obs_len"]), int(windows["pred_len"]), precision, owner=owner)
 
 
 def observed_window(tracks: pd.DataFrame, obs_len: int, frames_per_step: int, source: Path, lines: bool) -> Window:

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import hashlib
 import io
+import json
 import time
 from collections.abc import Mapping
 from pathlib import Path
@@ -18,8 +20,10 @@ from torch.optim.swa_utils import get_ema_multi_avg_fn
 
 from potential_field.data.atomic import atomic_path, write_json
 from potential_field.geometry.frames import geometry_of
-from potential_field.models.build import NETWORKS, UPSTREAM
+from potential_field.data.schema import SORT_KEYS, TRAJECTORY_SCHEMA
+from potential_field.models.build import NETWORKS, PROVENANCE_KEYS, UPSTREAM
 from potential_field.optional_keys import optional
+from potential_field.paths import read_stage_table
 from potential_field.samples.time_scaled import copy_settings, training_copies
 from potential_field.tracking import flatten, run_tags, tracking_uri, use_experiment
 from potential_field.training.data import FieldDataModule
@@ -47,6 +51,7 @@ class FieldPictures(Callback):
         plt.close(fig)
 
 
+HASHED_COLUMNS = ("source_file", "frame", "agent_id", "x", "y")  # a trajectory row as training_data_hash reads it
 TIMING = ("wall_seconds", "validation_seconds", "samples_per_second")  # a run's cost: its record, never its results
 
 
@@ -135,15 +140,31 @@ def best_epoch(history: list[dict[str, float | int]], monitor: str) -> int:
     return min(scored)[1]
 
 
-def export_checkpoint(source: Path, target: Path, keep_prefix: str = "") -> None:
-    """The best checkpoint without trainer state (no optimizer, loops or machine paths), written atomically;
-    only the weights whose names start with ``keep_prefix`` (fine-tuning drops its frozen copies)."""
+def training_data_hash(trajectories: Path, files: Mapping[str, list[str]]) -> str:
+    """SHA-256 of the trajectory rows a fold's networks learn from: its train and val files' rows (file,
+    frame, agent and position, in the table's sort order), so that a checkpoint names its data."""
+    chosen = sorted({name for split in ("train", "val") for name in files[split]})
+    table = read_stage_table(trajectories, TRAJECTORY_SCHEMA, columns=list(HASHED_COLUMNS), filters=[("source_file", "in", chosen)])
+    table = table.sort_by(SORT_KEYS)
+    digest = hashlib.sha256(json.dumps(chosen).encode())
+    digest.update("\0".join(table["source_file"].to_pylist()).encode())
+    for column in HASHED_COLUMNS[1:]:
+        digest.update(table[column].to_numpy().tobytes())
+    return digest.hexdigest()
+
+
+def export_checkpoint(source: Path, target: Path, provenance: Mapping[str, str], keep_prefix: str = "") -> None:
+    """The best checkpoint without trainer state (no optimizer, loops or machine paths), written atomically,
+    with its ``provenance`` (`models.build.PROVENANCE_KEYS`: whose networks these are, checked by
+    `models.build.load_network`); only the weights whose names start with ``keep_prefix`` (fine-tuning
+    drops its frozen copies)."""
     checkpoint = torch.load(source, map_location="cpu", weights_only=False)
     slim = {
         "state_dict": {k: v for k, v in checkpoint["state_dict"].items() if k.startswith(keep_prefix)},
         "hyper_parameters": dict(checkpoint["hyper_parameters"]),
         "epoch": checkpoint["epoch"],
         "global_step": checkpoint["global_step"],
+        "provenance": {key: str(provenance[key]) for key in PROVENANCE_KEYS},
     }
     buffer = io.BytesIO()  # saved to memory: the archive then has a fixed inner name, so equal weights give equal bytes
     torch.save(slim, buffer)
@@ -260,7 +281,9 @@ def train_network(
     wall = time.perf_counter() - start
     results: dict[str, Any] | None = None
     if trainer.is_global_zero:
-        export_checkpoint(kept, target, keep)
+        provenance = {"benchmark": benchmark, "dataset": dataset, "fold": fold, "net": net, "variant": variant or "",
+                      "training_data": training_data_hash(data_root / "trajectories" / f"{dataset}.parquet", data.files)}  # fmt: skip
+        export_checkpoint(kept, target, provenance, keep)
         epochs = trainer.current_epoch
         samples = epochs * min(int(cfg["train_samples_per_epoch"]), len(data.datasets["train"]))
         metrics = {
