@@ -121,7 +121,7 @@ def test_dvc_repro_on_tiny_config(tiny_project: Path, tiny_params: dict) -> None
     assert_generic_dataset_and_transfers(tiny_project)
     report = json.loads((tiny_project / "reports/eth_ucy.json").read_text())
     methods = {"linear", "cvm", "cvm_s", "pf", "pf_stagewise", "pf_inertial", "pf_no_social", "pf_switch_inertial", "pf_switch_no_social"}
-    assert set(report) == methods | {f"pf:{name}" for name in tiny_params["samplers"]} | {"cvm_s:iid", "cvm_s:qmc"}  # pf with each compared sampler, CVM-S with those it takes
+    assert set(report) == methods | {f"pf:{name}" for name in tiny_params["samplers"]} | {"cvm_s:iid", "cvm_s:qmc", "cvm_s:qmc_narrow"}  # pf with each compared sampler, CVM-S with those it takes
     assert set(report["cvm"]) == {"eth"}  # one ETH/UCY fold in the tiny config: no five-scene mean
     assert report["cvm"]["eth"]["targets"] > 0 and report["cvm"]["eth"]["ADE"] > 0
     assert "minADE_20" in report["cvm_s"]["eth"] and "ADE" not in report["cvm_s"]["eth"]
