@@ -2,8 +2,10 @@
 
 SDD's side files in another layout or shape (class 1), files larger than memory (class 3, sparse: no
 disk), YAML whose aliases expand without bound (class 4), booleans where numbers belong (class 7), and
-characters that ``str.splitlines`` takes for line ends (class 8). Each case: one ``error:`` line naming
-the file (and line), exit code 2, nothing written, in bounded time (an alarm fails a hang).
+characters that ``str.splitlines`` takes for line ends (class 8); predict's CSV as a hostile user writes it,
+and the MLflow model's tables and params (class 9, issue 37 c).
+Each case: one ``error:`` line naming the file (and line), exit code 2, nothing written, in bounded time (an
+alarm fails a hang).
 """
 
 from __future__ import annotations
@@ -27,7 +29,8 @@ from potential_field.cli import main as cli_main
 from potential_field.config import MAX_YAML_NODES, run_stage
 from potential_field.errors import InputError
 from potential_field.paths import MAX_INPUT_BYTES, readable_file
-from potential_field.prediction.user_tracks import check_tracks
+from potential_field.prediction.mlflow_model import FoldModel, prediction_config
+from potential_field.prediction.user_tracks import LINE, Scene, check_tracks, read_tracks
 from test_reliability import fails_with, no_files_under
 from test_scene_checks import ETH_H, ETH_TEST, H_SDD  # ETH_TEST: the first split file ingest reads
 
@@ -272,7 +275,7 @@ def test_predict_refuses_boolean_coordinates(real_project: Path, capsys) -> None
     mixed.loc[3, "x"] = True
     data_cfg = {"limits": {"world_bound_m": 1e4, "max_speed_mps": 15.0}, "seconds_per_step": 0.4, "frames_per_step": 10}
     with pytest.raises(InputError, match=r"^model_input: x True is a boolean, not a number$"):
-        check_tracks(mixed, data_cfg, "eth_ucy", Path("model_input"), lines=False)
+        check_tracks(mixed, data_cfg, "eth_ucy", Path("model_input"), None)
 
 
 # --- class 8: lines are counted on "\n" only --------------------------------------------------------
@@ -306,3 +309,131 @@ def test_yaml_line_numbers_count_newlines_only(real_project: Path, capsys, char:
         fails_with(capsys, _ingest("eth_ucy"), "mapping values are not allowed here", "params.yaml:20:")
     else:
         fails_with(capsys, _ingest("eth_ucy"), f"unacceptable character #x{ord(char):04x} (special characters are not allowed)", "params.yaml:2:")
+
+
+# --- class 9: predict's tracks as a hostile user writes them (issue 37 c) ------------------------
+
+
+def _tracks_csv_lines() -> list[str]:
+    """tracks.csv of the real ETH test file's first 60 rows, as lines (header: line 1)."""
+    _tracks_of(ETH_TEST).head(60).to_csv("tracks.csv", index=False)
+    return Path("tracks.csv").read_text().splitlines(keepends=True)
+
+
+def _blank_lines_then(lines: list[str], number: int, line: str) -> str:
+    """Two blank lines and one of spaces after line 3, then ``line`` in place of the file's line ``number``
+    (counted with the three inserted): pandas skipped the three and named line ``number - 3``."""
+    spaced = [*lines[:3], "\n", "\n", "   \t \n", *lines[3:]]
+    spaced[number - 1] = line
+    return "".join(spaced)
+
+
+def _one_more_field(lines: list[str]) -> str:
+    """Every data row one field longer than the header: pandas took the first column as the index and
+    read agent ids as frames, x as agent ids, y as x."""
+    return "".join([lines[0], *(line.rstrip("\n") + ",7\n" for line in lines[1:])])
+
+
+CSV_CASES = [
+    # (id, the file from the lines of a good one, the whole error line after "error: tracks.csv")
+    ("blank_lines_before_a_nan", lambda ls: _blank_lines_then(ls, 13, "780,2,nan,4.0\n"), ":13: x 'nan' is not a finite number"),
+    ("blank_lines_crlf", lambda ls: _blank_lines_then(ls, 13, "780,2,nan,4.0\n").replace("\n", "\r\n"), ":13: x 'nan' is not a finite number"),
+    ("blank_lines_before_a_short_row", lambda ls: _blank_lines_then(ls, 10, "780,2,4.0\n"), ":10: expected 4 columns, found 3"),
+    ("blank_lines_before_an_extra_field", lambda ls: _blank_lines_then(ls, 10, "780,2,4.0,1.0,9\n"), ":10: expected 4 columns, found 5"),
+    ("blank_lines_before_a_duplicate_row", lambda ls: _blank_lines_then(ls, 12, ls[5]), ":12: duplicate row for frame 810, agent 1"),
+    ("blank_lines_before_a_fast_step", lambda ls: _blank_lines_then(ls, 40, ls[36].rsplit(",", 2)[0] + ",40.0,40.0\n"),
+     ":40: agent 5 moves 52.5 m in 0.4 s since line 35 (131.4 m/s), faster than data.eth_ucy.limits.max_speed_mps = 15"),
+    ("blank_lines_before_an_off_grid_frame", lambda ls: _blank_lines_then(ls, 9, "785,99,8.0,5.0\n"), ":9: frame 785 is off the grid of 10 frames per step ending at frame 940"),
+    ("lone_carriage_return", lambda ls: "".join([*ls[:3], ls[3].rstrip("\n") + "\r" + ls[4], *ls[5:]]),
+     ":4: a carriage return (\\r) inside the line; lines end at \\n or \\r\\n"),
+    ("quote_open_to_the_next_line", lambda ls: "".join([*ls[:3], '780,"2\n', '",4.0,1.0\n', *ls[3:]]), ":4: a quoted field runs past the end of the line (a quote left open)"),
+    ("every_row_one_field_more", _one_more_field, ":2: expected 4 columns, found 5"),
+    ("a_column_twice", lambda ls: "".join([ls[0].rstrip("\n") + ",x\n", *(line.rstrip("\n") + ",0.5\n" for line in ls[1:])]),
+     ": column x appears 2 times; give each of frame, agent_id, x, y once"),
+    ("blank_lines_only", lambda ls: "\n\n  \n", ": tracks file has no data rows"),
+    ("zero_bytes", lambda ls: "", ": tracks file has no data rows"),
+]
+
+
+@pytest.mark.parametrize(("change", "error"), [c[1:] for c in CSV_CASES], ids=[c[0] for c in CSV_CASES])
+def test_predict_names_the_csv_line_an_editor_shows(real_project: Path, capsys, change: Callable[[list[str]], str], error: str) -> None:
+    """Lines are counted on "\\n" (``read_csv_text``); before, pandas dropped blank lines from its count and
+    split at a lone "\\r", so each later error named an earlier line; a quote left open swallowed the next
+    line, and one field too many on every row shifted the columns."""
+    Path("tracks.csv").write_bytes(change(_tracks_csv_lines()).encode())
+    line = fails_with(capsys, lambda: cli_main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "out/p.csv"]), "", "tracks.csv")
+    assert line == f"error: tracks.csv{error}"
+    no_files_under("out")
+
+
+CSV_SPELLINGS = [
+    # (id, the same tracks written otherwise)
+    ("byte_order_mark", lambda text: "\ufeff" + text),
+    ("crlf", lambda text: text.replace("\n", "\r\n")),
+    ("blank_lines_and_no_final_newline", lambda text: "\n" + text.replace("\n", "\n\n").rstrip("\n")),
+    ("quoted_header_and_values", lambda text: "\n".join(",".join(f'"{f}"' for f in line.split(",")) for line in text.splitlines()) + "\n"),
+    ("spaces_around_fields", lambda text: text.replace(",", " , ")),
+    ("an_extra_column", lambda text: "".join(line + (",agent_type\n" if i == 0 else ",Pedestrian\n") for i, line in enumerate(text.splitlines()))),
+]
+
+
+@pytest.mark.parametrize("spell", [s[1] for s in CSV_SPELLINGS], ids=[s[0] for s in CSV_SPELLINGS])
+def test_other_spellings_of_a_csv_read_the_same_tracks(real_project: Path, real_params: dict, spell: Callable[[str], str]) -> None:
+    _tracks_csv_lines()
+    plain = read_tracks(Path("tracks.csv"), real_params["data"]["eth_ucy"]).drop(columns=LINE)
+    Path("other.csv").write_bytes(spell(Path("tracks.csv").read_text()).encode())
+    pd.testing.assert_frame_equal(read_tracks(Path("other.csv"), real_params["data"]["eth_ucy"]).drop(columns=LINE), plain)
+
+
+def _model(real_params: dict) -> FoldModel:
+    """The MLflow model of fold eth, without networks: every check runs before they would."""
+    model = FoldModel()
+    model.dataset, model.config, model.networks = "eth_ucy", prediction_config(real_params, "eth_ucy"), None
+    data = real_params["data"]["eth_ucy"]
+    model.scene = Scene.read(Path(data["root"]) / "eth" / data["image"], Path(data["root"]) / "eth" / data["homography"], data, "eth_ucy")
+    return model
+
+
+def _x_at_row_3(tracks: pd.DataFrame, value: object) -> pd.DataFrame:
+    tracks = tracks.astype({"x": object})
+    tracks.at[3, "x"] = value
+    return tracks
+
+
+MODEL_CASES = [
+    # (id, model_input from the real tracks, params, the error)
+    ("a_column_twice", lambda t: pd.concat([t, t[["x"]]], axis=1), {}, "model_input: column x appears 2 times; give each of frame, agent_id, x, y once"),
+    ("not_a_dataframe", lambda t: t.to_dict("list"), {}, "model_input: tracks must be a pandas DataFrame with columns frame, agent_id, x, y, found a dict"),
+    ("frames_as_durations", lambda t: t.assign(frame=t.frame.to_numpy().astype("timedelta64[s]")), {}, "model_input: column frame holds timedelta64[s] values, need integers"),
+    ("complex_x", lambda t: t.assign(x=t.x + 1j), {}, f"model_input: x {complex(_tracks_of(ETH_TEST).x[0] + 1j)} is a complex number, not a real one"),
+    ("x_an_integer_beyond_float64", lambda t: _x_at_row_3(t, -(10**400)), {}, "model_input: x is an integer of 401 digits, beyond float64"),
+    ("k_a_fraction", lambda t: t, {"k": 1.5}, "params.k: must be an integer, found 1.5"),
+    ("k_text", lambda t: t, {"k": "abc"}, "params.k: must be an integer, found 'abc'"),
+    ("k_a_boolean", lambda t: t, {"k": True}, "params.k: must be an integer, found True"),
+    ("seed_text", lambda t: t, {"seed": "x"}, "params.seed: must be an integer, found 'x'"),
+]
+
+
+@pytest.mark.parametrize(("make", "params", "error"), [c[1:] for c in MODEL_CASES], ids=[c[0] for c in MODEL_CASES])
+def test_the_mlflow_model_refuses_a_bad_table_in_one_line(real_project: Path, real_params: dict, make, params: dict, error: str) -> None:
+    """Before: an AttributeError (a column twice, no DataFrame), a TypeError (durations), an OverflowError (an
+    integer x beyond float64), a ValueError (``k`` as text); a complex x lost its imaginary part and ``k=1.5``
+    drew one sample."""
+    with pytest.raises(InputError) as raised:
+        _model(real_params).predict(None, make(_tracks_of(ETH_TEST)), params)
+    assert str(raised.value) == error
+
+
+NOT_FINITE = ["nan", "NaN", "-nan", "n/a", "NA", "null", "None", "#N/A", "1.#QNAN", "", "inf", "Infinity", "-inf", "INF", "1e309", "1.#INF", "9" * 400]
+
+
+@pytest.mark.parametrize("spelling", NOT_FINITE, ids=[s[:12] or "empty" for s in NOT_FINITE])
+def test_nan_and_inf_in_any_spelling_are_refused(real_project: Path, real_params: dict, spelling: str) -> None:
+    """The message shows the text as the file holds it (pandas turned most of these into nan or inf first)."""
+    lines = _tracks_csv_lines()
+    lines[5] = lines[5].split(",")[0] + f",1,{spelling},4.0\n"
+    Path("tracks.csv").write_text("".join(lines))
+    with pytest.raises(InputError) as raised:
+        read_tracks(Path("tracks.csv"), real_params["data"]["eth_ucy"])
+    assert str(raised.value) == f"tracks.csv:6: x {spelling!r} is not a finite number"
+

@@ -327,7 +327,7 @@ TRACK_CASES = [
     ("csv_agent_beyond_int64", lambda p: _csv_text(p, 1, "9223372036854775808"), "agent_id '9223372036854775808' is outside the int64 range", "tracks.csv:5:"),
     ("csv_agent_1e30", lambda p: _csv_text(p, 1, "1e30"), "agent_id '1e30' is not an integer", "tracks.csv:5:"),
     ("csv_frame_text", lambda p: _csv_text(p, 0, "30a"), "frame '30a' is not an integer", "tracks.csv:5:"),
-    ("csv_frame_empty", lambda p: _csv_text(p, 0, ""), "frame nan is not an integer", "tracks.csv:5:"),
+    ("csv_frame_empty", lambda p: _csv_text(p, 0, ""), "frame '' is not an integer", "tracks.csv:5:"),
     ("parquet_float_agent_fraction", lambda p: _parquet(p, _with("agent_id", 3, 1.5, float)), "agent_id 1.5 is not an integer", "tracks.parquet:"),
     ("parquet_float_agent_1e30", lambda p: _parquet(p, _with("agent_id", 3, 1e30, float)), "agent_id 1e+30 is outside the int64 range", "tracks.parquet:"),
     ("parquet_float_frame_nan", lambda p: _parquet(p, _with("frame", 3, np.nan, float)), "frame nan is not an integer", "tracks.parquet:"),

@@ -233,7 +233,7 @@ def test_predict_on_a_test_window_gives_evaluate_s_pf_prediction(trained_fold: d
         )
         scene = user_tracks.Scene.read(Path(data_cfg["root"]) / target.scene / data_cfg["image"],
                                        Path(data_cfg["root"]) / target.scene / data_cfg["homography"], data_cfg, "eth_ucy")  # fmt: skip
-        window = user_tracks.observed_window(user_tracks.check_tracks(tracks, data_cfg, "eth_ucy", Path("window"), lines=False), obs_len, frames_per_step, Path("window"), False)
+        window = user_tracks.observed_window(user_tracks.check_tracks(tracks, data_cfg, "eth_ucy", Path("window"), None), obs_len, frames_per_step, Path("window"))
         agents, futures = user_tracks.predict_tracks(
             window, scene.image, scene.image_to_world, networks, geometry_of(params["fields"]["eth_ucy"]), params["fields"]["eth_ucy"], 2, 0,
             8, float(data_cfg["seconds_per_step"]), int(params["model"]["social"]["max_neighbours"]), params["sampler"],

@@ -116,11 +116,11 @@ OWN_SCENE = ["--image", "mine/scene.png", "--homography", "mine/H.txt"]
 PREDICT_CASES = [
     # (id, corruption, extra arguments, message, where)
     ("duplicate_row", lambda: _write_lines(_lines() + [_lines()[3]]), [], "duplicate row for frame", "tracks.csv:50:"),
-    ("extra_field", lambda: _write_lines(_lines()[:5] + ["40,2,1.0,2.0,9\n"] + _lines()[5:]), [], "Expected 4 fields in line 6, saw 5", "tracks.csv:"),
-    ("truncated_line", lambda: _write_lines(_lines()[:-1] + [_lines()[-1][:6]]), [], "is not a finite number", "tracks.csv:49:"),
-    ("inf", lambda: _write_lines(_lines()[:7] + ["60,1,inf,2.0\n"] + _lines()[8:]), [], "x inf is not a finite number", "tracks.csv:8:"),
+    ("extra_field", lambda: _write_lines(_lines()[:5] + ["40,2,1.0,2.0,9\n"] + _lines()[5:]), [], "expected 4 columns, found 5", "tracks.csv:6:"),
+    ("truncated_line", lambda: _write_lines(_lines()[:-1] + [_lines()[-1][:6]]), [], "expected 4 columns, found 3", "tracks.csv:49:"),
+    ("inf", lambda: _write_lines(_lines()[:7] + ["60,1,inf,2.0\n"] + _lines()[8:]), [], "x 'inf' is not a finite number", "tracks.csv:8:"),
     ("header_only", lambda: _write_lines(_lines()[:1]), [], "tracks file has no data rows", "tracks.csv:"),
-    ("zero_bytes", lambda: Path("tracks.csv").write_bytes(b""), [], "cannot read tracks", "tracks.csv:"),
+    ("zero_bytes", lambda: Path("tracks.csv").write_bytes(b""), [], "tracks file has no data rows", "tracks.csv:"),
     ("not_utf8", lambda: Path("tracks.csv").write_bytes("".join(_lines()[:3]).encode() + b"\xff,1,2,3\n"), [], "not UTF-8 text", "tracks.csv:4:"),
     ("sampling_step_changes_mid_file", lambda: _shift_tail(5), [], "is off the grid of 10 frames per step", "tracks.csv:2:"),
     ("image_missing", lambda: Path("mine/scene.png").unlink(), OWN_SCENE, "scene image is missing", "mine/scene.png:"),

@@ -76,8 +76,7 @@ def predict(args: argparse.Namespace) -> None:
     checkpoints = [args.models / "eth_ucy" / fold / f"{name}.ckpt" for name in NETWORKS]
     outputs = [("--out", args.out, TABLE_FORMATS), ("--plot", args.plot, plot_formats())]
     check_outputs(outputs, [args.tracks, scene.image_file, scene.homography_file, args.params, *checkpoints])
-    lines = args.tracks.suffix != ".parquet"  # a CSV's rows are file lines
-    window = checked_window(read_tracks(args.tracks, data_cfg), scene, params, "eth_ucy", args.tracks, lines)
+    window = checked_window(read_tracks(args.tracks, data_cfg), scene, params, "eth_ucy", args.tracks)
     targets = [path for _, path, _ in outputs if path is not None]
     with atomic_paths(targets) as temporaries:  # every output writable before the networks load; all or none
         networks = fold_networks(args.models / "eth_ucy" / fold, params, "eth_ucy", args.precision, owner=("eth_ucy", fold))

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import numbers
 import shutil
 import subprocess
 import tempfile
@@ -134,6 +135,17 @@ def _scene(given: Mapping[str, Any] | None, where: str, config: Mapping[str, Any
     return Scene.read(Path(image), Path(homography), config["data"][dataset], dataset)
 
 
+def _integer(params: Mapping[str, Any], key: str, default: int | None) -> int | None:
+    """``params[key]`` as an int (``default`` where absent or None): text, a fraction or a boolean is refused,
+    where ``int()`` raised a ValueError or truncated (``k=1.5`` drew 1 sample, ``k=True`` 1)."""
+    value = params.get(key)
+    if value is None:
+        return default
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise InputError(f"params.{key}", f"must be an integer, found {value!r}")
+    return int(value)
+
+
 class FoldModel(mlflow.pyfunc.PythonModel):
     """A fold's trained networks as a pyfunc: tracks DataFrame in, ``potential-field predict``'s table out."""
 
@@ -158,9 +170,8 @@ class FoldModel(mlflow.pyfunc.PythonModel):
         scene = _scene(params, "params", self.config, self.dataset) or self.scene
         if scene is None:
             raise InputError("params.image/params.homography", "this model has no default scene: give the scene image and its homography")
-        k = params.get("k")
-        table = predict_dataframe(model_input, scene, self.networks, self.config, self.dataset, None if k is None else int(k),
-                                  int(params.get("seed", 0)), self.config["sampler"])  # fmt: skip
+        table = predict_dataframe(model_input, scene, self.networks, self.config, self.dataset, _integer(params, "k", None),
+                                  _integer(params, "seed", 0), self.config["sampler"])  # fmt: skip
         return table.to_pandas()
 
 

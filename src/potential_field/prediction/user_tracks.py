@@ -16,6 +16,8 @@ command line and the MLflow model (``prediction/mlflow_model.py``) run the same 
 
 from __future__ import annotations
 
+import csv
+import sys
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,9 +29,9 @@ import pyarrow as pa
 import torch
 
 from potential_field.data.checks import check_image, load_homography
-from potential_field.data.limits import check_frame_span, check_positions
+from potential_field.data.limits import check_frame_span, check_positions, line_of
 from potential_field.data.scene_checks import check_world_tracks, scene_limits
-from potential_field.data.text_table import exact_integers
+from potential_field.data.text_table import exact_integers, numbered_lines
 from potential_field.errors import InputError
 from potential_field.fields.neighbours import neighbour_states
 from potential_field.fields.targets import neighbours_field, observe_targets, observed_features
@@ -42,6 +44,8 @@ from potential_field.prediction.predictor import FULL, FoldNetworks, predict_fie
 from potential_field.prediction.samplers import draw_noise
 
 REQUIRED = ("frame", "agent_id", "x", "y")
+BOOLEAN_TEXT = frozenset({"True", "TRUE", "true", "False", "FALSE", "false"})  # what pandas' read_csv read as booleans
+LINE = "line"  # the column of checked tracks read from a CSV that holds each row's line in the file
 
 
 class Window(NamedTuple):
@@ -71,68 +75,140 @@ class Scene:
         return cls(read_image(image_file), image_to_world, image_file, homography_file)
 
 
-def _line(row: int, lines: bool) -> int | None:
-    """The file line of table row ``row`` where the table has lines: a CSV file's header is line 1."""
-    return row + 2 if lines else None
+def _line(tracks: pd.DataFrame, row: int) -> int | None:
+    """The file line of row ``row`` of checked ``tracks`` (``check_tracks``); None where they hold none (Parquet, a DataFrame)."""
+    return int(tracks[LINE].iloc[row]) if LINE in tracks.columns else None
 
 
 def read_tracks(path: Path, data_cfg: Mapping[str, Any], dataset: str = "eth_ucy") -> pd.DataFrame:
     """Validated tracks of a readable CSV (UTF-8) or Parquet file (``check_tracks``; ``data_cfg``: the
-    ``data.<dataset>`` config, whose networks predict)."""
-    if path.suffix == ".parquet":
-        readable_file(path, "tracks file is missing")
-    else:
-        read_text(path, "tracks file is missing")  # UTF-8, or the line of the first bad byte
-    try:  # identifiers as text, never through float64 (exact_integers)
-        table = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path, dtype={"frame": str, "agent_id": str})
-    except (ValueError, OSError, pd.errors.ParserError) as exc:
+    ``data.<dataset>`` config, whose networks predict); a CSV's rows keep their file line (column ``line``)."""
+    if path.suffix != ".parquet":
+        table, lines = read_csv_text(path)
+        return check_tracks(table, data_cfg, dataset, path, lines)
+    readable_file(path, "tracks file is missing")
+    try:
+        table = pd.read_parquet(path)
+    except (ValueError, OSError) as exc:
         raise InputError(path, f"cannot read tracks ({exc})") from None
-    return check_tracks(table, data_cfg, dataset, path, lines=path.suffix != ".parquet")
+    return check_tracks(table, data_cfg, dataset, path, None)
 
 
-def check_tracks(table: pd.DataFrame, data_cfg: Mapping[str, Any], dataset: str, source: Path, lines: bool) -> pd.DataFrame:
-    """Validated tracks (frame, agent_id int64; x, y float64) of a table: the required columns, frames
-    and agent ids exact integers, x and y finite, no duplicate (frame, agent), positions and speeds
-    within ``data_cfg["limits"]``. Errors name ``source``, and a row's file line where ``lines``."""
+def read_csv_text(path: Path) -> tuple[pd.DataFrame, np.ndarray]:
+    """A CSV with a header line as a table of text cells (stripped of surrounding white space; identifiers
+    stay text, never float64: ``exact_integers``), and each data row's line in the file (R,), counted as
+    editors count them, on "\\n" (``numbered_lines``: a CRLF's "\\r" dropped).
+
+    Blank lines are skipped but counted, a field may not run past the end of its line (a quote left
+    open), and every row has as many fields as the header: pandas, which read these files before,
+    dropped blank lines and split lines at a lone "\\r" (so every later error named an earlier line),
+    let a quoted field swallow the next lines, and took a first column that the header lacks as the
+    table's index, shifting every value one column to the left.
+    """
+    text = read_text(path, "tracks file is missing").removeprefix("\ufeff")  # UTF-8, or the line of the first bad byte
+    filled = [(number, content) for number, content in numbered_lines(text) if content.strip()]
+    if not filled:  # zero bytes, or blank lines only
+        raise InputError(path, "tracks file has no data rows")
+    records = csv.reader((content for _, content in filled), strict=True)
+    header: list[str] = []
+    rows: list[list[str]] = []
+    lines: list[int] = []
+    for index, (number, content) in enumerate(filled):
+        if "\r" in content:
+            raise InputError(path, "a carriage return (\\r) inside the line; lines end at \\n or \\r\\n", number)
+        try:
+            fields = next(records)
+        except csv.Error as exc:  # a quote left open at the end of the file, a field beyond the csv module's size limit
+            raise InputError(path, f"cannot read tracks ({exc})", number) from None
+        if records.line_num != index + 1:  # the reader took the next line into this record
+            raise InputError(path, "a quoted field runs past the end of the line (a quote left open)", number)
+        if not header:
+            header = [name.strip() for name in fields]
+        elif len(fields) != len(header):
+            raise InputError(path, f"expected {len(header)} columns, found {len(fields)}", number)
+        else:
+            rows.append([cell.strip() for cell in fields])
+            lines.append(number)
+    return pd.DataFrame(rows, columns=header, dtype=object), np.array(lines, np.int64)
+
+
+def check_tracks(table: pd.DataFrame, data_cfg: Mapping[str, Any], dataset: str, source: Path, lines: np.ndarray | None) -> pd.DataFrame:
+    """Validated tracks (frame, agent_id int64; x, y float64) of a table: a DataFrame with each required
+    column once, frames and agent ids exact integers, x and y finite real numbers, no duplicate (frame,
+    agent), positions and speeds within ``data_cfg["limits"]``. Errors name ``source``, and a row's file
+    line where ``lines`` (R,) holds them (a CSV's: the checked tracks keep them in column ``line``)."""
+    if not isinstance(table, pd.DataFrame):
+        raise InputError(source, f"tracks must be a pandas DataFrame with columns {', '.join(REQUIRED)}, found a {type(table).__name__}")
     missing = [c for c in REQUIRED if c not in table.columns]
     if missing:
-        raise InputError(source, f"missing columns {', '.join(missing)} (need {', '.join(REQUIRED)})")
+        found = ", ".join(repr(str(c)) for c in table.columns[:8])
+        raise InputError(source, f"missing columns {', '.join(missing)} (need {', '.join(REQUIRED)}; found {found or 'none'})")
+    repeated = [c for c in REQUIRED if (table.columns == c).sum() > 1]
+    if repeated:  # pandas renamed a CSV's second x to x.1 and read the first; a DataFrame's table["x"] would be a table
+        times = int((table.columns == repeated[0]).sum())
+        raise InputError(source, f"column {repeated[0]} appears {times} times; give each of {', '.join(REQUIRED)} once")
     if table.empty:
         raise InputError(source, "tracks file has no data rows")
-    line_numbers = np.arange(len(table)) + 2 if lines else None
-    columns = {name: exact_integers(table[name].to_numpy(), name, source, line_numbers) for name in ("frame", "agent_id")}
-    for column in ("x", "y"):
-        boolean = _booleans(table[column])
-        if boolean.any():
-            row = int(np.flatnonzero(boolean)[0])
-            raise InputError(source, f"{column} {table[column].iloc[row]} is a boolean, not a number", _line(row, lines))
-        values = pd.to_numeric(table[column], errors="coerce")
-        bad = values.isna() | ~np.isfinite(values.astype(float))
-        if bad.any():
-            row = int(np.flatnonzero(bad.to_numpy())[0])
-            value = table[column].iloc[row]
-            shown = repr(value) if isinstance(value, str) else str(value)  # 'abc', nan, inf (not np.float64(inf))
-            raise InputError(source, f"{column} {shown} is not a finite number", _line(row, lines))
-        columns[column] = values.to_numpy(np.float64)
-    check_frame_span(source, line_numbers, columns["frame"])
-    tracks = pd.DataFrame(columns)
+    columns = {name: _identifiers(table[name], name, source, lines) for name in ("frame", "agent_id")}
+    columns |= {name: _coordinates(table[name], name, source, lines) for name in ("x", "y")}
+    check_frame_span(source, lines, columns["frame"])
+    tracks = pd.DataFrame(columns | ({} if lines is None else {LINE: lines}))
     duplicate = tracks.duplicated(["frame", "agent_id"])
     if duplicate.any():
         row = int(np.flatnonzero(duplicate.to_numpy())[0])
-        raise InputError(source, f"duplicate row for frame {tracks.frame.iloc[row]}, agent {tracks.agent_id.iloc[row]}", _line(row, lines))
+        raise InputError(source, f"duplicate row for frame {tracks.frame.iloc[row]}, agent {tracks.agent_id.iloc[row]}", line_of(lines, row))
     seconds_per_frame = float(data_cfg["seconds_per_step"]) / int(data_cfg["frames_per_step"])
-    check_positions(source, line_numbers, columns["frame"], columns["agent_id"], tracks[["x", "y"]].to_numpy(), seconds_per_frame,
+    check_positions(source, lines, columns["frame"], columns["agent_id"], tracks[["x", "y"]].to_numpy(), seconds_per_frame,
                     data_cfg["limits"], f"data.{dataset}.limits")  # fmt: skip
     return tracks
 
 
+def _identifiers(column: pd.Series, name: str, source: Path, lines: np.ndarray | None) -> np.ndarray:
+    """(R,) int64 of a frame or agent id column (``exact_integers``); a date or duration column is refused
+    by its type (its values are no frame numbers, and ``exact_integers`` cannot show them)."""
+    if column.dtype.kind in "mM":
+        raise InputError(source, f"column {name} holds {column.dtype} values, need integers")
+    return exact_integers(column.to_numpy(), name, source, lines)
+
+
+def _coordinates(column: pd.Series, name: str, source: Path, lines: np.ndarray | None) -> np.ndarray:
+    """(R,) float64 of an x or y column: finite real numbers; a boolean (``pd.to_numeric`` would read it
+    as 0 or 1), a complex number (whose imaginary part float64 would drop) and an integer beyond float64
+    (on which ``pd.to_numeric`` raises an OverflowError) are refused."""
+    for what, found in (("a boolean, not a number", _booleans(column)), ("a complex number, not a real one", _complex(column))):
+        if found.any():
+            row = int(np.flatnonzero(found)[0])
+            raise InputError(source, f"{name} {column.iloc[row]} is {what}", line_of(lines, row))
+    try:
+        values = pd.to_numeric(column, errors="coerce")
+    except OverflowError:
+        row = next(i for i, value in enumerate(column) if isinstance(value, int) and abs(value) > sys.float_info.max)
+        raise InputError(source, f"{name} is an integer of {len(str(abs(column.iloc[row])))} digits, beyond float64", line_of(lines, row)) from None
+    bad = values.isna() | ~np.isfinite(values.astype(float))
+    if bad.any():
+        row = int(np.flatnonzero(bad.to_numpy())[0])
+        value = column.iloc[row]
+        shown = repr(value) if isinstance(value, str) else str(value)  # 'abc', nan, inf (not np.float64(inf))
+        raise InputError(source, f"{name} {shown} is not a finite number", line_of(lines, row))
+    return values.to_numpy(np.float64)
+
+
+def _complex(column: pd.Series) -> np.ndarray:
+    """(R,) bool: the values that are complex numbers (a complex column, or complex values among others)."""
+    if column.dtype.kind == "c":
+        return np.ones(len(column), bool)
+    if column.dtype == object:
+        return np.array([isinstance(value, complex | np.complexfloating) for value in column], bool)
+    return np.zeros(len(column), bool)
+
+
 def _booleans(column: pd.Series) -> np.ndarray:
     """(R,) bool: the values that are booleans, which ``pd.to_numeric`` would read as 0 and 1 (a Parquet
-    bool column, a CSV column of True/False, a DataFrame's Python bools)."""
+    bool column, a DataFrame's Python bools, a CSV's True or False)."""
     if pd.api.types.is_bool_dtype(column.dtype):
         return np.ones(len(column), bool)
     if column.dtype == object:
-        return np.array([isinstance(value, bool | np.bool_) for value in column], bool)
+        return np.array([isinstance(value, bool | np.bool_) or (isinstance(value, str) and value in BOOLEAN_TEXT) for value in column], bool)
     return np.zeros(len(column), bool)
 
 
@@ -154,12 +230,12 @@ def _limited(value: int, limits: Mapping[str, Any], key: str, where: str, what: 
         raise InputError(where, f"{value} {what}, more than predict.{key}={limits[key]} (conf/predict/default.yaml: one call's memory bound)")
 
 
-def checked_window(tracks: pd.DataFrame, scene: Scene, config: Mapping[str, Any], dataset: str, source: Path, lines: bool) -> Window:
+def checked_window(tracks: pd.DataFrame, scene: Scene, config: Mapping[str, Any], dataset: str, source: Path) -> Window:
     """The observed window of checked ``tracks`` (``check_tracks``): at most ``predict.max_agents``
     agents, frames on the dataset's grid, and the tracks inside the scene image through its homography."""
     data_cfg = config["data"][dataset]
     _limited(tracks.agent_id.nunique(), config["predict"], "max_agents", str(source), "agents")
-    window = observed_window(tracks, int(config["windows"][dataset]["obs_len"]), int(data_cfg["frames_per_step"]), source, lines)
+    window = observed_window(tracks, int(config["windows"][dataset]["obs_len"]), int(data_cfg["frames_per_step"]), source)
     image_hw = (int(scene.image.shape[0]), int(scene.image.shape[1]))
     check_world_tracks(tracks[["x", "y"]].to_numpy(), scene.image_to_world, scene.homography_file, scene.image_file, image_hw,
                        source, scene_limits(data_cfg, dataset))  # the tracks must fall into the image through H  # fmt: skip
@@ -173,14 +249,14 @@ def fold_networks(fold_dir: Path, config: Mapping[str, Any], dataset: str, preci
     return FoldNetworks.load(fold_dir, config["model"], geometry.hw, int(windows["obs_len"]), int(windows["pred_len"]), precision, owner=owner)
 
 
-def observed_window(tracks: pd.DataFrame, obs_len: int, frames_per_step: int, source: Path, lines: bool) -> Window:
-    """The last obs_len grid frames of checked ``tracks`` (errors name ``source``, and a file line where ``lines``)."""
+def observed_window(tracks: pd.DataFrame, obs_len: int, frames_per_step: int, source: Path) -> Window:
+    """The last obs_len grid frames of checked ``tracks`` (errors name ``source``, and a file line where the tracks hold one)."""
     last = int(tracks.frame.max())
     offset = last - tracks.frame.to_numpy()
     off_grid = np.flatnonzero(offset % frames_per_step != 0)
     if len(off_grid):
         row = int(off_grid[0])
-        raise InputError(source, f"frame {tracks.frame.iloc[row]} is off the grid of {frames_per_step} frames per step ending at frame {last}", _line(row, lines))
+        raise InputError(source, f"frame {tracks.frame.iloc[row]} is off the grid of {frames_per_step} frames per step ending at frame {last}", _line(tracks, row))
     step = obs_len - 1 - offset // frames_per_step
     rows = tracks[(step >= 0)]
     step = step[step >= 0]
@@ -273,7 +349,7 @@ def predict_dataframe(
     file: the same checks (an InputError naming ``source``, or ``<option>k`` / ``<option>seed``) and
     the same prediction table for the same inputs and seed."""
     k = check_sampling(config, k, seed, option)
-    window = checked_window(check_tracks(tracks, config["data"][dataset], dataset, source, lines=False), scene, config, dataset, source, lines=False)
+    window = checked_window(check_tracks(tracks, config["data"][dataset], dataset, source, None), scene, config, dataset, source)
     return predict_table(window, scene, networks, config, dataset, k, seed, sampler).table
 
 
