@@ -3,7 +3,7 @@
 SDD's side files in another layout or shape (class 1), files larger than memory (class 3, sparse: no
 disk), YAML whose aliases expand without bound (class 4), booleans where numbers belong (class 7), and
 characters that ``str.splitlines`` takes for line ends (class 8); predict's CSV as a hostile user writes it,
-and the MLflow model's tables and params (class 9, issue 37 c).
+the MLflow model's tables and params, and conf/ interpolations and override syntax (class 9, issue 37 c).
 Each case: one ``error:`` line naming the file (and line), exit code 2, nothing written, in bounded time (an
 alarm fails a hang).
 """
@@ -437,3 +437,42 @@ def test_nan_and_inf_in_any_spelling_are_refused(real_project: Path, real_params
         read_tracks(Path("tracks.csv"), real_params["data"]["eth_ucy"])
     assert str(raised.value) == f"tracks.csv:6: x {spelling!r} is not a finite number"
 
+
+# --- class 9: interpolations and override syntax given to `make params` (issue 37 c) -------------
+
+
+def _expanding(levels: int) -> list[str]:
+    """Overrides of ``levels`` lists, each ten interpolations of the one above: 10^levels values once resolved."""
+    refs = lambda i: "[" + ",".join([f"${{l{i - 1}}}"] * 10) + "]"  # noqa: E731
+    return ["+l0=[" + ",".join(["1"] * 10) + "]", *(f"+l{i}={refs(i)}" for i in range(1, levels))]
+
+
+COMPOSE_CASES = [
+    # (id, overrides, the whole error line)
+    ("interpolation_of_itself", ["+x=${x}"], "error: conf: x: Recursive interpolation detected"),
+    ("interpolation_cycle", ["eval.seed=${eval.k_samples}", "eval.k_samples=${eval.seed}"], "error: conf: eval.k_samples: Recursive interpolation detected"),
+    ("interpolation_of_its_parent", ["+a=[${a}]"], "error: conf: a[0]: Interpolation to parent node detected"),
+    ("missing_interpolation_target", ["eval.k_samples=${eval.nope}"], "error: conf: eval.k_samples: Interpolation key 'eval.nope' not found"),
+    ("unknown_resolver", ["eval.k_samples=${nope:1}"], "error: conf: eval.k_samples: Unsupported interpolation type nope"),
+    ("chain_to_a_bad_value", ["eval.k_samples=${eval.seed}"], "error: conf: eval.k_samples: must be greater than or equal to 1, found 0"),
+    ("long_chain", [*(f"+c{i}=${{c{i + 1}}}" for i in range(150)), "+c150=1"],
+     "error: conf: c0: RecursionError raised while resolving interpolation: maximum recursion depth exceeded"),
+    ("group_given_a_number", ["eval=3"], "error: conf: Config group override must be a string or a list. Got int (in the overrides eval=3)"),
+    ("no_key", ["=3"], "error: conf: Config group override must be a string or a list. Got int (in the overrides =3)"),
+    ("an_option_argparse_does_not_know", ["-m"], "error: conf: unrecognized arguments: -m"),
+    ("out_without_a_path", ["--out"], "error: conf: argument --out: expected one argument"),
+    ("interpolations_expanding_to_a_million_values", _expanding(7),
+     f"error: conf: the composed config has more than {MAX_YAML_NODES} nodes with its interpolations expanded (potential_field.config.MAX_YAML_NODES)"),
+]
+
+
+@pytest.mark.parametrize(("overrides", "error"), [c[1:] for c in COMPOSE_CASES], ids=[c[0] for c in COMPOSE_CASES])
+def test_compose_refuses_bad_interpolations_in_one_line(real_project: Path, capsys, overrides: list[str], error: str) -> None:
+    """Before: ``=3`` and ``eval=3`` were a ValueError traceback (exit code 1), ``-m`` argparse's usage and
+    error on two lines; 10^7 values from seven override lines resolved for ever (under the deadline); the
+    interpolation errors named no key."""
+    shutil.copytree(REPO / "conf", "conf")
+    before = Path("params.yaml").read_bytes()
+    line = fails_with(capsys, lambda: run_stage(compose_stage.main, overrides), "", "conf:")
+    assert line == error
+    assert Path("params.yaml").read_bytes() == before
