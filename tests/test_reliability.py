@@ -131,7 +131,7 @@ PREDICT_CASES = [
     ("homography_not_numeric", lambda: Path("mine/H.txt").write_text("1 0 0\n0 one 0\n0 0 1\n"), OWN_SCENE, "homography is not numeric", "mine/H.txt:"),
     ("image_without_homography", lambda: None, ["--image", "mine/scene.png"], "give both your scene image and its homography", "--image/--homography:"),
     ("no_samples", lambda: None, ["--scene", "eth", "--k", "0"], "needs at least one sample, got 0", "--k:"),
-    ("unknown_sampler", lambda: None, ["--scene", "eth", "--sampler", "best"], "unknown sampler 'best' (known: iid, qmc, mixture, endpoint)", "--sampler:"),
+    ("unknown_sampler", lambda: None, ["--scene", "eth", "--sampler", "best"], "unknown sampler 'best' (known: iid, qmc, qmc_narrow, mixture, endpoint)", "--sampler:"),
     ("fold_not_trained", lambda: None, ["--scene", "eth"], "checkpoint of the env network is missing (written by stage train@eth; rerun it: dvc repro train@eth)", "models/eth_ucy/eth/env.ckpt:"),
 ]
 
