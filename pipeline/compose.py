@@ -76,8 +76,10 @@ def expanded_nodes(config: Node, source: Path) -> int:
         if node._is_interpolation():
             try:
                 node = node._dereference_node()
-            except OmegaConfBaseException as exc:
-                raise InputError(source, f"{node._get_full_key(None)}: {exc}") from None
+            except OmegaConfBaseException as exc:  # Python's recursion message differs with the stack it is hit at: one line of our own
+                deep = isinstance(exc.__cause__, RecursionError) or "RecursionError" in str(exc)
+                reason = "interpolations nested too deep to resolve (a chain past Python's recursion limit)" if deep else str(exc)
+                raise InputError(source, f"{node._get_full_key(None)}: {reason}") from None
         if id(node) not in counted:
             counted[id(node)] = (node, 0)  # while its children are counted
             children: list[Node] = []

@@ -456,7 +456,7 @@ COMPOSE_CASES = [
     ("unknown_resolver", ["eval.k_samples=${nope:1}"], "error: conf: eval.k_samples: Unsupported interpolation type nope"),
     ("chain_to_a_bad_value", ["eval.k_samples=${eval.seed}"], "error: conf: eval.k_samples: must be greater than or equal to 1, found 0"),
     ("long_chain", [*(f"+c{i}=${{c{i + 1}}}" for i in range(150)), "+c150=1"],
-     "error: conf: c0: RecursionError raised while resolving interpolation: maximum recursion depth exceeded"),
+     "error: conf: c0: interpolations nested too deep to resolve (a chain past Python's recursion limit)"),
     ("group_given_a_number", ["eval=3"], "error: conf: Config group override must be a string or a list. Got int (in the overrides eval=3)"),
     ("no_key", ["=3"], "error: conf: Config group override must be a string or a list. Got int (in the overrides =3)"),
     ("an_option_argparse_does_not_know", ["-m"], "error: conf: unrecognized arguments: -m"),
