@@ -219,18 +219,32 @@ figures:
         kind: long
         fold: zara1
         source_file: crowds_zara01.txt
+        benchmark: eth_ucy
+        dataset: eth_ucy
       eth_turn:
         kind: turn
         fold: eth
         source_file: biwi_eth.txt
+        benchmark: eth_ucy
+        dataset: eth_ucy
       hotel_long:
         kind: long
         fold: hotel
         source_file: biwi_hotel.txt
+        benchmark: eth_ucy
+        dataset: eth_ucy
       univ_social:
         kind: social
         fold: univ
         source_file: students003.txt
+        benchmark: eth_ucy
+        dataset: eth_ucy
+      trajnet_long:
+        kind: long
+        fold: trajnet
+        source_file: test/hyang_1.txt
+        benchmark: sdd
+        dataset: sdd_trajnet
   social:
     fold: zara1
     model: full
@@ -406,7 +420,7 @@ model:
     depth: 3
     stem_stride: 2
   modes:
-    count: 0
+    count: 20
     base_width: 8
     depth: 3
     stem_stride: 2
@@ -502,9 +516,9 @@ ablation:
   - inertial
   - no_social
 sampler:
-  name: qmc
+  name: modes
   social_force: true
-  temperature: 0.85
+  spread: 0.0
 samplers:
   iid:
     name: iid
@@ -531,6 +545,10 @@ samplers:
     temperature: 1.0
     turn_scale: 0.0
     accel_scale: 0.0
+  modes:
+    name: modes
+    social_force: true
+    spread: 0.0
 seeds:
   training:
   - 1

@@ -15,12 +15,13 @@ defaults:
   - train: default
   - trainer: cpu
   - ablation: all
-  - sampler: qmc_narrow            # the headline best-of-K sampler, of every potential-field method (one token: -S sampler=iid)
+  - sampler: modes                 # the headline best-of-K sampler, of every potential-field method (one token: -S sampler=iid)
   - sampler@samplers.iid: iid      # every sampler evaluated side by side (pf:<name>)
   - sampler@samplers.qmc: qmc
   - sampler@samplers.qmc_narrow: qmc_narrow
   - sampler@samplers.mixture: mixture
   - sampler@samplers.endpoint: endpoint
+  - sampler@samplers.modes: modes
   - seeds: default
   - profile: default
   - _self_

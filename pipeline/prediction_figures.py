@@ -1,5 +1,5 @@
-"""DVC stage ``prediction_figures@<example>``: a Figure-4/5-style picture of the fine-tuned model's predictions
-and the same agent before and after fine-tuning -> docs/figures/predictions/<example>{,_finetuning}.png (the dashboard logs them into MLflow)."""
+"""DVC stage ``prediction_figures@<example>``: a Figure-4/5-style picture of the fine-tuned model's predictions,
+the same agent before and after fine-tuning and its learned modes -> docs/figures/predictions/<example>{,_finetuning,_modes}.png (the dashboard logs them into MLflow)."""
 
 import argparse
 from pathlib import Path

@@ -281,31 +281,34 @@ stages:
   prediction_figures:
     foreach: ${figures.predictions.examples}
     do:
-      desc: a Figure-4/5-style picture of a trained fold's predictions (docs/figures/predictions/<example>.png) and the same agent before and after fine-tuning (<example>_finetuning.png); the dashboard logs them into MLflow
+      desc: a Figure-4/5-style picture of a trained fold's predictions (docs/figures/predictions/<example>.png), the same agent before and after fine-tuning (<example>_finetuning.png) and its learned modes (<example>_modes.png); the dashboard logs them into MLflow
       cmd: python -m pipeline.prediction_figures --example ${key}
       deps:
-        - data/fields/eth_ucy
-        - data/neighbours/eth_ucy
-        - data/patches/eth_ucy
-        - models/eth_ucy/${item.fold}/env.ckpt
-        - models/eth_ucy/${item.fold}/inertial.ckpt
-        - models/eth_ucy/${item.fold}/motion.ckpt
-        - models/eth_ucy/${item.fold}/speed.ckpt
-        - models/eth_ucy/${item.fold}/social.ckpt
-        - models/eth_ucy/${item.fold}/finetuned
+        - data/fields/${item.dataset}
+        - data/neighbours/${item.dataset}
+        - data/patches/${item.dataset}
+        - models/${item.benchmark}/${item.fold}/env.ckpt
+        - models/${item.benchmark}/${item.fold}/inertial.ckpt
+        - models/${item.benchmark}/${item.fold}/motion.ckpt
+        - models/${item.benchmark}/${item.fold}/speed.ckpt
+        - models/${item.benchmark}/${item.fold}/social.ckpt
+        - models/${item.benchmark}/${item.fold}/finetuned
       params:
         - figures.predictions.k_samples
         - figures.predictions.seed
         - figures.predictions.examples.${key}
-        - fields.eth_ucy
-        - windows.eth_ucy
+        - fields.${item.dataset}
+        - windows.${item.dataset}
         - model
         - sampler
-        - evaluations
+        - samplers
+        - calibrated_sampler
       outs:
         - docs/figures/predictions/${key}.png:
             cache: false
         - docs/figures/predictions/${key}_finetuning.png:
+            cache: false
+        - docs/figures/predictions/${key}_modes.png:
             cache: false
   social_figure:
     desc: what the social force F of a fold's rho does (docs/figures/predictions/social_<fold>.png; the dashboard logs it into MLflow) - a meeting and a following test target with rho's input channels, F and the predictions with and without F, and mean |F| against the distance to the nearest neighbour over the fold's test targets

@@ -48,6 +48,8 @@ TINY_OVERRIDES = [
     "robustness.folds=[eth]",  # and so does the robustness check
     "~transfer.pairs",
     "+transfer.pairs={}",  # the default pairs name folds the tiny config does not train; the e2e tests set their own
+    "~figures.predictions.examples",
+    "+figures.predictions.examples={}",  # and so do the default prediction examples; tiny_params sets its own
 ]
 
 
@@ -73,7 +75,10 @@ TINY_FIGURES = {
 def tiny_params() -> dict:
     params = compose_params(TINY_OVERRIDES)
     params["figures"]["fields"] = TINY_FIGURES  # examples from the synthetic files
-    params["figures"]["predictions"]["examples"] = {"eth_long": {"kind": "long", "fold": "eth", "source_file": "biwi_eth.txt"}}
+    params["figures"]["predictions"]["examples"] = {  # one per benchmark: the stage's deps follow the example's fold
+        "eth_long": {"kind": "long", "fold": "eth", "source_file": "biwi_eth.txt", "benchmark": "eth_ucy", "dataset": "eth_ucy"},
+        "trajnet_long": {"kind": "long", "fold": "trajnet", "source_file": "test/quad_0.txt", "benchmark": "sdd", "dataset": "sdd_trajnet"},
+    }
     params["train"]["held_out_val"] = {"sdd_trajnet": ["train/gates_4.txt"]}
     params["data"]["sdd_raw"]["split"]["val_fraction"] = 0.5  # 3 videos: 1 test, 1 val, 1 train
     params["train"]["budget"] = {net: dict(TINY_BUDGET) for net in (*NETWORKS, "finetune")}

@@ -104,7 +104,9 @@ def test_every_method_on_the_same_targets_of_a_trained_fold(trained_fold: dict) 
     assert {k: v for k, v in results["pf"].items() if k.startswith(("min", "kde", "coverage"))} == {
         k: v for k, v in results[f"pf:{headline}"].items() if k.startswith(("min", "kde", "coverage"))
     }  # the same config draws the same samples under either name
-    for method in ("pf", "pf_stagewise", "pf_no_social", "pf_inertial", "pf_switch_no_social", "pf_switch_inertial"):
+    assert tensors["sampler"]["name"] == "modes"  # the headline: the stage-wise networks learn none, so pf_stagewise has no samples
+    assert {"ADE", "FDE", "collision_rate"} <= set(results["pf_stagewise"]) and not any(k.startswith(("min", "kde", "coverage")) for k in results["pf_stagewise"])
+    for method in ("pf", "pf_no_social", "pf_inertial", "pf_switch_no_social", "pf_switch_inertial"):
         assert {"ADE", "FDE", "minADE_20", "minFDE_20", "collision_rate", "collision_rate_group", "kde_nll"} <= set(results[method])
         assert 0.0 <= results[method]["collision_rate"] <= results[method]["collision_rate_group"] <= 1.0
         assert set(results[method]["subsets"]) == {"near_2m", "approaching"}

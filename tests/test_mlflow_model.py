@@ -36,8 +36,8 @@ LOAD_AND_PREDICT = textwrap.dedent("""
     import mlflow, pandas as pd
     tracks, other = pd.read_csv("tracks.csv"), {"image": sys.argv[1], "homography": sys.argv[2]}
     model = mlflow.pyfunc.load_model("models:/potential-field-eth/latest")
-    model.predict(tracks, params={"k": 4, "seed": 3}).to_parquet("pyfunc.parquet")
-    model.predict(tracks, params={"k": 4, "seed": 3, **other}).to_parquet("pyfunc_params_scene.parquet")
+    model.predict(tracks, params={"k": 20, "seed": 3}).to_parquet("pyfunc.parquet")
+    model.predict(tracks, params={"k": 20, "seed": 3, **other}).to_parquet("pyfunc_params_scene.parquet")
     errors = []
     for bad in (tracks.groupby("agent_id").head(5), tracks.assign(x=tracks.x.where(tracks.index != 3))):
         try:
@@ -45,7 +45,7 @@ LOAD_AND_PREDICT = textwrap.dedent("""
         except Exception as exc:
             errors.append(f"{type(exc).__name__}: {exc}")
     configured = mlflow.pyfunc.load_model("models:/potential-field-eth/1", model_config=other)
-    configured.predict(tracks, params={"k": 4, "seed": 3}).to_parquet("pyfunc_config_scene.parquet")
+    configured.predict(tracks, params={"k": 20, "seed": 3}).to_parquet("pyfunc_config_scene.parquet")
     print(json.dumps(errors))
 """)
 
@@ -66,9 +66,9 @@ def test_the_registered_model_predicts_what_the_command_writes(fold: dict, capsy
     assert "register: models:/potential-field-eth/1" in out
     assert "register: skipped fold trajnet: models/sdd/trajnet/env.ckpt is missing" in out
     image = "data/raw/eth_ucy/eth/reference.png"
-    main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "cli.parquet", "--k", "4", "--seed", "3"])
+    main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "cli.parquet", "--k", "20", "--seed", "3"])
     main(["predict", "--tracks", "tracks.csv", "--image", image, "--homography", "other_H.txt", "--fold", "eth",
-          "--out", "cli_other.parquet", "--k", "4", "--seed", "3"])  # fmt: skip
+          "--out", "cli_other.parquet", "--k", "20", "--seed", "3"])  # fmt: skip
     done = subprocess.run([sys.executable, "-c", LOAD_AND_PREDICT, str(Path(image).resolve()), str(Path("other_H.txt").resolve())],
                           capture_output=True, text=True, timeout=120, env={**os.environ, "MLFLOW_TRACKING_URI": tracking_uri()})  # fmt: skip
     assert done.returncode == 0, done.stderr[-3000:]
@@ -87,11 +87,14 @@ def test_the_registered_model_predicts_what_the_command_writes(fold: dict, capsy
     config = prediction_config(fold, "eth_ucy")
     scene = Scene.read(Path(image), Path("data/raw/eth_ucy/eth/H_img2world_uv.txt"), config["data"]["eth_ucy"], "eth_ucy")
     networks = fold_networks(Path("models/eth_ucy/eth"), config, "eth_ucy")
-    table = predict_dataframe(pd.read_csv("tracks.csv"), scene, networks, config, "eth_ucy", 4, 3, config["sampler"]).to_pandas()
+    table = predict_dataframe(pd.read_csv("tracks.csv"), scene, networks, config, "eth_ucy", 20, 3, config["sampler"]).to_pandas()
     assert table[["agent_id", "sample", "step", "frame"]].equals(cli[["agent_id", "sample", "step", "frame"]])
     np.testing.assert_allclose(table[["x", "y"]].to_numpy(), cli[["x", "y"]].to_numpy(), rtol=0, atol=1e-6)
     with pytest.raises(InputError, match=r"^params\.k: needs at least one sample, got 0$"):
         predict_dataframe(pd.read_csv("tracks.csv"), scene, networks, config, "eth_ucy", 0, 3, config["sampler"])
+    assert config["sampler"]["name"] == "modes" and config["model"]["modes"]["count"] == 20
+    with pytest.raises(InputError, match=r"^params\.k: the modes sampler draws K in multiples of the model's 20 learned modes \(model\.modes\.count\), got 4; "):
+        predict_dataframe(pd.read_csv("tracks.csv"), scene, networks, config, "eth_ucy", 4, 3, config["sampler"])
 
 
 def test_registering_again_adds_a_version_only_for_changed_content(fold: dict, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -374,10 +374,10 @@ def test_a_transfer_pair_must_fit_its_networks() -> None:
 def test_open_maps_take_any_name_but_type_their_entries() -> None:
     extra_fold = _set(COMMITTED, ("evaluations", "zara1b"), {"benchmark": "eth_ucy", "dataset": "eth_ucy"})
     assert _rejects(_set(extra_fold, ("data", "eth_ucy", "folds"), [*COMMITTED["data"]["eth_ucy"]["folds"], "zara1b"])) is None
-    example = {"kind": "long", "fold": "eth", "source_file": "biwi_eth.txt"}
+    example = {"kind": "long", "fold": "eth", "source_file": "biwi_eth.txt", "benchmark": "eth_ucy", "dataset": "eth_ucy"}
     assert _rejects(_set(COMMITTED, ("figures", "predictions", "examples", "eth_again"), example)) is None
     assert _rejects(_set(COMMITTED, ("figures", "predictions", "examples", "eth_again"), {**example, "knd": "long"})) == (
-        "params.yaml: figures.predictions.examples.eth_again.knd: unknown key (known: kind, fold, source_file)"
+        "params.yaml: figures.predictions.examples.eth_again.knd: unknown key (known: kind, fold, source_file, benchmark, dataset)"
     )
 
 
@@ -392,6 +392,10 @@ def test_open_maps_take_any_name_but_type_their_entries() -> None:
         (("evaluations", "paper", "dataset"), "sdd_trajnet", "evaluations.paper: sdd_trajnet's split file has no fold 'paper' (it has: trajnet)"),
         (("figures", "predictions", "examples", "eth_turn", "fold"), "mars",
          "figures.predictions.examples.eth_turn.fold: 'mars' is not a key of evaluations (eth, hotel, univ, zara1, zara2, trajnet, paper)"),
+        (("figures", "predictions", "examples", "eth_turn", "dataset"), "sdd_trajnet",
+         "figures.predictions.examples.eth_turn.dataset: must be evaluations.eth.dataset (eth_ucy), found sdd_trajnet"),
+        (("figures", "predictions", "examples", "trajnet_long", "benchmark"), "eth_ucy",
+         "figures.predictions.examples.trajnet_long.benchmark: must be evaluations.trajnet.benchmark (sdd), found eth_ucy"),
         (("figures", "social", "max_distance_m"), 4.9, "figures.social.max_distance_m: 4.9 is not a whole number of bin_m (0.25)"),
         (("figures", "social", "bin_m"), 6.0, "figures.social.max_distance_m: 5.0 is not a whole number of bin_m (6.0)"),
         (("windows", "sdd_trajnet", "pred_len"), 10, "windows.sdd_trajnet: obs_len + pred_len (18) must equal data.sdd_trajnet.segment_steps (20)"),

@@ -26,7 +26,7 @@ def trained(trained_fold: dict) -> dict:
 
 
 def test_predict_writes_k_futures_per_fully_observed_agent(trained: dict) -> None:
-    main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "pred.parquet", "--plot", "pred.png", "--k", "5"])
+    main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "pred.parquet", "--plot", "pred.png", "--k", "5", "--sampler", "iid"])
     result = pd.read_parquet("pred.parquet")
     # The last frame is agent 4's step 11 (frame 170); the last 8 grid frames are 100..170: agents 3
     # (present 40..150) and 4 (60..170) are not present throughout; 1 and 2 end before 170 too.
@@ -41,7 +41,7 @@ def test_predict_writes_k_futures_per_fully_observed_agent(trained: dict) -> Non
     assert Path("pred.png").stat().st_size > 10_000
 
     # bf16 networks: the same rows, predictions close to the fp32 ones (not equal: bfloat16 arithmetic).
-    main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "pred_bf16.parquet", "--k", "5", "--precision", "bf16"])
+    main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "pred_bf16.parquet", "--k", "5", "--sampler", "iid", "--precision", "bf16"])
     fast = pd.read_parquet("pred_bf16.parquet")
     assert fast[["agent_id", "sample", "step"]].equals(result[["agent_id", "sample", "step"]])
     gap = ((fast.x - result.x) ** 2 + (fast.y - result.y) ** 2) ** 0.5
@@ -66,7 +66,7 @@ def test_predict_warps_its_patches_with_the_configured_border(trained: dict, mon
     monkeypatch.setattr(user_tracks, "warp_patches", watched)
     trained["patches"]["eth_ucy"]["border_value"] = 255
     Path("params.yaml").write_text(yaml.safe_dump(trained, sort_keys=False))
-    main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "pred.parquet", "--k", "1"])
+    main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "pred.parquet", "--k", "1", "--sampler", "iid"])
     assert borders and set(borders) == {255}
 
 def _set_cell(row: int, column: str, value: str) -> None:
@@ -216,7 +216,7 @@ def test_predict_on_a_test_window_gives_evaluate_s_pf_prediction(trained_fold: d
     files = split_files(Path("data/trajectories/eth_ucy_splits.json"), "eth", "test", [])
     data = Path("data")
     context = model_context(Path("models/eth_ucy/eth"), data / "fields/eth_ucy", data / "patches/eth_ucy", data / "neighbours/eth_ucy", files, params, "eth_ucy", models=("full",))
-    single, _ = potential_field_predictions(context, {"pf": {"pf": params["sampler"]}}, 2, 0)["pf"]
+    single, _ = potential_field_predictions(context, {"pf": {"pf": params["sampler"]}}, 20, 0)["pf"]  # the modes sampler: K a multiple of M
     table = pq.read_table("data/windows/eth_ucy.parquet", filters=[("source_file", "in", files)]).to_pandas()
     targets = table[table.is_target].reset_index(drop=True)  # evaluate's order: the window table's targets
     assert len(targets) == len(single) > 3
@@ -235,7 +235,7 @@ def test_predict_on_a_test_window_gives_evaluate_s_pf_prediction(trained_fold: d
                                        Path(data_cfg["root"]) / target.scene / data_cfg["homography"], data_cfg, "eth_ucy")  # fmt: skip
         window = user_tracks.observed_window(user_tracks.check_tracks(tracks, data_cfg, "eth_ucy", Path("window"), None), obs_len, frames_per_step, Path("window"))
         agents, futures = user_tracks.predict_tracks(
-            window, scene.image, scene.image_to_world, networks, geometry_of(params["fields"]["eth_ucy"]), params["fields"]["eth_ucy"], 2, 0,
+            window, scene.image, scene.image_to_world, networks, geometry_of(params["fields"]["eth_ucy"]), params["fields"]["eth_ucy"], 20, 0,
             8, float(data_cfg["seconds_per_step"]), int(params["model"]["social"]["max_neighbours"]), params["sampler"],
             int(windows_cfg["pred_len"]), int(params["patches"]["eth_ucy"]["border_value"]),
         )  # fmt: skip

@@ -124,8 +124,8 @@ def test_atomic_paths_all_or_none(tmp_path: Path) -> None:
 def test_csv_and_pdf_outputs_and_a_failed_plot_writes_nothing(trained_fold: dict, capsys, monkeypatch: pytest.MonkeyPatch) -> None:
     rows = synthetic.walkers(4, 12, 0, 10, seed=7)
     pd.DataFrame(rows, columns=["frame", "agent_id", "x", "y"]).to_csv("tracks.csv", index=False)
-    main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "p.parquet", "--k", "3"])
-    main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "p.CSV", "--plot", "p.pdf", "--k", "3"])
+    main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "p.parquet", "--k", "3", "--sampler", "iid"])
+    main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "p.CSV", "--plot", "p.pdf", "--k", "3", "--sampler", "iid"])
     parquet, csv = pd.read_parquet("p.parquet"), pd.read_csv("p.CSV")
     assert list(csv.columns) == ["agent_id", "sample", "step", "frame", "x", "y"] and len(csv) == len(parquet) > 0
     np.testing.assert_allclose(csv[["x", "y"]].to_numpy(), parquet[["x", "y"]].to_numpy(), rtol=0, atol=1e-12)
@@ -137,7 +137,7 @@ def test_csv_and_pdf_outputs_and_a_failed_plot_writes_nothing(trained_fold: dict
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
     monkeypatch.setattr(cli, "save_figure", disk_full)
-    fails(capsys, ["--out", "q.parquet", "--plot", "q.png", "--k", "3"], "q.png:", "no space left on device")
+    fails(capsys, ["--out", "q.parquet", "--plot", "q.png", "--k", "3", "--sampler", "iid"], "q.png:", "no space left on device")
     assert not Path("q.parquet").exists() and not Path("q.png").exists() and not list(Path(".").glob(".q.*"))
 
 
@@ -147,11 +147,11 @@ def test_batches_do_not_change_the_predictions(trained_fold: dict) -> None:
     rows = pd.DataFrame(synthetic.walkers(6, 8, 0, 10, seed=3), columns=["frame", "agent_id", "x", "y"])
     rows["frame"] = rows.groupby("agent_id").cumcount() * 10  # all 6 agents on frames 0..70: all predicted
     rows.to_csv("tracks.csv", index=False)
-    main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "big.parquet", "--k", "4"])
+    main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "big.parquet", "--k", "4", "--sampler", "iid"])
     params = yaml.safe_load(Path("params.yaml").read_text())
     params["eval"]["batch_size"] = 1
     Path("params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
-    main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "one.parquet", "--k", "4"])
+    main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "one.parquet", "--k", "4", "--sampler", "iid"])
     big, one = pd.read_parquet("big.parquet"), pd.read_parquet("one.parquet")
     assert big.agent_id.nunique() == 6
     assert big[["agent_id", "sample", "step", "frame"]].equals(one[["agent_id", "sample", "step", "frame"]])

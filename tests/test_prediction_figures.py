@@ -14,10 +14,10 @@ from potential_field.plotting import prediction_figures as module
 from potential_field.plotting.prediction_figures import errors_m, finetuning_figure, prediction_figures, step_speeds_m
 from potential_field.prediction.predictor import STAGEWISE, FoldNetworks
 
-EXAMPLES = {kind: {"kind": kind, "fold": "eth", "source_file": "biwi_eth.txt"} for kind in ("long", "turn", "social")}
+EXAMPLES = {kind: {"kind": kind, "fold": "eth", "source_file": "biwi_eth.txt", "benchmark": "eth_ucy", "dataset": "eth_ucy"} for kind in ("long", "turn", "social")}
 
 
-def test_every_example_writes_both_pictures_byte_identical_on_a_second_run(trained_fold: dict, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_every_example_writes_its_three_pictures_byte_identical_on_a_second_run(trained_fold: dict, monkeypatch: pytest.MonkeyPatch) -> None:
     models: list[str] = []
     real_load = FoldNetworks.load
 
@@ -26,9 +26,9 @@ def test_every_example_writes_both_pictures_byte_identical_on_a_second_run(train
         return real_load(*args, **kwargs)
 
     monkeypatch.setattr(module.FoldNetworks, "load", spy)
-    first = prediction_figures(trained_fold, EXAMPLES, Path("a"), k=5, seed=0)
-    second = prediction_figures(trained_fold, EXAMPLES, Path("b"), k=5, seed=0)
-    assert first == [Path("a") / f"{kind}{suffix}.png" for kind in EXAMPLES for suffix in ("", "_finetuning")]
+    first = prediction_figures(trained_fold, EXAMPLES, Path("a"), k=20, seed=0)
+    second = prediction_figures(trained_fold, EXAMPLES, Path("b"), k=20, seed=0)
+    assert first == [Path("a") / f"{kind}{suffix}.png" for kind in EXAMPLES for suffix in ("", "_finetuning", "_modes")]
     for a, b in zip(first, second, strict=True):
         data = a.read_bytes()
         assert data.startswith(b"\x89PNG\r\n\x1a\n") and len(data) > 20_000, a
@@ -82,4 +82,17 @@ def test_the_modes_figure_draws_each_mode_numbered() -> None:
     ends = [tuple(line.get_xydata()[-1]) for line in ax.lines[:3]]
     assert ends == [tuple(mode[-1]) for mode in modes]
     assert "M = 3 learned modes" in ax.get_title()
+    plt.close(fig)
+
+
+def test_the_modes_figure_of_a_model_without_modes_draws_its_samples_so_named() -> None:
+    steps = np.arange(1, 13, dtype=float)[:, None]
+    samples = np.stack([np.hstack([16 + steps, np.full_like(steps, 14 + m)]) for m in range(4)])  # (4, 12, 2)
+    fields = {"samples": samples, "direction": np.stack([np.ones((32, 32)), np.zeros((32, 32))])}
+    batch = {"image": np.zeros((3, 32, 32)), "past_cells": np.column_stack([np.linspace(9, 16, 8), np.full(8, 16.0)]),
+             "future_cells": samples[0]}  # fmt: skip
+    fig = module.modes_figure(fields, batch, "no modes", (16.0, 16.0))
+    ax = fig.axes[0]
+    assert [tuple(line.get_xydata()[-1]) for line in ax.lines[:4]] == [tuple(path[-1]) for path in samples]
+    assert "no learned modes (model.modes.count 0): K = 4 samples" in ax.get_title()
     plt.close(fig)

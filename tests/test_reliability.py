@@ -25,7 +25,6 @@ from potential_field.cli import main as cli_main
 from potential_field.config import run_stage
 from potential_field.data import atomic
 
-MODES_SAMPLER = "+samplers.modes={name: modes, social_force: true, spread: 0.0}"  # no conf/sampler option: it needs model.modes.count > 0
 
 ETH_TEST = Path("data/raw/eth_ucy/sgan_splits/eth/test/biwi_eth.txt")
 
@@ -131,7 +130,9 @@ PREDICT_CASES = [
     ("homography_not_numeric", lambda: Path("mine/H.txt").write_text("1 0 0\n0 one 0\n0 0 1\n"), OWN_SCENE, "homography is not numeric", "mine/H.txt:"),
     ("image_without_homography", lambda: None, ["--image", "mine/scene.png"], "give both your scene image and its homography", "--image/--homography:"),
     ("no_samples", lambda: None, ["--scene", "eth", "--k", "0"], "needs at least one sample, got 0", "--k:"),
-    ("unknown_sampler", lambda: None, ["--scene", "eth", "--sampler", "best"], "unknown sampler 'best' (known: iid, qmc, qmc_narrow, mixture, endpoint)", "--sampler:"),
+    ("k_not_a_multiple_of_the_modes", lambda: None, ["--scene", "eth", "--k", "5"],
+     "the modes sampler draws K in multiples of the model's 20 learned modes (model.modes.count), got 5; choose another sampler of samplers for this K (--sampler)", "--k:"),
+    ("unknown_sampler", lambda: None, ["--scene", "eth", "--sampler", "best"], "unknown sampler 'best' (known: iid, qmc, qmc_narrow, mixture, endpoint, modes)", "--sampler:"),
     ("fold_not_trained", lambda: None, ["--scene", "eth"], "checkpoint of the env network is missing (written by stage train@eth; rerun it: dvc repro train@eth)", "models/eth_ucy/eth/env.ckpt:"),
 ]
 
@@ -186,7 +187,7 @@ CONFIG_CASES = [
     ("compose_wrong_type", None, (compose.main, ["eval.k_samples=abc"]), "eval.k_samples: must be a valid integer, found 'abc'", "conf:"),
     ("compose_unknown_group_option", None, (compose.main, ["trainer=tpu"]), "Could not find 'trainer/tpu'", "conf:"),
     ("compose_unknown_sampler", None, (compose.main, ["sampler=best"]), "Could not find 'sampler/best'", "conf:"),
-    ("compose_foreign_sampler_key", None, (compose.main, ["+sampler.candidates=100"]), "sampler.candidates: not a key of the qmc sampler", "conf:"),
+    ("compose_foreign_sampler_key", None, (compose.main, ["+sampler.candidates=100"]), "sampler.candidates: not a key of the modes sampler (its keys: spread)", "conf:"),
     ("compose_sampler_key_missing", None, (compose.main, ["~samplers.mixture.component_share"]), "samplers.mixture.component_share: the mixture sampler needs it", "conf:"),
     ("compose_smoothed_k_above_obs", None, (compose.main, ["+model.speed.smoothed_speed_steps=[2,9]"]), "model.speed.smoothed_speed_steps: [2, 9] has a k above windows.eth_ucy.obs_len (8)", "conf:"),
     ("compose_smoothed_k_twice", None, (compose.main, ["+model.speed.smoothed_speed_steps=[2,2]"]), "model.speed.smoothed_speed_steps: lists a k twice: [2, 2]", "conf:"),
@@ -195,11 +196,11 @@ CONFIG_CASES = [
     ("compose_sampler_force_not_bool", None, (compose.main, ["samplers.qmc.social_force=maybe"]), "samplers.qmc.social_force: must be a valid boolean, found 'maybe'", "conf:"),
     ("compose_endpoint_temperature", None, (compose.main, ["samplers.endpoint.temperature=0"]), "samplers.endpoint.temperature: must be greater than 0, found 0", "conf:"),
     ("compose_qmc_temperature_missing", None, (compose.main, ["~samplers.qmc.temperature"]), "samplers.qmc.temperature: the qmc sampler needs it", "conf:"),
-    ("compose_calibrated_not_compared", None, (compose.main, ["calibrated_sampler=best"]), "calibrated_sampler: 'best' is not a key of samplers (iid, qmc, qmc_narrow, mixture, endpoint)", "conf:"),
-    ("compose_modes_without_modes", None, (compose.main, [MODES_SAMPLER]), "samplers.modes: the modes sampler needs model.modes.count > 0 dividing eval.k_samples (20), found 0", "conf:"),
-    ("compose_modes_headline_with_stagewise", None, (compose.main, ["model.modes.count=20", "sampler.name=modes", "+sampler.spread=0.0", "~sampler.temperature"]),
-     "eval.methods: pf_stagewise has no learned modes for the headline modes sampler (sampler.name)", "conf:"),
-    ("compose_modes_not_dividing_k", None, (compose.main, [MODES_SAMPLER, "model.modes.count=3"]), "dividing eval.k_samples (20), found 3", "conf:"),
+    ("compose_calibrated_not_compared", None, (compose.main, ["calibrated_sampler=best"]), "calibrated_sampler: 'best' is not a key of samplers (iid, qmc, qmc_narrow, mixture, endpoint, modes)", "conf:"),
+    ("compose_modes_without_modes", None, (compose.main, ["model.modes.count=0"]), "sampler: the modes sampler needs model.modes.count > 0 dividing eval.k_samples (20), found 0", "conf:"),
+    ("compose_compared_modes_without_modes", None, (compose.main, ["model.modes.count=0", "sampler=qmc_narrow"]),
+     "samplers.modes: the modes sampler needs model.modes.count > 0 dividing eval.k_samples (20), found 0", "conf:"),
+    ("compose_modes_not_dividing_k", None, (compose.main, ["model.modes.count=3"]), "dividing eval.k_samples (20), found 3", "conf:"),
     ("compose_profile_scale", None, (compose.main, ["sampler=profile", "sampler.turn_scale=11"]), "sampler.turn_scale: must be less than or equal to 10, found 11", "conf:"),
     ("stage_wrong_type", ("data.eth_ucy.frames_per_step", "ten"), (ingest.main, ["--dataset", "eth_ucy"]),
      "data.eth_ucy.frames_per_step: must be a valid integer, found 'ten'", "params.yaml:"),

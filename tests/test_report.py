@@ -156,6 +156,12 @@ def test_the_samplers_have_their_own_tables(tmp_path: Path) -> None:
     assert "| pf:iid | 0.30 | 0.50 | 0.40 | 0.50 | 0.86 | 10 |" in sdd and "| pf | **0.25** | **0.45** | **0.30** | 0.55 | 0.88 | 10 |" in sdd
 
 
+def test_a_sampler_label_names_what_tells_it_from_its_default() -> None:
+    assert sampler_label({"name": "qmc", "social_force": True, "temperature": 0.85}) == "`qmc` at temperature 0.85"
+    assert sampler_label({"name": "modes", "social_force": True, "spread": 0.0}) == "`modes` at spread 0"
+    assert sampler_label({"name": "iid", "social_force": True}) == "`iid`"
+
+
 def test_the_text_states_the_configured_values(tmp_path: Path) -> None:
     """Collision radii, subset thresholds and the paper protocol's split come from the settings (the
     params), not from literals: other values give other text, and none of the defaults is left."""

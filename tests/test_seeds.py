@@ -128,7 +128,7 @@ def test_a_seed_is_trained_evaluated_and_summarised_beside_the_default_run(train
     seeded = evaluate_seed_fold(seeded_params(params, 1), "eth", roots.models_dir, roots.evaluation_path)
     assert set(trained) == {"env", "inertial", "motion", "speed", "social"}
     assert {p.name for p in roots.models_dir.glob("*.ckpt")} == {f"{net}.ckpt" for net in trained}
-    assert json.loads(roots.evaluation_path.read_text()) == seeded and list(seeded) == ["cvm", "pf", "pf:iid", "pf:qmc", "pf:qmc_narrow", "pf:mixture", "pf:endpoint"]
+    assert json.loads(roots.evaluation_path.read_text()) == seeded and list(seeded) == ["cvm", "pf", "pf:iid", "pf:qmc", "pf:qmc_narrow", "pf:mixture", "pf:endpoint", "pf:modes"]
     assert _digest(Path("models/eth_ucy/eth")) == default_models  # the default run is untouched
     assert (roots.models_dir / "env.ckpt").read_bytes() != Path("models/eth_ucy/eth/env.ckpt").read_bytes()  # the seed changed the training
     assert seeded["cvm"] == default["cvm"]  # the same targets and sampling seed: a baseline does not move

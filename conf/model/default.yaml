@@ -42,7 +42,7 @@ social:                            # rho: channels drawn from the neighbours' ob
   depth: 3
   stem_stride: 2
 modes:                             # mu: learned modes of the future, trained by fine-tuning winner-takes-all (models.modes)
-  count: 0                         # M modes per agent; 0: none (the sampler `modes` needs M > 0 dividing eval.k_samples)
+  count: 20                        # M modes per agent; 0: none (the sampler `modes` needs M > 0 dividing eval.k_samples)
   base_width: 8
   depth: 3
   stem_stride: 2

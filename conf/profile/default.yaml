@@ -33,10 +33,11 @@ transfer:
 figures:
   predictions:
     examples:
-      zara1_long: {kind: long, fold: zara1, source_file: crowds_zara01.txt}
-      eth_turn: {kind: turn, fold: eth, source_file: biwi_eth.txt}
-      hotel_long: {kind: long, fold: hotel, source_file: biwi_hotel.txt}
-      univ_social: {kind: social, fold: univ, source_file: students003.txt}
+      zara1_long: &example {kind: long, fold: zara1, source_file: crowds_zara01.txt, benchmark: '${evaluations.${.fold}.benchmark}', dataset: '${evaluations.${.fold}.dataset}'}
+      eth_turn: {<<: *example, kind: turn, fold: eth, source_file: biwi_eth.txt}
+      hotel_long: {<<: *example, kind: long, fold: hotel, source_file: biwi_hotel.txt}
+      univ_social: {<<: *example, kind: social, fold: univ, source_file: students003.txt}
+      trajnet_long: {<<: *example, kind: long, fold: trajnet, source_file: test/hyang_1.txt}
 # Where the training time goes (a forced `dvc repro -f` within 60 minutes on 2 cores), from what validation
 # files showed (docs/experiments.md, 2026-12-16): on zara1's val files, 4x the samples and 12 epochs
 # lowered the environment and inertial val losses from 3.22 to 3.08 and 1.51 to 1.32, still falling at

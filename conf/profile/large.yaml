@@ -36,10 +36,11 @@ transfer:
 figures:
   predictions:
     examples:
-      zara1_long: {kind: long, fold: zara1, source_file: crowds_zara01.txt}
-      eth_turn: {kind: turn, fold: eth, source_file: biwi_eth.txt}
-      hotel_long: {kind: long, fold: hotel, source_file: biwi_hotel.txt}
-      univ_social: {kind: social, fold: univ, source_file: students003.txt}
+      zara1_long: &example {kind: long, fold: zara1, source_file: crowds_zara01.txt, benchmark: '${evaluations.${.fold}.benchmark}', dataset: '${evaluations.${.fold}.dataset}'}
+      eth_turn: {<<: *example, kind: turn, fold: eth, source_file: biwi_eth.txt}
+      hotel_long: {<<: *example, kind: long, fold: hotel, source_file: biwi_hotel.txt}
+      univ_social: {<<: *example, kind: social, fold: univ, source_file: students003.txt}
+      trajnet_long: {<<: *example, kind: long, fold: trajnet, source_file: test/hyang_1.txt}
 fields:                            # 64 x 64 cells of 0.375 m; the agent 9 m from the left edge, at mid-height
   eth_ucy:
     geometry: {height_cells: 64, width_cells: 64, metres_per_cell: 0.375, agent_col: 24.0, agent_row: 32.0}

@@ -23,7 +23,7 @@ robustness:
 figures:
   predictions:
     examples:
-      zara1_long: {kind: long, fold: zara1, source_file: crowds_zara01.txt}
+      zara1_long: &example {kind: long, fold: zara1, source_file: crowds_zara01.txt, benchmark: '${evaluations.${.fold}.benchmark}', dataset: '${evaluations.${.fold}.dataset}'}
 train:
   budget:
     env: {max_epochs: 1, train_samples_per_epoch: 128, val_samples: 64}

@@ -69,10 +69,10 @@ def predict(args: argparse.Namespace) -> None:
     if fold not in params["evaluations"] or params["evaluations"][fold]["dataset"] != "eth_ucy":
         known = [f for f, run in params["evaluations"].items() if run["dataset"] == "eth_ucy"]
         raise InputError("--fold", f"unknown fold {fold!r} (known: {', '.join(known)})")
-    k = check_sampling(params, args.k, args.seed, "--")
     if args.sampler is not None and args.sampler not in params["samplers"]:
         raise InputError("--sampler", f"unknown sampler {args.sampler!r} (known: {', '.join(params['samplers'])})")
     sampler = params["sampler"] if args.sampler is None else params["samplers"][args.sampler]
+    k = check_sampling(params, args.k, args.seed, "--", sampler)
     checkpoints = [args.models / "eth_ucy" / fold / f"{name}.ckpt" for name in NETWORKS]
     outputs = [("--out", args.out, TABLE_FORMATS), ("--plot", args.plot, plot_formats())]
     check_outputs(outputs, [args.tracks, scene.image_file, scene.homography_file, args.params, *checkpoints])

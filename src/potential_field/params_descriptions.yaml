@@ -83,6 +83,8 @@ PredictionExample:
   kind: 'Which target is drawn: the longest path, the sharpest turn, or the most neighbours (its force: stage `social_figure`).'
   fold: Fold (a key of `evaluations`) whose networks predict.
   source_file: Test file the target is drawn from.
+  benchmark: The fold's benchmark (interpolated from `evaluations` in conf/profile/).
+  dataset: The fold's dataset (interpolated from `evaluations` in conf/profile/).
 Predictions:
   k_samples: Samples drawn per example.
   seed: Random seed (NumPy and torch take non-negative seeds).

@@ -333,11 +333,14 @@ class FieldFigure(Section):
 
 
 class PredictionExample(Section):
-    """One picture of a trained fold's predictions."""
+    """One picture of a trained fold's predictions. `benchmark` and `dataset` are interpolated from
+    `evaluations` in conf/profile/ (the stage's data and model deps)."""
 
     kind: Literal["long", "turn", "social"]
     fold: Name
     source_file: Text
+    benchmark: Name
+    dataset: DatasetName
 
 
 class Predictions(Section):
@@ -868,19 +871,18 @@ class Params(Section):
         for key, cfg in [("sampler", self.sampler), *((f"samplers.{name}", c) for name, c in self.samplers.items())]:
             if cfg.name == "modes" and (count == 0 or self.eval.k_samples % count):
                 raise ValueError(f"{key}: the modes sampler needs model.modes.count > 0 dividing eval.k_samples ({self.eval.k_samples}), found {count}")
-        if self.sampler.name == "modes":  # the headline sampler is every potential-field method's; the stage-wise networks learn no modes
-            for key, methods in (("eval.methods", self.eval.methods), ("seeds.methods", self.seeds.methods), ("robustness.methods", self.robustness.methods),
-                                 ("transfer.methods", self.transfer.methods)):  # fmt: skip
-                if "pf_stagewise" in methods:
-                    raise ValueError(f"{key}: pf_stagewise has no learned modes for the headline modes sampler (sampler.name); leave it out or use another sampler")
         return self
 
     @model_validator(mode="after")
     def _examples_exist(self) -> Params:
-        """Each `figures.predictions.examples.<name>.fold` is a key of `evaluations`."""
+        """Each `figures.predictions.examples.<name>.fold` is a key of `evaluations`, with its benchmark and dataset."""
         for name, example in self.figures.predictions.examples.items():
             if example.fold not in self.evaluations:
                 raise ValueError(f"figures.predictions.examples.{name}.fold: {example.fold!r} is not a key of evaluations ({', '.join(self.evaluations)})")
+            run = self.evaluations[example.fold]
+            for key, value in (("benchmark", run.benchmark), ("dataset", run.dataset)):
+                if getattr(example, key) != value:
+                    raise ValueError(f"figures.predictions.examples.{name}.{key}: must be evaluations.{example.fold}.{key} ({value}), found {getattr(example, key)}")
         return self
 
     @model_validator(mode="after")

@@ -290,9 +290,11 @@ def evaluate_fold(
     def samplers_of(name: str) -> dict[str, Mapping[str, Any]]:
         # Every potential-field method samples with the headline sampler; pf also with each compared one
         # (pf:<name>). A compared sampler configured as the headline draws the same samples: its row is
-        # the headline's sample metrics, not drawn again.
+        # the headline's sample metrics, not drawn again. The stage-wise networks learn no modes: under the
+        # modes sampler pf_stagewise is a single prediction only (no best-of-K, likelihood or coverage).
         compared = {f"{name}:{key}": value for key, value in cfg["samplers"].items()} if name == "pf" else {}
-        return {name: cfg["sampler"]} | {key: value for key, value in compared.items() if value != cfg["sampler"]}
+        chosen = {name: cfg["sampler"]} | {key: value for key, value in compared.items() if value != cfg["sampler"]}
+        return {key: value for key, value in chosen.items() if METHODS[name].model != STAGEWISE or value["name"] != "modes"}
 
     results: dict[str, dict[str, Any]] = {}
     predicted: dict[str, tuple[np.ndarray, dict[str, tuple[np.ndarray, np.ndarray]]]] = {}
@@ -312,6 +314,8 @@ def evaluate_fold(
             group = [m for m in cfg["methods"] if m in METHODS and METHODS[m].model == METHODS[name].model]
             predicted |= potential_field_predictions(context, {m: samplers_of(m) for m in group}, int(cfg["k_samples"]), seed)
         single, drawn = predicted.pop(name)
+        if name not in drawn:  # no samples under this sampler (pf_stagewise under modes): the single prediction's rows only
+            results[name] = scores_with_subsets(truth, *evaluated(single), None, collisions(single), subsets, protocol)
         for key, (samples, density) in drawn.items():  # a compared sampler's row: its samples' errors, likelihood and calibration
             eval_single, eval_samples, eval_density = evaluated(single if key == name else None, samples, density)
             hits = collisions(single) if key == name else {}

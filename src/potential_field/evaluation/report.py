@@ -113,7 +113,9 @@ SAMPLER_KEYS = ("kde_nll", "coverage_50", "coverage_90")
 
 def sampler_label(cfg: Mapping[str, Any]) -> str:
     """A sampler's name with the setting that tells it from its conf/sampler default, as the reports write it."""
-    return f"`{cfg['name']}` at temperature {float(cfg['temperature']):g}" if cfg["name"] == "qmc" else f"`{cfg['name']}`"
+    if cfg["name"] == "qmc":
+        return f"`qmc` at temperature {float(cfg['temperature']):g}"
+    return f"`modes` at spread {float(cfg['spread']):g}" if cfg["name"] == "modes" else f"`{cfg['name']}`"
 
 
 def sampler_intro(headline: str, k: int, calibrated: str | None = None) -> list[str]:
@@ -131,7 +133,9 @@ def sampler_intro(headline: str, k: int, calibrated: str | None = None) -> list[
         "both noises times a temperature (1: the model's distribution);",
         "`profile`: `qmc` over four dimensions, a turn rate and a speed tilt added to the heading and speed;",
         "`mixture`: each sample follows O, O_X or O_I (by χ's weight) with an AR(1) heading walk; `endpoint`:",
-        "candidates of the `profile` construction reduced to K by k-means on their endpoints. KDE NLL as above;",
+        "candidates of the `profile` construction reduced to K by k-means on their endpoints; `modes`: the model's M",
+        "learned modes (`model.modes.count`, fine-tuned winner-takes-all), sample j at mode j mod M, so with spread 0",
+        "and M = K the K modes themselves (the stage-wise networks learn none: under it `pf_stagewise` has no samples). KDE NLL as above;",
         "`coverage_50`/`coverage_90`: the share of true positions inside the samples' 50 %/90 % highest-density",
         "regions (a calibrated model: 0.50/0.90) at the prediction's last step. For `endpoint` both are measured on",
         "its first K candidates, unreduced, so that the reduction cannot flatter them. `cvm_s:<sampler>`: CVM-S with its one heading angle per sample",
@@ -186,7 +190,7 @@ def markdown_table(
 METHOD_LEGEND = (
     "Methods: `linear` least-squares line, `cvm` constant velocity, `cvm_s` CVM with sampled heading; "
     "`pf` the full potential-field model (ours, fine-tuned end to end), `pf_stagewise` the same networks "
-    "before fine-tuning; `pf_no_social` (no social force) and `pf_inertial` (the inertial field alone: no "
+    "before fine-tuning (no learned modes: no samples under the `modes` sampler); `pf_no_social` (no social force) and `pf_inertial` (the inertial field alone: no "
     "environment, no social force) are fine-tuned models of their own; `pf_switch_no_social` and "
     "`pf_switch_inertial` switch those parts off in the fine-tuned `pf` without retraining."
 )

@@ -8,11 +8,12 @@ These pictures show the evaluated model ``pf``, the fine-tuned full model.
 Beside each, ``<example>_finetuning.png`` shows the same agent before and after fine-tuning (top:
 the stage-wise model ``pf_stagewise``; bottom: ``pf``): the fused directions O, the fused angle
 standard deviation sigma_O, the speed profile S(tau) +- sigma_S against the true step speeds, and
-the K samples, each row titled with its single prediction's ADE/FDE in meters. Both rows share the
-colour scale of sigma_O, the speed axis and the K noise draws, so what differs is the fields only.
+the K samples of the calibrated sampler (``calibrated_sampler``: the stage-wise networks learn no
+modes), each row titled with its single prediction's ADE/FDE in meters. Both rows share the colour
+scale of sigma_O, the speed axis and the K noise draws, so what differs is the fields only.
 
-A model with learned modes (``model.modes.count`` > 0) also gets ``<example>_modes.png``: each of its
-M modes rolled out through its fields, numbered, over the fused directions, with history and truth."""
+``<example>_modes.png`` shows each of the model's M learned modes (``model.modes.count``) rolled out
+through its fields, numbered, over the fused directions, with history and truth."""
 
 from __future__ import annotations
 
@@ -93,19 +94,22 @@ def agent_figure(fields: dict[str, np.ndarray], batch: dict[str, np.ndarray], ti
 
 def modes_figure(fields: dict[str, np.ndarray], batch: dict[str, np.ndarray], title: str, agent_cr: tuple[float, float]) -> Figure:
     """The M learned modes of one agent (``fields["modes"]``: (M, T, 2) cells), each a numbered path
-    over the scene patch and the fused directions, with the history (black dashed) and truth (white)."""
+    over the scene patch and the fused directions, with the history (black dashed) and truth (white).
+    A model without modes (``model.modes.count`` 0) gets its K samples (``fields["samples"]``), so named."""
     fig, ax = plt.subplots(figsize=(5.2, 5.0), constrained_layout=True)
     draw_image(ax, (batch["image"].transpose(1, 2, 0) * 255).astype(np.uint8))
     _quiver(ax, fields["direction"], color="0.85")
     past, colours = batch["past_cells"], plt.get_cmap("tab20")
-    for m, path in enumerate(fields["modes"]):
+    paths = fields["modes"] if "modes" in fields else fields["samples"]
+    for m, path in enumerate(paths):
         line = np.vstack([past[-1:], path])
         ax.plot(*line.T, "-", lw=1.4, color=colours(m % 20))
         ax.annotate(str(m), path[-1], color=colours(m % 20), fontsize=7, path_effects=[pe.withStroke(linewidth=2, foreground="black")])
     ax.plot(*past.T, "k--", lw=1.6)
     ax.plot(*np.vstack([past[-1:], batch["future_cells"]]).T, "-", color="white", lw=1.8)
     draw_axes(ax, agent_cr)
-    _patch_axes(ax, fields["direction"].shape[1:], f"M = {len(fields['modes'])} learned modes (numbered), truth (white)")
+    named = f"M = {len(paths)} learned modes" if "modes" in fields else f"no learned modes (model.modes.count 0): K = {len(paths)} samples"
+    _patch_axes(ax, fields["direction"].shape[1:], f"{named} (numbered), truth (white)")
     fig.suptitle(title, fontsize=10)
     return fig
 
@@ -213,12 +217,10 @@ def prediction_figures(params: Mapping[str, Any], examples: Mapping[str, Any], o
     above fine-tuned); returns the PNG paths written."""
     written = []
     for name, example in examples.items():
-        fold, source, kind = example["fold"], example["source_file"], example["kind"]
-        run = params["evaluations"][fold]
-        dataset_name = run["dataset"]
+        fold, source, kind, dataset_name = example["fold"], example["source_file"], example["kind"], example["dataset"]
         windows = params["windows"][dataset_name]
         geometry = geometry_of(params["fields"][dataset_name])
-        load = {"models_dir": Path("models") / run["benchmark"] / fold, "model_cfg": params["model"], "geometry_hw": geometry.hw,
+        load = {"models_dir": Path("models") / example["benchmark"] / fold, "model_cfg": params["model"], "geometry_hw": geometry.hw,
                 "obs_len": int(windows["obs_len"]), "pred_len": int(windows["pred_len"])}  # fmt: skip
         index = read_stage_table(Path("data/fields") / dataset_name / "index.parquet", INDEX_SCHEMA).to_pandas()
         rows = index[index.source_file == source].reset_index(drop=True)
@@ -227,18 +229,17 @@ def prediction_figures(params: Mapping[str, Any], examples: Mapping[str, Any], o
         everything = model_inputs(dataset.__getitems__(list(range(len(dataset)))))
         row = choose_row(everything, kind, geometry.metres_per_cell)
         batch = {key: value[row : row + 1] for key, value in everything.items()}
-        tuned = model_fields(FoldNetworks.load(**load), batch, k, seed, params["sampler"])
-        stagewise = model_fields(FoldNetworks.load(**load, model=STAGEWISE), batch, k, seed, params["sampler"])
+        tuned_networks = FoldNetworks.load(**load)
+        tuned = model_fields(tuned_networks, batch, k, seed, params["sampler"])
+        calibrated = params["samplers"][params["calibrated_sampler"]]  # both models draw it: the stage-wise networks learn no modes
+        before = [model_fields(networks, batch, k, seed, calibrated) for networks in (FoldNetworks.load(**load, model=STAGEWISE), tuned_networks)]
         plain = {key: value[0].numpy() for key, value in batch.items()}
         title = f"{fold} · {source}, agent {rows.agent_id[row]}, frame {rows.window_id[row]}"
-        path = out_dir / f"{name}.png"
+        path, before_after, modes_path = (out_dir / f"{name}{suffix}.png" for suffix in ("", "_finetuning", "_modes"))
         save(agent_figure(tuned, plain, f"{title} · pf (fine-tuned)", geometry.agent_col_row), path)
-        before_after = out_dir / f"{name}_finetuning.png"
-        pictures = [("stage-wise (pf_stagewise)", stagewise), ("fine-tuned (pf)", tuned)]
-        save(finetuning_figure(pictures, plain, f"{title}: before and after fine-tuning", geometry.metres_per_cell), before_after)
-        written += [path, before_after]
-        if "modes" in tuned:
-            modes_path = out_dir / f"{name}_modes.png"
-            save(modes_figure(tuned, plain, f"{title} · pf's learned modes", geometry.agent_col_row), modes_path)
-            written.append(modes_path)
+        pictures = [("stage-wise (pf_stagewise)", before[0]), ("fine-tuned (pf)", before[1])]
+        save(finetuning_figure(pictures, plain, f"{title}: before and after fine-tuning, samples of {params['calibrated_sampler']}",
+                               geometry.metres_per_cell), before_after)  # fmt: skip
+        save(modes_figure(tuned, plain, f"{title} · pf's learned modes", geometry.agent_col_row), modes_path)
+        written += [path, before_after, modes_path]
     return written

@@ -212,13 +212,18 @@ def _booleans(column: pd.Series) -> np.ndarray:
     return np.zeros(len(column), bool)
 
 
-def check_sampling(config: Mapping[str, Any], k: int | None, seed: int, option: str) -> int:
-    """K (``eval.k_samples`` where None): at least 1 and at most ``predict.max_k``; the seed a torch
-    generator's, in [0, 2^64). Errors name ``<option>k`` and ``<option>seed`` (``--`` on the command line)."""
+def check_sampling(config: Mapping[str, Any], k: int | None, seed: int, option: str, sampler: Mapping[str, Any]) -> int:
+    """K (``eval.k_samples`` where None): at least 1 and at most ``predict.max_k``, and for the modes
+    ``sampler`` a multiple of the model's learned modes; the seed a torch generator's, in [0, 2^64).
+    Errors name ``<option>k`` and ``<option>seed`` (``--`` on the command line)."""
     k = int(k if k is not None else config["eval"]["k_samples"])
     if k < 1:
         raise InputError(f"{option}k", f"needs at least one sample, got {k}")
     _limited(k, config["predict"], "max_k", f"{option}k", "samples per agent")
+    modes = int(config["model"]["modes"]["count"])
+    if sampler["name"] == "modes" and k % modes:
+        raise InputError(f"{option}k", f"the modes sampler draws K in multiples of the model's {modes} learned modes (model.modes.count), got {k}; "
+                         f"choose another sampler of samplers for this K ({option}sampler)")  # fmt: skip
     if not 0 <= seed < 2**64:
         raise InputError(f"{option}seed", f"must be in [0, 2^64) (a torch generator seed), got {seed}")
     return k
@@ -348,7 +353,7 @@ def predict_dataframe(
     """``potential-field predict`` on a tracks DataFrame (frame, agent_id, x, y meters) instead of a
     file: the same checks (an InputError naming ``source``, or ``<option>k`` / ``<option>seed``) and
     the same prediction table for the same inputs and seed."""
-    k = check_sampling(config, k, seed, option)
+    k = check_sampling(config, k, seed, option, sampler)
     window = checked_window(check_tracks(tracks, config["data"][dataset], dataset, source, None), scene, config, dataset, source)
     return predict_table(window, scene, networks, config, dataset, k, seed, sampler).table
 
