@@ -19,7 +19,8 @@ import numpy as np  # noqa: E402
 from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from potential_field.errors import DISK_FULL, OutputError  # noqa: E402
+from potential_field.data.atomic import atomic_path, disk_full_as_output_error  # noqa: E402
+from potential_field.errors import OutputError  # noqa: E402
 
 FIELD_CMAP = "viridis"
 
@@ -134,14 +135,14 @@ def neighbours_figure(
 
 
 def save(fig: Figure, path: Path) -> None:
-    """Write a PNG (fixed DPI, no timestamp metadata) and close the figure. A place that cannot be
-    written, or a full disk, is one `OutputError` naming ``path``, and no part of the picture is left."""
+    """Write a PNG (fixed DPI, no timestamp metadata) and close the figure. It is drawn into a temporary
+    beside ``path`` and renamed onto it, so a failure or a kill mid-write leaves no part of the picture
+    and the previous one intact; a place that cannot be written, or a full disk, is one `OutputError`
+    naming ``path``."""
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path, dpi=110, metadata={"Software": None})
-    except OSError as exc:
-        if exc.errno in DISK_FULL:  # the part written
-            path.unlink(missing_ok=True)
+        with atomic_path(path) as temporary, disk_full_as_output_error(path):
+            fig.savefig(temporary, format="png", dpi=110, metadata={"Software": None})
+    except OSError as exc:  # savefig's own (no permission, say): the disk-full and rename errors are OutputErrors already
         raise OutputError.of(path, exc) from None
     finally:
         plt.close(fig)
