@@ -85,7 +85,8 @@ def predict(args: argparse.Namespace) -> None:
             write_table(prediction.table, temporaries[0], args.out.suffix.lower())
         if args.plot:
             with disk_full_as_output_error(args.plot):
-                save_figure(_figure(window, scene, prediction.futures, f"{args.tracks.name}: fold {fold}, K = {k} ({sampler['name']})"),
+                caption = f"fold {fold} (networks models/eth_ucy/{fold}), sampler {_sampler_text(sampler)}, K = {k}, seed {args.seed}"
+                save_figure(_figure(window, scene, prediction.futures, f"{args.tracks.name}: fold {fold}, K = {k} ({sampler['name']})", caption),
                             temporaries[1], args.plot.suffix.lower())  # fmt: skip
     pred_len = int(params["windows"]["eth_ucy"]["pred_len"])
     print(f"predict: {len(prediction.agent_ids)} agents x (mean + {k} samples) x {pred_len} steps -> {args.out}")
@@ -98,15 +99,23 @@ def register(args: argparse.Namespace) -> None:
     register_folds(load_params(args.params), args.models, args.fold)
 
 
-def _figure(window: Window, scene: Scene, futures: np.ndarray, title: str) -> Figure:
-    """The predictions (mean and samples) and the observed tracks of the predicted agents over the scene image."""
+def _sampler_text(sampler: dict) -> str:
+    """``modes (social_force true, spread 0)``: a sampler config as the plot's caption names it."""
+    settings = ", ".join(f"{key} {str(value).lower() if isinstance(value, bool) else f'{value:g}' if isinstance(value, float) else value}"
+                         for key, value in sampler.items() if key != "name")  # fmt: skip
+    return f"{sampler['name']} ({settings})" if settings else str(sampler["name"])
+
+
+def _figure(window: Window, scene: Scene, futures: np.ndarray, title: str, caption: str) -> Figure:
+    """The predictions (mean and samples) and the observed tracks of the predicted agents over the scene
+    image, with a legend and ``caption`` (what was predicted) under it."""
     from potential_field.plotting.predictions import predictions_figure
 
     world_to_px = np.linalg.inv(scene.image_to_world)
     _, xy, present, _ = window
     history = [apply_homography(world_to_px, track) for track in xy[present.all(axis=1)]]
     px = apply_homography(world_to_px, futures.reshape(-1, 2)).reshape(futures.shape)
-    return predictions_figure(scene.image, history, px[:, 0], px[:, 1:], title)
+    return predictions_figure(scene.image, history, px[:, 0], px[:, 1:], title, caption)
 
 
 COMMANDS = {"predict": predict, "register": register}
