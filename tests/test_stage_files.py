@@ -159,6 +159,8 @@ CHECKPOINT_CASES = [
     ("another_variant", FULL, lambda path: shutil.copyfile(MODELS / "finetuned" / "no_social.ckpt", path),
      "holds the fine-tuned 'no_social' model, not the fine-tuned 'full' model"),
     ("stagewise_as_finetuned", FULL, lambda path: shutil.copyfile(ENV, path), "is the env checkpoint of eth_ucy fold 'eth', not a finetune checkpoint"),
+    ("finetuned_without_modes", FULL, lambda path: _resave(path, lambda c: c | {"state_dict": {k: v for k, v in c["state_dict"].items() if not k.startswith("net.modes.")}}),
+     "does not hold the modes network's weights ("),  # fine-tuned before model.modes.count was 20: refused, not run without modes
 ]  # fmt: skip
 
 

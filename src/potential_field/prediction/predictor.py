@@ -111,14 +111,17 @@ class FoldNetworks:
         precision: str = "fp32", compiled: bool = False, model: str = "full", owner: Owner | None = None,
     ) -> FoldNetworks:  # fmt: skip
         """The fold's stage-wise networks, with the tuned ones of ``model`` (a fine-tuned variant) in
-        place of theirs unless ``model`` is ``stagewise``, and its learned modes where it has them. Every
-        checkpoint must be of ``owner``, the (benchmark, fold) asked for (None: the one ``env.ckpt`` names)."""
+        place of theirs unless ``model`` is ``stagewise``, and its learned modes, which it must hold when
+        ``model.modes.count`` > 0. Every checkpoint must be of ``owner``, the (benchmark, fold) asked for
+        (None: the one ``env.ckpt`` names)."""
         owner = checkpoint_owner(models_dir / "env.ckpt") if owner is None else owner
         nets = {name: load_network(models_dir / f"{name}.ckpt", name, model_cfg, geometry_hw, obs_len, pred_len, owner=owner) for name in NETWORKS}
         if model != STAGEWISE:
             path = finetuned_path(models_dir, model)
+            learns_modes = int(model_cfg[MODES]["count"]) > 0  # then the tuned checkpoint must hold them: no silent fallback
             for name in TUNED:
-                tuned = load_network(path, name, model_cfg, geometry_hw, obs_len, pred_len, prefix=f"net.{name}.", required=False, variant=model, owner=owner)
+                tuned = load_network(path, name, model_cfg, geometry_hw, obs_len, pred_len, prefix=f"net.{name}.",
+                                     required=name == MODES and learns_modes, variant=model, owner=owner)  # fmt: skip
                 if tuned is not None:
                     nets[name] = tuned
         return cls(nets, precision, compiled, bool(optional(model_cfg["motion"], "model.motion", "unit_directions")))
