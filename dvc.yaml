@@ -186,6 +186,7 @@ stages:
       - pipeline/__init__.py
       - pipeline/figures.py
       - src/potential_field/config.py
+      - src/potential_field/data/atomic.py
       - src/potential_field/errors.py
       - src/potential_field/fields/__init__.py
       - src/potential_field/fields/observed.py
@@ -412,6 +413,7 @@ stages:
       - pipeline/__init__.py
       - pipeline/training_curves.py
       - src/potential_field/config.py
+      - src/potential_field/data/atomic.py
       - src/potential_field/errors.py
       - src/potential_field/isa.py
       - src/potential_field/paths.py
@@ -686,6 +688,7 @@ stages:
         - pipeline/__init__.py
         - pipeline/prediction_figures.py
         - src/potential_field/config.py
+        - src/potential_field/data/atomic.py
         - src/potential_field/errors.py
         - src/potential_field/evaluation/metrics.py
         - src/potential_field/fields/__init__.py
@@ -748,6 +751,7 @@ stages:
       - pipeline/__init__.py
       - pipeline/social_figure.py
       - src/potential_field/config.py
+      - src/potential_field/data/atomic.py
       - src/potential_field/errors.py
       - src/potential_field/evaluation/field_measures.py
       - src/potential_field/fields/__init__.py

@@ -38,9 +38,14 @@ stages:
       - train.budget.speed
       - train.budget.social
       - trainer
-      - fields
-      - windows
-      - model
+      - fields.${seeds.dataset}.geometry
+      - windows.${seeds.dataset}.obs_len
+      - windows.${seeds.dataset}.pred_len
+      - model.env
+      - model.inertial
+      - model.motion
+      - model.speed
+      - model.social
     outs:
       - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/env.ckpt
       - seeds/models/${item.seed}/${seeds.benchmark}/${item.fold}/inertial.ckpt
