@@ -52,8 +52,10 @@ def timed(name: str, function: Callable[..., Any]) -> Callable[..., Any]:
 
 
 def hook_networks(networks: predictor.FoldNetworks) -> None:
-    """Forward hooks that time each network of ``networks`` (``net:<name>``)."""
-    for name, net in networks.nets.items():
+    """Forward hooks that time each network of ``networks`` (``net: <name>``; the motion networks' parts,
+    which run one by one, as ``net: motion.<part>``)."""
+    parts = [(f"{name}.{part}", module) for name, net in networks.nets.items() if isinstance(net, torch.nn.ModuleDict) for part, module in net.items()]
+    for name, net in [*((n, m) for n, m in networks.nets.items() if not isinstance(m, torch.nn.ModuleDict)), *parts]:
         started: list[float] = []
         net.register_forward_pre_hook(lambda module, args, started=started: started.append(time.perf_counter()))
         net.register_forward_hook(lambda module, args, out, name=name, started=started: timed_hook(f"net: {name}", started))
@@ -124,6 +126,7 @@ def main() -> None:
         start = time.perf_counter()
         write_table(pa.concat_tables(tables), Path(tmp) / "predictions.parquet", ".parquet")
         SPENT["outputs: table written (Parquet)"] += time.perf_counter() - start
+        CALLS["outputs: table written (Parquet)"] += 1
         total = time.perf_counter() - total + SPENT["read and check the CSV"]
     networks_total = sum(v for key, v in SPENT.items() if key.startswith("net: "))
     print(f"fold {args.fold}, {test_file}: {calls} calls (every {args.every}. frame), {agents:,} agent predictions, K = {k} ({sampler['name']}), "

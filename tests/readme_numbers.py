@@ -219,7 +219,6 @@ def prose_claims(sources: Sources) -> list[str]:
     loses_cvm = [scene_name(key) for key, v in transfer.items() if not v["pf_beats_cvm"]]
     assert all(v["pf_beats_cvm_s"] for v in transfer.values()), "the transfer sentence's shape changed"
     params = sources.params()
-    headline = next(key for key, cfg in params["samplers"].items() if cfg == params["sampler"])  # the compared entry of the headline
     calibrated = params["calibrated_sampler"]
     horizon_s = params["windows"]["eth_ucy"]["pred_len"] * params["data"]["eth_ucy"]["seconds_per_step"]
     coverage = {scene: eth[f"pf:{calibrated}"][scene] for scene in paper_results.ETH_UCY_SCENES}
@@ -244,12 +243,12 @@ def prose_claims(sources: Sources) -> list[str]:
         f"`pf`'s ADE differs from the retrained `pf_no_social`'s by {names([f'{signed(v)} % on {s}' for s, v in social.items()])},"
         f" and by {signed(sdd_social[0])} % and {signed(sdd_social[1])} % on SDD TrajNet and the paper protocol; the 5 % gain"
         f" aimed for is reached {reached}",
-        f"narrowed by a temperature of {params['sampler']['temperature']:g}) takes the mean best of 20 from"
-        f" {pair(eth['pf:iid']['mean'], 'minADE_20', 'minFDE_20', 3)} (`iid`) and {pair(eth['pf:qmc']['mean'], 'minADE_20', 'minFDE_20', 3)}"
-        f" (`qmc` at 1) to {pair(eth['pf']['mean'], 'minADE_20', 'minFDE_20', 3)} m and the KDE NLL from"
-        f" {eth['pf:iid']['mean']['kde_nll']:.2f} (`iid`) and {eth['pf:qmc']['mean']['kde_nll']:.2f} to {eth['pf']['mean']['kde_nll']:.2f};"
-        f" the same noise takes CVM-S from {pair(eth['cvm_s']['mean'], 'minADE_20', 'minFDE_20', 3)} to"
-        f" {pair(eth[f'cvm_s:{headline}']['mean'], 'minADE_20', 'minFDE_20', 3)} m",
+        f"the headline `{params['sampler']['name']}` (the model's {params['model']['modes']['count']} learned modes, fine-tuned"
+        f" winner-takes-all) takes the mean best of 20 from {pair(eth['pf:iid']['mean'], 'minADE_20', 'minFDE_20', 3)} (`iid`) and"
+        f" {pair(eth['pf:qmc_narrow']['mean'], 'minADE_20', 'minFDE_20', 3)} (`qmc` at {params['samplers']['qmc_narrow']['temperature']:g})"
+        f" to {pair(eth['pf']['mean'], 'minADE_20', 'minFDE_20', 3)} m and the KDE NLL from {eth['pf:iid']['mean']['kde_nll']:.2f} (`iid`)"
+        f" and {eth['pf:qmc_narrow']['mean']['kde_nll']:.2f} to {eth['pf']['mean']['kde_nll']:.2f}; `qmc`'s noise takes CVM-S from"
+        f" {pair(eth['cvm_s']['mean'], 'minADE_20', 'minFDE_20', 3)} to {pair(eth['cvm_s:qmc_narrow']['mean'], 'minADE_20', 'minFDE_20', 3)} m",
         f"For calibration, `{calibrated}`: its coverage_50/coverage_90 at {horizon_s:g} s is within 10 points of 0.50/0.90"
         f" on {names(calibrated_on)}, not on {missed}.",
         f"single ADE/FDE: pf {pair(trajnet('pf'), 'ADE', 'FDE')}, cvm {pair(trajnet('cvm'), 'ADE', 'FDE')}; best of 20:"
