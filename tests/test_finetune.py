@@ -27,7 +27,7 @@ def load(params: dict, model: str) -> FoldNetworks:
 def test_each_variant_stores_only_what_it_tunes(trained_fold: dict) -> None:
     for variant, spec in VARIANTS.items():
         state = torch.load(finetuned_path(MODELS, variant), weights_only=True)["state_dict"]
-        assert {key.split(".")[1] for key in state} == set(spec.tuned), variant
+        assert {key.split(".")[1] for key in state} == {*spec.tuned, "modes"}, variant  # model.modes.count 20: every variant learns its modes
     assert {m.model for m in METHODS.values()} == {STAGEWISE, *VARIANTS}
 
 
@@ -125,7 +125,7 @@ def test_learned_modes_train_winner_takes_all_and_sample(trained_fold: dict) -> 
     state = torch.load(finetuned_path(Path("modes"), "full"), weights_only=True)["state_dict"]
     assert {key.split(".")[1] for key in state} == {"motion", "speed", "social", "modes"}
     networks = FoldNetworks.load(Path("modes"), params["model"], geometry_of(params["fields"]["eth_ucy"]).hw, 8, 12)
-    assert "modes" in networks.nets and "modes" not in load(trained_fold, "full").nets
+    assert networks.nets["modes"].head[-1].out_features == 4 * 4 and load(trained_fold, "full").nets["modes"].head[-1].out_features == 20 * 4
     assert networks.nets["modes"].head[-1].weight.abs().sum() > 0  # trained: the zero start moved
     torch.manual_seed(0)
     fresh = ModesNet(count=4)

@@ -44,9 +44,9 @@ def test_a_shorter_horizon_scores_the_first_steps_of_the_same_rollout(trained_fo
     dirs = [Path("data") / part / "sdd_raw" for part in ("fields", "patches", "neighbours")]
     context = model_context(Path("models/eth_ucy/eth"), *dirs, files, params, "sdd_raw", models=("full",), model_dataset="eth_ucy")
     assert context.steps == params["windows"]["sdd_raw"]["pred_len"] == 10
-    scored = potential_field_predictions(context, {"pf": {"pf": params["sampler"]}}, 4, 0)["pf"]
+    scored = potential_field_predictions(context, {"pf": {"pf": params["sampler"]}}, 20, 0)["pf"]
     context.steps = None  # the networks' whole rollout
-    whole = potential_field_predictions(context, {"pf": {"pf": params["sampler"]}}, 4, 0)["pf"]
+    whole = potential_field_predictions(context, {"pf": {"pf": params["sampler"]}}, 20, 0)["pf"]
     assert whole[0].shape[1] == params["windows"]["eth_ucy"]["pred_len"] == 12
     np.testing.assert_array_equal(scored[0], whole[0][:, :10])
     np.testing.assert_array_equal(scored[1]["pf"][0], whole[1]["pf"][0][:, :, :10])
