@@ -5,7 +5,7 @@ resolved) or a composed value the schema rejects (`potential_field.params_schema
 value out of range) is one ``error: conf: ...`` line (``error: conf: <key>: <why>`` for a value), exit
 code 2, and params.yaml is left as it was. Every file of conf/ is read first as any YAML of the project
 is (`potential_field.config.read_yaml`), so one whose aliases expand enormously stops before Hydra walks
-it; the composed config is then counted with its interpolations expanded (`expanded_nodes`) before
+it; the composed config is then counted with its interpolations expanded (`potential_field.interpolations`) before
 anything resolves them, so interpolations that expand enormously (in conf/ or in an override) stop too.
 """
 
@@ -18,12 +18,13 @@ from dvc.utils.hydra import compose_and_dump, load_hydra_plugins
 from hydra import compose as hydra_compose
 from hydra import initialize_config_dir
 from hydra.errors import HydraException
-from omegaconf import DictConfig, ListConfig, Node
+from omegaconf import DictConfig
 from omegaconf.errors import OmegaConfBaseException
 
 from potential_field.config import MAX_YAML_NODES, read_params, read_yaml, run_stage, validate_params
 from potential_field.data.atomic import write_text
 from potential_field.errors import InputError
+from potential_field.interpolations import check_interpolations
 
 
 COMPOSE_ERRORS = (HydraException, OmegaConfBaseException, ValueError)  # ValueError: Hydra's check of a group's value (`eval=3`)
@@ -37,9 +38,7 @@ def compose(overrides: list[str], out: Path, conf_dir: Path = Path("conf")) -> N
         config = unresolved(overrides, conf_dir)
     except COMPOSE_ERRORS as exc:
         raise _conf_error(exc, conf_dir, overrides) from None
-    if expanded_nodes(config, conf_dir) > MAX_YAML_NODES:  # resolving it, as `compose_and_dump` does, would copy the lists for ever
-        raise InputError(conf_dir, f"the composed config has more than {MAX_YAML_NODES} nodes with its interpolations expanded "
-                         "(potential_field.config.MAX_YAML_NODES)")  # fmt: skip
+    check_interpolations(config, conf_dir, MAX_YAML_NODES, "the composed config ")  # before `compose_and_dump` resolves it
     with tempfile.TemporaryDirectory() as tmp:
         composed = Path(tmp) / out.name  # DVC picks the format from the suffix
         try:
@@ -62,35 +61,6 @@ def unresolved(overrides: list[str], conf_dir: Path) -> DictConfig:
     load_hydra_plugins(str(Path.cwd()))
     with initialize_config_dir(str(conf_dir.resolve()), version_base=None):
         return hydra_compose(config_name="config", overrides=overrides)
-
-
-def expanded_nodes(config: Node, source: Path) -> int:
-    """The number of nodes (containers and values) of ``config`` once every interpolation is replaced by
-    what it names, counted in time linear in the unresolved config: each node's count is kept, so ten
-    references to one list count its nodes ten times but walk it once. An interpolation that cannot be
-    resolved (a cycle, a missing key, an unknown resolver) is an InputError naming ``source`` and its key:
-    OmegaConf's own error, which names neither."""
-    counted: dict[int, tuple[Node, int]] = {}  # id -> (the node, kept alive so its id is not reused; its count)
-
-    def count(node: Node) -> int:
-        if node._is_interpolation():
-            try:
-                node = node._dereference_node()
-            except OmegaConfBaseException as exc:  # Python's recursion message differs with the stack it is hit at: one line of our own
-                deep = isinstance(exc.__cause__, RecursionError) or "RecursionError" in str(exc)
-                reason = "interpolations nested too deep to resolve (a chain past Python's recursion limit)" if deep else str(exc)
-                raise InputError(source, f"{node._get_full_key(None)}: {reason}") from None
-        if id(node) not in counted:
-            counted[id(node)] = (node, 0)  # while its children are counted
-            children: list[Node] = []
-            if isinstance(node, DictConfig) and not (node._is_none() or node._is_missing()):
-                children = [node._get_node(key) for key in node.keys()]
-            elif isinstance(node, ListConfig) and not (node._is_none() or node._is_missing()):
-                children = [node._get_node(index) for index in range(len(node))]
-            counted[id(node)] = (node, 1 + sum(count(child) for child in children))
-        return counted[id(node)][1]
-
-    return count(config)
 
 
 class _Parser(argparse.ArgumentParser):

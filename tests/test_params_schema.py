@@ -25,7 +25,7 @@ from pydantic.fields import FieldInfo
 from conftest import REPO, compose_params
 from pipeline import compose, ingest, windows
 from potential_field import params_docs, params_schema
-from potential_field.config import load_params, run_stage, validate_params
+from potential_field.config import MAX_YAML_NODES, load_params, run_stage, validate_params
 from potential_field.errors import InputError
 from potential_field.params_docs import _strip, conf_defaults, description_of, descriptions, render, rows
 from potential_field.params_schema import Params
@@ -500,6 +500,29 @@ def test_a_resolvable_interpolation_is_resolved(tmp_path: Path) -> None:
     text = "".join(LINES).replace("    root: data/raw/sdd\n    split_dir", "    root: ${data.sdd_raw.root}\n    split_dir")
     (tmp_path / "params.yaml").write_text(text)
     assert load_params(tmp_path / "params.yaml")["data"]["sdd_trajnet"]["root"] == "data/raw/sdd"
+
+
+def _levels(first: str, reference: str, levels: int = 9) -> str:
+    """``levels`` keys, each ``reference`` formatted with the key above ten times (10^levels values resolved)."""
+    return first + "".join(f"x{i}: {reference.format(*[f'x{i - 1}'] * 10)}\n" for i in range(1, levels))
+
+
+BOMBS = {  # each one resolved for ever inside OmegaConf before the interpolations were counted
+    "lists": _levels("x0: [1,1,1,1,1,1,1,1,1,1]\n", "[" + ",".join(["'${{{}}}'"] * 10) + "]"),
+    "strings": _levels("x0: abcdefghij\n", "'" + "${{{}}}" * 10 + "'"),
+    "relative_keys": _levels("x0: [1,1,1,1,1,1,1,1,1,1]\n", "[" + ",".join(["'${{..{}}}'"] * 10) + "]"),
+    "through_a_reference": "y: ${x0}\n" + _levels("x0: [1,1,1,1,1,1,1,1,1,1]\n", "['${{y}}'," + ",".join(["'${{{}}}'"] * 9) + "]"),
+}
+
+
+@pytest.mark.usefixtures("deadline")  # a hang fails the test
+@pytest.mark.parametrize("bomb", list(BOMBS.values()), ids=list(BOMBS))
+def test_interpolations_that_expand_enormously_stop_at_once(tmp_path: Path, bomb: str) -> None:
+    (tmp_path / "params.yaml").write_text("".join(LINES) + bomb)
+    with pytest.raises(InputError) as raised:
+        load_params(tmp_path / "params.yaml")
+    assert str(raised.value) == (f"{tmp_path / 'params.yaml'}: has more than {MAX_YAML_NODES} nodes with its "
+                                 "interpolations expanded (potential_field.config.MAX_YAML_NODES)")  # fmt: skip
 
 
 def test_load_params_returns_the_values_as_written() -> None:

@@ -20,6 +20,7 @@ from omegaconf.errors import OmegaConfBaseException
 from pydantic import BaseModel, ValidationError
 
 from potential_field.errors import InputError, PipelineError
+from potential_field.interpolations import check_interpolations
 from potential_field.params_schema import Params
 from potential_field.paths import read_text
 
@@ -176,6 +177,7 @@ def read_params(path: Path, missing: str = "file is missing") -> dict[str, Any]:
         config = OmegaConf.load(io.StringIO(document.text)) if isinstance(document.root, yaml.MappingNode) else None
         if not isinstance(config, DictConfig) or not config:
             raise InputError(path, "params file must be a non-empty mapping")
+        check_interpolations(config, path, MAX_YAML_NODES, "")  # resolving a bomb of interpolations would never end
         return OmegaConf.to_container(config, resolve=True)  # type: ignore[return-value]
     except yaml.YAMLError as exc:
         raise document.error(exc) from None
