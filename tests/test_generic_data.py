@@ -298,8 +298,10 @@ LIMIT = "data.mine.limits"
 SHARE = "(at least 90% required: data.mine.scene_checks.min_share_in_image)"
 NEED = "(need frame, agent_id, x, y; optional agent_type)"
 YAML = "dataset.yaml"
+REPEATED = "column x appears 2 times; give each of frame, agent_id, x, y (and agent_type) once"
 BAD_INPUT = {
     "missing_column": (_tracks("a", "frame,agent_id,x\n0,1,1.0\n"), "a/tracks.csv", None, f"missing columns y {NEED}"),
+    "repeated_column": (_tracks("a", "frame,agent_id,x,y,x\n0,1,1.0,2.0,9.0\n"), "a/tracks.csv", None, REPEATED),  # the second x was dropped unread
     "non_numeric": (_replace("a", "101,1,1.05,", "101,1,abc,"), "a/tracks.csv", 3, "non-numeric x 'abc'"),
     "nan": (_replace("a", "101,1,1.05,", "101,1,nan,"), "a/tracks.csv", 3, "x is nan (NaN/inf not allowed)"),
     "inf": (_replace("a", ",2.001\n", ",inf\n"), "a/tracks.csv", 3, "y is inf (NaN/inf not allowed)"),
@@ -325,6 +327,10 @@ BAD_INPUT = {
     "parquet_missing_column": (
         _parquet("b", pa.table({"frame": [0, 1], "agent_id": [7, 7], "y": [3.0, 3.0]})),
         "b/tracks.parquet", None, f"missing columns x {NEED}",
+    ),
+    "parquet_repeated_column": (
+        _parquet("b", pa.table([[0, 1], [7, 7], [1.0, 1.1], [3.0, 3.0], [9.0, 9.0]], names=["frame", "agent_id", "x", "y", "x"])),
+        "b/tracks.parquet", None, REPEATED,  # Arrow's read stopped on "Multiple matches for FieldRef.Name(x)", naming no column
     ),
     "parquet_duplicate": (
         _parquet("b", pa.table({"frame": [0, 0], "agent_id": [7, 7], "x": [1.0, 1.1], "y": [3.0, 3.0]})),

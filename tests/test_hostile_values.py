@@ -9,6 +9,7 @@ tracks) rejects coordinates beyond ``data.<dataset>.limits.world_bound_m``, step
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 import textwrap
@@ -185,12 +186,14 @@ TYPED_IDS = [
     (np.array([1, 2**70], dtype=object), "1180591620717411303424 is outside the int64 range"),
     (np.array([1, None], dtype=object), "None is not an integer"),
     (np.array([True, False]), "True is not an integer"),
+    (np.array([1, 2], dtype="timedelta64[s]"), "holds timedelta64[s] values (dates or durations), need integers"),  # was a TypeError
+    (np.array(["2020-01-01"], dtype="datetime64[D]"), "holds datetime64[D] values (dates or durations), need integers"),
 ]
 
 
 @pytest.mark.parametrize(("values", "message"), TYPED_IDS, ids=[str(t[0].dtype) + "-" + t[1].split()[0] for t in TYPED_IDS])
 def test_typed_identifier_columns(values: np.ndarray, message: str) -> None:
-    with pytest.raises(InputError, match=r"^t.parquet: agent_id " + message.replace("+", r"\+").replace("(", r"\(")):
+    with pytest.raises(InputError, match=r"^t.parquet: agent_id " + re.escape(message)):
         exact_integers(values, "agent_id", Path("t.parquet"), None)
 
 

@@ -210,6 +210,17 @@ def tracks_file(folder: Path) -> Path:
     return readable_file(present[0])
 
 
+def check_columns(path: Path, names: list[str]) -> None:
+    """The tracks file names every required column, and each column it reads (agent_type too) once: a
+    second ``x`` would otherwise be dropped unread (CSV) or stop Arrow's read in a message naming no column."""
+    missing = [c for c in REQUIRED if c not in names]
+    if missing:
+        raise InputError(path, f"missing columns {', '.join(missing)} (need {', '.join(REQUIRED)}; optional agent_type)")
+    repeated = [c for c in (*REQUIRED, "agent_type") if names.count(c) > 1]
+    if repeated:
+        raise InputError(path, f"column {repeated[0]} appears {names.count(repeated[0])} times; give each of {', '.join(REQUIRED)} (and agent_type) once")
+
+
 def read_csv_tracks(path: Path) -> Tracks:
     """A CSV with a header line; errors name the file line (the header is line 1)."""
     reader = csv.reader(io.StringIO(read_text(path, encoding="utf-8-sig")), strict=True)
@@ -217,9 +228,7 @@ def read_csv_tracks(path: Path) -> Tracks:
         header = [name.strip() for name in next(reader, [])]
     except csv.Error as exc:
         raise InputError(path, f"cannot read tracks ({exc})", 1) from None
-    missing = [c for c in REQUIRED if c not in header]
-    if missing:
-        raise InputError(path, f"missing columns {', '.join(missing)} (need {', '.join(REQUIRED)}; optional agent_type)")
+    check_columns(path, header)
     rows, numbers = [], []
     try:
         for row in reader:
@@ -257,12 +266,10 @@ def read_parquet_tracks(path: Path) -> Tracks:
     """A Parquet table: frame and agent_id of an integer type, x and y numbers, agent_type strings, no
     nulls. Parquet has no lines, so errors name the row (1-based) in the message."""
     try:
+        check_columns(path, pq.read_schema(path).names)  # before the table: Arrow cannot read a name twice
         table = pq.read_table(path)
     except (pa.ArrowException, OSError) as exc:
         raise InputError(path, f"cannot read tracks ({exc})") from None
-    missing = [c for c in REQUIRED if c not in table.column_names]
-    if missing:
-        raise InputError(path, f"missing columns {', '.join(missing)} (need {', '.join(REQUIRED)}; optional agent_type)")
     if table.num_rows == 0:
         raise InputError(path, "tracks file has no data rows")
     kinds = {"frame": pa.types.is_integer, "agent_id": pa.types.is_integer, "x": _is_numeric, "y": _is_numeric}

@@ -67,7 +67,9 @@ def exact_integers(values: np.ndarray, name: str, source: Path, lines: np.ndarra
         bad = ~finite | (values != np.round(values)) | (values < -(2.0**63)) | (values >= 2.0**63)
     elif kind in "USO":
         return _parse_integer_text(values.astype(str), values, name, source, lines)
-    else:  # bool, complex, dates: not identifiers
+    elif kind in "mM":  # numpy counts a duration as an integer; neither it nor a date is a frame number
+        raise InputError(source, f"{name} holds {values.dtype} values (dates or durations), need integers", None if lines is None else int(lines[0]))
+    else:  # bool, complex: not identifiers
         bad = np.ones(len(values), bool)
     if bad.any():
         row = int(np.flatnonzero(bad)[0])
