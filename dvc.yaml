@@ -32,6 +32,7 @@ stages:
         - src/potential_field/data/split_guard.py
         - src/potential_field/data/text_table.py
         - src/potential_field/errors.py
+        - src/potential_field/interpolations.py
         - src/potential_field/isa.py
         - src/potential_field/paths.py
       params:
@@ -56,6 +57,7 @@ stages:
         - src/potential_field/data/atomic.py
         - src/potential_field/data/schema.py
         - src/potential_field/errors.py
+        - src/potential_field/interpolations.py
         - src/potential_field/isa.py
         - src/potential_field/paths.py
         - src/potential_field/windows/build.py
@@ -88,6 +90,7 @@ stages:
         - src/potential_field/fields/store.py
         - src/potential_field/fields/targets.py
         - src/potential_field/geometry/frames.py
+        - src/potential_field/interpolations.py
         - src/potential_field/isa.py
         - src/potential_field/paths.py
         - src/potential_field/stage_records.py
@@ -121,6 +124,7 @@ stages:
         - src/potential_field/fields/store.py
         - src/potential_field/fields/targets.py
         - src/potential_field/geometry/frames.py
+        - src/potential_field/interpolations.py
         - src/potential_field/isa.py
         - src/potential_field/paths.py
         - src/potential_field/stage_records.py
@@ -163,6 +167,7 @@ stages:
         - src/potential_field/fields/raster.py
         - src/potential_field/fields/store.py
         - src/potential_field/geometry/frames.py
+        - src/potential_field/interpolations.py
         - src/potential_field/isa.py
         - src/potential_field/patches/stage.py
         - src/potential_field/patches/warp.py
@@ -195,6 +200,7 @@ stages:
       - src/potential_field/fields/store.py
       - src/potential_field/fields/targets.py
       - src/potential_field/geometry/frames.py
+      - src/potential_field/interpolations.py
       - src/potential_field/isa.py
       - src/potential_field/paths.py
       - src/potential_field/plotting/field_figures.py
@@ -244,6 +250,7 @@ stages:
         - src/potential_field/fields/store.py
         - src/potential_field/fields/targets.py
         - src/potential_field/geometry/frames.py
+        - src/potential_field/interpolations.py
         - src/potential_field/isa.py
         - src/potential_field/models/__init__.py
         - src/potential_field/models/blocks.py
@@ -357,6 +364,7 @@ stages:
         - src/potential_field/fields/store.py
         - src/potential_field/fields/targets.py
         - src/potential_field/geometry/frames.py
+        - src/potential_field/interpolations.py
         - src/potential_field/isa.py
         - src/potential_field/models/__init__.py
         - src/potential_field/models/blocks.py
@@ -415,6 +423,7 @@ stages:
       - src/potential_field/config.py
       - src/potential_field/data/atomic.py
       - src/potential_field/errors.py
+      - src/potential_field/interpolations.py
       - src/potential_field/isa.py
       - src/potential_field/paths.py
       - src/potential_field/plotting/fields.py
@@ -466,6 +475,7 @@ stages:
         - src/potential_field/fields/potential.py
         - src/potential_field/fields/store.py
         - src/potential_field/geometry/frames.py
+        - src/potential_field/interpolations.py
         - src/potential_field/isa.py
         - src/potential_field/models/__init__.py
         - src/potential_field/models/blocks.py
@@ -549,6 +559,7 @@ stages:
         - src/potential_field/fields/potential.py
         - src/potential_field/fields/store.py
         - src/potential_field/geometry/frames.py
+        - src/potential_field/interpolations.py
         - src/potential_field/isa.py
         - src/potential_field/models/__init__.py
         - src/potential_field/models/blocks.py
@@ -624,6 +635,7 @@ stages:
       - src/potential_field/fields/store.py
       - src/potential_field/fields/targets.py
       - src/potential_field/geometry/frames.py
+      - src/potential_field/interpolations.py
       - src/potential_field/isa.py
       - src/potential_field/models/__init__.py
       - src/potential_field/models/blocks.py
@@ -696,6 +708,7 @@ stages:
         - src/potential_field/fields/potential.py
         - src/potential_field/fields/store.py
         - src/potential_field/geometry/frames.py
+        - src/potential_field/interpolations.py
         - src/potential_field/isa.py
         - src/potential_field/models/__init__.py
         - src/potential_field/models/blocks.py
@@ -759,6 +772,7 @@ stages:
       - src/potential_field/fields/potential.py
       - src/potential_field/fields/store.py
       - src/potential_field/geometry/frames.py
+      - src/potential_field/interpolations.py
       - src/potential_field/isa.py
       - src/potential_field/models/__init__.py
       - src/potential_field/models/blocks.py
@@ -802,6 +816,7 @@ stages:
       - src/potential_field/evaluation/paper_results.py
       - src/potential_field/evaluation/report.py
       - src/potential_field/evaluation/transfer_report.py
+      - src/potential_field/interpolations.py
       - src/potential_field/isa.py
       - src/potential_field/paths.py
     params:
@@ -876,6 +891,7 @@ stages:
       - src/potential_field/fields/raster.py
       - src/potential_field/fields/store.py
       - src/potential_field/geometry/frames.py
+      - src/potential_field/interpolations.py
       - src/potential_field/isa.py
       - src/potential_field/models/__init__.py
       - src/potential_field/models/blocks.py

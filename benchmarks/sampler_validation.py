@@ -4,9 +4,10 @@
         --sampler '{name: iid, social_force: true}' \
         --sampler '{name: profile, social_force: true, turn_scale: 1.0, accel_scale: 0.5}'
     .venv/bin/python benchmarks/sampler_validation.py --fold zara1 --models seeds/models/1 --sampler ...
+    .venv/bin/python benchmarks/sampler_validation.py --fold eth --method pf_no_social --sampler ...
 
 Each ``--sampler`` is a YAML mapping (a ``conf/sampler`` entry, checked by the schema; default: every
-entry of ``samplers`` in params.yaml). The fold's fine-tuned full model (method ``pf``) of ``--models``
+entry of ``samplers`` in params.yaml). The fold's fine-tuned model of ``--method`` (default ``pf``, the full model) of ``--models``
 (the pipeline's ``models``, or a training seed's ``seeds/models/<seed>``) gives the fields once per batch;
 every sampler draws K = ``eval.k_samples`` futures from them with its own generator seeded by
 ``eval.seed``. Prints one JSON line per sampler: minADE/minFDE_K (m; SDD too: the agent frame's
@@ -33,7 +34,7 @@ from potential_field.evaluation.evaluate import COVERAGE_LEVELS, Protocol
 from potential_field.evaluation.likelihood import hdr_inside, kde_nll_per_target
 from potential_field.geometry.frames import geometry_of
 from potential_field.params_schema import Sampler
-from potential_field.prediction.predictor import FULL, FoldNetworks
+from potential_field.prediction.predictor import METHODS, STAGEWISE, FoldNetworks
 from potential_field.prediction.samplers import sample_futures
 from potential_field.samples.datasets import TargetDataset, model_inputs
 from potential_field.samples.folds import fold_files
@@ -54,6 +55,8 @@ def main() -> None:
     parser.add_argument("--fold", default="zara1", help="a key of evaluations (an ETH/UCY scene, or trajnet: SDD's held-out training videos)")
     parser.add_argument("--sampler", action="append", default=[], type=sampler_config, help="a conf/sampler entry as a YAML mapping")
     parser.add_argument("--models", type=Path, default=Path("models"), help="the models folder (a training seed's: seeds/models/<seed>)")
+    parser.add_argument("--method", default="pf", choices=[m for m, spec in METHODS.items() if spec.model != STAGEWISE],
+                        help="the potential-field method whose fields the samplers draw from (its fine-tuned model and switches)")
     parser.add_argument("--batch", type=int, default=256)
     parser.add_argument("--seed", type=int, default=None, help="the samplers' seed (default: eval.seed)")
     args = parser.parse_args()
@@ -71,14 +74,15 @@ def main() -> None:
     index = pq.read_table(f"data/fields/{dataset}/index.parquet").to_pandas()
     rows = index[index.source_file.isin(files)].reset_index(drop=True)
     data = TargetDataset(rows, Path(f"data/fields/{dataset}"), Path(f"data/patches/{dataset}"), True, Path(f"data/neighbours/{dataset}"))
-    networks = FoldNetworks.load(args.models / benchmark / args.fold, params["model"], geometry.hw, int(windows["obs_len"]), int(windows["pred_len"]))
+    method = METHODS[args.method]
+    networks = FoldNetworks.load(args.models / benchmark / args.fold, params["model"], geometry.hw, int(windows["obs_len"]), int(windows["pred_len"]), model=method.model)
     generators = [torch.Generator().manual_seed(seed) for _ in samplers]
     futures: list[list[np.ndarray]] = [[] for _ in samplers]
     density: list[list[np.ndarray]] = [[] for _ in samplers]
     truths = []
     for start in range(0, len(data), args.batch):
         batch = model_inputs(data.__getitems__(list(range(start, min(start + args.batch, len(data))))))
-        fields = networks.fields(batch, **FULL)
+        fields = networks.fields(batch, environment=method.environment, social=method.social)
         truths.append(batch["future_cells"].double().numpy() * geometry.metres_per_cell)
         for i, cfg in enumerate(samplers):
             drawn = sample_futures(fields, batch["past_cells"][:, -1], k, cfg, generators[i])
@@ -89,7 +93,7 @@ def main() -> None:
         sampled, drawn = np.concatenate(futures[i]), np.concatenate(density[i])
         inside = hdr_inside(drawn[:, :, steps], truth[:, steps], COVERAGE_LEVELS).mean(axis=0)  # (horizons, levels)
         result = {
-            "fold": args.fold, "seed": seed, "sampler": cfg, "targets": len(truth),
+            "fold": args.fold, "method": args.method, "seed": seed, "sampler": cfg, "targets": len(truth),
             f"minADE_{k}": round(metrics.min_ade(sampled, truth), 4),
             f"minFDE_{k}": round(metrics.min_fde(sampled, truth), 4),
             "kde_nll": round(float(kde_nll_per_target(drawn, truth).mean()), 4),

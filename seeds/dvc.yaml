@@ -47,6 +47,7 @@ stages:
       - src/potential_field/fields/store.py
       - src/potential_field/fields/targets.py
       - src/potential_field/geometry/frames.py
+      - src/potential_field/interpolations.py
       - src/potential_field/isa.py
       - src/potential_field/models/__init__.py
       - src/potential_field/models/blocks.py
@@ -165,6 +166,7 @@ stages:
       - src/potential_field/fields/store.py
       - src/potential_field/fields/targets.py
       - src/potential_field/geometry/frames.py
+      - src/potential_field/interpolations.py
       - src/potential_field/isa.py
       - src/potential_field/models/__init__.py
       - src/potential_field/models/blocks.py
@@ -265,6 +267,7 @@ stages:
       - src/potential_field/fields/store.py
       - src/potential_field/fields/targets.py
       - src/potential_field/geometry/frames.py
+      - src/potential_field/interpolations.py
       - src/potential_field/isa.py
       - src/potential_field/models/__init__.py
       - src/potential_field/models/blocks.py
@@ -353,6 +356,7 @@ stages:
       - src/potential_field/fields/store.py
       - src/potential_field/fields/targets.py
       - src/potential_field/geometry/frames.py
+      - src/potential_field/interpolations.py
       - src/potential_field/isa.py
       - src/potential_field/models/__init__.py
       - src/potential_field/models/blocks.py

@@ -111,6 +111,22 @@ def test_interrupted_finetuning_with_a_changed_rate_starts_afresh(trained_fold: 
     assert finetuned_path(Path("cut"), "full").read_bytes() == finetuned_path(Path("clean"), "full").read_bytes()
 
 
+def test_the_final_choice_scores_the_single_prediction_as_the_epochs_full_validation_does(trained_fold: dict) -> None:
+    """The final choice computes val/ade_fde_m alone (no samples, no modes: `FinetuneModule.monitored_value`).
+    With each epoch ranked on every val target, each candidate's final score is the number its epoch logged
+    from the whole validation step, to the digit."""
+    params = json.loads(json.dumps(trained_fold))
+    params["train"]["common"].update(val_epoch_samples=10**6, final_candidates=3)  # every val target, every epoch
+    Path("choice").mkdir()
+    for ckpt in MODELS.glob("*.ckpt"):
+        (Path("choice") / ckpt.name).write_bytes(ckpt.read_bytes())
+    result = train_network(net="finetune", variant="full", benchmark="eth_ucy", dataset="eth_ucy", fold="eth", params=params,
+                           models_dir=Path("choice"), metrics_path=None, record_path=None, resume_dir=Path(".cache") / "choice", logger=False)  # fmt: skip
+    logged = {str(entry["epoch"]): entry["val/ade_fde_m"] for entry in result["history"]}
+    assert result["final_scores"] and all(score == logged[epoch] for epoch, score in result["final_scores"].items())
+    assert result["val_epoch_samples"] == result["val_samples"]
+
+
 def test_learned_modes_train_winner_takes_all_and_sample(trained_fold: dict) -> None:
     """model.modes.count 4: fine-tuning logs the modes' loss and stores μ beside the tuned networks, the
     modes move from their start (zero weights, Sobol bias: four distinct modes), and the fold loads them."""

@@ -166,6 +166,16 @@ class FinetuneModule(NetworkModule):
     def loss(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
         return self.loss_and_metrics(batch)[0]
 
+    def monitored_value(self, batch: dict[str, torch.Tensor], monitor: str) -> torch.Tensor:
+        """``val/ade_fde_m`` from the single prediction alone: the same number as `loss_and_metrics`' (the
+        same fields and rollout; the K samples and the modes draw from their own generators), without
+        the 40 rollouts of the samples and modes, which the final choice of a checkpoint does not read."""
+        if monitor != "val/ade_fde_m":
+            return super().monitored_value(batch, monitor)
+        fields, _ = self.fields(batch)
+        single = displacement_errors_m(rollout(fields, batch["past_cells"][:, -1]), batch["future_cells"], float(self.hparams.metres_per_cell))
+        return single["ade_m"] + single["fde_m"]
+
     def figure(self, batch: dict[str, torch.Tensor]) -> Figure:
         """The first validation agent's tuned direction angle, its spread and, if any, the force."""
         fields, _ = self.fields({k: v[:1] for k, v in batch.items()})

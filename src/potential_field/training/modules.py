@@ -93,8 +93,15 @@ class NetworkModule(L.LightningModule):
         self.log("train/loss", loss, on_step=True, on_epoch=True, prog_bar=True, batch_size=len(next(iter(batch.values()))))
         return loss
 
+    scored_only: str | None = None
+    """Set while `potential_field.training.run.final_choice` rescores the candidate checkpoints: validation
+    then computes and logs only this monitored number (e.g. ``val/ade_fde_m``), which is all the choice reads."""
+
     def validation_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> None:
         size = len(next(iter(batch.values())))
+        if self.scored_only is not None:
+            self.log(self.scored_only, self.monitored_value(batch, self.scored_only), on_epoch=True, batch_size=size, sync_dist=True)
+            return
         loss, metrics = self.loss_and_metrics(batch)
         # sync_dist: under DDP each rank validates its share; the logged epoch number (which selects the
         # checkpoint and stops early) is the mean over the ranks. One process: nothing to reduce.
@@ -106,6 +113,12 @@ class NetworkModule(L.LightningModule):
         """The loss and, from the same forward pass, the numbers besides it that validation logs
         (e.g. for ``train.<net>.monitor``); none by default."""
         return self.loss(batch), {}
+
+    def monitored_value(self, batch: dict[str, torch.Tensor], monitor: str) -> torch.Tensor:
+        """The validation number ``monitor`` (``val/loss`` or ``val/<metric>``) of ``batch``: by default
+        read off `loss_and_metrics`; a module whose monitor needs less than all of it computes just that."""
+        loss, metrics = self.loss_and_metrics(batch)
+        return loss if monitor == "val/loss" else metrics[monitor.removeprefix("val/")]
 
     def augment(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         """Training-time augmentation (none by default)."""

@@ -117,17 +117,21 @@ def final_choice(
 ) -> tuple[Path, float, int, dict[str, float]]:  # fmt: skip
     """The candidate checkpoint (path: its score on the epochs' subset) with the lowest ``monitor`` on
     all ``val_samples``, the first epoch of ties: its path, score and epoch, and every candidate's
-    score by epoch. Scored by a
+    score by epoch. Only the monitor is computed (`NetworkModule.scored_only`). Scored by a
     bare trainer: no averaging callback, so each checkpoint's weights (the averaged ones, if averaging)
     are validated as saved. Leaves ``module`` with the last candidate's weights."""
     scorer = L.Trainer(**trainer_settings, logger=False, enable_checkpointing=False, enable_progress_bar=False, enable_model_summary=False)
     scored: list[tuple[float, int, Path]] = []
-    for path in map(Path, candidates):
-        checkpoint = torch.load(path, map_location="cpu", weights_only=False)
-        module.load_state_dict(checkpoint["state_dict"])  # loaded by hand: Lightning's ckpt_path would also restore the fit's loops
-        epoch = int(checkpoint["epoch"])
-        result = scorer.validate(module, dataloaders=data.full_val_dataloader(), verbose=False)
-        scored.append((round(float(result[0][monitor]), 6), epoch, path))
+    module.scored_only = monitor  # the choice reads the monitor alone: the other validation numbers are not computed
+    try:
+        for path in map(Path, candidates):
+            checkpoint = torch.load(path, map_location="cpu", weights_only=False)
+            module.load_state_dict(checkpoint["state_dict"])  # loaded by hand: Lightning's ckpt_path would also restore the fit's loops
+            epoch = int(checkpoint["epoch"])
+            result = scorer.validate(module, dataloaders=data.full_val_dataloader(), verbose=False)
+            scored.append((round(float(result[0][monitor]), 6), epoch, path))
+    finally:
+        module.scored_only = None
     score, epoch, path = min(scored)
     return path, score, epoch, {str(epoch): value for value, epoch, _ in sorted(scored, key=lambda entry: entry[1])}
 
