@@ -1,6 +1,6 @@
 """What a smaller training budget would cost on validation, read off the committed training histories.
 
-    .venv/bin/python benchmarks/budget_frontier.py
+    .venv/bin/python benchmarks/budget_frontier.py [--seeds 1 2]
 
 Training is deterministic and each epoch draws its samples from (seed, epoch), so a run with fewer
 epochs or a shorter early-stopping patience is a prefix of the committed run: its kept checkpoint is the
@@ -9,6 +9,9 @@ and its time is that share of the committed run's (``records/train/<fold>/<net>.
 for the network itself; the networks trained after it would start from another checkpoint wherever its
 kept epoch moves, which this does not model. For each network (and fine-tuned variant) and each cut, it
 prints the seconds saved over the folds and each fold's change of the kept validation number, in %.
+``--seeds`` adds the seed pipeline's histories (``seeds/metrics/<seed>/train/``, ``records/seeds/<seed>/
+train/``): each fold's change is then given per training seed (``<fold>@<seed>``; the default pipeline's
+run is seed 0), and the seconds are those of the default pipeline's run alone.
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ class Run:
 
     net: str
     fold: str
+    seed: int
     values: tuple[float, ...]
     wall_seconds: float
 
@@ -46,18 +50,19 @@ def early_stopped(values: tuple[float, ...], patience: int, max_epochs: int) -> 
     return kept, best, min(len(values), max_epochs)
 
 
-def committed_runs(root: Path) -> list[Run]:
-    """Every committed training of every fold, fine-tuning's variants as ``finetune/<variant>``."""
+def committed_runs(metrics_dir: Path, records_dir: Path, seed: int) -> list[Run]:
+    """Every committed training of every fold under ``metrics_dir`` (its timings under ``records_dir``),
+    fine-tuning's variants as ``finetune/<variant>``."""
     runs = []
-    for path in sorted((root / "metrics" / "train").glob("*/*.json")):
+    for path in sorted(metrics_dir.glob("*/*.json")):
         fold, net = path.parent.name, path.stem
         metrics = json.loads(path.read_text())
-        timing = json.loads((root / "records" / "train" / fold / path.name).read_text())
+        timing = json.loads((records_dir / fold / path.name).read_text())
         variants = metrics.items() if net == "finetune" else [("", metrics)]
         for variant, result in variants:
             wall = timing[variant]["wall_seconds"] if variant else timing["wall_seconds"]
             values = tuple(float(epoch[result["monitor"]]) for epoch in result["history"])
-            runs.append(Run(f"{net}/{variant}" if variant else net, fold, values, float(wall)))
+            runs.append(Run(f"{net}/{variant}" if variant else net, fold, seed, values, float(wall)))
     return runs
 
 
@@ -70,9 +75,14 @@ def budget_of(params: dict, net: str) -> tuple[int, int]:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--root", type=Path, default=Path("."))
+    parser.add_argument("--seeds", type=int, nargs="*", default=[], help="training seeds of the seed pipeline")
     args = parser.parse_args(argv)
     params = read_yaml(args.root / "params.yaml").value()
-    runs = committed_runs(args.root)
+    runs = committed_runs(args.root / "metrics" / "train", args.root / "records" / "train", 0)
+    for seed in args.seeds:
+        runs += committed_runs(
+            args.root / "seeds" / "metrics" / str(seed) / "train", args.root / "records" / "seeds" / str(seed) / "train", seed
+        )
     for net in sorted({run.net for run in runs}):
         max_epochs, patience = budget_of(params, net)
         cuts = [(f"max_epochs {max_epochs - cut}", patience, max_epochs - cut) for cut in (1, 2)]
@@ -82,8 +92,9 @@ def main(argv: list[str] | None = None) -> None:
             for run in (r for r in runs if r.net == net):
                 _, full_value, full_epochs = early_stopped(run.values, patience, max_epochs)
                 _, value, ran = early_stopped(run.values, p, epochs)
-                saved += run.wall_seconds * (full_epochs - ran) / full_epochs
-                changes[run.fold] = round(100 * (value - full_value) / full_value, 1)
+                if run.seed == 0:
+                    saved += run.wall_seconds * (full_epochs - ran) / full_epochs
+                changes[f"{run.fold}@{run.seed}" if args.seeds else run.fold] = round(100 * (value - full_value) / full_value, 1)
             print(json.dumps({"net": net, "cut": label, "seconds_saved": round(saved), "val_change_pct": changes}))
 
 
