@@ -147,7 +147,14 @@ def check_command(tokens: list[str], what: str) -> None:
         for option in (a.split("=", 1)[0] for a in args[1:] if a.startswith("--")):
             assert option in declared, f"{what}: potential-field {args[0]} has no option {option}"
     elif name == "mlflow":
-        assert args and args[0] in {"ui", "server"}, f"{what}: unexpected mlflow command"
+        assert args and args[0] in {"ui", "server", "models"}, f"{what}: unexpected mlflow command"
+        if args[0] == "models":  # `mlflow models serve` (docs/mlflow.md): its options as MLflow declares them
+            from mlflow.models.cli import commands as models_commands
+
+            assert args[1:2] == ["serve"], f"{what}: mlflow models {args[1:2]}"
+            declared = {option for param in models_commands.commands["serve"].params for option in param.opts}
+            for option in (a for a in args[2:] if a.startswith("-")):
+                assert option in declared, f"{what}: mlflow models serve has no option {option}"
     elif name == "torchrun":  # its own options, then the module every rank runs
         assert "-m" in args, f"{what}: torchrun without -m <module>"
         check_python(args[args.index("-m") :], what)

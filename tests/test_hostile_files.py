@@ -21,6 +21,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
+from mlflow.exceptions import MlflowException
 
 from conftest import REPO, own
 from pipeline import compose as compose_stage
@@ -278,6 +279,16 @@ def test_predict_refuses_boolean_coordinates(real_project: Path, capsys) -> None
         check_tracks(mixed, data_cfg, "eth_ucy", Path("model_input"), None)
 
 
+def test_predict_refuses_a_parquet_field_given_twice(real_project: Path, capsys) -> None:
+    """Before: `cannot read tracks (Multiple matches for FieldRef.Name(x) in ...)`, Arrow's internals; the CSV
+    path named the column."""
+    table = pa.Table.from_pandas(_tracks_of(ETH_TEST), preserve_index=False)
+    pq.write_table(table.append_column("x", table["x"]), "tracks.parquet")
+    run = ["predict", "--scene", "eth", "--out", "out/p.csv", "--tracks", "tracks.parquet"]
+    fails_with(capsys, lambda: cli_main(run), "column x appears 2 times; give each of frame, agent_id, x, y once", "tracks.parquet:")
+    no_files_under("out")
+
+
 # --- class 8: lines are counted on "\n" only --------------------------------------------------------
 
 LINE_ENDS = ["\x0b", "\x0c", "\x1c", "\x1d", "\x1e", "\x85", "\u2028", "\u2029"]  # str.splitlines ends a line at each
@@ -418,10 +429,12 @@ MODEL_CASES = [
 def test_the_mlflow_model_refuses_a_bad_table_in_one_line(real_project: Path, real_params: dict, make, params: dict, error: str) -> None:
     """Before: an AttributeError (a column twice, no DataFrame), a TypeError (durations), an OverflowError (an
     integer x beyond float64), a ValueError (``k`` as text); a complex x lost its imaginary part and ``k=1.5``
-    drew one sample."""
-    with pytest.raises(InputError) as raised:
+    drew one sample. The model raises MLflow's own kind of bad input, which `mlflow models serve` answers with
+    a 400 (tests/test_serving.py), its message the command's error line."""
+    with pytest.raises(MlflowException) as raised:
         _model(real_params).predict(None, make(_tracks_of(ETH_TEST)), params)
-    assert str(raised.value) == error
+    assert raised.value.message == f"error: {error}"
+    assert raised.value.error_code == "INVALID_PARAMETER_VALUE"
 
 
 NOT_FINITE = ["nan", "NaN", "-nan", "n/a", "NA", "null", "None", "#N/A", "1.#QNAN", "", "inf", "Infinity", "-inf", "INF", "1e309", "1.#INF", "9" * 400]

@@ -79,8 +79,8 @@ def test_the_registered_model_predicts_what_the_command_writes(fold: dict, capsy
         np.testing.assert_allclose(got[["x", "y"]].to_numpy(), want[["x", "y"]].to_numpy(), rtol=0, atol=1e-6, err_msg=name)
     assert not np.allclose(cli[["x", "y"]].to_numpy(), other[["x", "y"]].to_numpy(), rtol=0, atol=1e-6)  # the scene counts
     assert json.loads(done.stdout.strip().splitlines()[-1]) == [
-        "InputError: model_input: no agent has all 8 observed steps up to frame 100; need at least 8 per agent",
-        "InputError: model_input: x nan is not a finite number",
+        "MlflowException: error: model_input: no agent has all 8 observed steps up to frame 100; need at least 8 per agent",
+        "MlflowException: error: model_input: x nan is not a finite number",
     ]
 
     # The shared function on a DataFrame, with only the logged config: the command's table.

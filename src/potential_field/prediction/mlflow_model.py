@@ -5,7 +5,8 @@ as ``FoldNetworks.load`` reads them), a JSON config with exactly the params a pr
 (``prediction_config``), and for an ETH/UCY fold its held-out scene's image and homography as the
 default scene. ``predict`` takes a tracks DataFrame (frame, agent_id, x, y in meters) and returns the
 table ``potential-field predict`` writes, through the same checks and prediction
-(``user_tracks.predict_dataframe``)::
+(``user_tracks.predict_dataframe``); bad input raises MLflow's ``MlflowException`` (INVALID_PARAMETER_VALUE)
+whose message is the command's ``error:`` line, so ``mlflow models serve`` answers it with a 400::
 
     model = mlflow.pyfunc.load_model("models:/potential-field-eth/latest")
     table = model.predict(tracks, params={"k": 20, "seed": 0})  # agent_id, sample (-1 = mean), step, frame, x, y
@@ -37,7 +38,9 @@ from typing import Any
 
 import mlflow
 import pandas as pd
+from mlflow.exceptions import MlflowException
 from mlflow.models import ModelSignature
+from mlflow.protos.databricks_pb2 import INVALID_PARAMETER_VALUE
 from mlflow.types import ColSpec, ParamSchema, ParamSpec, Schema
 
 from potential_field.errors import InputError
@@ -167,11 +170,14 @@ class FoldModel(mlflow.pyfunc.PythonModel):
         """The mean and K sampled futures of every fully observed agent: agent_id, sample (-1 = mean),
         step, frame, x, y. ``params``: k, seed, and image with homography for another scene."""
         params = params or {}
-        scene = _scene(params, "params", self.config, self.dataset) or self.scene
-        if scene is None:
-            raise InputError("params.image/params.homography", "this model has no default scene: give the scene image and its homography")
-        table = predict_dataframe(model_input, scene, self.networks, self.config, self.dataset, _integer(params, "k", None),
-                                  _integer(params, "seed", 0), self.config["sampler"])  # fmt: skip
+        try:
+            scene = _scene(params, "params", self.config, self.dataset) or self.scene
+            if scene is None:
+                raise InputError("params.image/params.homography", "this model has no default scene: give the scene image and its homography")
+            table = predict_dataframe(model_input, scene, self.networks, self.config, self.dataset, _integer(params, "k", None),
+                                      _integer(params, "seed", 0), self.config["sampler"])  # fmt: skip
+        except InputError as exc:  # MLflow's own kind of bad input: a 400 with this line from `mlflow models serve`
+            raise MlflowException(f"error: {exc}", error_code=INVALID_PARAMETER_VALUE) from None
         return table.to_pandas()
 
 
@@ -217,7 +223,8 @@ def latest_version(client: mlflow.MlflowClient, name: str) -> Any | None:
 def register_fold_model(fold: str, benchmark: str, dataset: str, params: Mapping[str, Any], models_dir: Path) -> str:
     """Log the fold's networks (``models_dir/<benchmark>/<fold>``) as a pyfunc model and register it as
     ``potential-field-<fold>``; returns the version. The latest version holding the same content is
-    returned as it is, without logging again."""
+    returned as it is, without logging again. The networks are loaded first, with every check a
+    prediction makes (``fold_networks``): a fold that could not predict is not registered."""
     fold_dir = models_dir / benchmark / fold
     networks = network_files(fold_dir)
     scene = default_scene(params, fold, dataset)
@@ -225,6 +232,7 @@ def register_fold_model(fold: str, benchmark: str, dataset: str, params: Mapping
         if not path.is_file():
             raise InputError(path, "missing: train the fold (dvc repro) or restore the scene's files")
     config = prediction_config(params, dataset)
+    fold_networks(fold_dir, config, dataset, owner=(benchmark, fold))  # a damaged or foreign checkpoint: refused here, not at load
     files = {f"{NETWORKS_ARTIFACT}/{name}": path for name, path in networks.items()}
     if scene:
         files |= {f"{IMAGE_ARTIFACT}/{scene[0].name}": scene[0], f"{HOMOGRAPHY_ARTIFACT}/{scene[1].name}": scene[1]}
