@@ -213,6 +213,34 @@ def test_a_registered_model_with_a_damaged_checkpoint_is_one_error(trained_fold:
     assert str(raised.value).endswith("by `potential-field register`: register the fold again)"), raised.value
 
 
+def _nan_weights(path: Path) -> None:
+    _resave(path, lambda c: c | {"state_dict": {k: torch.full_like(v, float("nan")) if v.is_floating_point() else v for k, v in c["state_dict"].items()}})
+
+
+NAN_CASES = [(ENV, "the env network holds "), (FULL, "the motion network holds ")]  # FULL: the first network it tunes
+
+
+@pytest.mark.parametrize(("checkpoint", "message"), NAN_CASES, ids=["env", "finetuned_full"])
+def test_a_checkpoint_of_nan_weights_is_refused_by_predict_and_register(trained_fold: dict, capsys, checkpoint: Path, message: str) -> None:
+    """Before: it loaded, and predict wrote every prediction NaN with exit code 0; `register` made a model
+    version of it. Evaluation does not check it yet (its stage's code is unchanged)."""
+    _nan_weights(checkpoint)
+    line = fails_with(capsys, _predict, f"{message}", f"{checkpoint}:")
+    assert "NaN or infinite weights: a damaged checkpoint" in line and line.endswith(_rerun("finetune@eth" if checkpoint == FULL else "train@eth"))
+    assert not Path("out").exists(), "nothing written"
+    line = fails_with(capsys, lambda: cli_main(["register", "--fold", "eth"]), message, f"{checkpoint}:")
+    assert mlflow.MlflowClient().search_registered_models() == [], "no model registered"
+    with pytest.raises(InputError, match=rf"^artifacts/{NETWORKS_ARTIFACT}/{checkpoint.relative_to(MODELS)}: {message}.*register the fold again\)$"):
+        _load_mlflow_model(trained_fold)
+
+
+def test_register_refuses_a_truncated_checkpoint(trained_fold: dict, capsys) -> None:
+    """Before: `potential-field register` made a model version of it; the error came only when it was loaded."""
+    truncate(ENV)
+    fails_with(capsys, lambda: cli_main(["register", "--fold", "eth"]), "damaged checkpoint (", f"{ENV}:")
+    assert mlflow.MlflowClient().search_registered_models() == []
+
+
 class OpensAFile:
     """A pickle that creates ``marker`` when it is unpickled: code a checkpoint must never run."""
 

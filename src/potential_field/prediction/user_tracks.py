@@ -26,6 +26,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import pandas as pd
 import pyarrow as pa
+import pyarrow.parquet as pq
 import torch
 
 from potential_field.data.checks import check_image, load_homography
@@ -39,8 +40,8 @@ from potential_field.geometry.frames import PatchGeometry, agent_world_to_cell, 
 from potential_field.models.build import Owner
 from potential_field.patches.stage import read_image
 from potential_field.patches.warp import warp_patches
-from potential_field.paths import read_text, readable_file
-from potential_field.prediction.predictor import FULL, FoldNetworks, predict_fields, to_world
+from potential_field.paths import read_text, readable_file, stage_file_error
+from potential_field.prediction.predictor import FULL, TUNED, FoldNetworks, finetuned_path, predict_fields, to_world
 from potential_field.prediction.samplers import draw_noise
 
 REQUIRED = ("frame", "agent_id", "x", "y")
@@ -88,10 +89,18 @@ def read_tracks(path: Path, data_cfg: Mapping[str, Any], dataset: str = "eth_ucy
         return check_tracks(table, data_cfg, dataset, path, lines)
     readable_file(path, "tracks file is missing")
     try:
+        check_columns_once(pq.read_schema(path).names, path)  # pandas' reader fails on a repeated field with Arrow's internals
         table = pd.read_parquet(path)
     except (ValueError, OSError) as exc:
         raise InputError(path, f"cannot read tracks ({exc})") from None
     return check_tracks(table, data_cfg, dataset, path, None)
+
+
+def check_columns_once(names: list[Any], source: Path | str) -> None:
+    """Each required column at most once among ``names``."""
+    repeated = [c for c in REQUIRED if names.count(c) > 1]
+    if repeated:
+        raise InputError(source, f"column {repeated[0]} appears {names.count(repeated[0])} times; give each of {', '.join(REQUIRED)} once")
 
 
 def read_csv_text(path: Path) -> tuple[pd.DataFrame, np.ndarray]:
@@ -143,10 +152,7 @@ def check_tracks(table: pd.DataFrame, data_cfg: Mapping[str, Any], dataset: str,
     if missing:
         found = ", ".join(repr(str(c)) for c in table.columns[:8])
         raise InputError(source, f"missing columns {', '.join(missing)} (need {', '.join(REQUIRED)}; found {found or 'none'})")
-    repeated = [c for c in REQUIRED if (table.columns == c).sum() > 1]
-    if repeated:  # pandas renamed a CSV's second x to x.1 and read the first; a DataFrame's table["x"] would be a table
-        times = int((table.columns == repeated[0]).sum())
-        raise InputError(source, f"column {repeated[0]} appears {times} times; give each of {', '.join(REQUIRED)} once")
+    check_columns_once(list(table.columns), source)  # pandas renamed a CSV's second x to x.1; a DataFrame's table["x"] would be a table
     if table.empty:
         raise InputError(source, "tracks file has no data rows")
     columns = {name: _identifiers(table[name], name, source, lines) for name in ("frame", "agent_id")}
@@ -248,10 +254,24 @@ def checked_window(tracks: pd.DataFrame, scene: Scene, config: Mapping[str, Any]
 
 
 def fold_networks(fold_dir: Path, config: Mapping[str, Any], dataset: str, precision: str = "fp32", owner: Owner | None = None) -> FoldNetworks:
-    """The fold's fine-tuned full model (``FoldNetworks.load``, of ``owner``'s fold) for the config's patch geometry and windows."""
+    """The fold's fine-tuned full model (``FoldNetworks.load``, of ``owner``'s fold) for the config's patch
+    geometry and windows, every weight finite (``check_finite_weights``)."""
     windows = config["windows"][dataset]
     geometry = geometry_of(config["fields"][dataset])
-    return FoldNetworks.load(fold_dir, config["model"], geometry.hw, int(windows["obs_len"]), int(windows["pred_len"]), precision, owner=owner)
+    networks = FoldNetworks.load(fold_dir, config["model"], geometry.hw, int(windows["obs_len"]), int(windows["pred_len"]), precision, owner=owner)
+    check_finite_weights(networks, fold_dir)
+    return networks
+
+
+def check_finite_weights(networks: FoldNetworks, fold_dir: Path) -> None:
+    """Refuse a network holding a NaN or infinite weight or buffer, naming the checkpoint it came from
+    (the fine-tuned full model for the networks it tunes, ``TUNED``): a damaged file that still loads
+    would make every prediction NaN, with exit code 0."""
+    for name, net in networks.nets.items():
+        bad = sum(int((~torch.isfinite(value)).sum()) for value in net.state_dict().values() if value.is_floating_point())
+        if bad:
+            path = finetuned_path(fold_dir, "full") if name in TUNED else fold_dir / f"{name}.ckpt"
+            raise stage_file_error(path, f"the {name} network holds {bad} NaN or infinite weights: a damaged checkpoint")
 
 
 def observed_window(tracks: pd.DataFrame, obs_len: int, frames_per_step: int, source: Path) -> Window:
