@@ -5,8 +5,8 @@ import argparse
 from pathlib import Path
 
 from potential_field.config import load_params, run_stage, section
-from potential_field.evaluation.report import ReportSettings, report_stage, sampler_label
-from potential_field.evaluation.transfer_report import transfer_report
+from potential_field.evaluation.report import ReportSettings, report_contents, sampler_label, write_reports
+from potential_field.evaluation.transfer_report import transfer_contents
 from potential_field.paths import read_stage_json
 
 
@@ -33,12 +33,13 @@ def main(argv: list[str] | None = None) -> None:
         sdd_videos=paper_fold_videos(Path("data/trajectories/sdd_raw_splits.json")),
         calibrated_sampler=str(section(params, "calibrated_sampler")),
     )
-    report_stage(Path("metrics"), Path("reports"), folds, k, sampler_label(section(params, "sampler")), settings, {b: benchmarks[b]["unit"] for b in folds})
+    contents = report_contents(Path("metrics"), folds, k, sampler_label(section(params, "sampler")), settings, {b: benchmarks[b]["unit"] for b in folds})
     pairs = section(params, "transfer.pairs")
     scales = section(params, "eval.datasets")
     units = {pair: benchmarks[cfg["test_benchmark"]]["unit"] + (f" x {scale:g}" if (scale := scales.get(cfg["test_dataset"], {}).get("pixel_scale", 1.0)) != 1.0 else "")
              for pair, cfg in pairs.items()}  # fmt: skip
-    transfer_report(pairs, Path("metrics"), Path("reports"), units, k)
+    contents["transfer"] = transfer_contents(pairs, Path("metrics"), units, k)
+    write_reports(contents, Path("reports"))  # every metrics file read and checked first: no report written on an error
     print("report: " + ", ".join(f"reports/{b}.md" for b in [*folds, "transfer"]))
 
 

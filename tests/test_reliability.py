@@ -375,6 +375,15 @@ def test_an_output_that_cannot_be_written_is_one_clear_error(request, tiny_proje
     assert list(target.parent.glob(f".{target.name}.*")) == [], "no temporary left behind"
 
 
+def test_ingest_writes_none_of_its_outputs_when_one_cannot_be_written(tiny_project: Path, capsys) -> None:
+    """Before: the trajectories were written, then the rows' hashes failed on the folder in their way."""
+    rows = Path("data/trajectories/eth_ucy_rows.parquet")
+    rows.mkdir(parents=True)
+    fails_with(capsys, lambda: run_stage(ingest.main, ["--dataset", "eth_ucy"]), "cannot write output here: is a directory", f"{rows}:")
+    assert not Path("data/trajectories/eth_ucy.parquet").exists() and rows.is_dir()
+    assert list(rows.parent.glob(".*.tmp")) == [], "no temporary left behind"
+
+
 def test_a_killed_writers_temporary_is_removed_by_the_next_write(tmp_path: Path) -> None:
     """SIGKILL skips the clean-up; the next write of the same output removes what was left."""
     target = tmp_path / "out" / "table.parquet"

@@ -124,6 +124,38 @@ def test_a_damaged_file_between_stages_is_one_error_naming_its_stage(
     assert not out.exists() and list(out.parent.glob(f".{out.name}.*")) == [], "the reading stage writes nothing"
 
 
+METRICS_VALUE_CASES = [
+    # (id, the metrics file's content, message): values `report` used to print (true as 1.00) or fail on (a TypeError, an AttributeError)
+    ("text", {"cvm": {"ADE": "abc", "FDE": 1.0}}, 'cvm.ADE is "abc", not a finite number: a damaged metrics file'),
+    ("boolean", {"cvm": {"ADE": True, "FDE": 1.0}}, "cvm.ADE is true, not a finite number: a damaged metrics file"),
+    ("nan", {"cvm": {"ADE": float("nan"), "FDE": 1.0}}, "cvm.ADE is NaN, not a finite number: a damaged metrics file"),
+    ("subset_text", {"cvm": {"ADE": 0.5, "subsets": {"near": {"ADE": "x"}}}}, 'cvm.subsets.near.ADE is "x", not a finite number: a damaged metrics file'),
+    ("method_a_number", {"pf": 5}, "pf is 5, not a mapping of metrics: a damaged metrics file"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("metrics", "message"), [c[1:] for c in METRICS_VALUE_CASES], ids=[c[0] for c in METRICS_VALUE_CASES])
+def test_a_metrics_file_of_other_values_is_one_error_and_no_report(tensors: dict, capsys, metrics: dict, message: str) -> None:
+    METRICS.parent.mkdir(parents=True, exist_ok=True)
+    METRICS.write_text(json.dumps(metrics))
+    _remove(Path("reports"))
+    fails_with(capsys, lambda: run_stage(report.main, []), f"{message} {_rerun('evaluate@eth')}", f"{METRICS}:")
+    assert not Path("reports").exists()
+
+
+def test_report_writes_nothing_before_every_metrics_file_is_read(tensors: dict, capsys) -> None:
+    """Before: reports/eth_ucy.{md,json} were written, then the stage failed on the SDD fold's missing metrics."""
+    for fold, run in tensors["evaluations"].items():
+        if run["benchmark"] == "eth_ucy":
+            Path(f"metrics/eth_ucy/{fold}.json").parent.mkdir(parents=True, exist_ok=True)
+            Path(f"metrics/eth_ucy/{fold}.json").write_text(json.dumps({"cvm": {"ADE": 0.5, "FDE": 1.0, "targets": 3}}))
+    sdd = next(fold for fold, run in tensors["evaluations"].items() if run["benchmark"] == "sdd")
+    Path(f"metrics/sdd/{sdd}.json").unlink(missing_ok=True)
+    _remove(Path("reports"))
+    fails_with(capsys, lambda: run_stage(report.main, []), "is missing", f"metrics/sdd/{sdd}.json:")
+    assert not Path("reports").exists()
+
+
 # --- checkpoints (class 9): predict, evaluate and the MLflow model ---------------------------------
 
 MODELS = Path("models/eth_ucy/eth")

@@ -16,7 +16,7 @@ from typing import Any
 
 import pyarrow.compute as pc
 
-from potential_field.data.atomic import write_json, write_parquet
+from potential_field.data.atomic import atomic_paths, disk_full_as_output_error, write_parquet_file
 from potential_field.data.eth_ucy import ingest_eth_ucy
 from potential_field.data.generic import ingest_generic
 from potential_field.data.overlap import check_folds
@@ -58,7 +58,12 @@ def ingest(dataset: str, cfg: Mapping[str, Any], out_dir: Path) -> dict[str, int
     hashes = row_hashes(table, int(cfg["frames_per_step"]))
     check_folds(splits, hashes, splits_file)
     metadata = None if target_types is None else {TARGET_TYPES_KEY: json.dumps(target_types).encode()}
-    write_parquet(table, out_dir / f"{dataset}.parquet", metadata)
-    write_parquet(hashes, rows_path(out_dir, dataset))
-    write_json(splits, splits_file)
+    targets = [out_dir / f"{dataset}.parquet", rows_path(out_dir, dataset), splits_file]
+    with atomic_paths(targets) as (table_tmp, rows_tmp, splits_tmp):  # all three or none: one in the way fails before any is written
+        with disk_full_as_output_error(targets[0]):
+            write_parquet_file(table, table_tmp, metadata)
+        with disk_full_as_output_error(targets[1]):
+            write_parquet_file(hashes, rows_tmp)
+        with disk_full_as_output_error(splits_file):
+            splits_tmp.write_text(json.dumps(splits, indent=2, sort_keys=True) + "\n")  # atomic.write_json's text
     return {"rows": table.num_rows, "files": len(pc.unique(table["source_file"]))}

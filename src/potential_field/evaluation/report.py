@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -9,7 +10,7 @@ from typing import Any
 
 from potential_field.data.atomic import write_json, write_text
 from potential_field.evaluation import paper_results
-from potential_field.paths import read_stage_json
+from potential_field.paths import read_stage_json, stage_file_error
 
 Scores = dict[str, dict[str, dict[str, Any]]]  # method -> scene -> metric -> value (and "subsets" -> subset -> metric -> value)
 SUBSETS = ("near_2m", "approaching")  # the interaction subsets of evaluation.subsets, in report order
@@ -55,11 +56,31 @@ class ReportSettings:
         }
 
 
+def check_metrics(path: Path, metrics: Mapping[str, Any]) -> None:
+    """A metrics file (method -> metric -> number, ``subsets`` one level deeper) holds finite numbers only:
+    text, a boolean (``true`` was printed as 1.00), NaN or a method that is no mapping is refused, naming
+    the file, the key and the stage that writes it."""
+
+    def walk(value: Any, key: str) -> None:
+        if isinstance(value, Mapping):
+            for name, inner in value.items():
+                walk(inner, f"{key}.{name}")
+        elif isinstance(value, bool) or not isinstance(value, (int, float)) or value != value or value in (float("inf"), float("-inf")):
+            raise stage_file_error(path, f"{key} is {json.dumps(value)[:40]}, not a finite number: a damaged metrics file")
+
+    for method, values in metrics.items():
+        if not isinstance(values, Mapping):
+            raise stage_file_error(path, f"{method} is {json.dumps(values)[:40]}, not a mapping of metrics: a damaged metrics file")
+        walk(values, method)
+
+
 def collect(metric_files: Mapping[str, Path]) -> Scores:
     """Fold name -> metrics file (method -> metric) into method -> fold -> metric."""
     scores: Scores = {}
     for fold, path in metric_files.items():
-        for method, values in read_stage_json(path).items():
+        metrics = read_stage_json(path)
+        check_metrics(path, metrics)
+        for method, values in metrics.items():
             scores.setdefault(method, {})[fold] = values
     return scores
 
@@ -428,9 +449,18 @@ def report_stage(
     metrics_dir: Path, reports_dir: Path, folds: Mapping[str, Sequence[str]], k: int, headline: str, settings: ReportSettings,
     units: Mapping[str, str] | None = None,
 ) -> None:  # fmt: skip
-    """Write ``reports/<benchmark>.{json,md}`` from ``metrics/<benchmark>/<fold>.json``; ``headline``
-    names the sampler of ``pf`` (``sampler.name``), ``settings`` the config values the text states,
-    ``units`` each benchmark's unit."""
+    """Write ``reports/<benchmark>.{json,md}`` from ``metrics/<benchmark>/<fold>.json`` (``report_contents``)."""
+    write_reports(report_contents(metrics_dir, folds, k, headline, settings, units), reports_dir)
+
+
+def report_contents(
+    metrics_dir: Path, folds: Mapping[str, Sequence[str]], k: int, headline: str, settings: ReportSettings,
+    units: Mapping[str, str] | None = None,
+) -> dict[str, tuple[dict[str, Any], str]]:  # fmt: skip
+    """Benchmark -> (the scores of ``reports/<benchmark>.json``, the text of ``reports/<benchmark>.md``),
+    every metrics file read and checked before anything is written; ``headline`` names the sampler of
+    ``pf`` (``sampler.name``), ``settings`` the config values the text states, ``units`` each benchmark's unit."""
+    contents = {}
     for benchmark, benchmark_folds in folds.items():
         scores = collect({fold: metrics_dir / benchmark / f"{fold}.json" for fold in benchmark_folds})
         if benchmark == "eth_ucy":
@@ -440,5 +470,12 @@ def report_stage(
             markdown = sdd_markdown(scores, k, headline, settings)
         else:
             markdown = generic_markdown(scores, k, headline, (units or {}).get(benchmark, "the benchmark's unit"), settings)
-        write_json(scores, reports_dir / f"{benchmark}.json", sort_keys=False)  # scenes in table order
-        write_text(markdown, reports_dir / f"{benchmark}.md")
+        contents[benchmark] = (scores, markdown)
+    return contents
+
+
+def write_reports(contents: Mapping[str, tuple[Mapping[str, Any], str]], reports_dir: Path) -> None:
+    """``reports/<name>.json`` and ``reports/<name>.md`` of each entry of ``contents`` (scenes in table order)."""
+    for name, (scores, markdown) in contents.items():
+        write_json(scores, reports_dir / f"{name}.json", sort_keys=False)
+        write_text(markdown, reports_dir / f"{name}.md")

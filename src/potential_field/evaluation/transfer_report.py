@@ -13,8 +13,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from potential_field.data.atomic import write_json, write_text
 from potential_field.errors import InputError
+from potential_field.evaluation.report import check_metrics, write_reports
 from potential_field.paths import readable_file
 
 SINGLE = ("linear", "cvm", "pf", "pf_inertial")
@@ -24,9 +24,13 @@ IN_DOMAIN = "in_domain_pf"  # the test fold's own pf (metrics/<test_benchmark>/<
 
 def _read(path: Path, what: str) -> dict[str, Any]:
     try:
-        return json.loads(readable_file(path, f"{what} is missing").read_text())
+        metrics = json.loads(readable_file(path, f"{what} is missing").read_text())
     except json.JSONDecodeError as exc:
         raise InputError(path, f"not JSON ({exc})") from None
+    if not isinstance(metrics, dict):
+        raise InputError(path, f"not a JSON object of methods (found {json.dumps(metrics)[:40]})")
+    check_metrics(path, metrics)
+    return metrics
 
 
 def transfer_scores(pairs: Mapping[str, Mapping[str, Any]], metrics_dir: Path, k: int) -> dict[str, dict[str, Any]]:
@@ -100,6 +104,10 @@ def transfer_markdown(scores: Mapping[str, Mapping[str, Any]], units: Mapping[st
 
 def transfer_report(pairs: Mapping[str, Mapping[str, Any]], metrics_dir: Path, reports_dir: Path, units: Mapping[str, str], k: int) -> None:
     """Write ``reports/transfer.json`` and ``reports/transfer.md``."""
+    write_reports({"transfer": transfer_contents(pairs, metrics_dir, units, k)}, reports_dir)
+
+
+def transfer_contents(pairs: Mapping[str, Mapping[str, Any]], metrics_dir: Path, units: Mapping[str, str], k: int) -> tuple[dict[str, Any], str]:
+    """(the scores of ``reports/transfer.json``, the text of ``reports/transfer.md``)."""
     scores = transfer_scores(pairs, metrics_dir, k)
-    write_json(scores, reports_dir / "transfer.json", sort_keys=False)
-    write_text(transfer_markdown(scores, units, k), reports_dir / "transfer.md")
+    return scores, transfer_markdown(scores, units, k)
