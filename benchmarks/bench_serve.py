@@ -9,7 +9,7 @@ median), then ``--requests`` requests ``--concurrency`` at a time (p50, p99, req
 sends bad requests (NaN coordinates, 10,001 agents, a malformed body, a missing column) and one good one
 after them. The served answer is compared with `potential-field predict`'s computation in this process.
 
-    .venv/bin/python benchmarks/bench_serve.py [--fold zara2] [--requests 500] [--concurrency 4] [--out benchmarks/results/serve.json]
+    .venv/bin/python benchmarks/bench_serve.py [--fold zara2] [--requests 500] [--concurrency 4] [--workers 1] [--threads N] [--out F]
 """
 
 from __future__ import annotations
@@ -56,6 +56,8 @@ def main() -> None:
     parser.add_argument("--fold", default="zara2", help="an ETH/UCY fold: its registered model and its test scene")
     parser.add_argument("--requests", type=int, default=500)
     parser.add_argument("--concurrency", type=int, default=4)
+    parser.add_argument("--workers", type=int, default=1, help="uvicorn workers of the server (mlflow models serve -w)")
+    parser.add_argument("--threads", type=int, help="torch threads of each worker (OMP_NUM_THREADS; default: the training's)")
     parser.add_argument("--out", type=Path, help="a JSON file for the numbers")
     args = parser.parse_args()
     params = read_params(Path("params.yaml"))
@@ -71,7 +73,8 @@ def main() -> None:
     port = free_port()
     log = Path(tempfile.gettempdir()) / f"serve-{args.fold}-{port}.log"
     started = time.perf_counter()
-    server = start_server(f"models:/{model_name(args.fold)}/latest", port, log, {"MLFLOW_TRACKING_URI": tracking_uri()})
+    env = {"MLFLOW_TRACKING_URI": tracking_uri(), **({"OMP_NUM_THREADS": str(args.threads)} if args.threads else {})}
+    server = start_server(f"models:/{model_name(args.fold)}/latest", port, log, env, workers=args.workers)
     startup = time.perf_counter() - started
     try:
         url = f"http://127.0.0.1:{port}/invocations"
@@ -94,7 +97,7 @@ def main() -> None:
     finally:
         stop_server(server)
     result = {
-        "fold": args.fold, "agents": int(tracks.agent_id.nunique()), "k": k, "sampler": params["sampler"]["name"],
+        "fold": args.fold, "workers": args.workers, "threads_per_worker": args.threads, "agents": int(tracks.agent_id.nunique()), "k": k, "sampler": params["sampler"]["name"],
         "server_start_s": round(startup, 1), "max_abs_diff_from_in_process_m": parity,
         "serial_median_ms": round(float(np.median(serial)), 2), "load": load,
         "bad_requests": {name: {"status": s, "ms": ms, "message": m} for name, (s, ms, m) in refused.items()},

@@ -48,13 +48,15 @@ def free_port() -> int:
         return int(probe.getsockname()[1])
 
 
-def serve_command(model_uri: str, port: int) -> list[str]:
-    """MLflow's server for ``model_uri`` on 127.0.0.1:``port``, in this Python environment, one worker."""
+def serve_command(model_uri: str, port: int, workers: int = 1) -> list[str]:
+    """MLflow's server for ``model_uri`` on 127.0.0.1:``port``, in this Python environment, with ``workers`` uvicorn workers."""
     mlflow = [sys.executable, "-m", "mlflow"]
-    return [*mlflow, "models", "serve", "-m", model_uri, "-h", "127.0.0.1", "-p", str(port), "--env-manager", "local", "-w", "1"]
+    return [*mlflow, "models", "serve", "-m", model_uri, "-h", "127.0.0.1", "-p", str(port), "--env-manager", "local", "-w", str(workers)]
 
 
-def start_server(model_uri: str, port: int, log: Path, env: Mapping[str, str] | None = None, timeout_s: float = 300.0) -> subprocess.Popen:
+def start_server(
+    model_uri: str, port: int, log: Path, env: Mapping[str, str] | None = None, timeout_s: float = 300.0, workers: int = 1
+) -> subprocess.Popen:  # fmt: skip
     """Start ``serve_command`` in its own process group (its output to ``log``) and return it once
     ``/ping`` answers 200; a server that exits or stays silent for ``timeout_s`` is stopped, and the
     error names its log."""
@@ -62,7 +64,7 @@ def start_server(model_uri: str, port: int, log: Path, env: Mapping[str, str] | 
     # MLflow execs `uvicorn` by name: this environment's bin/ first, as the venv's activation would put it
     environment["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), environment.get("PATH", "")])
     with log.open("wb") as out:
-        server = subprocess.Popen(serve_command(model_uri, port), stdout=out, stderr=subprocess.STDOUT, env=environment, start_new_session=True)
+        server = subprocess.Popen(serve_command(model_uri, port, workers), stdout=out, stderr=subprocess.STDOUT, env=environment, start_new_session=True)
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         if server.poll() is not None:
