@@ -78,6 +78,15 @@ def instrument() -> None:
     predictor.FoldNetworks.fields = timed("fields: the networks and their fusion", predictor.FoldNetworks.fields)
 
 
+def test_tracks(fold: str, data_cfg: dict) -> tuple[str, pd.DataFrame, Path]:
+    """An ETH/UCY fold's test file: its name, its rows (frame, agent_id as integers; x, y) and the folder
+    of its scene's image and homography."""
+    (test_file,) = read_yaml(Path("data/trajectories/eth_ucy_splits.json")).value()[fold]["test"]
+    raw = pd.read_csv(Path(data_cfg["root"]) / "sgan_splits" / fold / "test" / test_file, sep=r"\s+", header=None, names=["frame", "agent_id", "x", "y"])
+    view = next(scene["view"] for prefix, scene in data_cfg["scenes"].items() if test_file.startswith(prefix))
+    return test_file, raw.astype({"frame": "int64", "agent_id": "int64"}), Path(data_cfg["root"]) / view
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--fold", default="zara2", help="an ETH/UCY fold: its networks and its test scene's tracks")
@@ -88,13 +97,10 @@ def main() -> None:
     params = read_params(Path("params.yaml"))
     data_cfg = params["data"]["eth_ucy"]
     torch.set_num_threads(int(params["train"]["common"]["torch_threads"]))
-    (test_file,) = read_yaml(Path("data/trajectories/eth_ucy_splits.json")).value()[args.fold]["test"]
-    raw = pd.read_csv(Path(data_cfg["root"]) / "sgan_splits" / args.fold / "test" / test_file, sep=r"\s+", header=None, names=["frame", "agent_id", "x", "y"])
-    view = next(scene["view"] for prefix, scene in data_cfg["scenes"].items() if test_file.startswith(prefix))
-    scene_dir = Path(data_cfg["root"]) / view
+    test_file, raw, scene_dir = test_tracks(args.fold, data_cfg)
     with tempfile.TemporaryDirectory() as tmp:
         csv_path = Path(tmp) / "tracks.csv"
-        raw.astype({"frame": int, "agent_id": int}).to_csv(csv_path, index=False)
+        raw.to_csv(csv_path, index=False)
         once: dict[str, float] = {}
         start = time.perf_counter()
         scene = user_tracks.Scene.read(scene_dir / data_cfg["image"], scene_dir / data_cfg["homography"], data_cfg, "eth_ucy")

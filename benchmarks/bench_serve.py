@@ -24,7 +24,8 @@ import numpy as np
 import pandas as pd
 import torch
 
-from potential_field.config import read_params, read_yaml
+from bench_predict_split import test_tracks  # the same test file and scene as the predict-path split
+from potential_field.config import read_params
 from potential_field.prediction import user_tracks
 from potential_field.prediction.mlflow_model import model_name, register_folds
 from potential_field.prediction.serving import bounded_load, error_line, free_port, predictions, request, request_body, start_server, stop_server
@@ -35,11 +36,8 @@ def scene_of_about(count: int, fold: str, params: dict) -> tuple[pd.DataFrame, u
     """The fold's test tracks at the end frame whose fully observed agents number nearest ``count``
     (those agents' last ``obs_len`` rows), and the test scene's image and homography."""
     data_cfg = params["data"]["eth_ucy"]
-    (test_file,) = read_yaml(Path("data/trajectories/eth_ucy_splits.json")).value()[fold]["test"]
-    raw = pd.read_csv(Path(data_cfg["root"]) / "sgan_splits" / fold / "test" / test_file, sep=r"\s+", header=None, names=["frame", "agent_id", "x", "y"])
-    raw = raw.astype({"frame": "int64", "agent_id": "int64"})
-    view = next(scene["view"] for prefix, scene in data_cfg["scenes"].items() if test_file.startswith(prefix))
-    scene = user_tracks.Scene.read(Path(data_cfg["root"]) / view / data_cfg["image"], Path(data_cfg["root"]) / view / data_cfg["homography"], data_cfg, "eth_ucy")
+    test_file, raw, scene_dir = test_tracks(fold, data_cfg)
+    scene = user_tracks.Scene.read(scene_dir / data_cfg["image"], scene_dir / data_cfg["homography"], data_cfg, "eth_ucy")
     obs_len, step = int(params["windows"]["eth_ucy"]["obs_len"]), int(data_cfg["frames_per_step"])
     best: pd.DataFrame | None = None
     for end in np.unique(raw.frame)[obs_len - 1 :]:

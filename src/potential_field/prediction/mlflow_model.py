@@ -223,8 +223,8 @@ def latest_version(client: mlflow.MlflowClient, name: str) -> Any | None:
 def register_fold_model(fold: str, benchmark: str, dataset: str, params: Mapping[str, Any], models_dir: Path) -> str:
     """Log the fold's networks (``models_dir/<benchmark>/<fold>``) as a pyfunc model and register it as
     ``potential-field-<fold>``; returns the version. The latest version holding the same content is
-    returned as it is, without logging again. The networks are loaded first, with every check a
-    prediction makes (``fold_networks``): a fold that could not predict is not registered."""
+    returned as it is, without logging again. A new version's networks are loaded first, with every
+    check a prediction makes (``fold_networks``): a fold that could not predict is not registered."""
     fold_dir = models_dir / benchmark / fold
     networks = network_files(fold_dir)
     scene = default_scene(params, fold, dataset)
@@ -232,7 +232,6 @@ def register_fold_model(fold: str, benchmark: str, dataset: str, params: Mapping
         if not path.is_file():
             raise InputError(path, "missing: train the fold (dvc repro) or restore the scene's files")
     config = prediction_config(params, dataset)
-    fold_networks(fold_dir, config, dataset, owner=(benchmark, fold))  # a damaged or foreign checkpoint: refused here, not at load
     files = {f"{NETWORKS_ARTIFACT}/{name}": path for name, path in networks.items()}
     if scene:
         files |= {f"{IMAGE_ARTIFACT}/{scene[0].name}": scene[0], f"{HOMOGRAPHY_ARTIFACT}/{scene[1].name}": scene[1]}
@@ -242,6 +241,7 @@ def register_fold_model(fold: str, benchmark: str, dataset: str, params: Mapping
     latest = latest_version(client, model_name(fold))
     if latest is not None and latest.tags.get(HASH_TAG) == digest:
         return str(latest.version)
+    fold_networks(fold_dir, config, dataset, owner=(benchmark, fold))  # a damaged or foreign checkpoint: refused here, not at load
     with tempfile.TemporaryDirectory() as staging:
         folder = Path(staging) / NETWORKS_ARTIFACT  # the fold's layout, as FoldNetworks.load reads it
         for name, path in networks.items():
