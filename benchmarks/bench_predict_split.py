@@ -11,7 +11,13 @@ measures the code users run. The one-time costs (loading the networks, the scene
 apart. Last, the latency of one call on the frame whose agent count is nearest 20 (median of
 ``--repeats``).
 
-    .venv/bin/python benchmarks/bench_predict_split.py [--fold zara2] [--k 20] [--every 1] [--repeats 20]
+``--runtime onnxruntime`` runs the exported graph (``prediction.exported``: the networks, rollout and
+samples in one ONNX Runtime call, timed as one part) instead of torch. ``--parity`` instead compares the
+two runtimes on every ETH/UCY fold's test scene (every ``--every``-th frame): the largest distance
+between their predictions, in meters, over all agents, the mean and the K samples.
+
+    .venv/bin/python benchmarks/bench_predict_split.py [--fold zara2] [--k 20] [--every 1] [--repeats 20] [--runtime torch|onnxruntime]
+    .venv/bin/python benchmarks/bench_predict_split.py --parity [--every 10]
 """
 
 from __future__ import annotations
@@ -30,7 +36,7 @@ import pyarrow as pa
 import torch
 
 from potential_field.config import read_params, read_yaml
-from potential_field.prediction import predictor, user_tracks
+from potential_field.prediction import exported, predictor, user_tracks
 from potential_field.prediction.outputs import write_table
 
 SPENT: dict[str, float] = defaultdict(float)
@@ -76,6 +82,47 @@ def instrument() -> None:
     predictor.rollout = timed("rollout: single prediction", predictor.rollout)
     predictor.draw_samples = timed("samples: K rollouts", predictor.draw_samples)
     predictor.FoldNetworks.fields = timed("fields: the networks and their fusion", predictor.FoldNetworks.fields)
+    exported.ExportedPath.cells = timed("graph: networks, rollout and samples (onnxruntime)", exported.ExportedPath.cells)
+
+
+def fold_path(fold: str, params: dict, runtime: str, sampler: dict, k: int) -> predictor.FoldNetworks | exported.ExportedPath:
+    """The fold's torch networks, or its exported graph (from the cache, exported first when it is not there)."""
+    fold_dir, owner = Path("models/eth_ucy") / fold, ("eth_ucy", fold)
+    networks = lambda: user_tracks.fold_networks(fold_dir, params, "eth_ucy", owner=owner)  # noqa: E731
+    return networks() if runtime == "torch" else exported.cached_path(networks, fold_dir, owner, params, "eth_ucy", sampler, k)
+
+
+def scene_calls(tracks: pd.DataFrame, scene: user_tracks.Scene, params: dict, every: int, source: Path) -> list[user_tracks.Window]:
+    """The checked window of every ``every``-th frame of the grid that has a fully observed agent."""
+    obs_len, frames_per_step = int(params["windows"]["eth_ucy"]["obs_len"]), int(params["data"]["eth_ucy"]["frames_per_step"])
+    frames = np.unique(tracks.frame.to_numpy())
+    windows = []
+    for end in frames[obs_len - 1 :: every]:
+        shown = tracks[(tracks.frame <= end) & (tracks.frame > end - obs_len * frames_per_step)]
+        try:
+            windows.append(user_tracks.checked_window(shown, scene, params, "eth_ucy", source))
+        except user_tracks.InputError:  # no agent observed for all obs_len steps at this frame
+            continue
+    return windows
+
+
+def parity(params: dict, k: int, every: int) -> None:
+    """The largest distance between the torch and the exported path's predictions on every fold's test scene."""
+    data_cfg, sampler = params["data"]["eth_ucy"], params["sampler"]
+    for fold in [f for f, run in params["evaluations"].items() if run["dataset"] == "eth_ucy"]:
+        test_file, raw, scene_dir = test_tracks(fold, data_cfg)
+        scene = user_tracks.Scene.read(scene_dir / data_cfg["image"], scene_dir / data_cfg["homography"], data_cfg, "eth_ucy")
+        with tempfile.TemporaryDirectory() as tmp:
+            csv_path = Path(tmp) / "tracks.csv"
+            raw.to_csv(csv_path, index=False)
+            windows = scene_calls(user_tracks.read_tracks(csv_path, data_cfg), scene, params, every, csv_path)
+        paths = {runtime: fold_path(fold, params, runtime, sampler, k) for runtime in ("torch", "onnxruntime")}
+        gap, agents = 0.0, 0
+        for window in windows:
+            torch_path, graph = (user_tracks.predict_table(window, scene, paths[r], params, "eth_ucy", k, 0, sampler) for r in paths)
+            gap = max(gap, float(np.abs(torch_path.futures - graph.futures).max()))
+            agents += len(torch_path.agent_ids)
+        print(f"parity {fold} ({test_file}): {len(windows)} calls, {agents:,} agents x (1 + {k}) x T: largest distance {gap:.2e} m")
 
 
 def test_tracks(fold: str, data_cfg: dict) -> tuple[str, pd.DataFrame, Path]:
@@ -93,10 +140,15 @@ def main() -> None:
     parser.add_argument("--k", type=int, default=20)
     parser.add_argument("--every", type=int, default=1, help="predict on every n-th frame of the grid")
     parser.add_argument("--repeats", type=int, default=20)
+    parser.add_argument("--runtime", choices=exported.RUNTIMES, default="torch")
+    parser.add_argument("--parity", action="store_true", help="compare the two runtimes on every fold's test scene instead")
     args = parser.parse_args()
     params = read_params(Path("params.yaml"))
     data_cfg = params["data"]["eth_ucy"]
     torch.set_num_threads(int(params["train"]["common"]["torch_threads"]))
+    if args.parity:
+        parity(params, user_tracks.check_sampling(params, args.k, 0, "--", params["sampler"]), args.every)
+        return
     test_file, raw, scene_dir = test_tracks(args.fold, data_cfg)
     with tempfile.TemporaryDirectory() as tmp:
         csv_path = Path(tmp) / "tracks.csv"
@@ -106,26 +158,20 @@ def main() -> None:
         scene = user_tracks.Scene.read(scene_dir / data_cfg["image"], scene_dir / data_cfg["homography"], data_cfg, "eth_ucy")
         once["scene image and homography"] = time.perf_counter() - start
         start = time.perf_counter()
-        networks = user_tracks.fold_networks(Path("models/eth_ucy") / args.fold, params, "eth_ucy", owner=("eth_ucy", args.fold))
-        once["networks loaded"] = time.perf_counter() - start
-        hook_networks(networks)
-        instrument()
         sampler = params["sampler"]
         k = user_tracks.check_sampling(params, args.k, 0, "--", sampler)
+        networks = fold_path(args.fold, params, args.runtime, sampler, k)
+        once[f"networks loaded ({args.runtime})"] = time.perf_counter() - start
+        if args.runtime == "torch":
+            hook_networks(networks)
+        instrument()
         tracks = timed("read and check the CSV", user_tracks.read_tracks)(csv_path, data_cfg)
-        obs_len, frames_per_step = int(params["windows"]["eth_ucy"]["obs_len"]), int(data_cfg["frames_per_step"])
-        frames = np.unique(tracks.frame.to_numpy())
-        ends = frames[obs_len - 1 :: args.every]
-        tables, agents, calls, per_call = [], 0, 0, []  # per call: its agents, its last frame, its window
         total = time.perf_counter()
-        for end in ends:
-            shown = tracks[(tracks.frame <= end) & (tracks.frame > end - obs_len * frames_per_step)]
-            try:
-                window = timed("window: the observed steps", user_tracks.checked_window)(shown, scene, params, "eth_ucy", csv_path)
-            except user_tracks.InputError:  # no agent observed for all obs_len steps at this frame
-                continue
+        windows = timed("window: the observed steps", scene_calls)(tracks, scene, params, args.every, csv_path)
+        tables, agents, calls, per_call = [], 0, 0, []  # per call: its agents, its last frame, its window
+        for window in windows:
             prediction = user_tracks.predict_table(window, scene, networks, params, "eth_ucy", k, 0, sampler)
-            per_call.append((len(prediction.agent_ids), int(end), window))
+            per_call.append((len(prediction.agent_ids), int(window.last_frame), window))
             tables.append(prediction.table)
             agents += len(prediction.agent_ids)
             calls += 1
@@ -136,13 +182,14 @@ def main() -> None:
         total = time.perf_counter() - total + SPENT["read and check the CSV"]
     networks_total = sum(v for key, v in SPENT.items() if key.startswith("net: "))
     print(f"fold {args.fold}, {test_file}: {calls} calls (every {args.every}. frame), {agents:,} agent predictions, K = {k} ({sampler['name']}), "
-          f"torch threads {torch.get_num_threads()}")  # fmt: skip
+          f"torch threads {torch.get_num_threads()}, runtime {args.runtime}")  # fmt: skip
     print(f"whole path: {total:.2f} s, {agents / total:,.0f} agents/s")
     for name, seconds in sorted(SPENT.items(), key=lambda item: -item[1]):
         inside = " (inside fields)" if name.startswith("net: ") else ""
         print(f"  {name:42s} {seconds:7.2f} s  {100 * seconds / total:5.1f} %  {CALLS[name]:6d} calls{inside}")
-    glue = SPENT["fields: the networks and their fusion"] - networks_total
-    print(f"  {'fields minus the networks (fusion, glue)':42s} {glue:7.2f} s  {100 * glue / total:5.1f} %")
+    if args.runtime == "torch":
+        glue = SPENT["fields: the networks and their fusion"] - networks_total
+        print(f"  {'fields minus the networks (fusion, glue)':42s} {glue:7.2f} s  {100 * glue / total:5.1f} %")
     for name, seconds in once.items():
         print(f"  once: {name:36s} {seconds:7.2f} s")
     count, chosen, window = min(per_call, key=lambda call: abs(call[0] - 20))

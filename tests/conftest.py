@@ -155,6 +155,12 @@ def _no_repo_mlflow(monkeypatch: pytest.MonkeyPatch, tmp_path_factory: pytest.Te
     monkeypatch.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{tmp_path_factory.getbasetemp() / 'mlflow.db'}")
 
 
+@pytest.fixture(autouse=True)
+def _own_graph_cache(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """Each test exports its graphs (``predict --runtime onnxruntime``) into a cache of its own, never the user's."""
+    monkeypatch.setenv("POTENTIAL_FIELD_CACHE", str(tmp_path / "graph_cache"))
+
+
 @pytest.fixture(scope="session")
 def tiny_tensors_tree(tmp_path_factory: pytest.TempPathFactory, tiny_params: dict) -> Path:
     """The tiny project through `patches`, built once per session; tests work on copies of it."""

@@ -19,12 +19,12 @@ PACKAGE = Path(__file__).resolve().parents[1] / "src" / "potential_field"
 # Bottom to top: a unit may import only units of the layers to its left. The instruction-set pin (isa) below
 # everything: entry points import it before any library loads numpy. Infrastructure next (errors, paths,
 # the optional keys' defaults, the params schema, the interpolation count, config and its generated docs, the ingest package `data` with its atomic writers,
-# MLflow tracking, the stage cost records), then the pipeline's order: windows -> fields (on the
+# MLflow tracking, the stage cost records, the hash of the package's code), then the pipeline's order: windows -> fields (on the
 # geometry of the agent frame) -> patches -> samples (torch datasets over the field and patch shards)
 # -> models -> prediction -> training and evaluation, peers that never import each other (evaluation
 # reads the stored samples, not the training stack) -> the figures and the command line on top.
 LAYERS: list[str | tuple[str, ...]] = [
-    "isa", "errors", "paths", "optional_keys", "params_schema", "interpolations", "config", "params_docs", "data", "tracking", "stage_records",
+    "isa", "errors", "paths", "optional_keys", "params_schema", "interpolations", "config", "params_docs", "data", "tracking", "stage_records", "code_hash",
     "windows", "geometry", "fields", "patches", "samples", "models", "prediction", ("training", "evaluation"),
     "training_sweep", "plotting", "cli",
 ]  # fmt: skip

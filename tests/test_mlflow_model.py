@@ -66,9 +66,10 @@ def test_the_registered_model_predicts_what_the_command_writes(fold: dict, capsy
     assert "register: models:/potential-field-eth/1" in out
     assert "register: skipped fold trajnet: models/sdd/trajnet/env.ckpt is missing" in out
     image = "data/raw/eth_ucy/eth/reference.png"
-    main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "cli.parquet", "--k", "20", "--seed", "3"])
+    exported = ["--runtime", "onnxruntime"]  # the registered model runs its exported graph, as the command does with this
+    main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "cli.parquet", "--k", "20", "--seed", "3", *exported])
     main(["predict", "--tracks", "tracks.csv", "--image", image, "--homography", "other_H.txt", "--fold", "eth",
-          "--out", "cli_other.parquet", "--k", "20", "--seed", "3"])  # fmt: skip
+          "--out", "cli_other.parquet", "--k", "20", "--seed", "3", *exported])  # fmt: skip
     done = subprocess.run([sys.executable, "-c", LOAD_AND_PREDICT, str(Path(image).resolve()), str(Path("other_H.txt").resolve())],
                           capture_output=True, text=True, timeout=120, env={**os.environ, "MLFLOW_TRACKING_URI": tracking_uri()})  # fmt: skip
     assert done.returncode == 0, done.stderr[-3000:]
@@ -83,13 +84,14 @@ def test_the_registered_model_predicts_what_the_command_writes(fold: dict, capsy
         "MlflowException: error: model_input: x nan is not a finite number",
     ]
 
-    # The shared function on a DataFrame, with only the logged config: the command's table.
+    # The shared function on a DataFrame, with only the logged config and the torch networks: the command's
+    # table within the exported graph's parity (1e-4 m).
     config = prediction_config(fold, "eth_ucy")
     scene = Scene.read(Path(image), Path("data/raw/eth_ucy/eth/H_img2world_uv.txt"), config["data"]["eth_ucy"], "eth_ucy")
     networks = fold_networks(Path("models/eth_ucy/eth"), config, "eth_ucy")
     table = predict_dataframe(pd.read_csv("tracks.csv"), scene, networks, config, "eth_ucy", 20, 3, config["sampler"]).to_pandas()
     assert table[["agent_id", "sample", "step", "frame"]].equals(cli[["agent_id", "sample", "step", "frame"]])
-    np.testing.assert_allclose(table[["x", "y"]].to_numpy(), cli[["x", "y"]].to_numpy(), rtol=0, atol=1e-6)
+    np.testing.assert_allclose(table[["x", "y"]].to_numpy(), cli[["x", "y"]].to_numpy(), rtol=0, atol=1e-4)
     with pytest.raises(InputError, match=r"^params\.k: needs at least one sample, got 0$"):
         predict_dataframe(pd.read_csv("tracks.csv"), scene, networks, config, "eth_ucy", 0, 3, config["sampler"])
     assert config["sampler"]["name"] == "modes" and config["model"]["modes"]["count"] == 20

@@ -32,7 +32,7 @@ def test_mlflow_serves_the_fold_over_http(trained_fold: dict) -> None:
     assert register_folds(trained_fold, Path("models"), ["eth"]) == {"eth": "1"}
     scene = twenty_agents()
     scene.to_csv("scene.csv", index=False)
-    main(["predict", "--tracks", "scene.csv", "--scene", "eth", "--out", "cli.parquet", "--k", "20", "--seed", "3"])
+    main(["predict", "--tracks", "scene.csv", "--scene", "eth", "--out", "cli.parquet", "--k", "20", "--seed", "3", "--runtime", "onnxruntime"])
     cli = pd.read_parquet("cli.parquet")
 
     port = free_port()

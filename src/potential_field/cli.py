@@ -15,8 +15,9 @@ from potential_field.data.atomic import atomic_paths, disk_full_as_output_error
 from potential_field.data.checks import apply_homography
 from potential_field.errors import InputError
 from potential_field.models.build import NETWORKS
+from potential_field.prediction.exported import RUNTIMES, ExportedPath, cached_path
 from potential_field.prediction.outputs import TABLE_FORMATS, check_outputs, plot_formats, save_figure, write_table
-from potential_field.prediction.predictor import PRECISIONS
+from potential_field.prediction.predictor import PRECISIONS, FoldNetworks
 from potential_field.prediction.user_tracks import Scene, Window, check_sampling, checked_window, fold_networks, predict_table, read_tracks
 
 if TYPE_CHECKING:
@@ -39,6 +40,9 @@ def _parser() -> argparse.ArgumentParser:
     predict.add_argument("--sampler", help="how the K samples are drawn: a key of samplers in params.yaml (default: the headline sampler)")
     predict.add_argument("--precision", choices=PRECISIONS, default="fp32",
                          help="network arithmetic: fp32 (as evaluated) or bf16 (faster on CPUs with AMX / AVX-512 BF16)")
+    predict.add_argument("--runtime", choices=RUNTIMES, default="torch",
+                         help="torch (the reference), or onnxruntime: the networks, rollout and sampler as one exported graph "
+                              "(fp32, equal within float rounding; exported once per fold, sampler and K into $POTENTIAL_FIELD_CACHE)")
     predict.add_argument("--params", type=Path, default=Path("params.yaml"))
     predict.add_argument("--models", type=Path, default=Path("models"))
     register = commands.add_parser("register", help="each trained fold as a registered MLflow model, models:/potential-field-<fold>/<version>")
@@ -79,7 +83,7 @@ def predict(args: argparse.Namespace) -> None:
     window = checked_window(read_tracks(args.tracks, data_cfg), scene, params, "eth_ucy", args.tracks)
     targets = [path for _, path, _ in outputs if path is not None]
     with atomic_paths(targets) as temporaries:  # every output writable before the networks load; all or none
-        networks = fold_networks(args.models / "eth_ucy" / fold, params, "eth_ucy", args.precision, owner=("eth_ucy", fold))
+        networks = _networks(args, params, fold, sampler, k)
         prediction = predict_table(window, scene, networks, params, "eth_ucy", k, args.seed, sampler)
         with disk_full_as_output_error(args.out):
             write_table(prediction.table, temporaries[0], args.out.suffix.lower())
@@ -90,6 +94,17 @@ def predict(args: argparse.Namespace) -> None:
                             temporaries[1], args.plot.suffix.lower())  # fmt: skip
     pred_len = int(params["windows"]["eth_ucy"]["pred_len"])
     print(f"predict: {len(prediction.agent_ids)} agents x (mean + {k} samples) x {pred_len} steps -> {args.out}")
+
+
+def _networks(args: argparse.Namespace, params: dict, fold: str, sampler: dict, k: int) -> FoldNetworks | ExportedPath:
+    """The fold's checked networks for ``--runtime`` and ``--precision``: torch's, or its exported graph
+    (from the cache, exported from the checked torch networks when the cache does not hold it)."""
+    fold_dir, owner = args.models / "eth_ucy" / fold, ("eth_ucy", fold)
+    if args.runtime == "torch":
+        return fold_networks(fold_dir, params, "eth_ucy", args.precision, owner=owner)
+    if args.precision != "fp32":
+        raise InputError("--precision", f"{args.precision} runs with --runtime torch only; the exported graph is fp32")
+    return cached_path(lambda: fold_networks(fold_dir, params, "eth_ucy", owner=owner), fold_dir, owner, params, "eth_ucy", sampler, k)
 
 
 def register(args: argparse.Namespace) -> None:

@@ -61,8 +61,9 @@ def social_channels(
     if {"velocity", "occupancy"} & set(families):
         # The slots after the last one that any target fills are empty everywhere (they are filled
         # nearest first): dropping them leaves every sum as it is and skips most of the work.
-        filled = torch.nonzero(inputs["neighbour_present"].any(dim=0)).flatten()
-        occupied = int(filled[-1]) + 1 if len(filled) else 0
+        # An exported graph (torch.export: no data-dependent sizes) keeps every slot; the sums are the same.
+        filled = None if torch.compiler.is_exporting() else torch.nonzero(inputs["neighbour_present"].any(dim=0)).flatten()
+        occupied = inputs["neighbour_present"].shape[1] if filled is None else int(filled[-1]) + 1 if len(filled) else 0
         states = inputs["neighbour_states"][:, :occupied].to(field.dtype)
         present = inputs["neighbour_present"][:, :occupied].to(field.dtype)[..., None]  # (N, M', 1)
         position, velocity = states[..., :2], states[..., 2:]
@@ -79,7 +80,7 @@ def social_channels(
             steps = len(future_steps)
             weights = present[:, None].expand(-1, steps, -1, -1)  # (N, S, M', 1)
             occupancy = splat(moved.flatten(0, 1), weights.flatten(0, 1), hw, sigma_cells)  # (N·S, 1, H, W)
-            channels.append(occupancy.reshape(len(field), steps, *hw))
+            channels.append(occupancy.reshape(field.shape[0], steps, *hw))
         elif family == "own_velocity":
             past = inputs["past_cells"].to(field.dtype)
             own = past[:, -1] - past[:, -2]  # (N, 2) cells per step

@@ -43,8 +43,10 @@ from mlflow.models import ModelSignature
 from mlflow.protos.databricks_pb2 import INVALID_PARAMETER_VALUE
 from mlflow.types import ColSpec, ParamSchema, ParamSpec, Schema
 
+from potential_field.code_hash import PACKAGE_DIR, package_code_hash
 from potential_field.errors import InputError
 from potential_field.models.build import NETWORKS
+from potential_field.prediction.exported import GRAPH_FILE, RUNTIMES, ExportedPath, export_graph
 from potential_field.prediction.predictor import finetuned_path
 from potential_field.prediction.user_tracks import Scene, fold_networks, predict_dataframe
 from potential_field.tracking import run_tags, tracking_uri, use_experiment
@@ -53,8 +55,8 @@ EXPERIMENT = "models"
 HASH_TAG = "content_sha256"  # on each model version: the checkpoints, config, default scene and code it holds
 CODE_TAG = "code_sha256"  # the package's source files (`package_code_hash`), always
 COMMIT_TAG = "git_commit"  # the checkout's HEAD, where the package runs from one
-PACKAGE_DIR = Path(__file__).resolve().parents[1]  # potential_field, as installed or in src/
 NETWORKS_ARTIFACT, CONFIG_ARTIFACT, IMAGE_ARTIFACT, HOMOGRAPHY_ARTIFACT = "networks", "config", "image", "homography"
+GRAPH_ARTIFACT = "graph"  # the exported predict path of the config's sampler and K (prediction.exported), run by onnxruntime
 FINETUNED = "full"  # the fine-tuned variant the model predicts with, as `potential-field predict` does
 # The model as code (MLflow's models from code): loading imports FoldModel from the installed package
 # instead of unpickling an object, so a model loads with the package's code of the day.
@@ -138,6 +140,17 @@ def _scene(given: Mapping[str, Any] | None, where: str, config: Mapping[str, Any
     return Scene.read(Path(image), Path(homography), config["data"][dataset], dataset)
 
 
+def _graph(model_config: Mapping[str, Any] | None, artifacts: Mapping[str, str]) -> ExportedPath | None:
+    """The exported graph of the model's ``graph`` artifact in an onnxruntime session, unless
+    ``model_config["runtime"]`` is ``torch`` (or the model, registered before it had one, holds none)."""
+    runtime = (model_config or {}).get("runtime") or "onnxruntime"
+    if runtime not in RUNTIMES:
+        raise InputError("model_config.runtime", f"unknown runtime {runtime!r} (known: {', '.join(RUNTIMES)})")
+    if runtime == "torch" or GRAPH_ARTIFACT not in artifacts:
+        return None
+    return ExportedPath(Path(artifacts[GRAPH_ARTIFACT]) / GRAPH_FILE, where="model_config.runtime")
+
+
 def _integer(params: Mapping[str, Any], key: str, default: int | None) -> int | None:
     """``params[key]`` as an int (``default`` where absent or None): text, a fraction or a boolean is refused,
     where ``int()`` raised a ValueError or truncated (``k=1.5`` drew 1 sample, ``k=True`` 1)."""
@@ -163,6 +176,7 @@ class FoldModel(mlflow.pyfunc.PythonModel):
         except InputError as exc:  # a damaged or foreign checkpoint of the artifact: it came from `register`
             raise InputError(exc.source, f"{exc.reason} (a checkpoint of this registered model, copied from the fold's models/ "
                              "by `potential-field register`: register the fold again)") from None  # fmt: skip
+        self.graph = _graph(context.model_config, artifacts)
         default = {"image": artifacts.get(IMAGE_ARTIFACT), "homography": artifacts.get(HOMOGRAPHY_ARTIFACT)}
         self.scene = _scene(context.model_config, "model_config", self.config, self.dataset) or _scene(default, "artifacts", self.config, self.dataset)
 
@@ -175,20 +189,10 @@ class FoldModel(mlflow.pyfunc.PythonModel):
             if scene is None:
                 raise InputError("params.image/params.homography", "this model has no default scene: give the scene image and its homography")
             table = predict_dataframe(model_input, scene, self.networks, self.config, self.dataset, _integer(params, "k", None),
-                                      _integer(params, "seed", 0), self.config["sampler"])  # fmt: skip
+                                      _integer(params, "seed", 0), self.config["sampler"], graph=self.graph)  # fmt: skip
         except InputError as exc:  # MLflow's own kind of bad input: a 400 with this line from `mlflow models serve`
             raise MlflowException(f"error: {exc}", error_code=INVALID_PARAMETER_VALUE) from None
         return table.to_pandas()
-
-
-def package_code_hash(package_dir: Path = PACKAGE_DIR) -> str:
-    """SHA-256 of the package's ``.py`` files (their paths inside it and bytes): the code a loaded model
-    runs. ``potential-field==0.1.0`` names every version of the code; this names the one in use."""
-    digest = hashlib.sha256()
-    for path in sorted(package_dir.rglob("*.py")):
-        digest.update(f"\0{path.relative_to(package_dir).as_posix()}\0".encode())
-        digest.update(path.read_bytes())
-    return digest.hexdigest()
 
 
 def source_commit(package_dir: Path = PACKAGE_DIR) -> str | None:
@@ -241,15 +245,17 @@ def register_fold_model(fold: str, benchmark: str, dataset: str, params: Mapping
     latest = latest_version(client, model_name(fold))
     if latest is not None and latest.tags.get(HASH_TAG) == digest:
         return str(latest.version)
-    fold_networks(fold_dir, config, dataset, owner=(benchmark, fold))  # a damaged or foreign checkpoint: refused here, not at load
+    checked = fold_networks(fold_dir, config, dataset, owner=(benchmark, fold))  # a damaged or foreign checkpoint: refused here, not at load
     with tempfile.TemporaryDirectory() as staging:
+        graph = Path(staging) / GRAPH_ARTIFACT / GRAPH_FILE  # the predict path of the config's sampler and default K, exported once
+        export_graph(checked, config, dataset, config["sampler"], int(config["eval"]["k_samples"]), graph)
         folder = Path(staging) / NETWORKS_ARTIFACT  # the fold's layout, as FoldNetworks.load reads it
         for name, path in networks.items():
             (folder / name).parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(path, folder / name)
         (Path(staging) / "config.json").write_text(json.dumps(config, indent=2, sort_keys=True))
         (Path(staging) / "fold_model.py").write_text(MODEL_CODE)
-        artifacts = {NETWORKS_ARTIFACT: str(folder), CONFIG_ARTIFACT: str(Path(staging) / "config.json")}
+        artifacts = {NETWORKS_ARTIFACT: str(folder), CONFIG_ARTIFACT: str(Path(staging) / "config.json"), GRAPH_ARTIFACT: str(graph.parent)}
         if scene:
             artifacts |= {IMAGE_ARTIFACT: str(scene[0]), HOMOGRAPHY_ARTIFACT: str(scene[1])}
         use_experiment(EXPERIMENT)
@@ -261,7 +267,7 @@ def register_fold_model(fold: str, benchmark: str, dataset: str, params: Mapping
             warnings.filterwarnings("ignore", message=".*An input example was not provided", category=UserWarning)
             info = mlflow.pyfunc.log_model(name="model", python_model=str(Path(staging) / "fold_model.py"), artifacts=artifacts,
                                            signature=signature(config), pip_requirements=requirements(),
-                                           model_config={"image": "", "homography": ""})  # the keys a load may set  # fmt: skip
+                                           model_config={"image": "", "homography": "", "runtime": "onnxruntime"})  # the keys a load may set  # fmt: skip
         version = mlflow.register_model(info.model_uri, model_name(fold), tags=tags)
     return str(version.version)
 

@@ -41,6 +41,7 @@ from potential_field.models.build import Owner
 from potential_field.patches.stage import read_image
 from potential_field.patches.warp import warp_patches
 from potential_field.paths import read_text, readable_file, stage_file_error
+from potential_field.prediction.exported import ExportedPath
 from potential_field.prediction.predictor import FULL, TUNED, FoldNetworks, finetuned_path, predict_fields, to_world
 from potential_field.prediction.samplers import draw_noise
 
@@ -297,7 +298,7 @@ def observed_window(tracks: pd.DataFrame, obs_len: int, frames_per_step: int, so
 
 def predict_tracks(
     window: Window, image: np.ndarray, image_to_world: np.ndarray,
-    networks: FoldNetworks, geometry: PatchGeometry, fields_cfg: Mapping[str, Any], k: int, seed: int, batch_size: int,
+    networks: FoldNetworks | ExportedPath, geometry: PatchGeometry, fields_cfg: Mapping[str, Any], k: int, seed: int, batch_size: int,
     seconds_per_step: float, max_neighbours: int, sampler: Mapping[str, Any], pred_len: int, border_value: int,
 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """(agent ids (N,), futures (N, 1 + K, T, 2) world meters) of every fully observed agent of
@@ -310,8 +311,11 @@ def predict_tracks(
 
     Agents go through the networks ``batch_size`` at a time, so memory follows the batch, not the
     agents; the K samples (``sampler``: a ``conf/sampler`` config) draw their noise for all agents at
-    once, so the batching does not change them.
+    once, so the batching does not change them. ``networks``: the fold's torch networks, or its exported
+    graph of the same sampler and K (``prediction.exported``), which gives the same within float rounding.
     """
+    if isinstance(networks, ExportedPath) and not networks.serves(sampler, k):
+        raise ValueError(f"the exported graph draws K = {networks.k} of {networks.sampler}, not K = {k} of {dict(sampler)}")
     agents, xy, present, _ = window
     targets = np.flatnonzero(present.all(axis=1))
     noise = draw_noise(sampler, len(targets), k, pred_len, torch.Generator().manual_seed(seed))
@@ -335,9 +339,13 @@ def predict_tracks(
             "neighbour_present": torch.from_numpy(occupied),
             "observed_features": torch.from_numpy(features),
         }
-        fields = networks.fields(batch, **FULL)
-        single, drawn = predict_fields(fields, batch["past_cells"][:, -1], k, {"predict": sampler}, {"predict": noise.rows(slice(start, start + len(rows)))})
-        cells = np.concatenate([single[:, None], drawn["predict"][0]], axis=1)
+        rows_noise = noise.rows(slice(start, start + len(rows)))
+        if isinstance(networks, ExportedPath):
+            cells = networks.cells(batch, rows_noise)
+        else:
+            fields = networks.fields(batch, **FULL)
+            single, drawn = predict_fields(fields, batch["past_cells"][:, -1], k, {"predict": sampler}, {"predict": rows_noise})
+            cells = np.concatenate([single[:, None], drawn["predict"][0]], axis=1)
         if not futures.size:
             futures = np.zeros((len(targets), *cells.shape[1:]))  # (N, 1 + K, T, 2)
         futures[start : start + len(rows)] = to_world(cells, world_to_cell)
@@ -353,7 +361,7 @@ class Prediction(NamedTuple):
 
 
 def predict_table(
-    window: Window, scene: Scene, networks: FoldNetworks, config: Mapping[str, Any], dataset: str, k: int, seed: int,
+    window: Window, scene: Scene, networks: FoldNetworks | ExportedPath, config: Mapping[str, Any], dataset: str, k: int, seed: int,
     sampler: Mapping[str, Any],
 ) -> Prediction:  # fmt: skip
     """The futures of every fully observed agent of a checked ``window`` (``checked_window``) and their
@@ -367,15 +375,17 @@ def predict_table(
 
 
 def predict_dataframe(
-    tracks: pd.DataFrame, scene: Scene, networks: FoldNetworks, config: Mapping[str, Any], dataset: str, k: int | None, seed: int,
-    sampler: Mapping[str, Any], source: Path = Path("model_input"), option: str = "params.",
+    tracks: pd.DataFrame, scene: Scene, networks: FoldNetworks | ExportedPath, config: Mapping[str, Any], dataset: str, k: int | None, seed: int,
+    sampler: Mapping[str, Any], source: Path = Path("model_input"), option: str = "params.", graph: ExportedPath | None = None,
 ) -> pa.Table:  # fmt: skip
     """``potential-field predict`` on a tracks DataFrame (frame, agent_id, x, y meters) instead of a
     file: the same checks (an InputError naming ``source``, or ``<option>k`` / ``<option>seed``) and
-    the same prediction table for the same inputs and seed."""
+    the same prediction table for the same inputs and seed. ``graph``: the fold's exported path, used
+    where it serves the sampler and K (else ``networks``)."""
     k = check_sampling(config, k, seed, option, sampler)
     window = checked_window(check_tracks(tracks, config["data"][dataset], dataset, source, None), scene, config, dataset, source)
-    return predict_table(window, scene, networks, config, dataset, k, seed, sampler).table
+    path = graph if graph is not None and graph.serves(sampler, k) else networks
+    return predict_table(window, scene, path, config, dataset, k, seed, sampler).table
 
 
 def prediction_table(agent_ids: np.ndarray, futures: np.ndarray, last_frame: int, frames_per_step: int) -> pa.Table:
