@@ -128,10 +128,15 @@ def parity(params: dict, k: int, every: int) -> None:
 def test_tracks(fold: str, data_cfg: dict) -> tuple[str, pd.DataFrame, Path]:
     """An ETH/UCY fold's test file: its name, its rows (frame, agent_id as integers; x, y) and the folder
     of its scene's image and homography."""
-    (test_file,) = read_yaml(Path("data/trajectories/eth_ucy_splits.json")).value()[fold]["test"]
-    raw = pd.read_csv(Path(data_cfg["root"]) / "sgan_splits" / fold / "test" / test_file, sep=r"\s+", header=None, names=["frame", "agent_id", "x", "y"])
-    view = next(scene["view"] for prefix, scene in data_cfg["scenes"].items() if test_file.startswith(prefix))
-    return test_file, raw.astype({"frame": "int64", "agent_id": "int64"}), Path(data_cfg["root"]) / view
+    return split_tracks(fold, data_cfg, "test", 0)
+
+
+def split_tracks(fold: str, data_cfg: dict, split: str, index: int) -> tuple[str, pd.DataFrame, Path]:
+    """The ``index``-th file of an ETH/UCY fold's ``split`` (test, train, val), as ``test_tracks``."""
+    name = read_yaml(Path("data/trajectories/eth_ucy_splits.json")).value()[fold][split][index]
+    raw = pd.read_csv(Path(data_cfg["root"]) / "sgan_splits" / fold / split / name, sep=r"\s+", header=None, names=["frame", "agent_id", "x", "y"])
+    view = next(scene["view"] for prefix, scene in data_cfg["scenes"].items() if name.startswith(prefix))
+    return name, raw.astype({"frame": "int64", "agent_id": "int64"}), Path(data_cfg["root"]) / view
 
 
 def main() -> None:

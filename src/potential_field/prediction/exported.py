@@ -160,6 +160,7 @@ class ExportedPath:
             self.session = runtime.InferenceSession(str(graph), options, providers=["CPUExecutionProvider"])
         except Exception as exc:  # noqa: BLE001 - onnxruntime raises its own exception types for a damaged graph
             raise InputError(graph, f"not a readable exported graph ({type(exc).__name__}): export it again (delete it) or use {where} torch") from None
+        self.graph = graph
         meta = self.session.get_modelmeta().custom_metadata_map
         self.sampler, self.k = json.loads(meta["sampler"]), int(meta["k"])
         self.inputs = [entry.name for entry in self.session.get_inputs()]
