@@ -27,7 +27,7 @@ from conftest import REPO, own
 from pipeline import compose as compose_stage
 from pipeline import ingest as ingest_stage
 from potential_field.cli import main as cli_main
-from potential_field.config import MAX_YAML_NODES, run_stage
+from potential_field.config import LINE_BREAKS, MAX_YAML_NODES, run_stage
 from potential_field.errors import InputError
 from potential_field.paths import MAX_INPUT_BYTES, readable_file
 from potential_field.prediction.mlflow_model import FoldModel, prediction_config
@@ -313,13 +313,44 @@ def test_line_numbers_count_newlines_only(real_project: Path, capsys, char: str)
 
 @pytest.mark.parametrize("char", LINE_ENDS, ids=[f"{ord(c):#06x}" for c in LINE_ENDS])
 def test_yaml_line_numbers_count_newlines_only(real_project: Path, capsys, char: str) -> None:
-    """PyYAML ends a line at \\x85, \\u2028 and \\u2029 too, and refuses the control characters: either way
-    the line named is the file's own."""
-    _edit(Path("params.yaml"), lambda t: _line(20, lambda line: line + " x: y")(_line(2, lambda line: line + char)(t)))
+    """PyYAML refuses the control characters; it ends a line at \\x85, \\u2028 and \\u2029 too, so inside a
+    comment it read the rest of the line as YAML (here a key, ``x: y``) and counted the lines after it one
+    apart from an editor: these are refused too, naming the file's own line, in every YAML file read."""
+    params = Path("params.yaml").read_bytes()
+    _edit(Path("params.yaml"), _line(20, lambda line: line + f" # a note{char}x: y"))
     if char in "\x85\u2028\u2029":
-        fails_with(capsys, _ingest("eth_ucy"), "mapping values are not allowed here", "params.yaml:20:")
+        fails_with(capsys, _ingest("eth_ucy"), f"a {LINE_BREAKS[char]}, which PyYAML reads as a line end (the rest of a comment as YAML) and "
+                   "editors do not; remove it, or write it escaped in a double-quoted string", "params.yaml:20:")  # fmt: skip
+        Path("params.yaml").write_bytes(params)
+        _edit(SCALES, _line(5, lambda line: line + f" # was 0.04{char}scale: 1.0"))
+        fails_with(capsys, _ingest("sdd_raw"), f"a {LINE_BREAKS[char]}, which PyYAML reads", f"{SCALES}:5:")
     else:
-        fails_with(capsys, _ingest("eth_ucy"), f"unacceptable character #x{ord(char):04x} (special characters are not allowed)", "params.yaml:2:")
+        fails_with(capsys, _ingest("eth_ucy"), f"unacceptable character #x{ord(char):04x} (special characters are not allowed)", "params.yaml:20:")
+
+
+YAML_CASES = [
+    # (id, dataset, file, change, where, message): a ConstructorError traceback, or (a key twice) the last value taken silently
+    ("scales_python_object", "sdd_raw", SCALES, _first("scale: 0.038392063", "scale: !!python/object/apply:os.system ['true']"), f"{SCALES}:3:",
+     "a YAML tag (!!python/object/apply:os.system): project YAML files hold plain values, no tags"),
+    ("scales_local_tag", "sdd_raw", SCALES, _first("scale: 0.038392063", "scale: !metres 0.038392063"), f"{SCALES}:3:", "a YAML tag (!metres)"),
+    ("scales_video_twice", "sdd_raw", SCALES, _first("   video1:\n", "   video0:\n      scale: 0.5\n   video1:\n"), f"{SCALES}:5:",
+     "key 'video0' is given twice in one mapping (first on line 2)"),
+    ("dataset_yaml_tag", "zara_generic", DATASET_YAML, _first("seconds_per_step: 0.04", "seconds_per_step: !!float 0.04"), f"{DATASET_YAML}:3:",
+     "a YAML tag (!!float): project YAML files hold plain values, no tags"),
+    ("dataset_yaml_key_twice", "zara_generic", DATASET_YAML, lambda t: t + "units: pixels\n", f"{DATASET_YAML}:9:",
+     "key 'units' is given twice in one mapping (first on line 4)"),
+    ("params_yaml_tag", "eth_ucy", Path("params.yaml"), _first("seconds_per_step: 0.4", "seconds_per_step: !!float 0.4"), "params.yaml:",
+     "a YAML tag (!!float)"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("dataset", "path", "change", "where", "message"), [c[1:] for c in YAML_CASES], ids=[c[0] for c in YAML_CASES])
+def test_yaml_tags_and_keys_given_twice_are_refused(real_project: Path, capsys, dataset, path, change, where, message) -> None:
+    """Every YAML file the project reads is composed by one loader (`config.parse_yaml`), which refuses any tag
+    (nothing of a file is ever constructed as a Python object) and a key given twice in one mapping."""
+    _edit(path, change)
+    fails_with(capsys, _ingest(dataset), message, where)
+    no_files_under("data/trajectories")
 
 
 # --- class 9: predict's tracks as a hostile user writes them (issue 37 c) ------------------------

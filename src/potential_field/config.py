@@ -30,15 +30,27 @@ MAX_YAML_NODES = 100_000
 (1,084). Anchors and aliases let a few lines stand for exponentially many values (the "billion laughs":
 nine lines, each listing the one above ten times, are 10^9 strings), which OmegaConf, pydantic or any
 loop over the values would then walk for ever; the document is composed and counted first."""
+LINE_BREAKS = {"\x85": "U+0085 (next line)", "\u2028": "U+2028 (line separator)", "\u2029": "U+2029 (paragraph separator)"}
+"""The characters PyYAML (YAML 1.1) ends a line at besides "\n" and "\r", where editors and ``wc -l`` do not (nor
+YAML 1.2): inside a comment, PyYAML would read the rest of the line as YAML, and count the lines after it apart."""
 
 
 class _TooManyNodes(yaml.YAMLError):
     """Composing stopped at `MAX_YAML_NODES` nodes."""
 
 
+class _RepeatedKey(yaml.YAMLError):
+    """A mapping gives ``key`` twice: first at ``first``, again at ``again`` (PyYAML would keep the last)."""
+
+    def __init__(self, key: str, first: yaml.Mark, again: yaml.Mark) -> None:
+        super().__init__(key)
+        self.key, self.first, self.again = key, first, again
+
+
 class _CountingLoader(yaml.SafeLoader):
     """PyYAML's safe loader that stops composing after `MAX_YAML_NODES` nodes (an alias counts once),
-    so a long document costs bounded time too."""
+    so a long document costs bounded time too, and refuses an explicit tag (``!!python/object``, ``!foo``:
+    the project's files hold plain values) and a key given twice in one mapping."""
 
     composed = 0
 
@@ -46,7 +58,19 @@ class _CountingLoader(yaml.SafeLoader):
         self.composed += 1
         if self.composed > MAX_YAML_NODES:
             raise _TooManyNodes()
+        event = self.peek_event()
+        if getattr(event, "tag", None) is not None:  # an alias has no tag; an untagged value's is resolved later
+            tag = re.sub(r"^tag:yaml\.org,2002:", "!!", event.tag)
+            raise yaml.composer.ComposerError(None, None, f"a YAML tag ({tag}): project YAML files hold plain values, no tags", event.start_mark)
         return super().compose_node(parent, index)
+
+    def compose_mapping_node(self, anchor: str | None) -> yaml.MappingNode:
+        node = super().compose_mapping_node(anchor)
+        first: dict[tuple[str, str], yaml.Node] = {}
+        for key, _ in node.value:
+            if isinstance(key, yaml.ScalarNode) and first.setdefault((key.tag, key.value), key) is not key:
+                raise _RepeatedKey(key.value, first[(key.tag, key.value)].start_mark, key.start_mark)
+        return node
 
 
 _TOO_MANY_NODES = f"has more than {MAX_YAML_NODES} YAML nodes with its aliases expanded (potential_field.config.MAX_YAML_NODES)"
@@ -89,15 +113,24 @@ class YamlText:
 
 def parse_yaml(text: str, source: str | Path) -> YamlText:
     """``text`` composed as YAML (``source`` names it in errors), refused when it holds more than
-    `MAX_YAML_NODES` nodes with its aliases expanded, or an alias inside the node it names."""
+    `MAX_YAML_NODES` nodes with its aliases expanded, an alias inside the node it names, a tag, a key
+    given twice in one mapping, or one of the `LINE_BREAKS` (every line named is counted on "\n"). Every
+    YAML file the project reads comes through here (`read_yaml`)."""
+    document = YamlText(str(source), text, None)
+    if found := re.search(f"[{''.join(LINE_BREAKS)}]", text):
+        raise InputError(source, f"a {LINE_BREAKS[found.group()]}, which PyYAML reads as a line end (the rest of a comment as YAML) and "
+                                 "editors do not; remove it, or write it escaped in a double-quoted string", document.line(found.start()))  # fmt: skip
     try:
         root = _compose(text)
     except _TooManyNodes:
         raise InputError(source, _TOO_MANY_NODES) from None
+    except _RepeatedKey as exc:
+        raise InputError(source, f"key {exc.key!r} is given twice in one mapping (first on line {document.line(exc.first.index)})",
+                         document.line(exc.again.index)) from None  # fmt: skip
     except RecursionError:
         raise InputError(source, "nested too deeply to read") from None
     except yaml.YAMLError as exc:
-        raise YamlText(str(source), text, None).error(exc) from None
+        raise document.error(exc) from None
     document = YamlText(str(source), text, root)
     if root is not None:
         _check_expansion(document, root)

@@ -108,17 +108,12 @@ def _file_name(value: object) -> bool:
 
 
 def _load(path: Path) -> tuple[dict[Any, Any], dict[str, int]]:
-    """The YAML mapping of ``path`` (`read_yaml`) and the line of each top-level key; a YAML error, a
-    non-mapping or a repeated key is an error."""
+    """The YAML mapping of ``path`` (`read_yaml`: a key given twice is an error there) and the line of each
+    top-level key; a YAML error or a non-mapping is an error."""
     document = read_yaml(path, "dataset description is missing")
     if not isinstance(document.root, yaml.MappingNode):
         raise InputError(path, "must be a mapping of keys (frames_per_step, seconds_per_step, units, ...)")
-    lines: dict[str, int] = {}
-    for key, _ in document.root.value:
-        if str(key.value) in lines:
-            raise InputError(path, f"key {str(key.value)!r} is given twice", document.line(key.start_mark.index))
-        lines[str(key.value)] = document.line(key.start_mark.index)
-    return document.value(), lines
+    return document.value(), {str(key.value): document.line(key.start_mark.index) for key, _ in document.root.value}
 
 
 def read_dataset_yaml(root: Path) -> DatasetSpec:
