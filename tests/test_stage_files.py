@@ -15,11 +15,15 @@ import json
 import os
 import pickle
 import shutil
+import zipfile
 from collections.abc import Callable
 from pathlib import Path
 
 import mlflow
+import numpy as np
 import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
 import pytest
 import torch
 import yaml
@@ -28,8 +32,13 @@ import synthetic
 from pipeline import evaluate, figures, label, neighbours, patches, report, windows
 from potential_field.cli import main as cli_main
 from potential_field.config import run_stage
+from potential_field.data.split_guard import guard_split_file
 from potential_field.errors import InputError
+from potential_field.fields.store import INDEX_SCHEMA
+from potential_field.paths import MAX_JSON_DEPTH, read_stage_table
 from potential_field.prediction.mlflow_model import CONFIG_ARTIFACT, HOMOGRAPHY_ARTIFACT, IMAGE_ARTIFACT, NETWORKS_ARTIFACT, FoldModel, prediction_config
+from potential_field.samples.datasets import TargetDataset
+from potential_field.samples.folds import fold_files
 from potential_field.windows.stage import make_windows
 from test_reliability import fails_with
 
@@ -80,6 +89,36 @@ def windows_of_other_steps(path: Path) -> None:
     make_windows(TRAJECTORIES, {**config["windows"]["eth_ucy"], "pred_len": 10}, config["data"]["eth_ucy"], path)
 
 
+def column_twice(name: str) -> Callable[[Path], None]:
+    """The stage's table with its column ``name`` appended a second time (Arrow's read stopped with a KeyError)."""
+
+    def damage(path: Path) -> None:
+        table = pq.read_table(path)
+        pq.write_table(table.append_column(name, table[name]), path)
+
+    return damage
+
+
+def value_at(name: str, row: int, value: float) -> Callable[[Path], None]:
+    """The first value of column ``name`` (a list column: its first item) in ``row`` (0-based) set to ``value``."""
+
+    def damage(path: Path) -> None:
+        table = pq.read_table(path)
+        column = table[name].combine_chunks()
+        listed = isinstance(column.type, pa.FixedSizeListType)
+        values = (column.flatten() if listed else column).to_numpy(zero_copy_only=False).copy()
+        values[row * (column.type.list_size if listed else 1)] = value
+        changed = pa.FixedSizeListArray.from_arrays(pa.array(values, column.type.value_type), type=column.type) if listed else pa.array(values, column.type)
+        pq.write_table(table.set_column(table.schema.get_field_index(name), table.schema.field(name), changed), path)
+
+    return damage
+
+
+def reshaped(change: Callable[[np.ndarray], np.ndarray]) -> Callable[[Path], None]:
+    """The shard's array replaced by ``change`` of it, a valid .npy file of another shape."""
+    return lambda path: np.save(path, change(np.load(path)))
+
+
 STAGE_FILE_CASES = [
     # (id, file, damage, stage that reads it, the stage's output, message)
     ("trajectories_truncated", TRAJECTORIES, truncate, windows, "data/windows/eth_ucy.parquet",
@@ -99,6 +138,13 @@ STAGE_FILE_CASES = [
      f"is empty (0 bytes), not a Parquet file {_rerun('patches@eth_ucy')}"),
     ("splits_not_json", SPLITS, cut_json, patches, "data/patches/eth_ucy", f"not valid JSON (Expecting value) {_rerun('ingest@eth_ucy')}"),
     ("metrics_not_json", METRICS, cut_json, report, "reports", f"not valid JSON (Expecting value) {_rerun('evaluate@eth')}"),
+    # issue 37, the second hostile trial: a KeyError traceback (a column twice), a traceback in label (inf), silently accepted (NaN)
+    ("trajectories_column_twice", TRAJECTORIES, column_twice("x"), windows, "data/windows/eth_ucy.parquet",
+     f"column x appears 2 times (a stage writes each column once) {_rerun('ingest@eth_ucy')}"),
+    ("windows_column_twice", WINDOWS, column_twice("xy"), label, "data/fields/eth_ucy", "column xy appears 2 times (a stage writes each column once)"),
+    ("trajectories_nan", TRAJECTORIES, value_at("y", 3, float("nan")), windows, "data/windows/eth_ucy.parquet",
+     f"y is nan in row 4 (NaN/inf not allowed) {_rerun('ingest@eth_ucy')}"),
+    ("windows_inf", WINDOWS, value_at("xy", 3, float("inf")), label, "data/fields/eth_ucy", f"xy is inf in row 4 (NaN/inf not allowed) {_rerun('windows@eth_ucy')}"),
 ]  # fmt: skip
 PER_DATASET = (windows, label, neighbours, patches)  # the stages run per dataset (--dataset)
 
@@ -122,6 +168,65 @@ def test_a_damaged_file_between_stages_is_one_error_naming_its_stage(
     where = f"{path}:4:" if path.suffix == ".json" else f"{path}:"  # a JSON syntax error names its line
     fails_with(capsys, lambda: run_stage(stage.main, argv), message, where)
     assert not out.exists() and list(out.parent.glob(f".{out.name}.*")) == [], "the reading stage writes nothing"
+
+
+@pytest.mark.parametrize(("stage", "output", "change", "found"), [
+    (neighbours, "data/neighbours/eth_ucy", lambda a: a[:-1], lambda rows: (rows - 1, 3, 3)),  # an IndexError before
+    (patches, "data/patches/eth_ucy", lambda a: np.concatenate([a, a[:1]]).reshape(len(a) + 1, 9), lambda rows: (rows + 1, 9)),  # patches of one row more
+], ids=["a_row_short", "another_rank_and_a_row_more"])  # fmt: skip
+def test_a_shard_of_another_shape_is_one_error_naming_both_shapes(tensors: dict, capsys, stage, output: str, change, found) -> None:
+    """A shard has a row per entry of its index, each of the shape its stage writes (`fields.store.ROW_SHAPES`)."""
+    rows = int((read_stage_table(INDEX).to_pandas().shard == SHARD.parent.name).sum())
+    reshaped(change)(SHARD)
+    _remove(Path(output))
+    fails_with(capsys, lambda: run_stage(stage.main, ["--dataset", "eth_ucy"]),
+               f"holds an array of shape {found(rows)}, want {rows} rows (one per entry of its index) of shape (3, 3) {_rerun('label@eth_ucy')}", f"{SHARD}:")  # fmt: skip
+    assert not Path(output).exists()
+
+
+def test_a_dataset_reading_past_its_shard_names_the_rows(tensors: dict) -> None:
+    """The training and evaluation datasets read the rows their index names: an array cut short is one error
+    (an IndexError before), however many of the rows the reader asked for."""
+    index = read_stage_table(INDEX, INDEX_SCHEMA).to_pandas()
+    rows = index[index.shard == SHARD.parent.name].reset_index(drop=True)
+    field = SHARD.parent / "inertial_field.npy"
+    reshaped(lambda a: a[:-1])(field)
+    data = TargetDataset(rows, INDEX.parent, Path("data/patches/eth_ucy"), with_image=False)
+    with pytest.raises(InputError, match=rf"^{field}: holds an array of shape \({len(rows) - 1}, \d+, \d+\), want at least {len(rows)} rows of shape \(any, any\)"):
+        data.__getitems__(list(range(len(rows))))
+
+
+SPLIT_CASES = [
+    # (id, the split file's content, message): an AttributeError, a TypeError, a KeyError, a RecursionError before
+    ("fold_a_list", '{"eth": ["biwi_eth.txt"]}', "fold 'eth' is [\"biwi_eth.txt\"], not a mapping of its splits to file names: a damaged split file"),
+    ("files_a_number", '{"eth": {"train": 5, "test": ["biwi_eth.txt"]}}', "eth/train is 5, not a list of file names: a damaged split file"),
+    ("a_file_a_number", '{"eth": {"train": [5], "test": ["biwi_eth.txt"]}}', "eth/train is [5], not a list of file names: a damaged split file"),
+    ("no_test_split", '{"eth": {"train": ["biwi_eth.txt"]}}', "fold 'eth' has no 'test' split (a fold has train, test and optionally val): a damaged split file"),
+    ("another_split", '{"eth": {"train": [], "test": [], "tset": []}}', "fold 'eth' has a split 'tset' (a fold has train, test and optionally val)"),
+    ("nested_past_the_bound", '{"eth": {"train": ' + "[" * (MAX_JSON_DEPTH - 1) + "]" * (MAX_JSON_DEPTH - 1) + "}}",
+     f"nested deeper than {MAX_JSON_DEPTH} levels (potential_field.paths.MAX_JSON_DEPTH)"),
+    ("nested_past_the_parser", "[" * 100_000 + "]" * 100_000, f"nested deeper than {MAX_JSON_DEPTH} levels"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("content", "message"), [c[1:] for c in SPLIT_CASES], ids=[c[0] for c in SPLIT_CASES])
+def test_a_split_file_of_another_structure_is_one_error(tensors: dict, capsys, content: str, message: str) -> None:
+    """The split file is read through one reader (`paths.read_split_file`), which checks its structure before any
+    stage indexes into it: the patches stage, and the folds every training and evaluation reads."""
+    SPLITS.write_text(content)
+    _remove(Path("data/patches/eth_ucy"))
+    fails_with(capsys, lambda: run_stage(patches.main, ["--dataset", "eth_ucy"]), f"{message}", f"{SPLITS}: ")
+    assert not Path("data/patches/eth_ucy").exists()
+    with pytest.raises(InputError, match=rf"^{SPLITS}: .*{_rerun('ingest@eth_ucy').replace('(', '[(]').replace(')', '[)]')}$"):
+        fold_files(SPLITS, "eth")
+
+
+def test_ingest_compares_a_committed_split_file_nested_past_the_parser_in_one_line(tmp_path: Path) -> None:
+    """Ingest's comparison with the committed split file (`data.split_guard`): a RecursionError before."""
+    path = tmp_path / "eth_ucy_splits.json"
+    path.write_text("[" * 100_000 + "]" * 100_000)
+    with pytest.raises(InputError, match=r"^.*eth_ucy_splits.json: cannot compare with the committed split file \(maximum recursion depth exceeded"):
+        guard_split_file(path, {"eth": {"train": [], "test": []}}, False, "data.eth_ucy.regenerate_splits")
 
 
 METRICS_VALUE_CASES = [
@@ -173,6 +278,15 @@ def _copy_as(source: Path, path: Path, net: str) -> None:
     _resave(path, lambda c: c | {"provenance": c["provenance"] | {"net": net}})
 
 
+def _cut_pickle(path: Path) -> None:
+    """The archive rewritten whole, its ``data.pkl`` member cut to half (its zip directory intact)."""
+    with zipfile.ZipFile(path) as archive:
+        members = [(info, archive.read(info)) for info in archive.infolist()]
+    with zipfile.ZipFile(path, "w") as archive:
+        for info, data in members:
+            archive.writestr(info, data[: len(data) // 2] if info.filename.endswith("/data.pkl") else data)
+
+
 CHECKPOINT_CASES = [
     # (id, checkpoint, damage, message)
     ("truncated", ENV, truncate, "damaged checkpoint (PytorchStreamReader failed reading zip archive: failed finding central directory)"),
@@ -193,6 +307,12 @@ CHECKPOINT_CASES = [
     ("stagewise_as_finetuned", FULL, lambda path: shutil.copyfile(ENV, path), "is the env checkpoint of eth_ucy fold 'eth', not a finetune checkpoint"),
     ("finetuned_without_modes", FULL, lambda path: _resave(path, lambda c: c | {"state_dict": {k: v for k, v in c["state_dict"].items() if not k.startswith("net.modes.")}}),
      "does not hold the modes network's weights ("),  # fine-tuned before model.modes.count was 20: refused, not run without modes
+    # issue 37, the second hostile trial: accepted (no hyper_parameters), `damaged checkpoint ()` (a cut pickle)
+    ("no_hyper_parameters", ENV, lambda path: _resave(path, lambda c: {k: v for k, v in c.items() if k != "hyper_parameters"}),
+     "holds no hyper_parameters (the geometry_hw, obs_len, pred_len its networks were trained for): not a checkpoint of the training stages"),
+    ("hyper_parameters_without_pred_len", SPEED, lambda path: _resave(path, lambda c: c | {"hyper_parameters": {k: v for k, v in c["hyper_parameters"].items() if k != "pred_len"}}),
+     "its hyper_parameters lack pred_len (the geometry_hw, obs_len, pred_len its networks were trained for)"),
+    ("pickle_cut_short", ENV, _cut_pickle, "damaged checkpoint (its data.pkl is cut short)"),
 ]  # fmt: skip
 
 
@@ -253,17 +373,25 @@ NAN_CASES = [(ENV, "the env network holds "), (FULL, "the motion network holds "
 
 
 @pytest.mark.parametrize(("checkpoint", "message"), NAN_CASES, ids=["env", "finetuned_full"])
-def test_a_checkpoint_of_nan_weights_is_refused_by_predict_and_register(trained_fold: dict, capsys, checkpoint: Path, message: str) -> None:
+def test_a_checkpoint_of_nan_weights_is_refused_by_predict_evaluate_and_register(trained_fold: dict, capsys, checkpoint: Path, message: str) -> None:
     """Before: it loaded, and predict wrote every prediction NaN with exit code 0; `register` made a model
-    version of it. Evaluation does not check it yet (its stage's code is unchanged)."""
+    version of it; `evaluate` read it without complaint. The check is in `models.build.load_network`, which
+    every reader of a checkpoint goes through."""
     _nan_weights(checkpoint)
-    line = fails_with(capsys, _predict, f"{message}", f"{checkpoint}:")
-    assert "NaN or infinite weights: a damaged checkpoint" in line and line.endswith(_rerun("finetune@eth" if checkpoint == FULL else "train@eth"))
-    assert not Path("out").exists(), "nothing written"
+    for reader in (_predict, _evaluate):
+        line = fails_with(capsys, reader, f"{message}", f"{checkpoint}:")
+        assert "NaN or infinite weights: a damaged checkpoint" in line and line.endswith(_rerun("finetune@eth" if checkpoint == FULL else "train@eth"))
+    assert not Path("out").exists() and not Path("metrics/eth_ucy/eth.json").exists(), "nothing written"
     line = fails_with(capsys, lambda: cli_main(["register", "--fold", "eth"]), message, f"{checkpoint}:")
     assert mlflow.MlflowClient().search_registered_models() == [], "no model registered"
     with pytest.raises(InputError, match=rf"^artifacts/{NETWORKS_ARTIFACT}/{checkpoint.relative_to(MODELS)}: {message}.*register the fold again\)$"):
         _load_mlflow_model(trained_fold)
+
+
+def test_a_missing_finetuned_model_is_named_as_such(trained_fold: dict, capsys) -> None:
+    """Before: `checkpoint of the motion network is missing`, the first network the fine-tuned model holds."""
+    FULL.unlink()
+    fails_with(capsys, _predict, f"checkpoint of the fine-tuned 'full' model is missing {_rerun('finetune@eth')}", f"{FULL}:")
 
 
 def test_register_refuses_a_truncated_checkpoint(trained_fold: dict, capsys) -> None:

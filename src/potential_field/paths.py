@@ -17,12 +17,14 @@ import glob
 import json
 import os
 import stat
+from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from potential_field.errors import InputError
@@ -187,6 +189,11 @@ PARQUET = FileFormat("a Parquet file", b"PAR1", b"PAR1")
 NPY = FileFormat("a .npy array", b"\x93NUMPY")
 CHECKPOINT = FileFormat("a PyTorch checkpoint (a zip archive)", b"PK\x03\x04")  # torch.save's archive; never a bare pickle
 JSON = FileFormat("a JSON mapping", b"")
+MAX_JSON_DEPTH = 32
+"""The deepest nesting of a stage's JSON file read (its containers, the outermost mapping included): a split
+file nests 3 deep, a metrics file 4. Deeper is a damaged or foreign file; Python's parser, and any reader
+walking the values recursively, would stop with a RecursionError."""
+SPLITS = ("train", "val", "test")  # the splits of a fold in ingest's split file; val is optional (TrajNet's fold has none)
 
 
 def stage_file(path: str | os.PathLike[str], file_format: FileFormat, missing: str = "is missing") -> Path:
@@ -217,34 +224,88 @@ def read_stage_table(
     filters: Sequence[tuple[str, str, Any]] | None = None,
 ) -> pa.Table:  # fmt: skip
     """The Parquet table another stage wrote at ``path`` (``columns`` of it, the rows ``filters`` keeps),
-    checked first: `stage_file`, then the file's columns: every field of ``schema`` with its type (the
-    table the stage writes), or without one, the columns read and filtered on. A missing, foreign,
-    truncated or damaged file, or one of another schema, is a `stage_file_error`."""
+    checked first: `stage_file`, then the file's columns: each named once, every field of ``schema`` with
+    its type (the table the stage writes), or without one, the columns read and filtered on; then every
+    floating-point value read (coordinates, times; lists of them) finite. A missing, foreign, truncated or
+    damaged file, one of another schema, or a NaN or infinity is a `stage_file_error`."""
     stage_file(path, PARQUET)
     read = [*(columns or []), *(column for column, _, _ in filters or [])]
     try:
-        problem = _schema_problem(pq.read_schema(path), schema, read)
-        table = None if problem else pq.read_table(path, columns=_listed(columns), filters=_listed(filters))
+        if problem := _schema_problem(pq.read_schema(path), schema, read):
+            raise stage_file_error(path, problem)
+        table = pq.read_table(path, columns=_listed(columns), filters=_listed(filters))
+        if (bad := _not_finite(table)) is not None and filters:  # named by its row in the file, not among the rows kept
+            bad = _not_finite(pq.read_table(path, columns=[bad[0]]))
     except (pa.ArrowException, OSError) as exc:  # a damaged footer or page
         raise stage_file_error(path, f"damaged Parquet file ({exc})") from None
-    if table is None:
-        raise stage_file_error(path, str(problem))
+    if bad is not None:
+        raise stage_file_error(path, f"{bad[0]} is {bad[2]} in row {bad[1] + 1} (NaN/inf not allowed)")
     return table
+
+
+def _not_finite(table: pa.Table) -> tuple[str, int, float] | None:
+    """The first floating-point column of ``table`` (or fixed-size list of floats) holding a NaN or an
+    infinity: its name, the first such row (0-based) and the value; None if every value is finite."""
+    for name, column in zip(table.column_names, table.columns):
+        listed = isinstance(column.type, pa.FixedSizeListType)
+        values, width = (pc.list_flatten(column), column.type.list_size) if listed else (column, 1)
+        if not pa.types.is_floating(values.type):
+            continue
+        first = pc.index(pc.invert(pc.is_finite(values)), True).as_py()
+        if first >= 0:
+            return name, first // width, values[first].as_py()
+    return None
 
 
 def read_stage_json(path: str | os.PathLike[str], missing: str = "is missing") -> dict[str, Any]:
     """The JSON mapping another stage wrote at ``path`` (a split file, say): `stage_file`, then UTF-8 text
-    holding one JSON object; anything else is a `stage_file_error` (with the line of a syntax error)."""
+    holding one JSON object nested at most `MAX_JSON_DEPTH` deep; anything else is a `stage_file_error`
+    (with the line of a syntax error)."""
     path = stage_file(path, JSON, missing)
+    too_deep = f"nested deeper than {MAX_JSON_DEPTH} levels (potential_field.paths.MAX_JSON_DEPTH)"
     try:
         value = json.loads(path.read_text(encoding="utf-8"))
     except UnicodeDecodeError:
         raise stage_file_error(path, "not UTF-8 text") from None
     except json.JSONDecodeError as exc:
         raise stage_file_error(path, f"not valid JSON ({exc.msg})", exc.lineno) from None
+    except RecursionError:  # deeper than Python's parser goes
+        raise stage_file_error(path, too_deep) from None
     if not isinstance(value, dict):
         raise stage_file_error(path, f"not {JSON.name} (found {json.dumps(value)[:40]})")
+    if _depth_beyond(value, MAX_JSON_DEPTH):
+        raise stage_file_error(path, too_deep)
     return value
+
+
+def _depth_beyond(value: dict[str, Any] | list[Any], limit: int) -> bool:
+    """Whether ``value``'s containers nest more than ``limit`` deep (``value`` itself the first level)."""
+    level: list[Any] = [value]
+    for _ in range(limit):
+        inside = (inner for outer in level for inner in (outer.values() if isinstance(outer, dict) else outer))
+        level = [inner for inner in inside if isinstance(inner, dict | list)]
+        if not level:
+            return False
+    return True
+
+
+def read_split_file(path: str | os.PathLike[str], missing: str = "is missing") -> dict[str, dict[str, list[str]]]:
+    """The split file ingest wrote at ``path`` (`read_stage_json`): fold -> ``SPLITS`` (train and test, and
+    optionally val) -> source file names. Any other structure is a `stage_file_error` naming the fold and
+    split, before a reader indexes into it."""
+    splits = read_stage_json(path, missing)
+    for fold, lists in splits.items():
+        if not isinstance(lists, dict):
+            raise stage_file_error(path, f"fold {fold!r} is {json.dumps(lists)[:40]}, not a mapping of its splits to file names: a damaged split file")
+        extra = [name for name in lists if name not in SPLITS]
+        lacking = [name for name in ("train", "test") if name not in lists]
+        if extra or lacking:
+            what = f"has a split {extra[0]!r}" if extra else f"has no {lacking[0]!r} split"
+            raise stage_file_error(path, f"fold {fold!r} {what} (a fold has train, test and optionally val): a damaged split file")
+        for name, files in lists.items():
+            if not isinstance(files, list) or not all(isinstance(file, str) for file in files):
+                raise stage_file_error(path, f"{fold}/{name} is {json.dumps(files)[:40]}, not a list of file names: a damaged split file")
+    return splits
 
 
 def _listed(values: Sequence[Any] | None) -> list[Any] | None:
@@ -253,7 +314,11 @@ def _listed(values: Sequence[Any] | None) -> list[Any] | None:
 
 
 def _schema_problem(found: pa.Schema, schema: pa.Schema | None, read: Sequence[str]) -> str | None:
-    """What ``found`` lacks of ``schema`` (or of the ``read`` columns), or a column of another type; None if nothing."""
+    """A column ``found`` names twice, what it lacks of ``schema`` (or of the ``read`` columns), or a column of
+    another type; None if nothing."""
+    repeated = [(name, count) for name, count in Counter(found.names).items() if count > 1]
+    if repeated:
+        return f"column {repeated[0][0]} appears {repeated[0][1]} times (a stage writes each column once)"
     wanted = list(schema.names) if schema is not None else list(dict.fromkeys(read))
     if missing := [name for name in wanted if name not in found.names]:
         return f"lacks the column(s) {', '.join(missing)} (found: {', '.join(found.names) or 'none'})"

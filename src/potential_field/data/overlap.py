@@ -20,7 +20,7 @@ import pyarrow as pa
 
 from potential_field.data.row_hashes import hashes_of, read_row_hashes, rows_path
 from potential_field.errors import InputError
-from potential_field.paths import read_stage_json
+from potential_field.paths import read_split_file
 
 SHOWN = 3  # train/val files named per shared test file; the rest are counted
 
@@ -65,7 +65,7 @@ def check_folds(splits: Mapping[str, Mapping[str, list[str]]], hashes: pa.Table,
 def fold_split(trajectories_dir: Path, dataset: str, fold: str) -> dict[str, list[str]]:
     """The split lists of ``fold`` in ``dataset``'s split file."""
     path = trajectories_dir / f"{dataset}_splits.json"
-    splits = read_stage_json(path, "the split definitions are missing")
+    splits = read_split_file(path, "the split definitions are missing")
     if fold not in splits:
         raise InputError(path, f"unknown fold {fold!r} (known: {', '.join(sorted(splits))})")
     return splits[fold]

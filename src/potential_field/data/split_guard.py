@@ -63,7 +63,7 @@ def guard_split_file(path: Path, splits: dict[str, dict[str, list[str]]], regene
     hint = f"set {key}: true to rewrite it"
     try:
         committed = json.loads(readable_file(path).read_text(encoding="utf-8"))  # of a bounded size
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:  # RecursionError: nested past the parser's depth
         raise InputError(path, f"cannot compare with the committed split file ({exc}); {hint}") from None
     if not isinstance(committed, dict):
         raise InputError(path, f"the committed split file is not a mapping of folds; {hint}")

@@ -31,7 +31,7 @@ from potential_field.evaluation.subsets import SubsetRules, interaction_subsets
 from potential_field.fields.store import INDEX_SCHEMA, load_array
 from potential_field.geometry.frames import geometry_of
 from potential_field.models.build import Owner
-from potential_field.paths import read_stage_json, read_stage_table, readable_file
+from potential_field.paths import read_split_file, read_stage_table, readable_file
 from potential_field.prediction import baselines
 from potential_field.prediction.predictor import METHODS, STAGEWISE, FoldNetworks, Potentials, finetuned_path, predict_fields, to_world
 from potential_field.prediction.samplers import draw_noise
@@ -351,7 +351,8 @@ def model_context(
     if max_targets is not None and max_targets < len(rows):
         rows = rows.iloc[np.sort(np.random.default_rng(0).choice(len(rows), max_targets, replace=False))].reset_index(drop=True)
     data = TargetDataset(rows, fields_dir, patches_dir, with_image=True, neighbours_dir=neighbours_dir)
-    world_to_cell = np.concatenate([np.asarray(load_array(fields_dir / shard, "world_to_cell"))[group.offset.to_numpy()]
+    labelled = index.shard.value_counts()  # the rows of each shard
+    world_to_cell = np.concatenate([np.asarray(load_array(fields_dir / shard, "world_to_cell", int(labelled[shard])))[group.offset.to_numpy()]
                                     for shard, group in rows.groupby("shard", sort=False)])  # fmt: skip
     return ModelContext(networks, data, world_to_cell, int(params["eval"]["batch_size"]), int(params["windows"][dataset]["pred_len"]))
 
@@ -367,7 +368,7 @@ def split_files(splits_path: Path, fold: str, split: str, held_out_val: list[str
     list of the split file (``test``)."""
     if split == "val":
         return fold_files(splits_path, fold, held_out_val)["val"]
-    splits = read_stage_json(splits_path)
+    splits = read_split_file(splits_path)
     if fold not in splits:
         raise InputError(splits_path, f"unknown fold {fold!r} (known: {', '.join(sorted(splits))})")
     if split not in splits[fold]:

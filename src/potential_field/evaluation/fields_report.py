@@ -60,7 +60,7 @@ from potential_field.models.motion import signed_angle
 from potential_field.models.sampling import read_at
 from potential_field.patches.stage import environment_pieces, padded_tracks, read_image
 from potential_field.patches.warp import warp_patches
-from potential_field.paths import read_stage_json, read_stage_table, readable_file
+from potential_field.paths import read_split_file, read_stage_table, readable_file
 from potential_field.prediction import baselines
 from potential_field.prediction.predictor import FoldNetworks, Potentials, finetuned_path
 from potential_field.samples.datasets import model_inputs
@@ -91,7 +91,7 @@ def fold_spec(fold: str, evaluation: Mapping[str, str], params: Mapping[str, Any
     names the fold and the stage to run)."""
     benchmark, dataset = evaluation["benchmark"], evaluation["dataset"]
     splits_path = data_root / "trajectories" / f"{dataset}_splits.json"
-    splits = read_stage_json(splits_path, "the split definitions are missing")
+    splits = read_split_file(splits_path, "the split definitions are missing")
     if fold not in splits:
         raise InputError(splits_path, f"unknown fold {fold!r} (known: {', '.join(sorted(splits))})")
     models_dir = models_root / benchmark / fold
@@ -244,8 +244,8 @@ def training_mean_field(patches_dir: Path, files: list[str], hw: tuple[int, int]
     for shard in sorted(set(index["shard"].to_pylist())):
         rows = np.sort(index.filter(pc.equal(index["shard"], shard))["offset"].to_numpy())
         folder = patches_dir / "environment" / shard
-        field = np.asarray(load_array(folder, "field"))[rows].astype(np.float64)
-        visited = unpack_mask(np.asarray(load_array(folder, "visited"))[rows], hw[1] + (-hw[1]) % 8)[..., : hw[1]]
+        field = np.asarray(load_array(folder, "field", len(rows)))[rows].astype(np.float64)  # every piece of the shard's file
+        visited = unpack_mask(np.asarray(load_array(folder, "visited", len(rows)))[rows], hw[1] + (-hw[1]) % 8)[..., : hw[1]]
         total += np.where(visited, field, 0.0).sum(axis=0)
         count += visited.sum(axis=0)
     return np.where(count > 0, total / np.maximum(count, 1), 0.0)

@@ -67,9 +67,9 @@ def neighbours_dataset(
             shard = source_key(source)
             table = windows.filter(pc.equal(windows["source_file"], source))
             is_target = table["is_target"].to_numpy(zero_copy_only=False)
-            world_to_cell = np.asarray(load_array(fields_dir / shard, "world_to_cell"))
             labelled = int((index["shard"] == shard).sum())
-            if labelled != int(is_target.sum()) or len(world_to_cell) != labelled:
+            world_to_cell = np.asarray(load_array(fields_dir / shard, "world_to_cell", labelled))
+            if labelled != int(is_target.sum()):
                 raise InputError(fields_dir / shard, f"{labelled} labelled targets, but the windows of {source} hold {int(is_target.sum())}: rerun stage label")
             xy = fixed_list_to_numpy(table["xy"], (steps, 2))[:, :obs_len].astype(np.float64)
             present = fixed_list_to_numpy(table["present"], (steps,))[:, :obs_len]

@@ -44,6 +44,30 @@ ENVIRONMENT_INDEX = pa.schema(
 )
 
 
+ROW_SHAPES: dict[str, tuple[int | None, ...]] = {
+    "world_to_cell": (3, 3),  # label's targets and patches' environment patches
+    "past_cells": (None, 2),
+    "inertial_field": (None, None),
+    "inertial_visited": (None, None),
+    "neighbour_field": (None, None),
+    "neighbour_visited": (None, None),
+    "future_cells": (None, 2),
+    "step_start_cells": (None, 2),
+    "step_direction": (None, 2),
+    "step_moving": (None,),
+    "step_speed_cells": (None,),
+    "step_speed_m": (None,),
+    "observed_features": (None,),
+    "neighbour_states": (None, 4),  # stage neighbours
+    "neighbour_present": (None,),
+    "image": (None, None, 3),  # patches: the targets' and the environment's
+    "field": (None, None),  # patches: the environment pieces'
+    "visited": (None, None),
+}
+"""The shape of one row of each stored array, by its name, as label (`fields.label.target_spec`), neighbours and
+patches write it; None: a size the config sets (the patch's cells, the steps, the features, the neighbours kept)."""
+
+
 def source_key(source_file: str) -> str:
     """Folder name of a source file's shard: ``train/gates_2.txt`` -> ``train__gates_2``."""
     return source_file.removesuffix(".txt").replace("/", "__")
@@ -104,11 +128,21 @@ def write_rows(folder: Path, start: int, values: dict[str, np.ndarray]) -> None:
         del array  # unmapped; the dirty pages stay in the page cache
 
 
-def load_array(folder: Path, name: str) -> np.ndarray:
-    """A stored array, memory-mapped (read-only); a missing, foreign or truncated file is one error
-    naming it and the stage that writes it (`potential_field.paths.stage_file`)."""
+def load_array(folder: Path, name: str, rows: int | None = None, least_rows: int = 0) -> np.ndarray:
+    """A stored array, memory-mapped read-only (``allow_pickle=False``: never a pickled object), of the shape
+    its stage writes: rows of `ROW_SHAPES` ``[name]``, ``rows`` of them (one per entry of the shard's
+    index), or where the reader sees only part of the index (None), at least ``least_rows`` (one past the
+    last row it reads). A missing, foreign or truncated file, or one of another shape, is one error naming
+    it, the shape found and the shape wanted, and the stage that writes it (`potential_field.paths.stage_file`)."""
     path = stage_file(folder / f"{name}.npy", NPY)
     try:
-        return np.load(path, mmap_mode="r")
+        array = np.load(path, mmap_mode="r", allow_pickle=False)
     except (ValueError, EOFError, OSError) as exc:  # a cut-short header or data ("mmap length is greater than file size")
         raise stage_file_error(path, f"damaged or truncated .npy array ({exc})") from None
+    row_shape = ROW_SHAPES[name]
+    fits = array.ndim == 1 + len(row_shape) and all(want in (None, found) for want, found in zip(row_shape, array.shape[1:]))
+    if not fits or not (len(array) == rows if rows is not None else len(array) >= least_rows):
+        count = f"{rows} rows (one per entry of its index)" if rows is not None else f"at least {least_rows} rows" if least_rows else "rows"
+        row = ", ".join("any" if size is None else str(size) for size in row_shape)
+        raise stage_file_error(path, f"holds an array of shape {tuple(array.shape)}, want {count} of shape ({row})")
+    return array

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import pickle
+import pickletools
 import re
+import zipfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -73,17 +75,39 @@ def read_checkpoint(path: Path, missing: str = "is missing") -> dict[str, Any]:
     stage_file(path, CHECKPOINT, missing)
     try:
         checkpoint = torch.load(path, map_location="cpu", weights_only=True)
-    except pickle.UnpicklingError as exc:  # an object that is not weights: torch refuses it before it is built
-        found = re.search(r"Unsupported global: GLOBAL (\S+)", str(exc))
-        raise stage_file_error(path, f"holds pickled objects other than weights ({found.group(1) if found else 'not a tensor'}), "
-                               "refused: checkpoints are read weights-only") from None  # fmt: skip
-    except (RuntimeError, EOFError, ValueError, OSError) as exc:  # the zip archive's own errors
+    except Exception as exc:  # a damaged archive or pickle fails in any of the unpickler's ways (EOFError, IndexError, struct.error, ...)
+        if cut := _pickle_cut_short(path):
+            raise stage_file_error(path, f"damaged checkpoint (its {cut} is cut short)") from None
+        if isinstance(exc, pickle.UnpicklingError):  # an object that is not weights: torch refuses it before it is built
+            found = re.search(r"Unsupported global: GLOBAL (\S+)", str(exc))
+            raise stage_file_error(path, f"holds pickled objects other than weights ({found.group(1) if found else 'not a tensor'}), "
+                                   "refused: checkpoints are read weights-only") from None  # fmt: skip
         reason = re.sub(r"^\[enforce fail at [^\]]*\]\s*\.?\s*", "", str(exc)).split(". ")[0]  # torch's first sentence
-        raise stage_file_error(path, f"damaged checkpoint ({reason})") from None
+        raise stage_file_error(path, f"damaged checkpoint ({reason or type(exc).__name__})") from None
     state = checkpoint.get("state_dict") if isinstance(checkpoint, dict) else None
     if not isinstance(state, dict) or not all(isinstance(value, torch.Tensor) for value in state.values()):
         raise stage_file_error(path, "holds no state_dict of weights (not a checkpoint of the training stages)")
     return checkpoint
+
+
+def _pickle_cut_short(path: Path) -> str | None:
+    """The name of the pickle inside the checkpoint archive at ``path`` (``<archive>/data.pkl``) when it
+    ends before its STOP opcode (an interrupted write of the archive's member); None for an archive that
+    cannot be read as a zip, or whose pickle is whole. Only parses the opcodes: nothing is unpickled."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            name = next((member for member in archive.namelist() if member.endswith("/data.pkl")), None)
+            data = archive.read(name) if name is not None else None
+    except (zipfile.BadZipFile, OSError, EOFError):
+        return None
+    if data is None:
+        return None
+    try:
+        for _ in pickletools.genops(data):
+            pass
+    except ValueError:  # "pickle exhausted before seeing STOP", an opcode's argument cut off
+        return name.rsplit("/", 1)[-1]
+    return None
 
 
 def check_trained_for(
@@ -93,9 +117,11 @@ def check_trained_for(
     asked for, and a fine-tuned one is of ``variant``: a checkpoint of another dataset's geometry or
     windows, of an older config, or of another fine-tuned variant copied into place is refused."""
     hyper = checkpoint.get("hyper_parameters")
-    hyper = hyper if isinstance(hyper, Mapping) else {}
     wanted = {"geometry_hw": tuple(geometry_hw), "obs_len": obs_len, "pred_len": pred_len}
-    found = {key: tuple(hyper[key]) if isinstance(hyper[key], (list, tuple)) else hyper[key] for key in wanted if key in hyper}
+    if not isinstance(hyper, Mapping) or (lacking := [key for key in wanted if key not in hyper]):
+        what = "holds no hyper_parameters" if not isinstance(hyper, Mapping) else f"its hyper_parameters lack {', '.join(lacking)}"
+        raise stage_file_error(path, f"{what} (the {', '.join(wanted)} its networks were trained for): not a checkpoint of the training stages")
+    found = {key: tuple(hyper[key]) if isinstance(hyper[key], (list, tuple)) else hyper[key] for key in wanted}
     if differ := [f"{key} {found[key]} where this run has {wanted[key]}" for key in found if found[key] != wanted[key]]:
         raise stage_file_error(path, f"was trained for {'; '.join(differ)}: a checkpoint of another dataset or of an older config")
     if variant is not None and hyper.get("variant") != variant:
@@ -149,10 +175,12 @@ def load_network(
 ) -> nn.Module | None:  # fmt: skip
     """The trained network ``name`` from a Lightning checkpoint (its weights named ``<prefix>*``), in
     eval mode, every part of the checkpoint checked first (`read_checkpoint`, `check_provenance`,
-    `check_trained_for`, `check_weights_fit`). ``required=False``: None when the checkpoint holds no such
+    `check_trained_for`, `check_weights_fit`, every weight finite: a damaged file that still loads would
+    make every prediction NaN, with exit code 0). ``required=False``: None when the checkpoint holds no such
     weights (a fine-tuned variant that did not tune ``name``); ``variant``: the fine-tuned variant the
     checkpoint must be; ``owner``: the (benchmark, fold) it must be of (None: any)."""
-    checkpoint = read_checkpoint(path, f"checkpoint of the {name} network is missing")
+    checkpoint = read_checkpoint(path, f"checkpoint of the {name} network is missing" if variant is None else
+                                 f"checkpoint of the fine-tuned {variant!r} model is missing")  # fmt: skip
     check_provenance(path, checkpoint, name if variant is None else FINETUNE, owner)
     check_trained_for(path, checkpoint, geometry_hw, obs_len, pred_len, variant)
     weights = {k.removeprefix(prefix): v for k, v in checkpoint["state_dict"].items() if k.startswith(prefix)}
@@ -160,5 +188,7 @@ def load_network(
         return None
     network = build_network(name, model_cfg, geometry_hw, obs_len, pred_len)
     check_weights_fit(path, network, weights, name)
+    if bad := sum(int((~torch.isfinite(value)).sum()) for value in weights.values() if value.is_floating_point()):
+        raise stage_file_error(path, f"the {name} network holds {bad} NaN or infinite weights: a damaged checkpoint")
     network.load_state_dict(weights)
     return network.eval()

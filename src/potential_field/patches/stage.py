@@ -20,7 +20,7 @@ from potential_field.fields.environment import EnvironmentSamples, environment_s
 from potential_field.fields.store import ENVIRONMENT_INDEX, INDEX_SCHEMA, ShardWriter, load_array, pack_mask, source_key
 from potential_field.geometry.frames import PatchGeometry, geometry_of
 from potential_field.patches.warp import warp_patches
-from potential_field.paths import read_stage_json, read_stage_table
+from potential_field.paths import read_split_file, read_stage_table
 
 
 def read_image(path: Path) -> np.ndarray:
@@ -52,11 +52,11 @@ def target_patches(
 ) -> int:  # fmt: skip
     """One image patch per labelled target, aligned row for row with the label shards."""
     shape = geometry.hw
-    shards = index.group_by(["shard", "source_file", "scene"]).aggregate([]).sort_by("shard").to_pylist()
+    shards = index.group_by(["shard", "source_file", "scene"]).aggregate([("offset", "count")]).sort_by("shard").to_pylist()
     for entry in tqdm(shards, desc=f"patches {dataset}", unit="file"):
         image_path, image_to_world = scene_view(dataset, data_cfg, entry["source_file"], entry["scene"])
         image = read_image(image_path)
-        world_to_cell = load_array(fields_dir / entry["shard"], "world_to_cell")
+        world_to_cell = load_array(fields_dir / entry["shard"], "world_to_cell", entry["offset_count"])
         writer = ShardWriter(out_dir / "targets" / entry["shard"], len(world_to_cell), {"image": ((*shape, 3), np.dtype(np.uint8))})
         for start in range(0, len(world_to_cell), int(cfg["chunk_patches"])):
             chunk = np.asarray(world_to_cell[start : start + int(cfg["chunk_patches"])])
@@ -146,7 +146,7 @@ def environment_set(
 
 def training_files(splits_path: Path) -> list[str]:
     """Files in any fold's train or val split: the scenes the environment network may learn from."""
-    splits = read_stage_json(splits_path)
+    splits = read_split_file(splits_path)
     return sorted({f for fold in splits.values() for split in ("train", "val") for f in fold.get(split, [])})
 
 

@@ -28,15 +28,15 @@ def _target(fields_dir: Path, patches_dir: Path, source: str, choose: str) -> di
     if choose == "social":
         row = int(np.argmax(rows["neighbour_count"].to_numpy()))
     else:
-        length = np.asarray(load_array(folder, "step_speed_m")).sum(axis=1)
-        row = int(np.argmax(np.where(np.asarray(load_array(folder, "step_moving")).all(axis=1), length, -1)))
+        length = np.asarray(load_array(folder, "step_speed_m", rows.num_rows)).sum(axis=1)
+        row = int(np.argmax(np.where(np.asarray(load_array(folder, "step_moving", rows.num_rows)).all(axis=1), length, -1)))
     offset = int(rows["offset"][row].as_py())
-    get = lambda name: np.asarray(load_array(folder, name)[offset])  # noqa: E731
+    get = lambda name: np.asarray(load_array(folder, name, rows.num_rows)[offset])  # noqa: E731
     width = get("inertial_field").shape[1]
     return {
         "window_id": rows["window_id"][row].as_py(),
         "agent_id": rows["agent_id"][row].as_py(),
-        "image": np.asarray(load_array(patches_dir / "targets" / folder.name, "image")[offset]),
+        "image": np.asarray(load_array(patches_dir / "targets" / folder.name, "image", rows.num_rows)[offset]),
         "past": get("past_cells"),
         "future": get("future_cells"),
         "world_to_cell": get("world_to_cell"),
@@ -66,15 +66,15 @@ def _environment_example(patches_dir: Path, trajectories_path: Path, source: str
     patch = int(rows.patch.value_counts().sort_index(kind="stable").idxmax())
     pieces = rows[rows.patch == patch]
     folder = patches_dir / "environment" / source_key(source)
-    world_to_cell = np.asarray(load_array(folder, "world_to_cell")[patch])
+    world_to_cell = np.asarray(load_array(folder, "world_to_cell", least_rows=patch + 1)[patch])
     tracks = read_stage_table(trajectories_path, columns=["agent_id", "frame", "x", "y"], filters=[("source_file", "==", source)]).to_pandas()
     cells = []
     for piece in pieces.itertuples():
         track = tracks[(tracks.agent_id == piece.agent_id) & tracks.frame.between(piece.first_frame, piece.last_frame)]
         cells.append(transform_points(world_to_cell[None], track[["x", "y"]].to_numpy()[None])[0])
-    field = np.asarray(load_array(folder, "field"))[pieces.offset.to_numpy()]
-    visited = unpack_mask(np.asarray(load_array(folder, "visited"))[pieces.offset.to_numpy()], field.shape[2])
-    return {"image": np.asarray(load_array(folder, "image")[patch]), "cells": cells, "field": field, "visited": visited,
+    field = np.asarray(load_array(folder, "field", len(rows)))[pieces.offset.to_numpy()]
+    visited = unpack_mask(np.asarray(load_array(folder, "visited", len(rows)))[pieces.offset.to_numpy()], field.shape[2])
+    return {"image": np.asarray(load_array(folder, "image", least_rows=patch + 1)[patch]), "cells": cells, "field": field, "visited": visited,
             "rotation": int(pieces.rotation.iloc[0])}  # fmt: skip
 
 

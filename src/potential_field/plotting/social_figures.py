@@ -36,7 +36,7 @@ from potential_field.errors import InputError  # noqa: E402
 from potential_field.evaluation.field_measures import bin_sums, constant_velocity, step_force_and_distance  # noqa: E402
 from potential_field.fields.store import INDEX_SCHEMA  # noqa: E402
 from potential_field.geometry.frames import geometry_of  # noqa: E402
-from potential_field.paths import read_stage_json, read_stage_table  # noqa: E402
+from potential_field.paths import read_split_file, read_stage_table  # noqa: E402
 from potential_field.plotting.fields import _patch_axes, draw_axes, draw_field, draw_image, save  # noqa: E402
 from potential_field.prediction.predictor import FoldNetworks  # noqa: E402
 from potential_field.prediction.rollout import Fields, rollout  # noqa: E402
@@ -317,7 +317,7 @@ def social_figure(
 
 def fold_test_rows(fold: str, splits_path: Path, index_path: Path, max_targets: int | None) -> Any:
     """The index rows of ``fold``'s test files (all, or ``max_targets`` drawn with seed 0, kept in stored order)."""
-    splits = read_stage_json(splits_path)
+    splits = read_split_file(splits_path)
     if fold not in splits:
         raise InputError(splits_path, f"unknown fold {fold!r} (known: {', '.join(sorted(splits))})")
     index = read_stage_table(index_path, INDEX_SCHEMA).to_pandas()

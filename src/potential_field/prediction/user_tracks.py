@@ -40,8 +40,8 @@ from potential_field.geometry.frames import PatchGeometry, agent_world_to_cell, 
 from potential_field.models.build import Owner
 from potential_field.patches.stage import read_image
 from potential_field.patches.warp import warp_patches
-from potential_field.paths import read_text, readable_file, stage_file_error
-from potential_field.prediction.predictor import FULL, TUNED, FoldNetworks, finetuned_path, predict_fields, to_world
+from potential_field.paths import read_text, readable_file
+from potential_field.prediction.predictor import FULL, FoldNetworks, predict_fields, to_world
 from potential_field.prediction.samplers import draw_noise
 
 REQUIRED = ("frame", "agent_id", "x", "y")
@@ -254,24 +254,11 @@ def checked_window(tracks: pd.DataFrame, scene: Scene, config: Mapping[str, Any]
 
 
 def fold_networks(fold_dir: Path, config: Mapping[str, Any], dataset: str, precision: str = "fp32", owner: Owner | None = None) -> FoldNetworks:
-    """The fold's fine-tuned full model (``FoldNetworks.load``, of ``owner``'s fold) for the config's patch
-    geometry and windows, every weight finite (``check_finite_weights``)."""
+    """The fold's fine-tuned full model (``FoldNetworks.load``, of ``owner``'s fold: every checkpoint checked,
+    every weight finite) for the config's patch geometry and windows."""
     windows = config["windows"][dataset]
     geometry = geometry_of(config["fields"][dataset])
-    networks = FoldNetworks.load(fold_dir, config["model"], geometry.hw, int(windows["obs_len"]), int(windows["pred_len"]), precision, owner=owner)
-    check_finite_weights(networks, fold_dir)
-    return networks
-
-
-def check_finite_weights(networks: FoldNetworks, fold_dir: Path) -> None:
-    """Refuse a network holding a NaN or infinite weight or buffer, naming the checkpoint it came from
-    (the fine-tuned full model for the networks it tunes, ``TUNED``): a damaged file that still loads
-    would make every prediction NaN, with exit code 0."""
-    for name, net in networks.nets.items():
-        bad = sum(int((~torch.isfinite(value)).sum()) for value in net.state_dict().values() if value.is_floating_point())
-        if bad:
-            path = finetuned_path(fold_dir, "full") if name in TUNED else fold_dir / f"{name}.ckpt"
-            raise stage_file_error(path, f"the {name} network holds {bad} NaN or infinite weights: a damaged checkpoint")
+    return FoldNetworks.load(fold_dir, config["model"], geometry.hw, int(windows["obs_len"]), int(windows["pred_len"]), precision, owner=owner)
 
 
 def observed_window(tracks: pd.DataFrame, obs_len: int, frames_per_step: int, source: Path) -> Window:

@@ -50,10 +50,11 @@ class ShardRows(Dataset):
     def __len__(self) -> int:
         return len(self.offset)
 
-    def _array(self, root: Path, shard: str, name: str) -> np.ndarray:
+    def _array(self, root: Path, shard: str, name: str, least_rows: int = 0) -> np.ndarray:
+        """The stored array, opened once; it must reach row ``least_rows - 1`` (`load_array` refuses it otherwise)."""
         key = (root, shard, name)
-        if key not in self._open:
-            self._open[key] = load_array(root / shard, name)
+        if key not in self._open or len(self._open[key]) < least_rows:
+            self._open[key] = load_array(root / shard, name, least_rows=least_rows)
         return self._open[key]
 
     def _read(self, indices: np.ndarray, offsets_of: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
@@ -64,7 +65,7 @@ class ShardRows(Dataset):
             for key, (root, arrays) in self.sources.items():
                 rows = offsets_of[key][indices[chosen]]
                 for name, (is_mask, _) in arrays.items():
-                    values = self._array(root, shard, name)[np.sort(rows)][np.argsort(np.argsort(rows))]
+                    values = self._array(root, shard, name, int(rows.max()) + 1)[np.sort(rows)][np.argsort(np.argsort(rows))]
                     batch.setdefault(name, []).append(
                         unpack_mask(values, values.shape[-1] * 8)[..., : self.width(root, shard)] if is_mask else values
                     )

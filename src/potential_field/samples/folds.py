@@ -11,7 +11,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from potential_field.errors import InputError
-from potential_field.paths import read_stage_json
+from potential_field.paths import read_split_file
 
 
 def check_held_out(split: dict[str, list[str]], fold: str, held_out_val: Sequence[str], key: str, splits_path: Path) -> None:
@@ -27,7 +27,7 @@ def check_held_out(split: dict[str, list[str]], fold: str, held_out_val: Sequenc
 def fold_files(splits_path: Path, fold: str, held_out_val: Sequence[str] = (), held_out_key: str = "train.held_out_val") -> dict[str, list[str]]:
     """Train and val source files of a fold; ``held_out_val`` (the param ``held_out_key``) moves train
     files to val (SDD), each checked to be one (`check_held_out`)."""
-    splits = read_stage_json(splits_path)
+    splits = read_split_file(splits_path)
     if fold not in splits:
         raise InputError(splits_path, f"unknown fold {fold!r} (known: {', '.join(sorted(splits))})")
     check_held_out(splits[fold], fold, held_out_val, held_out_key, splits_path)
