@@ -475,7 +475,7 @@ FPS_LINE = next(i for i, line in enumerate(LINES) if line.strip() == "frames_per
          f"params.yaml:{FPS_LINE + 2}: expected ',' or ']', but got ':' (while parsing a flow sequence)"),
         ("".join(LINES[:FPS_LINE] + ["\t" + LINES[FPS_LINE].lstrip(" ")] + LINES[FPS_LINE + 1 :]),
          f"params.yaml:{FPS_LINE + 1}: a tab character where YAML needs spaces (indent with spaces only)"),
-        ("".join(LINES[: FPS_LINE + 1] + LINES[FPS_LINE:]), f"params.yaml:{FPS_LINE + 2}: found duplicate key frames_per_step"),
+        ("".join(LINES[: FPS_LINE + 1] + LINES[FPS_LINE:]), f"params.yaml:{FPS_LINE + 2}: key 'frames_per_step' is given twice in one mapping (first on line {FPS_LINE + 1})"),
         ("".join(LINES).replace("root: data/raw/eth_ucy", "root: ${nope.key}"),
          "params.yaml: data.eth_ucy.root: Interpolation key 'nope.key' not found"),
         ("".join(LINES).replace("root: data/raw/eth_ucy", "root: ${env_var:HOME}"),
