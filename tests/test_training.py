@@ -66,6 +66,15 @@ def test_training_is_deterministic(tensors: dict) -> None:
     assert Path("run_a/eth/inertial.ckpt").read_bytes() == Path("run_b/eth/inertial.ckpt").read_bytes()
 
 
+def test_a_stage_wise_checkpoint_does_not_depend_on_the_modes_count(tensors: dict) -> None:
+    # The train stages do not declare model.modes (only fine-tuning trains the modes), so their bytes must not read it.
+    train(tensors, "inertial", root=Path("run_a"))
+    other = {**tensors, "model": {**tensors["model"], "modes": {**tensors["model"]["modes"], "count": tensors["model"]["modes"]["count"] + 3}}}
+    train(other, "inertial", root=Path("run_b"))
+    assert Path("run_a/eth/inertial.ckpt").read_bytes() == Path("run_b/eth/inertial.ckpt").read_bytes()
+    assert "modes" not in torch.load("run_a/eth/inertial.ckpt", weights_only=False)["hyper_parameters"]["model_cfg"]
+
+
 def test_exported_checkpoint_reproduces_the_network_exactly(tensors: dict, tmp_path: Path) -> None:
     cfg = train_config(tensors, "env")
     data = FieldDataModule(dataset="eth_ucy", fold="eth", net="env", data_root=Path("data"), cfg=cfg)

@@ -156,6 +156,9 @@ class ExportedPath:
         options.graph_optimization_level = runtime.GraphOptimizationLevel.ORT_ENABLE_ALL
         options.intra_op_num_threads = threads or torch.get_num_threads()
         options.inter_op_num_threads = 1
+        # Its threads sleep between runs instead of spinning: spinning took the cores from the torch and
+        # numpy work of the path between two runs (the noise draws took 6 times as long).
+        options.add_session_config_entry("session.intra_op.allow_spinning", "0")
         try:
             self.session = runtime.InferenceSession(str(graph), options, providers=["CPUExecutionProvider"])
         except Exception as exc:  # noqa: BLE001 - onnxruntime raises its own exception types for a damaged graph

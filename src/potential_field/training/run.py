@@ -21,7 +21,7 @@ from torch.optim.swa_utils import get_ema_multi_avg_fn
 from potential_field.data.atomic import atomic_path, write_json
 from potential_field.geometry.frames import geometry_of
 from potential_field.data.schema import SORT_KEYS, TRAJECTORY_SCHEMA
-from potential_field.models.build import NETWORKS, PROVENANCE_KEYS, UPSTREAM
+from potential_field.models.build import MODES, NETWORKS, PROVENANCE_KEYS, UPSTREAM
 from potential_field.optional_keys import optional
 from potential_field.paths import read_stage_table
 from potential_field.samples.time_scaled import copy_settings, training_copies
@@ -220,8 +220,11 @@ def train_network(
     time_scales = [float(factor) for factor in optional(cfg, "train.common", "time_scales")]
     if time_scales and net != "env":
         data.add_time_scaled(training_copies(dataset=dataset, files=data.files["train"], factors=time_scales, params=params, data_root=data_root))
+    # A stage-wise network is built from, and records, its model sections without the learned modes,
+    # which only fine-tuning trains: model.modes is no input of the train stages (dvc.yaml).
+    model = params["model"] if net == "finetune" else {name: section for name, section in params["model"].items() if name != MODES}
     module_args = (
-        params["model"], cfg, geometry.hw, geometry.agent_col_row, int(windows["obs_len"]), int(windows["pred_len"]),
+        model, cfg, geometry.hw, geometry.agent_col_row, int(windows["obs_len"]), int(windows["pred_len"]),
         {name: str(models_dir / f"{name}.ckpt") for name in upstream_of(net)}, geometry.metres_per_cell,
     )  # fmt: skip
     if net == "finetune":
