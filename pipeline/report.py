@@ -7,14 +7,17 @@ from pathlib import Path
 from potential_field.config import load_params, run_stage, section
 from potential_field.evaluation.report import ReportSettings, report_contents, sampler_label, write_reports
 from potential_field.evaluation.transfer_report import transfer_contents
-from potential_field.paths import read_split_file
+from potential_field.paths import read_split_file, stage_file_error
 
 
 def paper_fold_videos(splits_path: Path) -> int | None:
     """The number of videos the SDD paper fold's split holds (train, val and test), None before ingest."""
     if not splits_path.is_file():
         return None
-    return sum(len(files) for files in read_split_file(splits_path)["paper"].values())
+    splits = read_split_file(splits_path)
+    if "paper" not in splits:
+        raise stage_file_error(splits_path, f"has no 'paper' fold, the SDD paper protocol's (found {', '.join(map(repr, splits)) or 'no fold'}): a damaged split file")
+    return sum(len(files) for files in splits["paper"].values())
 
 
 def main(argv: list[str] | None = None) -> None:

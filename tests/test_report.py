@@ -176,3 +176,16 @@ def test_the_text_states_the_configured_values(tmp_path: Path) -> None:
     assert "| collision 0.3 m | collision 0.75 m |" in sdd and "0.5 m" not in sdd
     assert "a seeded random 3:1 train/test split by video" in sdd
     assert "the raw SDD annotations that are present (7 of the 60 videos):" in sdd and "23 of" not in sdd
+
+
+def test_an_sdd_split_file_without_the_paper_fold_is_one_error(tmp_path: Path) -> None:
+    from pipeline.report import paper_fold_videos
+    from potential_field.errors import InputError
+
+    path = tmp_path / "data/trajectories/sdd_raw_splits.json"
+    path.parent.mkdir(parents=True)
+    path.write_text(json.dumps({"trajnet": {"train": ["a"], "test": ["b"]}}))
+    with pytest.raises(InputError, match=r"has no 'paper' fold, the SDD paper protocol's \(found 'trajnet'\): a damaged split file"):
+        paper_fold_videos(path)
+    path.write_text(json.dumps({"paper": {"train": ["a", "b"], "val": ["c"], "test": ["d"]}}))
+    assert paper_fold_videos(path) == 4
