@@ -10,7 +10,7 @@
   thousands of neighbours within r = 5 m), with K samples (20, and ``predict.max_k``).
   Needs the zara1 networks (``dvc repro train@zara1``).
 
-    .venv/bin/python benchmarks/bench_hostile_memory.py [--agents 10000] [--out benchmarks/results/hostile_memory.json]
+    .venv/bin/python benchmarks/bench_hostile_memory.py [--agents 10000] [--out benchmarks/results/hostile_memory.json] [--case predict --runtime onnxruntime]
 
 Prints a Markdown table (peak resident set in MB, wall and CPU seconds) and writes the JSON record.
 """
@@ -99,6 +99,7 @@ def main() -> None:
     parser.add_argument("--models", type=Path, default=Path("models"), help="trained networks: <models>/eth_ucy/zara1/*.ckpt")
     parser.add_argument("--k", type=int, action="append", help="K of the predict case (default: eval.k_samples and predict.max_k)")
     parser.add_argument("--case", choices=["windows", "predict"], action="append", help="run only these (default both)")
+    parser.add_argument("--runtime", default="torch", help="predict's --runtime (onnxruntime: its first call exports the graph into the cache)")
     parser.add_argument("--child-windows", nargs=3, metavar=("TRAJECTORIES", "OUT", "GAP"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child_windows:
@@ -123,8 +124,8 @@ def main() -> None:
             crowd_tracks(tracks, args.agents)
             command = str(Path(sys.executable).with_name("potential-field"))
             for k in args.k or sorted({int(params["eval"]["k_samples"]), int(params["predict"]["max_k"])}):
-                name = f"predict, {args.agents:,} agents x 8 steps in zara1, K = {k}"
-                results[name] = measured([command, "predict", "--tracks", str(tracks), "--scene", "zara1", "--k", str(k),
+                name = f"predict, {args.agents:,} agents x 8 steps in zara1, K = {k}" + (f", {args.runtime}" if args.runtime != "torch" else "")
+                results[name] = measured([command, "predict", "--tracks", str(tracks), "--scene", "zara1", "--k", str(k), "--runtime", args.runtime,
                                           "--out", str(tmp / "pred.parquet"), "--models", str(args.models)])  # fmt: skip
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(results, indent=2) + "\n")
