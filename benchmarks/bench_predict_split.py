@@ -117,12 +117,13 @@ def parity(params: dict, k: int, every: int) -> None:
             raw.to_csv(csv_path, index=False)
             windows = scene_calls(user_tracks.read_tracks(csv_path, data_cfg), scene, params, every, csv_path)
         paths = {runtime: fold_path(fold, params, runtime, sampler, k) for runtime in ("torch", "onnxruntime")}
-        gap, agents = 0.0, 0
+        gaps = []  # per call: each agent's mean and samples, their largest coordinate distance (N, 1 + K)
         for window in windows:
             torch_path, graph = (user_tracks.predict_table(window, scene, paths[r], params, "eth_ucy", k, 0, sampler) for r in paths)
-            gap = max(gap, float(np.abs(torch_path.futures - graph.futures).max()))
-            agents += len(torch_path.agent_ids)
-        print(f"parity {fold} ({test_file}): {len(windows)} calls, {agents:,} agents x (1 + {k}) x T: largest distance {gap:.2e} m")
+            gaps.append(np.abs(torch_path.futures - graph.futures).max(axis=(2, 3)))
+        gap = np.concatenate(gaps)
+        print(f"parity {fold} ({test_file}): {len(windows)} calls, {len(gap):,} agents x (1 + {k}): largest distance {gap.max():.2e} m, "
+              f"of the mean predictions {gap[:, 0].max():.2e} m; {(gap[:, 1:] > 1e-4).sum()} of {gap[:, 1:].size:,} samples beyond 1e-4 m")  # fmt: skip
 
 
 def test_tracks(fold: str, data_cfg: dict) -> tuple[str, pd.DataFrame, Path]:
