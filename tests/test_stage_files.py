@@ -369,6 +369,11 @@ def _nan_weights(path: Path) -> None:
     _resave(path, lambda c: c | {"state_dict": {k: torch.full_like(v, float("nan")) if v.is_floating_point() else v for k, v in c["state_dict"].items()}})
 
 
+def model_versions() -> list[tuple[str, str]]:
+    """Every (model, version) of the MLflow registry, which the test files of one pytest process share."""
+    return sorted((version.name, version.version) for version in mlflow.MlflowClient().search_model_versions())
+
+
 NAN_CASES = [(ENV, "the env network holds "), (FULL, "the motion network holds ")]  # FULL: the first network it tunes
 
 
@@ -382,8 +387,9 @@ def test_a_checkpoint_of_nan_weights_is_refused_by_predict_evaluate_and_register
         line = fails_with(capsys, reader, f"{message}", f"{checkpoint}:")
         assert "NaN or infinite weights: a damaged checkpoint" in line and line.endswith(_rerun("finetune@eth" if checkpoint == FULL else "train@eth"))
     assert not Path("out").exists() and not Path("metrics/eth_ucy/eth.json").exists(), "nothing written"
+    before = model_versions()
     line = fails_with(capsys, lambda: cli_main(["register", "--fold", "eth"]), message, f"{checkpoint}:")
-    assert mlflow.MlflowClient().search_registered_models() == [], "no model registered"
+    assert model_versions() == before, "no model version registered"
     with pytest.raises(InputError, match=rf"^artifacts/{NETWORKS_ARTIFACT}/{checkpoint.relative_to(MODELS)}: {message}.*register the fold again\)$"):
         _load_mlflow_model(trained_fold)
 
@@ -397,8 +403,9 @@ def test_a_missing_finetuned_model_is_named_as_such(trained_fold: dict, capsys) 
 def test_register_refuses_a_truncated_checkpoint(trained_fold: dict, capsys) -> None:
     """Before: `potential-field register` made a model version of it; the error came only when it was loaded."""
     truncate(ENV)
+    before = model_versions()
     fails_with(capsys, lambda: cli_main(["register", "--fold", "eth"]), "damaged checkpoint (", f"{ENV}:")
-    assert mlflow.MlflowClient().search_registered_models() == []
+    assert model_versions() == before, "no model version registered"
 
 
 class OpensAFile:

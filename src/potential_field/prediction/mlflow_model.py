@@ -165,6 +165,8 @@ def _integer(params: Mapping[str, Any], key: str, default: int | None) -> int | 
 class FoldModel(mlflow.pyfunc.PythonModel):
     """A fold's trained networks as a pyfunc: tracks DataFrame in, ``potential-field predict``'s table out."""
 
+    graph: ExportedPath | None = None  # the exported graph of the model's artifact (``load_context``), None: torch for every call
+
     def load_context(self, context: mlflow.pyfunc.PythonModelContext) -> None:
         """The networks and config from the artifacts; the scene of ``model_config``, else the default one."""
         artifacts = context.artifacts
