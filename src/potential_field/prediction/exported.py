@@ -12,7 +12,7 @@ path stays the reference that evaluation uses; the graph equals it within float 
 (``tests/test_exported.py``, ``benchmarks/bench_predict_split.py --parity``).
 
 Exporting takes about half a minute, so a graph is kept: in a registered MLflow model as its
-``graph`` artifact, and for ``potential-field predict`` in a cache folder (``$POTENTIAL_FIELD_CACHE``,
+``graph`` artifact, copied there by ``register`` from the cache folder that ``potential-field predict`` uses too (``$POTENTIAL_FIELD_CACHE``,
 default ``~/.cache/potential-field``), named by a SHA-256 of everything the graph is built from
 (``graph_key``): the checkpoints' bytes, the fold they must belong to, the config the prediction
 reads, the sampler and K, the package's code, and the versions of torch, the exporter and the runtime.
@@ -186,7 +186,7 @@ def checkpoint_files(fold_dir: Path) -> list[Path]:
 
 def graph_key(fold_dir: Path, owner: Owner, config: Mapping[str, Any], dataset: str, sampler: Mapping[str, Any], k: int) -> str:
     """SHA-256 of everything the fold's exported graph is built from (module docstring)."""
-    read = {key: config[key][dataset] for key in ("windows", "fields", "patches")}
+    read = {"windows": config["windows"][dataset], "fields": config["fields"][dataset], "max_agents": config["predict"]["max_agents"]}
     described = {"owner": list(owner), "model": config["model"], "read": read, "sampler": dict(sampler), "k": k,
                  "code": package_code_hash(), "versions": {name: metadata.version(name) for name in RUNTIME_PACKAGES}}  # fmt: skip
     digest = hashlib.sha256(json.dumps(described, sort_keys=True, default=str).encode())
@@ -203,11 +203,16 @@ def cache_dir() -> Path:
     return Path(os.environ.get("POTENTIAL_FIELD_CACHE") or Path.home() / ".cache" / "potential-field") / "graphs"
 
 
-def cached_path(networks_of: Any, fold_dir: Path, owner: Owner, config: Mapping[str, Any], dataset: str, sampler: Mapping[str, Any], k: int) -> ExportedPath:
-    """The fold's exported path for ``sampler`` and K from the cache, exported first when the cache does
+def cached_graph(networks_of: Any, fold_dir: Path, owner: Owner, config: Mapping[str, Any], dataset: str, sampler: Mapping[str, Any], k: int) -> Path:
+    """The fold's exported graph for ``sampler`` and K in the cache, exported first when the cache does
     not hold it (``networks_of()``: the fold's checked torch networks, loaded only then)."""
-    runtime_module()  # a missing runtime is named before half a minute of export
     graph = cache_dir() / f"{graph_key(fold_dir, owner, config, dataset, sampler, k)}.onnx"
     if not graph.is_file():
         export_graph(networks_of(), config, dataset, sampler, k, graph)
-    return ExportedPath(graph)
+    return graph
+
+
+def cached_path(networks_of: Any, fold_dir: Path, owner: Owner, config: Mapping[str, Any], dataset: str, sampler: Mapping[str, Any], k: int) -> ExportedPath:
+    """``cached_graph`` in an onnxruntime session (a missing runtime is named before half a minute of export)."""
+    runtime_module()
+    return ExportedPath(cached_graph(networks_of, fold_dir, owner, config, dataset, sampler, k))

@@ -46,7 +46,7 @@ from mlflow.types import ColSpec, ParamSchema, ParamSpec, Schema
 from potential_field.code_hash import PACKAGE_DIR, package_code_hash
 from potential_field.errors import InputError
 from potential_field.models.build import NETWORKS
-from potential_field.prediction.exported import GRAPH_FILE, RUNTIMES, ExportedPath, export_graph
+from potential_field.prediction.exported import GRAPH_FILE, RUNTIMES, ExportedPath, cached_graph
 from potential_field.prediction.predictor import finetuned_path
 from potential_field.prediction.user_tracks import Scene, fold_networks, predict_dataframe
 from potential_field.tracking import run_tags, tracking_uri, use_experiment
@@ -250,7 +250,8 @@ def register_fold_model(fold: str, benchmark: str, dataset: str, params: Mapping
     checked = fold_networks(fold_dir, config, dataset, owner=(benchmark, fold))  # a damaged or foreign checkpoint: refused here, not at load
     with tempfile.TemporaryDirectory() as staging:
         graph = Path(staging) / GRAPH_ARTIFACT / GRAPH_FILE  # the predict path of the config's sampler and default K, exported once
-        export_graph(checked, config, dataset, config["sampler"], int(config["eval"]["k_samples"]), graph)
+        graph.parent.mkdir()
+        shutil.copyfile(cached_graph(lambda: checked, fold_dir, (benchmark, fold), config, dataset, config["sampler"], int(config["eval"]["k_samples"])), graph)
         folder = Path(staging) / NETWORKS_ARTIFACT  # the fold's layout, as FoldNetworks.load reads it
         for name, path in networks.items():
             (folder / name).parent.mkdir(parents=True, exist_ok=True)
