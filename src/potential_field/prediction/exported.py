@@ -21,7 +21,6 @@ reads, the sampler and K, the package's code, and the versions of torch, the exp
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import io
 import json
 import logging
@@ -36,7 +35,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from potential_field.code_hash import package_code_hash
+from potential_field.code_hash import content_hash, package_code_hash
 from potential_field.data.atomic import atomic_paths
 from potential_field.errors import InputError
 from potential_field.fields.observed import column_names
@@ -52,6 +51,7 @@ BATCH_INPUTS = ("image", "past_cells", "neighbour_field", "neighbour_visited", "
 NOISE_INPUTS = ("heading", "speed", "uniform", "points")  # SamplerNoise's fields, those the sampler draws
 OPSET = 18
 GRAPH_FILE = "graph.onnx"
+FINETUNED = "full"  # the fine-tuned variant the graph and the registered model predict with, as `potential-field predict` does
 
 
 class PathGraph(nn.Module):
@@ -179,23 +179,19 @@ class ExportedPath:
         return futures.astype(np.float64)
 
 
-def checkpoint_files(fold_dir: Path) -> list[Path]:
-    """The checkpoints the full model predicts with: the five stage-wise networks and the fine-tuned full model."""
-    return [*(fold_dir / f"{name}.ckpt" for name in NETWORKS), finetuned_path(fold_dir, "full")]
+def network_files(fold_dir: Path) -> dict[str, Path]:
+    """The checkpoints a fold's full model predicts with (the five stage-wise networks and the fine-tuned
+    full model), by their path inside the fold's folder, which is also their path in a registered model."""
+    files = {f"{name}.ckpt": fold_dir / f"{name}.ckpt" for name in NETWORKS}
+    return files | {str(finetuned_path(Path(), FINETUNED)): finetuned_path(fold_dir, FINETUNED)}
 
 
 def graph_key(fold_dir: Path, owner: Owner, config: Mapping[str, Any], dataset: str, sampler: Mapping[str, Any], k: int) -> str:
     """SHA-256 of everything the fold's exported graph is built from (module docstring)."""
     read = {"windows": config["windows"][dataset], "fields": config["fields"][dataset], "max_agents": config["predict"]["max_agents"]}
     described = {"owner": list(owner), "model": config["model"], "read": read, "sampler": dict(sampler), "k": k,
-                 "code": package_code_hash(), "versions": {name: metadata.version(name) for name in RUNTIME_PACKAGES}}  # fmt: skip
-    digest = hashlib.sha256(json.dumps(described, sort_keys=True, default=str).encode())
-    for path in checkpoint_files(fold_dir):
-        digest.update(f"\0{path.name}\0".encode())
-        with path.open("rb") as handle:
-            for block in iter(lambda: handle.read(1 << 20), b""):
-                digest.update(block)
-    return digest.hexdigest()
+                 "versions": {name: metadata.version(name) for name in RUNTIME_PACKAGES}}  # fmt: skip
+    return content_hash(network_files(fold_dir), described, package_code_hash())
 
 
 def cache_dir() -> Path:

@@ -24,7 +24,6 @@ git checkout, the commit it was registered from.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import numbers
 import shutil
@@ -43,11 +42,9 @@ from mlflow.models import ModelSignature
 from mlflow.protos.databricks_pb2 import INVALID_PARAMETER_VALUE
 from mlflow.types import ColSpec, ParamSchema, ParamSpec, Schema
 
-from potential_field.code_hash import PACKAGE_DIR, package_code_hash
+from potential_field.code_hash import PACKAGE_DIR, content_hash, package_code_hash
 from potential_field.errors import InputError
-from potential_field.models.build import NETWORKS
-from potential_field.prediction.exported import GRAPH_FILE, RUNTIMES, ExportedPath, cached_graph
-from potential_field.prediction.predictor import finetuned_path
+from potential_field.prediction.exported import GRAPH_FILE, RUNTIMES, ExportedPath, cached_graph, network_files
 from potential_field.prediction.user_tracks import Scene, fold_networks, predict_dataframe
 from potential_field.tracking import run_tags, tracking_uri, use_experiment
 
@@ -57,7 +54,6 @@ CODE_TAG = "code_sha256"  # the package's source files (`package_code_hash`), al
 COMMIT_TAG = "git_commit"  # the checkout's HEAD, where the package runs from one
 NETWORKS_ARTIFACT, CONFIG_ARTIFACT, IMAGE_ARTIFACT, HOMOGRAPHY_ARTIFACT = "networks", "config", "image", "homography"
 GRAPH_ARTIFACT = "graph"  # the exported predict path of the config's sampler and K (prediction.exported), run by onnxruntime
-FINETUNED = "full"  # the fine-tuned variant the model predicts with, as `potential-field predict` does
 # The model as code (MLflow's models from code): loading imports FoldModel from the installed package
 # instead of unpickling an object, so a model loads with the package's code of the day.
 MODEL_CODE = "from mlflow.models import set_model\n\nfrom potential_field.prediction.mlflow_model import FoldModel\n\nset_model(FoldModel())\n"
@@ -96,12 +92,6 @@ def check_prediction_config(config: Mapping[str, Any], dataset: str) -> None:
                 raise InputError(f"{CONFIG_ARTIFACT} artifact", f"has no '{where}': the model was registered by an older potential-field; "
                                  "register it again with `potential-field register`")  # fmt: skip
             node = node[key]
-
-
-def network_files(fold_dir: Path) -> dict[str, Path]:
-    """The checkpoints a fold's model holds, by their path inside its ``networks`` artifact."""
-    files = {f"{name}.ckpt": fold_dir / f"{name}.ckpt" for name in NETWORKS}
-    return files | {str(finetuned_path(Path(), FINETUNED)): finetuned_path(fold_dir, FINETUNED)}
 
 
 def default_scene(params: Mapping[str, Any], fold: str, dataset: str) -> tuple[Path, Path] | None:
@@ -205,19 +195,6 @@ def source_commit(package_dir: Path = PACKAGE_DIR) -> str | None:
     except (OSError, subprocess.TimeoutExpired):
         return None
     return done.stdout.strip() if done.returncode == 0 else None
-
-
-def content_hash(files: Mapping[str, Path], config: Mapping[str, Any], code_hash: str) -> str:
-    """SHA-256 of the files (by their names in the model), the config and the code's hash: equal exactly
-    when the model would be. The commit is left out: a commit that changes no code changes no model."""
-    digest = hashlib.sha256(json.dumps(config, sort_keys=True).encode())
-    digest.update(f"\0code\0{code_hash}".encode())
-    for name in sorted(files):
-        digest.update(f"\0{name}\0".encode())
-        with files[name].open("rb") as handle:
-            for block in iter(lambda: handle.read(1 << 20), b""):
-                digest.update(block)
-    return digest.hexdigest()
 
 
 def latest_version(client: mlflow.MlflowClient, name: str) -> Any | None:
