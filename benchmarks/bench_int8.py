@@ -56,8 +56,8 @@ def main() -> None:
     feeds: list[dict[str, np.ndarray]] = []
     original = exported.ExportedPath.cells
 
-    def recording(self: exported.ExportedPath, batch: dict, noise: object) -> np.ndarray:
-        feeds.append({name: np.ascontiguousarray(value.numpy()) for name, value in {**batch, **vars(noise)}.items() if value is not None})
+    def recording(self: exported.ExportedPath, batch: dict, noise: exported.SamplerNoise) -> np.ndarray:
+        feeds.append(self.feed(batch, noise))
         return original(self, batch, noise)
 
     exported.ExportedPath.cells = recording

@@ -53,7 +53,7 @@ def main() -> None:
     request = compiled.create_infer_request()
     for agents in (args.agents, 256):
         batch, noise = exported.example_inputs(params, "eth_ucy", sampler, k, n=agents)
-        feed = {name: np.ascontiguousarray(value.numpy()) for name, value in {**batch, **vars(noise)}.items() if value is not None}
+        feed = graph.feed(batch, noise)
         single, drawn = predict_fields(networks.fields(batch, **FULL), batch["past_cells"][:, -1], k, {"s": sampler}, {"s": noise})
         reference = np.concatenate([single[:, None], drawn["s"][0]], axis=1)
         runs = {"onnxruntime": lambda: graph.cells(batch, noise), "openvino": lambda: request.infer(feed)[compiled.output(0)]}

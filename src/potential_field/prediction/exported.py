@@ -172,10 +172,14 @@ class ExportedPath:
         """Whether this graph draws ``sampler``'s K samples."""
         return json.loads(json.dumps(dict(sampler), sort_keys=True)) == self.sampler and k == self.k
 
+    def feed(self, batch: Mapping[str, torch.Tensor], noise: SamplerNoise) -> dict[str, np.ndarray]:
+        """The graph's inputs, by name, from a batch and its agents' draws."""
+        values = {**batch, **{name: getattr(noise, name) for name in NOISE_INPUTS}}
+        return {name: np.ascontiguousarray(values[name].numpy()) for name in self.inputs}
+
     def cells(self, batch: Mapping[str, torch.Tensor], noise: SamplerNoise) -> np.ndarray:
         """The futures (N, 1 + K, T, 2) float64 agent-frame cells of a batch and its agents' draws."""
-        values = {**batch, **{name: getattr(noise, name) for name in NOISE_INPUTS}}
-        (futures,) = self.session.run(None, {name: np.ascontiguousarray(values[name].numpy()) for name in self.inputs})
+        (futures,) = self.session.run(None, self.feed(batch, noise))
         return futures.astype(np.float64)
 
 
