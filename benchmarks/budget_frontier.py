@@ -5,10 +5,16 @@
 Training is deterministic and each epoch draws its samples from (seed, epoch), so a run with fewer
 epochs or a shorter early-stopping patience is a prefix of the committed run: its kept checkpoint is the
 best monitored validation number within that prefix (``metrics/train/<fold>/<net>.json``'s ``history``),
-and its time is that share of the committed run's (``records/train/<fold>/<net>.json``). This is exact
-for the network itself; the networks trained after it would start from another checkpoint wherever its
-kept epoch moves, which this does not model. For each network (and fine-tuned variant) and each cut, it
-prints the seconds saved over the folds and each fold's change of the kept validation number, in %.
+and its time is that share of the committed run's (``records/train/<fold>/<net>.json``). With
+``train.common.val_epoch_samples`` the epochs are ranked on a validation subset and the kept checkpoint
+is the best of the ``final_candidates`` best epochs scored again on all validation samples
+(``training.run.final_choice``, the history's ``final_scores``): a cut is then exact only where every
+candidate of the shorter run was a candidate of the committed one, whose scores on all samples are
+known; elsewhere the kept number is unknown (``null``) and the kept epoch may move. The networks
+trained after it would start from another checkpoint wherever its kept epoch moves, which this does
+not model. For each network (and fine-tuned variant) and each cut, it
+prints the seconds saved over the folds and each fold's change of the kept validation number, in %
+(null: unknown).
 ``--seeds`` adds the seed pipeline's histories (``seeds/metrics/<seed>/train/``, ``records/seeds/<seed>/
 train/``): each fold's change is then given per training seed (``<fold>@<seed>``; the default pipeline's
 run is seed 0), and the seconds are those of the default pipeline's run alone.
@@ -34,6 +40,7 @@ class Run:
     seed: int
     values: tuple[float, ...]
     wall_seconds: float
+    final_scores: dict[int, float]  # epoch -> score on all val samples, of the committed candidates ({}: no final choice)
 
 
 def early_stopped(values: tuple[float, ...], patience: int, max_epochs: int) -> tuple[int, float, int]:
@@ -50,6 +57,19 @@ def early_stopped(values: tuple[float, ...], patience: int, max_epochs: int) -> 
     return kept, best, min(len(values), max_epochs)
 
 
+def kept_value(run: Run, patience: int, max_epochs: int, candidates: int) -> tuple[float | None, int]:
+    """The kept checkpoint's validation number of ``run`` cut to ``patience`` and ``max_epochs``, and the
+    epochs run: with a final choice, the lowest score on all samples among the ``candidates`` best epochs
+    on the subset (None where one of them was never scored so), else the best subset value."""
+    _, best, ran = early_stopped(run.values, patience, max_epochs)
+    if not run.final_scores:
+        return best, ran
+    ranked = sorted(range(ran), key=lambda epoch: (run.values[epoch], epoch))[:candidates]
+    if not all(epoch in run.final_scores for epoch in ranked):
+        return None, ran
+    return min(run.final_scores[epoch] for epoch in ranked), ran
+
+
 def committed_runs(metrics_dir: Path, records_dir: Path, seed: int) -> list[Run]:
     """Every committed training of every fold under ``metrics_dir`` (its timings under ``records_dir``),
     fine-tuning's variants as ``finetune/<variant>``."""
@@ -62,7 +82,8 @@ def committed_runs(metrics_dir: Path, records_dir: Path, seed: int) -> list[Run]
         for variant, result in variants:
             wall = timing[variant]["wall_seconds"] if variant else timing["wall_seconds"]
             values = tuple(float(epoch[result["monitor"]]) for epoch in result["history"])
-            runs.append(Run(f"{net}/{variant}" if variant else net, fold, seed, values, float(wall)))
+            final_scores = {int(epoch): float(score) for epoch, score in result.get("final_scores", {}).items()}
+            runs.append(Run(f"{net}/{variant}" if variant else net, fold, seed, values, float(wall), final_scores))
     return runs
 
 
@@ -78,6 +99,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seeds", type=int, nargs="*", default=[], help="training seeds of the seed pipeline")
     args = parser.parse_args(argv)
     params = read_yaml(args.root / "params.yaml").value()
+    candidates = int(params["train"]["common"].get("final_candidates", 2))
     runs = committed_runs(args.root / "metrics" / "train", args.root / "records" / "train", 0)
     for seed in args.seeds:
         runs += committed_runs(
@@ -90,11 +112,12 @@ def main(argv: list[str] | None = None) -> None:
         for label, p, epochs in cuts:
             saved, changes = 0.0, {}
             for run in (r for r in runs if r.net == net):
-                _, full_value, full_epochs = early_stopped(run.values, patience, max_epochs)
-                _, value, ran = early_stopped(run.values, p, epochs)
+                full_value, full_epochs = kept_value(run, patience, max_epochs, candidates)
+                value, ran = kept_value(run, p, epochs, candidates)
                 if run.seed == 0:
                     saved += run.wall_seconds * (full_epochs - ran) / full_epochs
-                changes[f"{run.fold}@{run.seed}" if args.seeds else run.fold] = round(100 * (value - full_value) / full_value, 1)
+                change = None if value is None else round(100 * (value - full_value) / full_value, 1)
+                changes[f"{run.fold}@{run.seed}" if args.seeds else run.fold] = change
             print(json.dumps({"net": net, "cut": label, "seconds_saved": round(saved), "val_change_pct": changes}))
 
 
