@@ -142,11 +142,14 @@ def test_every_experiment_opens_on_the_runs_table(project: Path) -> None:
                      "sweeps": MODEL_DEVELOPMENT, "figures": MODEL_DEVELOPMENT, "evaluate": MODEL_DEVELOPMENT}  # fmt: skip
 
 
+PAPER_STAGE = "(written by stage evaluate@paper; rerun it: dvc repro evaluate@paper)"  # read through paths.read_stage_json
+
+
 @pytest.mark.parametrize(
     ("content", "message"),
     [
-        (None, "metrics/sdd/paper.json: missing: restore it from git or run its `evaluate` stage"),
-        ('{\n  "pf": {"ADE": 1.0,}\n}', "metrics/sdd/paper.json:2: not valid JSON: Expecting property name enclosed in double quotes"),
+        (None, f"metrics/sdd/paper.json: missing: restore it from git or run its `evaluate` stage {PAPER_STAGE}"),
+        ('{\n  "pf": {"ADE": 1.0,}\n}', f"metrics/sdd/paper.json:2: not valid JSON (Expecting property name enclosed in double quotes) {PAPER_STAGE}"),
         ('{"pf": {"ADE": "1.0"}}', 'metrics/sdd/paper.json: pf.ADE: expected a number, got "1.0"'),
         ('{"pf": {"ADE": true}}', "metrics/sdd/paper.json: pf.ADE: expected a number, got true"),
         ('{"pf": []}', "metrics/sdd/paper.json: pf: expected a non-empty object {metric: number}"),
@@ -182,7 +185,7 @@ def test_the_command_reports_a_bad_file_in_one_line(project: Path) -> None:
     done = subprocess.run([sys.executable, "-m", "potential_field.evaluation.dashboard"], capture_output=True, text=True)
     assert done.returncode == 2
     last = done.stderr.strip().splitlines()[-1]
-    assert last == "error: metrics/eth_ucy/eth.json: missing: restore it from git or run its `evaluate` stage"
+    assert last == "error: metrics/eth_ucy/eth.json: missing: restore it from git or run its `evaluate` stage (written by stage evaluate@eth; rerun it: dvc repro evaluate@eth)"
 
 
 def test_serve_logs_the_committed_metrics_then_starts_the_ui(project: Path, monkeypatch: pytest.MonkeyPatch,

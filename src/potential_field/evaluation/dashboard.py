@@ -31,6 +31,7 @@ from typing import Any
 
 from potential_field.config import PARAMS_FILE, load_params, run_stage
 from potential_field.errors import InputError
+from potential_field.paths import read_stage_json
 from potential_field.tracking import (
     EVALUATE_EXPERIMENT, HASH_TAG, evaluation_metrics, log_artifacts, log_finished_run, metrics_hash, repository_root,
     tag_all_experiments, tracking_uri, use_experiment,
@@ -80,16 +81,20 @@ def check_numbers(path: str, where: str, values: Any) -> None:
             raise InputError(path, f"{where}.{key}: expected a number, got {json.dumps(value)}")
 
 
+def read_committed_json(root: Path, path: str, missing: str = "is missing") -> dict[str, Any]:
+    """The JSON mapping a stage wrote at ``root / path`` (`read_stage_json`: a readable regular file of UTF-8
+    JSON, one object, bounded nesting), its errors naming ``path`` as the repository has it."""
+    try:
+        return read_stage_json(root / path, missing)
+    except InputError as exc:
+        raise InputError(path, exc.reason, exc.line) from None
+
+
 def read_metrics(root: Path, path: str) -> dict[str, dict[str, Any]]:
     """``{method: {metric: number, "subsets": {subset: {metric: number}}}}`` of an ``evaluate`` output
     (``subsets`` optional), or an InputError naming the file (as ``path``, relative to the repository)."""
-    if not (root / path).is_file():
-        raise InputError(path, "missing: restore it from git or run its `evaluate` stage")
-    try:
-        data = json.loads((root / path).read_text())
-    except json.JSONDecodeError as exc:
-        raise InputError(path, f"not valid JSON: {exc.msg}", exc.lineno) from None
-    if not isinstance(data, dict) or not data:
+    data = read_committed_json(root, path, "missing: restore it from git or run its `evaluate` stage")
+    if not data:
         raise InputError(path, "expected a non-empty object {method: {metric: number}}")
     for method, values in data.items():
         check_numbers(path, method, {key: value for key, value in values.items() if key != "subsets"} if isinstance(values, dict) else values)
@@ -173,13 +178,13 @@ def log_committed_field_measures(root: Path, params: Mapping[str, Any], records:
     without the file. Returns the runs' ids."""
     from potential_field.evaluation.fields_tables import log_field_metrics, scalar_metrics
 
-    path = root / FIELDS_REPORT
-    if not path.is_file():
+    if not (root / FIELDS_REPORT).exists():
         return []
-    try:
-        report = json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise InputError(FIELDS_REPORT, f"not valid JSON: {exc.msg}", exc.lineno) from None
+    report = read_committed_json(root, FIELDS_REPORT)
+    for benchmark, folds in report.items():
+        if not isinstance(folds, dict):
+            raise InputError(FIELDS_REPORT, f"{benchmark} is {json.dumps(folds)[:40]}, not a mapping of folds to their field measures "
+                             "(written by stage fields_report; rerun it: dvc repro fields_report)")  # fmt: skip
     ids = []
     for record in records:
         measures = report.get(record.benchmark, {}).get(record.fold)

@@ -8,14 +8,12 @@ whether pf beats cvm (ADE and FDE) and cvm_s (minADE and minFDE).
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from potential_field.errors import InputError
 from potential_field.evaluation.report import check_metrics, write_reports
-from potential_field.paths import readable_file
+from potential_field.paths import read_stage_json
 
 SINGLE = ("linear", "cvm", "pf", "pf_inertial")
 SAMPLED = ("cvm_s", "pf", "pf_inertial")
@@ -23,12 +21,9 @@ IN_DOMAIN = "in_domain_pf"  # the test fold's own pf (metrics/<test_benchmark>/<
 
 
 def _read(path: Path, what: str) -> dict[str, Any]:
-    try:
-        metrics = json.loads(readable_file(path, f"{what} is missing").read_text())
-    except json.JSONDecodeError as exc:
-        raise InputError(path, f"not JSON ({exc})") from None
-    if not isinstance(metrics, dict):
-        raise InputError(path, f"not a JSON object of methods (found {json.dumps(metrics)[:40]})")
+    """A metrics file of stage ``transfer`` or ``evaluate`` (`read_stage_json`: UTF-8 JSON, one object, bounded
+    nesting), its values checked (`check_metrics`)."""
+    metrics = read_stage_json(path, f"{what} is missing")
     check_metrics(path, metrics)
     return metrics
 

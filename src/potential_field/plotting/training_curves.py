@@ -10,7 +10,6 @@ the best epoch marked; the fine-tuning panel draws a colour per variant.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,7 +26,7 @@ from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.ticker import LogFormatter, MaxNLocator  # noqa: E402
 
 from potential_field.errors import InputError  # noqa: E402
-from potential_field.paths import readable_file  # noqa: E402
+from potential_field.paths import read_stage_json  # noqa: E402
 from potential_field.plotting.fields import save  # noqa: E402
 
 NETWORKS = ("env", "inertial", "motion", "speed", "social")  # the stage-wise networks, in training order
@@ -87,14 +86,9 @@ def parse_curves(record: Any, source: Path, where: str = "") -> Curves:
 
 
 def read_json(path: Path) -> Any:
-    """A metrics file's content, or an `InputError` naming it (missing, unreadable, not JSON)."""
-    readable_file(path, "training metrics are missing (run the fold's training stages first)")
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise InputError(path, f"not valid JSON: {exc.msg}", exc.lineno) from None
-    except UnicodeDecodeError:
-        raise InputError(path, "not valid JSON: not UTF-8 text") from None
+    """A training metrics file's content (`read_stage_json`: UTF-8 JSON, one object, bounded nesting), or an
+    `InputError` naming it and its stage (missing, unreadable, not JSON, nested past the bound)."""
+    return read_stage_json(path, "training metrics are missing (run the fold's training stages first)")
 
 
 def read_fold(fold_dir: Path) -> tuple[dict[str, Curves], dict[str, Curves]]:

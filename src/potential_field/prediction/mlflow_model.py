@@ -44,6 +44,7 @@ from mlflow.types import ColSpec, ParamSchema, ParamSpec, Schema
 
 from potential_field.code_hash import PACKAGE_DIR, content_hash, package_code_hash
 from potential_field.errors import InputError
+from potential_field.paths import read_stage_json
 from potential_field.prediction.exported import GRAPH_FILE, RUNTIMES, ExportedPath, cached_graph, network_files
 from potential_field.prediction.user_tracks import Scene, fold_networks, predict_dataframe
 from potential_field.tracking import run_tags, tracking_uri, use_experiment
@@ -92,6 +93,25 @@ def check_prediction_config(config: Mapping[str, Any], dataset: str) -> None:
                 raise InputError(f"{CONFIG_ARTIFACT} artifact", f"has no '{where}': the model was registered by an older potential-field; "
                                  "register it again with `potential-field register`")  # fmt: skip
             node = node[key]
+
+
+def read_model_config(path: Path) -> tuple[dict[str, Any], str]:
+    """A registered model's config artifact and the one dataset its networks were trained on: `read_stage_json`
+    (a readable file of UTF-8 JSON, one object, bounded nesting), a ``data`` mapping of exactly one dataset, and
+    every section `prediction_config` writes (`check_prediction_config`). A damaged file was a JSONDecodeError,
+    UnicodeDecodeError, RecursionError, TypeError or ValueError traceback at the model's load."""
+    again = "register the fold again with `potential-field register`"
+    try:
+        config = read_stage_json(path, "is missing")
+    except InputError as exc:
+        raise InputError(path, f"{exc.reason}: a damaged {CONFIG_ARTIFACT} artifact of a registered model; {again}", exc.line) from None
+    data = config.get("data")
+    if not isinstance(data, dict) or len(data) != 1:
+        found = f"{len(data)} datasets ({', '.join(map(str, data))})" if isinstance(data, dict) else json.dumps(data)[:40]
+        raise InputError(f"{CONFIG_ARTIFACT} artifact", f"'data' holds {found}, want the one dataset the networks were trained on: a damaged model; {again}")
+    (dataset,) = data
+    check_prediction_config(config, dataset)
+    return config, dataset
 
 
 def default_scene(params: Mapping[str, Any], fold: str, dataset: str) -> tuple[Path, Path] | None:
@@ -160,9 +180,7 @@ class FoldModel(mlflow.pyfunc.PythonModel):
     def load_context(self, context: mlflow.pyfunc.PythonModelContext) -> None:
         """The networks and config from the artifacts; the scene of ``model_config``, else the default one."""
         artifacts = context.artifacts
-        self.config = json.loads(Path(artifacts[CONFIG_ARTIFACT]).read_text())
-        (self.dataset,) = self.config["data"]  # the one dataset the networks were trained on
-        check_prediction_config(self.config, self.dataset)
+        self.config, self.dataset = read_model_config(Path(artifacts[CONFIG_ARTIFACT]))
         try:
             self.networks = fold_networks(Path(artifacts[NETWORKS_ARTIFACT]), self.config, self.dataset)
         except InputError as exc:  # a damaged or foreign checkpoint of the artifact: it came from `register`
