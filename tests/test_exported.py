@@ -15,7 +15,8 @@ import yaml
 
 import synthetic
 from potential_field.cli import main
-from potential_field.prediction.exported import cache_dir, graph_key
+from potential_field.errors import InputError
+from potential_field.prediction.exported import ExportedPath, cache_dir, graph_key
 
 PARITY_M = 1e-4  # issue 36's parity of the exported fp32 path with the torch path
 
@@ -86,3 +87,34 @@ def test_bf16_is_torch_only(fold: dict, capsys) -> None:
     with pytest.raises(SystemExit):
         predict("three.csv", "p.parquet", "--runtime", "onnxruntime", "--precision", "bf16")
     assert capsys.readouterr().err.startswith("error: --precision: bf16 runs with --runtime torch only"), "bf16 refused"
+
+
+
+def test_a_graph_copied_into_place_or_not_exported_by_predict_is_named(fold: dict, capsys) -> None:
+    """issue 37's third hostile trial: another fold's graph copied under a fold's cache name predicted with the
+    other fold's networks, exit code 0 (10.6 m off on the bundled ETH tracks); a graph without its sampler and
+    K was a KeyError, one of another K a ValueError. Each graph records the key it was exported under."""
+    import onnx
+
+    predict("three.csv", "p.parquet", "--runtime", "onnxruntime")
+    (graph,) = cache_dir().glob("*.onnx")
+    copied = graph.with_name(f"{'0' * 64}.onnx")  # the cache name of another fold, sampler, K, config or code
+    copied.write_bytes(graph.read_bytes())
+    with pytest.raises(InputError, match=rf"^{copied}: was exported under graph key {graph.stem[:12]}, not its name's 000000000000: another fold's"):
+        ExportedPath(copied, key=copied.stem)
+    copied.unlink()
+    model = onnx.load(graph)
+    for entry in model.metadata_props:
+        if entry.key == "k":
+            entry.value = "10"  # a graph of another K under this one's name and key
+    onnx.save(model, graph)
+    with pytest.raises(SystemExit):
+        predict("three.csv", "q.parquet", "--runtime", "onnxruntime")
+    assert capsys.readouterr().err.startswith(f"error: {graph}: draws K = 10 of "), "one error line, not a ValueError traceback"
+    del model.metadata_props[:]
+    onnx.save(model, graph)
+    with pytest.raises(SystemExit):
+        predict("three.csv", "q.parquet", "--runtime", "onnxruntime")
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {graph}: not a graph potential-field exported (its metadata lacks a readable sampler and K)"), err
+    assert not Path("q.parquet").exists()

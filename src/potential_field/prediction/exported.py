@@ -51,6 +51,7 @@ BATCH_INPUTS = ("image", "past_cells", "neighbour_field", "neighbour_visited", "
 NOISE_INPUTS = ("heading", "speed", "uniform", "points")  # SamplerNoise's fields, those the sampler draws
 OPSET = 18
 GRAPH_FILE = "graph.onnx"
+KEY_PROP = "graph_key"  # the metadata entry holding the `graph_key` a graph was exported under (its cache file's name)
 FINETUNED = "full"  # the fine-tuned variant the graph and the registered model predict with, as `potential-field predict` does
 
 
@@ -114,9 +115,11 @@ def noise_names(noise: SamplerNoise) -> tuple[str, ...]:
     return tuple(name for name in NOISE_INPUTS if getattr(noise, name) is not None)
 
 
-def export_graph(networks: FoldNetworks, config: Mapping[str, Any], dataset: str, sampler: Mapping[str, Any], k: int, path: Path) -> None:
+def export_graph(
+    networks: FoldNetworks, config: Mapping[str, Any], dataset: str, sampler: Mapping[str, Any], k: int, path: Path, key: str = ""
+) -> None:  # fmt: skip
     """Write ``networks`` (fp32) with the rollout and ``sampler``'s K samples as one ONNX graph at ``path``
-    (all or nothing), its agent count dynamic, its sampler and K in the metadata."""
+    (all or nothing), its agent count dynamic, its sampler, K and ``key`` (its `graph_key`) in the metadata."""
     import onnx  # the exporter's packages: imported only to export
 
     if networks.precision != "fp32" or networks.compiled:
@@ -129,7 +132,7 @@ def export_graph(networks: FoldNetworks, config: Mapping[str, Any], dataset: str
         program = torch.onnx.export(PathGraph(networks, sampler, k).eval(), (), kwargs=inputs, dynamo=True, opset_version=OPSET,
                                     input_names=list(inputs), output_names=["futures"], dynamic_shapes={name: {0: agents} for name in inputs})  # fmt: skip
     model = program.model_proto
-    onnx.helper.set_model_props(model, {"sampler": json.dumps(dict(sampler), sort_keys=True), "k": str(k)})
+    onnx.helper.set_model_props(model, {"sampler": json.dumps(dict(sampler), sort_keys=True), "k": str(k), KEY_PROP: key})
     with atomic_paths([path]) as (temporary,):
         onnx.save_model(model, temporary)
 
@@ -150,7 +153,7 @@ class ExportedPath:
     """An exported graph (``export_graph``) in an ONNX Runtime session: ``cells`` gives what the torch
     path's fields and rollouts give for the graph's sampler and K."""
 
-    def __init__(self, graph: Path, threads: int | None = None, where: str = "--runtime") -> None:
+    def __init__(self, graph: Path, threads: int | None = None, where: str = "--runtime", key: str | None = None) -> None:
         runtime = runtime_module(where)
         options = runtime.SessionOptions()
         options.graph_optimization_level = runtime.GraphOptimizationLevel.ORT_ENABLE_ALL
@@ -164,8 +167,7 @@ class ExportedPath:
         except Exception as exc:  # noqa: BLE001 - onnxruntime raises its own exception types for a damaged graph
             raise InputError(graph, f"not a readable exported graph ({type(exc).__name__}): export it again (delete it) or use {where} torch") from None
         self.graph = graph
-        meta = self.session.get_modelmeta().custom_metadata_map
-        self.sampler, self.k = json.loads(meta["sampler"]), int(meta["k"])
+        self.sampler, self.k = graph_metadata(graph, self.session.get_modelmeta().custom_metadata_map, where, key)
         self.inputs = [entry.name for entry in self.session.get_inputs()]
 
     def serves(self, sampler: Mapping[str, Any], k: int) -> bool:
@@ -181,6 +183,26 @@ class ExportedPath:
         """The futures (N, 1 + K, T, 2) float64 agent-frame cells of a batch and its agents' draws."""
         (futures,) = self.session.run(None, self.feed(batch, noise))
         return futures.astype(np.float64)
+
+
+def graph_metadata(graph: Path, meta: Mapping[str, str], where: str, key: str | None) -> tuple[dict[str, Any], int]:
+    """The sampler and K an exported graph records (``export_graph``), checked: a graph without them (another
+    program's ONNX file) or, where ``key`` is given (the cache's file name), exported under another `graph_key`
+    (another fold's, sampler's, K's, config's or code's graph copied into place, which predicted with the wrong
+    networks) is an `InputError` naming it."""
+    again = f"export it again (delete it) or use {where} torch"
+    try:
+        sampler, k = json.loads(meta["sampler"]), int(meta["k"])
+    except (KeyError, ValueError):  # json.JSONDecodeError is a ValueError
+        raise InputError(graph, f"not a graph potential-field exported (its metadata lacks a readable sampler and K): {again}") from None
+    if not isinstance(sampler, dict):
+        raise InputError(graph, f"not a graph potential-field exported (its sampler is {meta['sampler'][:40]}, not a mapping): {again}")
+    if key is not None and not meta.get(KEY_PROP):
+        raise InputError(graph, f"records no graph key (exported by an older potential-field): {again}")
+    if key is not None and meta[KEY_PROP] != key:
+        raise InputError(graph, f"was exported under graph key {meta[KEY_PROP][:12]}, not its name's {key[:12]}: another fold's, sampler's, "
+                         f"K's, config's or code's graph copied into place; {again}")  # fmt: skip
+    return sampler, k
 
 
 def network_files(fold_dir: Path) -> dict[str, Path]:
@@ -206,13 +228,15 @@ def cache_dir() -> Path:
 def cached_graph(networks_of: Any, fold_dir: Path, owner: Owner, config: Mapping[str, Any], dataset: str, sampler: Mapping[str, Any], k: int) -> Path:
     """The fold's exported graph for ``sampler`` and K in the cache, exported first when the cache does
     not hold it (``networks_of()``: the fold's checked torch networks, loaded only then)."""
-    graph = cache_dir() / f"{graph_key(fold_dir, owner, config, dataset, sampler, k)}.onnx"
+    key = graph_key(fold_dir, owner, config, dataset, sampler, k)
+    graph = cache_dir() / f"{key}.onnx"
     if not graph.is_file():
-        export_graph(networks_of(), config, dataset, sampler, k, graph)
+        export_graph(networks_of(), config, dataset, sampler, k, graph, key)
     return graph
 
 
 def cached_path(networks_of: Any, fold_dir: Path, owner: Owner, config: Mapping[str, Any], dataset: str, sampler: Mapping[str, Any], k: int) -> ExportedPath:
     """``cached_graph`` in an onnxruntime session (a missing runtime is named before half a minute of export)."""
     runtime_module()
-    return ExportedPath(cached_graph(networks_of, fold_dir, owner, config, dataset, sampler, k))
+    graph = cached_graph(networks_of, fold_dir, owner, config, dataset, sampler, k)
+    return ExportedPath(graph, key=graph.stem)  # the graph of its name, not one copied into place

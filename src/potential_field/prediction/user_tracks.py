@@ -302,7 +302,8 @@ def predict_tracks(
     graph of the same sampler and K (``prediction.exported``), which gives the same within float rounding.
     """
     if isinstance(networks, ExportedPath) and not networks.serves(sampler, k):
-        raise ValueError(f"the exported graph draws K = {networks.k} of {networks.sampler}, not K = {k} of {dict(sampler)}")
+        raise InputError(networks.graph, f"draws K = {networks.k} of {networks.sampler}, not K = {k} of {dict(sampler)}: a graph of another "
+                         "sampler or K; export it again (delete it) or use --runtime torch")  # fmt: skip
     agents, xy, present, _ = window
     targets = np.flatnonzero(present.all(axis=1))
     noise = draw_noise(sampler, len(targets), k, pred_len, torch.Generator().manual_seed(seed))
