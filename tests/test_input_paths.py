@@ -24,7 +24,8 @@ from conftest import REPO, write_tiny_project
 from pipeline import ingest as ingest_stage
 from potential_field.cli import main as cli_main
 from potential_field.config import run_stage
-from potential_field.errors import InputError
+from potential_field.errors import InputError, OutputError
+from potential_field.evaluation.report import write_reports
 from potential_field.paths import glob_files, readable_file
 from test_reliability import OWN_SCENE, fails_with, no_files_under, user_tracks  # noqa: F401 (a fixture)
 
@@ -183,6 +184,21 @@ def test_a_read_only_output_folder_is_one_error(open_project: Path) -> None:
     assert done.returncode == 2, (done.returncode, done.stderr[-2000:])
     assert done.stderr.strip().splitlines()[-1] == "error: data/trajectories/eth_ucy.parquet: cannot write output here: permission denied", done.stderr[-2000:]
     assert list(folder.iterdir()) == []
+
+
+@pytest.mark.parametrize("blocked", ["eth_ucy.md", "transfer.json"], ids=["second_output", "last_output"])
+def test_the_reports_are_written_all_or_none(tmp_path: Path, blocked: str) -> None:
+    """A folder at one of the report stage's outputs (issue 37's third hostile trial): `reports/eth_ucy.json` was
+    written, then the stage failed on `reports/eth_ucy.md`; now every temporary is made before any is renamed."""
+    reports = tmp_path / "reports"
+    (reports / blocked).mkdir(parents=True)
+    contents = {name: ({"scores": 1}, f"# {name}\n") for name in ("eth_ucy", "sdd", "transfer")}
+    with pytest.raises(OutputError, match=rf"^{reports / blocked}: cannot write output here: is a directory$"):
+        write_reports(contents, reports)
+    assert [path.name for path in reports.iterdir()] == [blocked], "no report written, no temporary left"
+    (reports / blocked).rmdir()
+    write_reports(contents, reports)
+    assert (reports / "sdd.json").read_text() == '{\n  "scores": 1\n}\n' and (reports / "sdd.md").read_text() == "# sdd\n"
 
 
 PERMISSION_CASES = [
