@@ -14,10 +14,12 @@ from __future__ import annotations
 import json
 import os
 import pickle
+import re
 import shutil
 import zipfile
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import mlflow
 import numpy as np
@@ -29,14 +31,20 @@ import torch
 import yaml
 
 import synthetic
+from conftest import REPO
 from pipeline import evaluate, figures, label, neighbours, patches, report, windows
 from potential_field.cli import main as cli_main
-from potential_field.config import run_stage
+from potential_field.config import read_params, run_stage
 from potential_field.data.split_guard import guard_split_file
 from potential_field.errors import InputError
 from potential_field.fields.store import INDEX_SCHEMA
 from potential_field.paths import MAX_JSON_DEPTH, read_stage_table
-from potential_field.prediction.mlflow_model import CONFIG_ARTIFACT, HOMOGRAPHY_ARTIFACT, IMAGE_ARTIFACT, NETWORKS_ARTIFACT, FoldModel, prediction_config
+from potential_field.evaluation.dashboard import log_committed_field_measures, read_metrics
+from potential_field.evaluation.transfer_report import transfer_scores
+from potential_field.plotting.training_curves import read_json
+from potential_field.prediction.mlflow_model import (
+    CONFIG_ARTIFACT, HOMOGRAPHY_ARTIFACT, IMAGE_ARTIFACT, NETWORKS_ARTIFACT, FoldModel, prediction_config, read_model_config,
+)  # fmt: skip
 from potential_field.samples.datasets import TargetDataset
 from potential_field.samples.folds import fold_files
 from potential_field.windows.stage import make_windows
@@ -246,6 +254,72 @@ def test_a_metrics_file_of_other_values_is_one_error_and_no_report(tensors: dict
     _remove(Path("reports"))
     fails_with(capsys, lambda: run_stage(report.main, []), f"{message} {_rerun('evaluate@eth')}", f"{METRICS}:")
     assert not Path("reports").exists()
+
+
+JSON_READERS = [
+    # (id, the file, how its reader reads it, the stage that writes it): each had its own json.loads, which a file
+    # not UTF-8 or nested past the parser ended in a traceback (UnicodeDecodeError, RecursionError), a list in another
+    # (a TypeError in the registered model's load, an AttributeError in the dashboard)
+    ("transfer_metrics", Path("metrics/transfer/p.json"), lambda path: transfer_scores({"p": {}}, Path("metrics"), 20), "transfer@p"),
+    ("training_metrics", Path("metrics/train/eth/env.json"), read_json, "train@eth"),
+    ("dashboard_metrics", Path("metrics/eth_ucy/eth.json"), lambda path: read_metrics(Path.cwd(), str(path)), "evaluate@eth"),
+    ("dashboard_field_measures", Path("reports/fields.json"), lambda path: log_committed_field_measures(Path.cwd(), {}, []), None),
+    ("registered_model_config", Path("artifacts/config.json"), read_model_config, None),
+]  # fmt: skip
+BAD_JSON = [
+    ("not_utf8", b"\xff\xfe{}", "not UTF-8 text"),
+    ("nested_past_the_parser", b"[" * 100_000 + b"]" * 100_000, f"nested deeper than {MAX_JSON_DEPTH} levels"),
+    ("a_list", b"[1]", "not a JSON mapping (found [1])"),
+]
+
+
+@pytest.mark.parametrize(("content", "message"), [b[1:] for b in BAD_JSON], ids=[b[0] for b in BAD_JSON])
+@pytest.mark.parametrize(("path", "read", "stage"), [r[1:] for r in JSON_READERS], ids=[r[0] for r in JSON_READERS])
+def test_every_json_file_a_stage_wrote_is_read_by_one_reader(tmp_path: Path, monkeypatch, path: Path, read, stage, content: bytes, message: str) -> None:
+    """The transfer report's, the training curves', the dashboard's and a registered model's JSON go through
+    `paths.read_stage_json`, as the split files and evaluation metrics do: one error naming the file (and its stage)."""
+    monkeypatch.chdir(tmp_path)
+    path.parent.mkdir(parents=True)
+    path.write_bytes(content)
+    with pytest.raises(InputError) as info:
+        read(path)
+    assert str(info.value).startswith(f"{path}: {message}"), info.value
+    assert stage is None or _rerun(stage) in str(info.value), info.value
+
+
+def test_the_dashboard_refuses_field_measures_of_another_structure(tmp_path: Path) -> None:
+    """A benchmark of reports/fields.json that is not a mapping of folds (an AttributeError in `make dashboard`)."""
+    (tmp_path / "reports").mkdir()
+    (tmp_path / "reports/fields.json").write_text('{"eth_ucy": [1]}')
+    with pytest.raises(InputError, match=r"^reports/fields.json: eth_ucy is \[1\], not a mapping of folds to their field measures"):
+        log_committed_field_measures(tmp_path, {}, [])
+
+
+@pytest.mark.parametrize(("key", "value", "message"), [
+    (("eval", "batch_size"), 0, "eval.batch_size: must be greater than or equal to 1, found 0"),  # a ValueError in range() before
+    (("model", "social", "max_neighbours"), True, "model.social.max_neighbours: must be a valid integer, found True"),
+    (("data", "eth_ucy", "limits", "max_speed_mps"), -1.0, "data.eth_ucy.limits.max_speed_mps: must be greater than 0, found -1.0"),
+])  # fmt: skip
+def test_a_registered_model_config_of_a_bad_value_is_refused(tmp_path: Path, key: tuple[str, ...], value: Any, message: str) -> None:
+    """The config artifact's values follow params.yaml's rules (`mlflow_model.config_schema`): `register` writes it
+    from a checked params.yaml, so only a hand edit reaches the load."""
+    config = json.loads(json.dumps(prediction_config(read_params(REPO / "params.yaml"), "eth_ucy")))
+    node = config
+    for part in key[:-1]:
+        node = node[part]
+    node[key[-1]] = value
+    path = tmp_path / "config.json"
+    path.write_text(json.dumps(config))
+    with pytest.raises(InputError, match="^config artifact: " + re.escape(message) + ": a damaged model"):
+        read_model_config(path)
+
+
+def test_a_registered_model_config_of_two_datasets_is_refused(tmp_path: Path) -> None:
+    """Its networks are one dataset's (a ValueError, too many values to unpack, at the load before)."""
+    path = tmp_path / "config.json"
+    path.write_text(json.dumps({"data": {"eth_ucy": {}, "sdd_raw": {}}}))
+    with pytest.raises(InputError, match=r"^config artifact: 'data' holds 2 datasets \(eth_ucy, sdd_raw\), want the one dataset"):
+        read_model_config(path)
 
 
 def test_report_writes_nothing_before_every_metrics_file_is_read(tensors: dict, capsys) -> None:

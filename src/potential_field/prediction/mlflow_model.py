@@ -41,9 +41,12 @@ from mlflow.exceptions import MlflowException
 from mlflow.models import ModelSignature
 from mlflow.protos.databricks_pb2 import INVALID_PARAMETER_VALUE
 from mlflow.types import ColSpec, ParamSchema, ParamSpec, Schema
+from pydantic import BaseModel, ValidationError, create_model
 
 from potential_field.code_hash import PACKAGE_DIR, content_hash, package_code_hash
+from potential_field.config import describe_error
 from potential_field.errors import InputError
+from potential_field.params_schema import DataBase, Eval, Fields, Model, Patches, Predict, Sampler, Section, Windows
 from potential_field.paths import read_stage_json
 from potential_field.prediction.exported import GRAPH_FILE, RUNTIMES, ExportedPath, cached_graph, network_files
 from potential_field.prediction.user_tracks import Scene, fold_networks, predict_dataframe
@@ -95,6 +98,25 @@ def check_prediction_config(config: Mapping[str, Any], dataset: str) -> None:
             node = node[key]
 
 
+def config_schema(dataset: str) -> type[BaseModel]:
+    """The schema of ``prediction_config``'s output: params.yaml's own section models (`params_schema`), and
+    for the sections it copies in part (``data``, ``patches``, ``eval``) the fields it copies, with their rules."""
+
+    def part(name: str, section: type[BaseModel], keys: tuple[str, ...]) -> type[BaseModel]:
+        return create_model(name, __base__=Section, **{key: (section.model_fields[key].annotation, section.model_fields[key]) for key in keys})
+
+    def of_dataset(name: str, section: type[BaseModel]) -> type[BaseModel]:
+        return create_model(name, __base__=Section, **{dataset: (section, ...)})
+
+    data = part("DataPart", DataBase, ("limits", "scene_checks", "frames_per_step", "seconds_per_step"))
+    return create_model(
+        "PredictionConfig", __base__=Section, model=(Model, ...), fields=(of_dataset("FieldsOf", Fields), ...),
+        windows=(of_dataset("WindowsOf", Windows), ...), data=(of_dataset("DataOf", data), ...),
+        patches=(of_dataset("PatchesOf", part("PatchesPart", Patches, ("border_value",))), ...),
+        eval=(part("EvalPart", Eval, ("k_samples", "batch_size")), ...), predict=(Predict, ...), sampler=(Sampler, ...),
+    )  # fmt: skip
+
+
 def read_model_config(path: Path) -> tuple[dict[str, Any], str]:
     """A registered model's config artifact and the one dataset its networks were trained on: `read_stage_json`
     (a readable file of UTF-8 JSON, one object, bounded nesting), a ``data`` mapping of exactly one dataset, and
@@ -111,6 +133,11 @@ def read_model_config(path: Path) -> tuple[dict[str, Any], str]:
         raise InputError(f"{CONFIG_ARTIFACT} artifact", f"'data' holds {found}, want the one dataset the networks were trained on: a damaged model; {again}")
     (dataset,) = data
     check_prediction_config(config, dataset)
+    try:
+        config_schema(dataset).model_validate(config)
+    except ValidationError as exc:  # a hand-edited value (register writes it from a checked params.yaml)
+        errors = exc.errors(include_url=False)
+        raise InputError(f"{CONFIG_ARTIFACT} artifact", f"{describe_error(errors[0])}: a damaged model; {again}") from None
     return config, dataset
 
 
