@@ -118,7 +118,8 @@ def test_stages_that_log_nothing_do_not_reach_mlflow(stage: str) -> None:
 
 def test_the_schema_only_checks_what_the_stages_read() -> None:
     """Why the schema is no stage's dep (``VALIDATION_ONLY``): only config.py (which returns params.yaml
-    as the file holds it) and the docs generator import it, so no stage computes with its code."""
+    as the file holds it), the docs generator and the registered model's check of its config artifact
+    (`mlflow_model.config_schema`, no stage's code) import it, so no stage computes with its code."""
     from potential_field.config import load_params, read_params
 
     importers = sorted(
@@ -126,6 +127,6 @@ def test_the_schema_only_checks_what_the_stages_read() -> None:
         for path in [*(ROOT / "src").rglob("*.py"), *(ROOT / "pipeline").rglob("*.py")]
         if any(name.split(".")[:2] == ["potential_field", "params_schema"] for name in dvc_yaml.imported_modules(path, ""))
     )
-    assert importers == ["src/potential_field/config.py", "src/potential_field/params_docs.py"]
+    assert importers == ["src/potential_field/config.py", "src/potential_field/params_docs.py", "src/potential_field/prediction/mlflow_model.py"]
     assert load_params(ROOT / "params.yaml") == read_params(ROOT / "params.yaml")
     assert not any(path.name == "params_schema.py" for path in code_closure("pipeline.train"))
