@@ -12,9 +12,8 @@ is the best of the ``final_candidates`` best epochs scored again on all validati
 candidate of the shorter run was a candidate of the committed one, whose scores on all samples are
 known; elsewhere the kept number is unknown (``null``) and the kept epoch may move. The networks
 trained after it would start from another checkpoint wherever its kept epoch moves, which this does
-not model. For each network (and fine-tuned variant) and each cut, it
-prints the seconds saved over the folds and each fold's change of the kept validation number, in %
-(null: unknown).
+not model. For each network (and fine-tuned variant) and each cut, it prints the seconds saved over
+the folds and each fold's change of the kept validation number, in % (null: unknown).
 ``--seeds`` adds the seed pipeline's histories (``seeds/metrics/<seed>/train/``, ``records/seeds/<seed>/
 train/``): each fold's change is then given per training seed (``<fold>@<seed>``; the default pipeline's
 run is seed 0), and the seconds are those of the default pipeline's run alone.

@@ -12,10 +12,11 @@ path stays the reference that evaluation uses; the graph equals it within float 
 (``tests/test_exported.py``, ``benchmarks/bench_predict_split.py --parity``).
 
 Exporting takes about half a minute, so a graph is kept: in a registered MLflow model as its
-``graph`` artifact, copied there by ``register`` from the cache folder that ``potential-field predict`` uses too (``$POTENTIAL_FIELD_CACHE``,
-default ``~/.cache/potential-field``), named by a SHA-256 of everything the graph is built from
-(``graph_key``): the checkpoints' bytes, the fold they must belong to, the config the prediction
-reads, the sampler and K, the package's code, and the versions of torch, the exporter and the runtime.
+``graph`` artifact, copied there by ``register`` from the cache folder that ``potential-field predict``
+uses too (``$POTENTIAL_FIELD_CACHE``, default ``~/.cache/potential-field``), named by a SHA-256 of
+everything the graph is built from (``graph_key``): the checkpoints' bytes, the fold they must belong
+to, the config the prediction reads, the sampler and K, the package's code, and the versions of torch,
+the exporter and the runtime. Each graph records its key, so one copied under another's name is refused.
 """
 
 from __future__ import annotations
@@ -116,7 +117,7 @@ def noise_names(noise: SamplerNoise) -> tuple[str, ...]:
 
 
 def export_graph(
-    networks: FoldNetworks, config: Mapping[str, Any], dataset: str, sampler: Mapping[str, Any], k: int, path: Path, key: str = ""
+    networks: FoldNetworks, config: Mapping[str, Any], dataset: str, sampler: Mapping[str, Any], k: int, path: Path, key: str
 ) -> None:  # fmt: skip
     """Write ``networks`` (fp32) with the rollout and ``sampler``'s K samples as one ONNX graph at ``path``
     (all or nothing), its agent count dynamic, its sampler, K and ``key`` (its `graph_key`) in the metadata."""
