@@ -127,6 +127,34 @@ def reshaped(change: Callable[[np.ndarray], np.ndarray]) -> Callable[[Path], Non
     return lambda path: np.save(path, change(np.load(path)))
 
 
+def with_nan(row: int) -> Callable[[np.ndarray], np.ndarray]:
+    """The array with its first value of ``row`` (0-based) NaN."""
+
+    def change(array: np.ndarray) -> np.ndarray:
+        array = array.copy()
+        array[row].flat[0] = np.nan
+        return array
+
+    return change
+
+
+def first_offset(value: int) -> Callable[[Path], None]:
+    """The index with the offset of its first row set to ``value``: past its shard's end, or negative."""
+
+    def damage(path: Path) -> None:
+        table = pq.read_table(path)
+        offsets = table["offset"].to_numpy().copy()
+        offsets[0] = value
+        pq.write_table(table.set_column(table.schema.get_field_index("offset"), table.schema.field("offset"), pa.array(offsets, pa.int64())), path)
+
+    return damage
+
+
+def target_types_metadata(stored: bytes) -> Callable[[Path], None]:
+    """The table with ``stored`` as its target types (the schema metadata a generic dataset's ingest writes)."""
+    return lambda path: pq.write_table(pq.read_table(path).replace_schema_metadata({b"potential_field.target_types": stored}), path)
+
+
 STAGE_FILE_CASES = [
     # (id, file, damage, stage that reads it, the stage's output, message)
     ("trajectories_truncated", TRAJECTORIES, truncate, windows, "data/windows/eth_ucy.parquet",
@@ -153,6 +181,22 @@ STAGE_FILE_CASES = [
     ("trajectories_nan", TRAJECTORIES, value_at("y", 3, float("nan")), windows, "data/windows/eth_ucy.parquet",
      f"y is nan in row 4 (NaN/inf not allowed) {_rerun('ingest@eth_ucy')}"),
     ("windows_inf", WINDOWS, value_at("xy", 3, float("inf")), label, "data/fields/eth_ucy", f"xy is inf in row 4 (NaN/inf not allowed) {_rerun('windows@eth_ucy')}"),
+    # issue 37, the third hostile trial: an IndexError in evaluate (an offset past the shard), silently read (a negative offset,
+    # a shard of integers, a bool one, NaN in a shard); a JSONDecodeError or TypeError traceback in windows (target types)
+    ("index_offset_past_the_end", INDEX, first_offset(10**9), neighbours, "data/neighbours/eth_ucy",
+     "(the rows of its arrays) (written by stage label@eth_ucy"),
+    ("index_offset_negative", INDEX, first_offset(-1), neighbours, "data/neighbours/eth_ucy", "has offsets -1 to "),
+    ("shard_of_integers", SHARD, reshaped(lambda a: a.astype(np.int64)), neighbours, "data/neighbours/eth_ucy",
+     f"holds int64 values, want float64 {_rerun('label@eth_ucy')}"),
+    ("shard_of_booleans", SHARD, reshaped(lambda a: a.astype(bool)), patches, "data/patches/eth_ucy", "holds bool values, want float64"),
+    ("shard_of_objects", SHARD, lambda path: np.save(path, np.load(path).astype(object), allow_pickle=True), neighbours, "data/neighbours/eth_ucy",
+     "holds object values, want float64"),  # numpy's "Array can't be memory-mapped: Python objects in dtype" before
+    ("shard_nan", SHARD, reshaped(with_nan(2)), neighbours, "data/neighbours/eth_ucy",
+     f"row 3 holds NaN or inf (NaN/inf not allowed; rows counted from 1) {_rerun('label@eth_ucy')}"),
+    ("target_types_not_json", TRAJECTORIES, target_types_metadata(b"not json"), windows, "data/windows/eth_ucy.parquet",
+     f"its schema metadata potential_field.target_types is 'not json', not a JSON list of agent type names {_rerun('ingest@eth_ucy')}"),
+    ("target_types_numbers", TRAJECTORIES, target_types_metadata(b"[1, 2]"), windows, "data/windows/eth_ucy.parquet",
+     "its schema metadata potential_field.target_types is '[1, 2]', not a JSON list of agent type names"),
 ]  # fmt: skip
 PER_DATASET = (windows, label, neighbours, patches)  # the stages run per dataset (--dataset)
 

@@ -240,7 +240,25 @@ def read_stage_table(
         raise stage_file_error(path, f"damaged Parquet file ({exc})") from None
     if bad is not None:
         raise stage_file_error(path, f"{bad[0]} is {bad[2]} in row {bad[1] + 1} (NaN/inf not allowed)")
+    if problem := _offsets_problem(table):
+        raise stage_file_error(path, problem)
     return table
+
+
+def _offsets_problem(table: pa.Table) -> str | None:
+    """Where ``table`` is an index of ``.npy`` shards (columns ``shard`` and ``offset``: the fields' and the
+    environment pieces' indexes), a shard whose offsets are not 0 .. n - 1, each once, as label and patches
+    write them (the readers index a shard's arrays by them: an offset past the end was an IndexError, a
+    negative one silently read a row from the end); None otherwise."""
+    if not {"shard", "offset"} <= set(table.column_names) or table.num_rows == 0:
+        return None
+    counts = table.group_by("shard").aggregate([("offset", "count"), ("offset", "count_distinct"), ("offset", "min"), ("offset", "max")])
+    for entry in counts.to_pylist():
+        n = entry["offset_count"]
+        if entry["offset_count_distinct"] != n or entry["offset_min"] != 0 or entry["offset_max"] != n - 1:
+            return (f"shard {entry['shard']!r} has offsets {entry['offset_min']} to {entry['offset_max']} for its {n} rows "
+                    f"({entry['offset_count_distinct']} distinct), want each of 0 to {n - 1} once (the rows of its arrays)")  # fmt: skip
+    return None
 
 
 def _not_finite(table: pa.Table) -> tuple[str, int, float] | None:

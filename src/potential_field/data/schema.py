@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+import json
+import os
+
 import numpy as np
 import pyarrow as pa
+
+from potential_field.paths import stage_file_error
 
 TRAJECTORY_SCHEMA = pa.schema(
     [
@@ -23,6 +28,23 @@ TRAJECTORY_SCHEMA = pa.schema(
 
 # Schema metadata of a generic dataset's table: a JSON list of the agent types that can be prediction targets.
 TARGET_TYPES_KEY = b"potential_field.target_types"
+
+
+def stored_target_types(table: pa.Table, path: str | os.PathLike[str]) -> list[str] | None:
+    """The target types a generic dataset's ingest stored in the schema metadata of the trajectories at
+    ``path`` (`TARGET_TYPES_KEY`), None where there are none; anything but a non-empty JSON list of type names
+    is a `stage_file_error` naming the file (it was a JSONDecodeError or TypeError traceback, and a list of
+    numbers was blamed on params.yaml's windows keys)."""
+    stored = (table.schema.metadata or {}).get(TARGET_TYPES_KEY)
+    if stored is None:
+        return None
+    try:
+        types = json.loads(stored)
+    except (UnicodeDecodeError, ValueError):
+        types = None
+    if not isinstance(types, list) or not types or not all(isinstance(name, str) for name in types):
+        raise stage_file_error(path, f"its schema metadata {TARGET_TYPES_KEY.decode()} is {stored.decode('utf-8', 'replace')[:40]!r}, not a JSON list of agent type names")
+    return types
 
 SORT_KEYS = [("source_file", "ascending"), ("frame", "ascending"), ("agent_id", "ascending")]
 

@@ -67,6 +67,23 @@ ROW_SHAPES: dict[str, tuple[int | None, ...]] = {
 """The shape of one row of each stored array, by its name, as label (`fields.label.target_spec`), neighbours and
 patches write it; None: a size the config sets (the patch's cells, the steps, the features, the neighbours kept)."""
 
+ROW_DTYPES: dict[str, str] = {
+    "world_to_cell": "float64",
+    "inertial_field": "float16",
+    "neighbour_field": "float16",
+    "field": "float16",
+    "inertial_visited": "uint8",
+    "neighbour_visited": "uint8",
+    "visited": "uint8",
+    "image": "uint8",
+    "step_moving": "bool",
+    "neighbour_present": "bool",
+} | {name: "float32" for name in ("past_cells", "future_cells", "step_start_cells", "step_direction", "step_speed_cells", "step_speed_m",
+                                   "observed_features", "neighbour_states")}  # fmt: skip
+"""The dtype of each stored array, by its name, as its stage writes it (`fields.label.target_spec`, neighbours, patches)."""
+CHECK_ROWS = 2**16
+"""Rows of a stored array checked for NaN/inf at a time (`load_array`): memory follows the chunk, not the shard."""
+
 
 def source_key(source_file: str) -> str:
     """Folder name of a source file's shard: ``train/gates_2.txt`` -> ``train__gates_2``."""
@@ -133,8 +150,18 @@ def load_array(folder: Path, name: str, rows: int | None = None, least_rows: int
     its stage writes: rows of `ROW_SHAPES` ``[name]``, ``rows`` of them (one per entry of the shard's
     index), or where the reader sees only part of the index (None), at least ``least_rows`` (one past the
     last row it reads). A missing, foreign or truncated file, or one of another shape, is one error naming
-    it, the shape found and the shape wanted, and the stage that writes it (`potential_field.paths.stage_file`)."""
+    it, the shape found and the shape wanted, and the stage that writes it (`potential_field.paths.stage_file`); so is
+    one of another dtype than `ROW_DTYPES` gives, or a floating-point one holding a NaN or an infinity."""
     path = stage_file(folder / f"{name}.npy", NPY)
+    try:
+        with path.open("rb") as file:  # the dtype from the header first: an object array cannot be memory-mapped at all
+            version = np.lib.format.read_magic(file)
+            read_header = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
+            dtype = read_header(file)[2]
+    except (ValueError, EOFError, OSError, SyntaxError) as exc:  # a header cut short or of another content
+        raise stage_file_error(path, f"damaged or truncated .npy array ({exc})") from None
+    if dtype != np.dtype(ROW_DTYPES[name]):  # an int64 copy of float matrices truncated them, a bool one read 0 and 1
+        raise stage_file_error(path, f"holds {dtype} values, want {ROW_DTYPES[name]}")
     try:
         array = np.load(path, mmap_mode="r", allow_pickle=False)
     except (ValueError, EOFError, OSError) as exc:  # a cut-short header or data ("mmap length is greater than file size")
@@ -145,4 +172,10 @@ def load_array(folder: Path, name: str, rows: int | None = None, least_rows: int
         count = f"{rows} rows (one per entry of its index)" if rows is not None else f"at least {least_rows} rows" if least_rows else "rows"
         row = ", ".join("any" if size is None else str(size) for size in row_shape)
         raise stage_file_error(path, f"holds an array of shape {tuple(array.shape)}, want {count} of shape ({row})")
+    if array.dtype.kind == "f":
+        for start in range(0, len(array), CHECK_ROWS):
+            finite = np.isfinite(array[start : start + CHECK_ROWS])
+            if not finite.all():
+                first = int(np.argmin(finite.reshape(len(finite), -1).all(axis=1))) + start
+                raise stage_file_error(path, f"row {first + 1} holds NaN or inf (NaN/inf not allowed; rows counted from 1)")
     return array

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -11,7 +10,7 @@ import pyarrow.compute as pc
 
 from potential_field.data.atomic import write_parquet
 from potential_field.config import PARAMS_FILE
-from potential_field.data.schema import TARGET_TYPES_KEY, TRAJECTORY_SCHEMA
+from potential_field.data.schema import TRAJECTORY_SCHEMA, stored_target_types
 from potential_field.errors import InputError
 from potential_field.paths import read_stage_table
 from potential_field.windows.build import build_windows, longest_track, no_windows_reason
@@ -29,9 +28,9 @@ def make_windows(
     """
     raw_dir = Path(data_cfg["root"]) / data_cfg.get("split_dir", "")  # prefix of source files in errors
     trajectories = read_stage_table(trajectories_path, TRAJECTORY_SCHEMA)
-    stored = (trajectories.schema.metadata or {}).get(TARGET_TYPES_KEY)
+    stored = stored_target_types(trajectories, trajectories_path)
     if windows_cfg.get("target_types") is None and stored is not None:
-        windows_cfg = {**windows_cfg, "target_types": json.loads(stored)}
+        windows_cfg = {**windows_cfg, "target_types": stored}
     frames_per_step = int(data_cfg["frames_per_step"])
     table = build_windows(trajectories, windows_cfg, frames_per_step, str(raw_dir))
     if dataset is not None and table.num_rows == 0:
