@@ -142,10 +142,15 @@ def write_parquet(table: pa.Table, target: str | os.PathLike[str], metadata: Map
         write_parquet_file(table, tmp, metadata)
 
 
+def json_text(obj: Any, sort_keys: bool = True) -> str:
+    """``obj`` as the indented JSON text the stages write (keys sorted unless the caller's order is meaningful)."""
+    return json.dumps(obj, indent=2, sort_keys=sort_keys) + "\n"
+
+
 def write_json(obj: Any, target: str | os.PathLike[str], sort_keys: bool = True) -> None:
-    """Write ``obj`` atomically as indented JSON (keys sorted unless the caller's order is meaningful)."""
+    """Write ``obj`` atomically as `json_text`."""
     with atomic_path(target) as tmp:
-        tmp.write_text(json.dumps(obj, indent=2, sort_keys=sort_keys) + "\n")
+        tmp.write_text(json_text(obj, sort_keys))
 
 
 def write_text(text: str, target: str | os.PathLike[str]) -> None:

@@ -16,7 +16,7 @@ from typing import Any
 
 import pyarrow.compute as pc
 
-from potential_field.data.atomic import atomic_paths, disk_full_as_output_error, write_parquet_file
+from potential_field.data.atomic import atomic_paths, disk_full_as_output_error, json_text, write_parquet_file
 from potential_field.data.eth_ucy import ingest_eth_ucy
 from potential_field.data.generic import ingest_generic
 from potential_field.data.overlap import check_folds
@@ -65,5 +65,5 @@ def ingest(dataset: str, cfg: Mapping[str, Any], out_dir: Path) -> dict[str, int
         with disk_full_as_output_error(targets[1]):
             write_parquet_file(hashes, rows_tmp)
         with disk_full_as_output_error(splits_file):
-            splits_tmp.write_text(json.dumps(splits, indent=2, sort_keys=True) + "\n")  # atomic.write_json's text
+            splits_tmp.write_text(json_text(splits))
     return {"rows": table.num_rows, "files": len(pc.unique(table["source_file"]))}

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from potential_field.data.atomic import atomic_paths, disk_full_as_output_error
+from potential_field.data.atomic import atomic_paths, disk_full_as_output_error, json_text
 from potential_field.evaluation import paper_results
 from potential_field.paths import read_stage_json, stage_file_error
 
@@ -479,7 +479,7 @@ def write_reports(contents: Mapping[str, tuple[Mapping[str, Any], str]], reports
     all or none (`atomic_paths`): an output that cannot be written (a folder at ``reports/eth_ucy.md``) used
     to fail after the reports before it were written."""
     texts = {reports_dir / f"{name}.{kind}": text for name, (scores, markdown) in contents.items()
-             for kind, text in (("json", json.dumps(scores, indent=2, sort_keys=False) + "\n"), ("md", markdown))}  # fmt: skip
+             for kind, text in (("json", json_text(scores, sort_keys=False)), ("md", markdown))}  # fmt: skip
     with atomic_paths(list(texts)) as temporaries:
         for (target, text), temporary in zip(texts.items(), temporaries, strict=True):
             with disk_full_as_output_error(target):
