@@ -357,3 +357,29 @@ def test_a_checkpoint_records_whose_networks_it_holds(trained_fold: dict) -> Non
     for path, net, variant in (("env.ckpt", "env", ""), ("speed.ckpt", "speed", ""), ("finetuned/no_social.ckpt", "finetune", "no_social")):
         record = torch.load(Path("models/eth_ucy/eth") / path, map_location="cpu", weights_only=True)["provenance"]
         assert record == {"benchmark": "eth_ucy", "dataset": "eth_ucy", "fold": "eth", "net": net, "variant": variant, "training_data": data}
+
+
+@pytest.mark.parametrize("planted", ["pickled_code", "cut_short"])
+def test_a_resume_checkpoint_that_does_not_read_weights_only_is_not_resumed(tensors: dict, capsys, planted: str) -> None:
+    """A ``last.ckpt`` under a matching key that holds pickled code (here an object whose unpickling would
+    write a file), or whose archive is cut short, is neither unpickled nor resumed: the run starts again
+    and equals a clean run."""
+    clean = train(tensors, "env", root=Path("clean"))
+    _interrupted(tensors, "env", Path("planted"))
+    checkpoint = Path(".cache/planted/env/last.ckpt")
+    if planted == "pickled_code":
+        torch.save({"state_dict": {}, "payload": _Planted()}, checkpoint)
+    else:
+        checkpoint.write_bytes(checkpoint.read_bytes()[:1000])
+    resumed = train(tensors, "env", root=Path("planted"))
+    assert "not resuming eth_ucy/eth/env: .cache/planted/env/last.ckpt does not read weights-only" in capsys.readouterr().out
+    assert not Path("unpickled").exists()
+    assert resumed["history"] == clean["history"]
+    assert Path("planted/eth/env.ckpt").read_bytes() == Path("clean/eth/env.ckpt").read_bytes()
+
+
+class _Planted:
+    """An object whose unpickling runs code: it writes the file ``unpickled``."""
+
+    def __reduce__(self) -> tuple:
+        return (Path.write_text, (Path("unpickled"), "ran"))

@@ -5,7 +5,9 @@ new ``train.common.lr``: Lightning would restore the old optimizer and learning 
 data (new labels, new upstream networks) would train a model that ``dvc.lock`` does not describe. So
 a key file beside the folder (``<resume_dir>.key.json``: outside it, where Lightning would warn of a
 non-empty checkpoint folder) holds the network's settings and the content hashes of every file it
-reads; a checkpoint is resumed only under an equal key.
+reads; a checkpoint is resumed only under an equal key, and only when every checkpoint in the folder
+reads weights-only (``torch.load(weights_only=True)``, as the training then reads them): a file planted
+or damaged there is never unpickled as code, and the run starts again instead.
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ import shutil
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
+
+import torch
 
 from potential_field.data.atomic import write_json, writing
 
@@ -65,10 +69,12 @@ def resumable_checkpoint(resume_dir: Path, key: Mapping[str, Any], run_name: str
     checkpoint, stored_at = resume_dir / CHECKPOINT, key_path(resume_dir)
     if checkpoint.is_file():
         stored = json.loads(stored_at.read_text()) if stored_at.is_file() else None
-        if stored == key:
+        unreadable = _first_unreadable(resume_dir) if stored == key else None
+        if stored == key and unreadable is None:
             print(f"resuming {run_name} from {checkpoint}")
             return checkpoint
-        print(f"not resuming {run_name}: its config or input changed since the checkpoint")
+        print(f"not resuming {run_name}: " + ("its config or input changed since the checkpoint" if unreadable is None
+                                              else f"{unreadable} does not read weights-only (damaged or not this run's)"))  # fmt: skip
         if writer:
             with writing(resume_dir):
                 shutil.rmtree(resume_dir)
@@ -76,6 +82,17 @@ def resumable_checkpoint(resume_dir: Path, key: Mapping[str, Any], run_name: str
         with writing(resume_dir):  # a read-only .cache: one error line, before any training
             resume_dir.mkdir(parents=True, exist_ok=True)
         write_json(dict(key), stored_at)
+    return None
+
+
+def _first_unreadable(resume_dir: Path) -> Path | None:
+    """The first checkpoint of ``resume_dir`` (sorted by name) that ``torch.load`` cannot read weights-only:
+    tensors and plain containers, no pickled code; None when all of them read."""
+    for path in sorted(resume_dir.glob("*.ckpt")):
+        try:
+            torch.load(path, map_location="cpu", weights_only=True)
+        except Exception:  # a planted pickle (UnpicklingError), a cut-short archive (RuntimeError, EOFError, ...)
+            return path
     return None
 
 

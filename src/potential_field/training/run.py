@@ -125,7 +125,7 @@ def final_choice(
     module.scored_only = monitor  # the choice reads the monitor alone: the other validation numbers are not computed
     try:
         for path in map(Path, candidates):
-            checkpoint = torch.load(path, map_location="cpu", weights_only=False)
+            checkpoint = torch.load(path, map_location="cpu", weights_only=True)
             module.load_state_dict(checkpoint["state_dict"])  # loaded by hand: Lightning's ckpt_path would also restore the fit's loops
             epoch = int(checkpoint["epoch"])
             result = scorer.validate(module, dataloaders=data.full_val_dataloader(), verbose=False)
@@ -162,7 +162,7 @@ def export_checkpoint(source: Path, target: Path, provenance: Mapping[str, str],
     with its ``provenance`` (`models.build.PROVENANCE_KEYS`: whose networks these are, checked by
     `models.build.load_network`); only the weights whose names start with ``keep_prefix`` (fine-tuning
     drops its frozen copies)."""
-    checkpoint = torch.load(source, map_location="cpu", weights_only=False)
+    checkpoint = torch.load(source, map_location="cpu", weights_only=True)
     slim = {
         "state_dict": {k: v for k, v in checkpoint["state_dict"].items() if k.startswith(keep_prefix)},
         "hyper_parameters": dict(checkpoint["hyper_parameters"]),
@@ -279,7 +279,7 @@ def train_network(
     if mlflow_logger:
         mlflow_logger.log_hyperparams(flatten({"train": cfg, "model": model_cfg, "trainer": params["trainer"]}))
     start = time.perf_counter()
-    trainer.fit(module, datamodule=data, ckpt_path=None if resume is None else str(resume))
+    trainer.fit(module, datamodule=data, ckpt_path=None if resume is None else str(resume), weights_only=True)
     kept, kept_score, kept_epoch, final_scores = Path(best.best_model_path), float(best.best_model_score), None, None
     if rescored:  # every rank: the scorer's validation is collective under DDP
         choice_start = time.perf_counter()
