@@ -9,6 +9,7 @@ import signal
 from collections.abc import Iterator
 from pathlib import Path
 
+import pandas as pd
 import pytest
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
@@ -159,6 +160,36 @@ def _no_repo_mlflow(monkeypatch: pytest.MonkeyPatch, tmp_path_factory: pytest.Te
 def _own_graph_cache(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     """Each test exports its graphs (``predict --runtime onnxruntime``) into a cache of its own, never the user's."""
     monkeypatch.setenv("POTENTIAL_FIELD_CACHE", str(tmp_path / "graph_cache"))
+
+
+@pytest.fixture(scope="session")
+def tiny_graphs(tmp_path_factory: pytest.TempPathFactory, tiny_trained_tree: Path) -> Path:
+    """The graph cache of the tiny ETH fold: its graph (the config's sampler, K = 20) exported once per
+    session by a user's first ``predict --runtime onnxruntime`` call. An export takes half a minute, and the
+    graph's key is the same in every test of the trained fold (its checkpoints, config and code)."""
+    from potential_field.cli import main
+
+    root = tmp_path_factory.mktemp("tiny_graphs")
+    shutil.copytree(tiny_trained_tree, root, dirs_exist_ok=True)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.chdir(root)
+        patch.setenv("POTENTIAL_FIELD_CACHE", str(root / "graph_cache"))
+        rows = synthetic.walkers(3, 12, 0, 10, seed=7)
+        pd.DataFrame(rows, columns=["frame", "agent_id", "x", "y"]).to_csv("tracks.csv", index=False)
+        main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "p.parquet", "--k", "20", "--runtime", "onnxruntime"])
+        graphs = root / "graph_cache" / "graphs"
+        assert len(list(graphs.glob("*.onnx"))) == 1
+    return graphs
+
+
+@pytest.fixture
+def warm_graph_cache(tiny_graphs: Path, _own_graph_cache: None) -> Path:
+    """This test's graph cache holding the session's graph of the tiny ETH fold (``tiny_graphs``), for tests
+    of what runs the graph (the registered model, the server, a damaged cache) rather than of its export."""
+    from potential_field.prediction.exported import cache_dir
+
+    shutil.copytree(tiny_graphs, cache_dir(), dirs_exist_ok=True)
+    return cache_dir()
 
 
 @pytest.fixture(scope="session")

@@ -36,7 +36,9 @@ def predict(tracks: str, out: str, *extra: str) -> pd.DataFrame:
     return pd.read_parquet(out)
 
 
-def test_the_exported_graph_gives_the_torch_path_s_predictions(fold: dict) -> None:
+def test_the_exported_graph_gives_the_torch_path_s_predictions(fold: dict, warm_graph_cache: Path) -> None:
+    """The session's graph (conftest.tiny_graphs: exported by a first `predict --runtime onnxruntime` of 3
+    agents) against the torch path, on 20 agents and on 3."""
     for scene in ("twenty.csv", "three.csv"):  # one graph, exported once, for any number of agents
         torch_path = predict(scene, f"torch_{scene}.parquet")
         exported = predict(scene, f"onnx_{scene}.parquet", "--runtime", "onnxruntime")
@@ -72,8 +74,7 @@ def test_a_missing_runtime_is_named_with_the_fallback(fold: dict, capsys, monkey
     assert not Path("p.parquet").exists()
 
 
-def test_a_damaged_graph_is_named(fold: dict, capsys) -> None:
-    predict("three.csv", "p.parquet", "--runtime", "onnxruntime")
+def test_a_damaged_graph_is_named(fold: dict, warm_graph_cache: Path, capsys) -> None:
     (graph,) = cache_dir().glob("*.onnx")
     graph.write_bytes(graph.read_bytes()[:1000])  # cut short
     with pytest.raises(SystemExit):
@@ -90,13 +91,13 @@ def test_bf16_is_torch_only(fold: dict, capsys) -> None:
 
 
 
-def test_a_graph_copied_into_place_or_not_exported_by_predict_is_named(fold: dict, capsys) -> None:
+def test_a_graph_copied_into_place_or_not_exported_by_predict_is_named(fold: dict, warm_graph_cache: Path, capsys) -> None:
     """issue 37's third hostile trial: another fold's graph copied under a fold's cache name predicted with the
     other fold's networks, exit code 0 (10.6 m off on the bundled ETH tracks); a graph without its sampler and
     K was a KeyError, one of another K a ValueError. Each graph records the key it was exported under."""
     import onnx
 
-    predict("three.csv", "p.parquet", "--runtime", "onnxruntime")
+    predict("three.csv", "p.parquet", "--runtime", "onnxruntime")  # the cached graph of its key
     (graph,) = cache_dir().glob("*.onnx")
     copied = graph.with_name(f"{'0' * 64}.onnx")  # the cache name of another fold, sampler, K, config or code
     copied.write_bytes(graph.read_bytes())

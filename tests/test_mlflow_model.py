@@ -60,7 +60,7 @@ def fold(trained_fold: dict) -> dict:
     return trained_fold
 
 
-def test_the_registered_model_predicts_what_the_command_writes(fold: dict, capsys: pytest.CaptureFixture[str]) -> None:
+def test_the_registered_model_predicts_what_the_command_writes(fold: dict, warm_graph_cache: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert register_folds(fold, Path("models")) == {"eth": "1"}
     out = capsys.readouterr().out
     assert "register: models:/potential-field-eth/1" in out
@@ -99,7 +99,7 @@ def test_the_registered_model_predicts_what_the_command_writes(fold: dict, capsy
         predict_dataframe(pd.read_csv("tracks.csv"), scene, networks, config, "eth_ucy", 4, 3, config["sampler"])
 
 
-def test_registering_again_adds_a_version_only_for_changed_content(fold: dict, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_registering_again_adds_a_version_only_for_changed_content(fold: dict, warm_graph_cache: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     def register() -> str:
         return register_fold_model("eth", "eth_ucy", "eth_ucy", fold, Path("models"))
 
@@ -149,7 +149,7 @@ def test_the_code_hash_follows_the_python_files_and_the_commit_the_checkout(tmp_
     assert source_commit(package) == head and len(head) == 40
 
 
-def test_register_command_and_the_dashboard(fold: dict, capsys: pytest.CaptureFixture[str]) -> None:
+def test_register_command_and_the_dashboard(fold: dict, warm_graph_cache: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """`potential-field register --fold eth`, an unknown fold as one error line, and the dashboard's step
     after logging the committed metrics (`make repro`): every trained fold, the others skipped."""
     main(["register", "--fold", "eth"])

@@ -28,7 +28,7 @@ def twenty_agents() -> pd.DataFrame:
     return scene
 
 
-def test_mlflow_serves_the_fold_over_http(trained_fold: dict) -> None:
+def test_mlflow_serves_the_fold_over_http(trained_fold: dict, warm_graph_cache: Path) -> None:
     assert register_folds(trained_fold, Path("models"), ["eth"]) == {"eth": "1"}
     scene = twenty_agents()
     scene.to_csv("scene.csv", index=False)
