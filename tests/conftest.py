@@ -168,6 +168,7 @@ def tiny_graphs(tmp_path_factory: pytest.TempPathFactory, tiny_trained_tree: Pat
     session by a user's first ``predict --runtime onnxruntime`` call. An export takes half a minute, and the
     graph's key is the same in every test of the trained fold (its checkpoints, config and code)."""
     from potential_field.cli import main
+    from potential_field.prediction.exported import cache_dir
 
     root = tmp_path_factory.mktemp("tiny_graphs")
     shutil.copytree(tiny_trained_tree, root, dirs_exist_ok=True)
@@ -177,7 +178,7 @@ def tiny_graphs(tmp_path_factory: pytest.TempPathFactory, tiny_trained_tree: Pat
         rows = synthetic.walkers(3, 12, 0, 10, seed=7)
         pd.DataFrame(rows, columns=["frame", "agent_id", "x", "y"]).to_csv("tracks.csv", index=False)
         main(["predict", "--tracks", "tracks.csv", "--scene", "eth", "--out", "p.parquet", "--k", "20", "--runtime", "onnxruntime"])
-        graphs = root / "graph_cache" / "graphs"
+        graphs = cache_dir()
         assert len(list(graphs.glob("*.onnx"))) == 1
     return graphs
 
